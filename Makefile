@@ -1,0 +1,186 @@
+# Makefile: the only build file.  Plain GNU make.
+#
+#   make            build bin/master, bin/slave, bin/vprender, bin/refrender
+#   make check      unit tests (no PVM) then integration tests (private pvmd)
+#   make demo       render the default scene with the master and its slaves
+#   make bench      benchmarks against VolPack and across P
+#   make accuracy   accuracy-versus-time report in build/accuracy/
+#   make install PREFIX=/usr/local DESTDIR=
+#   V=1 shows commands; DEBUG=1 builds -O0 -g with ASan+UBSan.
+
+# ---- user settings ----
+CC       ?= gcc
+PREFIX   ?= /usr/local
+DESTDIR  ?=
+PVM_ROOT ?= /usr/lib/pvm3
+PVM_ARCH ?= LINUX64
+DEBUG    ?= 0
+V        ?= 0
+
+ifeq ($(CC),cc)
+CC := gcc
+endif
+
+WARN     := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes
+ifeq ($(DEBUG),1)
+OPT      := -O0 -g -fsanitize=address,undefined -fno-omit-frame-pointer \
+            -fno-sanitize-recover=undefined
+BUILD    ?= build/debug
+else
+OPT      := -O2 -g -DNDEBUG
+BUILD    ?= build/release
+endif
+
+PKG_CFLAGS := $(shell pkg-config --cflags libpng zlib 2>/dev/null)
+PKG_LIBS   := $(shell pkg-config --libs libpng zlib 2>/dev/null)
+ifeq ($(PKG_LIBS),)
+PKG_LIBS   := -lpng16 -lz
+endif
+
+CPPFLAGS += -Ivolpack -Icommon -D_GNU_SOURCE
+CFLAGS   += -std=c11 $(OPT) $(WARN) -MMD -MP $(PKG_CFLAGS)
+LDFLAGS  += $(OPT)
+PVM_LIBS := -lpvm3
+LIBS     := $(PKG_LIBS) -lm
+
+# VolPack (the reference peer) is linked only by tests and benchmarks.
+HAVE_VOLPACK := $(shell test -f /usr/include/volpack.h && echo 1 || echo 0)
+ifeq ($(HAVE_VOLPACK),1)
+TEST_VP_CFLAGS := -DHAVE_VOLPACK=1
+TEST_VP_LIBS   := -lvolpack
+endif
+
+ifeq ($(V),1)
+Q :=
+else
+Q := @
+endif
+
+# ---- sources ----
+VP_SRC      := $(wildcard volpack/*.c)
+COMMON_SRC  := $(filter-out %_pvm.c,$(wildcard common/*.c))
+COMMPVM_SRC := $(wildcard common/*_pvm.c)
+MASTER_SRC  := $(filter-out master/vprender.c,$(wildcard master/*.c))
+SLAVE_SRC   := $(wildcard slave/*.c)
+VPRENDER_SRC:= master/vprender.c
+REF_SRC     := $(wildcard tests/ref/*.c)
+UNIT_SRC    := $(wildcard tests/unit/test_*.c)
+BENCH_SRC   := $(wildcard tests/bench/*.c)
+
+obj = $(patsubst %.c,$(BUILD)/%.o,$(1))
+
+LIBVP      := $(BUILD)/libvp.a
+LIBCOMMON  := $(BUILD)/libcommon.a
+LIBCOMMPVM := $(BUILD)/libcommpvm.a
+
+BINS := bin/vprender
+ifneq ($(MASTER_SRC),)
+BINS += bin/master
+endif
+ifneq ($(SLAVE_SRC),)
+BINS += bin/slave
+endif
+ifneq ($(REF_SRC),)
+BINS += bin/refrender
+endif
+UNIT_BINS  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
+BENCH_BINS := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
+
+.PHONY: all deps check check-unit check-integration demo bench accuracy \
+        install clean distclean tests
+all: deps-ok $(BINS)
+
+# Install missing Debian packages (idempotent; prints the apt line if not
+# root).  Only runs the script when a needed header is missing.
+.PHONY: deps-ok
+deps-ok:
+	@test -f /usr/include/pvm3.h -a -f /usr/include/png.h -a -f /usr/include/zlib.h \
+	  -a -f /usr/include/volpack.h || sh scripts/deps.sh
+
+deps:
+	sh scripts/deps.sh
+
+$(BUILD)/%.o: %.c
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  CC      $<")
+	$(Q)$(CC) $(CPPFLAGS) $(CFLAGS) -c -o $@ $<
+
+$(LIBVP): $(call obj,$(VP_SRC))
+	$(Q)rm -f $@ && ar rcs $@ $^
+$(LIBCOMMON): $(call obj,$(COMMON_SRC))
+	$(Q)rm -f $@ && ar rcs $@ $^
+$(LIBCOMMPVM): $(call obj,$(COMMPVM_SRC))
+	$(Q)rm -f $@ && ar rcs $@ $^
+
+bin/master: $(call obj,$(MASTER_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
+	@mkdir -p bin
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(PVM_LIBS) $(LIBS)
+
+bin/slave: $(call obj,$(SLAVE_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
+	@mkdir -p bin
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(PVM_LIBS) $(LIBS)
+
+bin/vprender: $(call obj,$(VPRENDER_SRC)) $(LIBCOMMON) $(LIBVP)
+	@mkdir -p bin
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LIBS)
+
+bin/refrender: $(call obj,$(REF_SRC)) $(LIBCOMMON) $(LIBVP)
+	@mkdir -p bin
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LIBS)
+
+# Unit tests: one binary per module, no PVM.  They may link VolPack.
+$(BUILD)/tests/%.o: tests/unit/%.c
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  CC      $<")
+	$(Q)$(CC) $(CPPFLAGS) -Itests $(TEST_VP_CFLAGS) $(CFLAGS) -c -o $@ $<
+$(BUILD)/tests/%: $(BUILD)/tests/%.o $(LIBCOMMON) $(LIBVP)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(TEST_VP_LIBS) $(LIBS)
+
+$(BUILD)/bench/%.o: tests/bench/%.c
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  CC      $<")
+	$(Q)$(CC) $(CPPFLAGS) -Itests $(TEST_VP_CFLAGS) $(CFLAGS) -c -o $@ $<
+$(BUILD)/bench/%: $(BUILD)/bench/%.o $(LIBCOMMON) $(LIBVP)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(TEST_VP_LIBS) $(LIBS)
+
+tests: all $(UNIT_BINS) $(BENCH_BINS)
+
+# The runner prints one line per test and ends with 'N passed, N failed'.
+check: tests
+	@BUILD=$(BUILD) sh tests/run.sh
+
+check-unit: tests
+	@BUILD=$(BUILD) sh tests/run.sh unit
+
+check-integration: tests
+	@BUILD=$(BUILD) sh tests/run.sh integration
+
+demo: all
+	@sh scripts/demo.sh
+
+bench: tests
+	@BUILD=$(BUILD) sh scripts/bench.sh
+
+accuracy: tests
+	@BUILD=$(BUILD) sh scripts/accuracy.sh
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/man/man1
+	install -m 755 $(BINS) $(DESTDIR)$(PREFIX)/bin/
+	@if [ -f bin/slave ]; then \
+	  install -d $(DESTDIR)$(PVM_ROOT)/bin/$(PVM_ARCH); \
+	  ln -sf $(PREFIX)/bin/slave $(DESTDIR)$(PVM_ROOT)/bin/$(PVM_ARCH)/slave; fi
+	@for m in $(wildcard master/*.1); do install -m 644 $$m $(DESTDIR)$(PREFIX)/share/man/man1/; done
+
+clean:
+	rm -rf build bin
+
+distclean: clean
+
+-include $(shell find build -name '*.d' 2>/dev/null)

@@ -1,0 +1,41 @@
+#!/bin/sh
+# scripts/deps.sh: install the Debian packages the project needs.
+#
+# Idempotent: checks each package with dpkg-query first, runs
+# 'apt-get update' once only when something is missing, then installs
+# just the missing ones.  When not root it prints the exact apt-get line
+# instead and exits 1.  Called by the Makefile when a dependency is
+# missing, and by .ci/run.
+set -eu
+
+# product: pvm pvm-dev libpng-dev zlib1g-dev pkg-config
+# tests and benchmarks only: libvolpack1-dev (the reference peer), gnuplot-nox
+PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config gcc make libvolpack1-dev gnuplot-nox"
+
+missing=""
+for p in $PKGS; do
+    st=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)
+    case "$st" in
+        *"install ok installed"*) ;;
+        *) missing="$missing $p" ;;
+    esac
+done
+
+if [ -z "$missing" ]; then
+    [ "${1:-}" = "-q" ] || echo "deps: all packages present"
+    exit 0
+fi
+
+cmd="apt-get install -y --no-install-recommends$missing"
+if [ "$(id -u)" != 0 ]; then
+    echo "deps: missing Debian packages:$missing" >&2
+    echo "deps: run as root:  apt-get update && $cmd" >&2
+    exit 1
+fi
+
+echo "deps: installing:$missing"
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq </dev/null
+# shellcheck disable=SC2086
+apt-get install -y -qq --no-install-recommends $missing </dev/null
+echo "deps: done"

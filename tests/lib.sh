@@ -1,0 +1,83 @@
+# tests/lib.sh: helpers for integration tests (sourced, Git-test style).
+#
+# Each test gets a private trash directory and, when it calls
+# pvm_start, its own private virtual machine: a fresh PVM_TMP under /tmp
+# (short enough for sun_path), a pvmd started through the console and
+# halted in the EXIT trap.  Only the recorded pvmd pid is ever killed, as
+# a last resort.  skip_all REASON exits 77, which the runner reports as
+# skipped.
+set -u
+TOP=$(cd "$(dirname "$0")/../.." && pwd)
+BUILD=${BUILD:-build/release}
+BIN=$TOP/bin
+TEST_NAME=$(basename "$0" .sh)
+TRASH=$TOP/build/trash/$TEST_NAME
+rm -rf "$TRASH"
+mkdir -p "$TRASH"
+cd "$TRASH" || exit 1
+
+export PVM_ROOT=${PVM_ROOT:-/usr/lib/pvm3}
+export PVM_ALLOW_ROOT=1
+export MALLOC_MMAP_THRESHOLD_=268435456 MALLOC_TRIM_THRESHOLD_=268435456
+PVMD_PID=
+PVM_STARTED=0
+
+skip_all() { echo "$*"; exit 77; }
+fail() { echo "FAIL: $*" >&2; exit 1; }
+say() { echo "# $*"; }
+
+# The pvmd pid from its socket file name ($PVM_TMP/pvmtmp<pid>.0 is the
+# task socket; the daemon address file holds the socket path).
+pvm_pid_of_daemon() {
+    f=$PVM_TMP/pvmd.$(id -u)
+    [ -f "$f" ] || return 1
+    sock=$(cat "$f")
+    pid=$(basename "$sock" | sed -n 's/^pvmtmp0*\([0-9][0-9]*\)\.0$/\1/p')
+    [ -n "$pid" ] && echo "$pid"
+}
+
+pvm_start() {
+    command -v pvm >/dev/null 2>&1 || skip_all "pvm console not installed"
+    [ -x "$PVM_ROOT/lib/pvmd" ] || skip_all "pvmd not installed in $PVM_ROOT/lib"
+    PVM_TMP=$(mktemp -d /tmp/pvmt.XXXXXX)
+    export PVM_TMP
+    export PVM_PATH=$BIN:$PVM_ROOT/lib
+    export PVM_WD=$TRASH
+    PVM_STARTED=1
+    echo quit | timeout 30 pvm -nlocalhost >/dev/null 2>&1
+    f=$PVM_TMP/pvmd.$(id -u)
+    i=0
+    while [ ! -f "$f" ] && [ $i -lt 50 ]; do sleep 0.1; i=$((i + 1)); done
+    [ -f "$f" ] || fail "pvmd did not start (no $f)"
+    PVMD_PID=$(pvm_pid_of_daemon || true)
+    say "private pvmd pid ${PVMD_PID:-?} in $PVM_TMP"
+}
+
+pvm_stop() {
+    [ "$PVM_STARTED" = 1 ] || return 0
+    PVM_STARTED=0
+    if [ -f "$PVM_TMP/pvmd.$(id -u)" ]; then
+        (echo halt | timeout 20 pvm >/dev/null 2>&1) 2>/dev/null || true
+    fi
+    i=0
+    while [ -f "$PVM_TMP/pvmd.$(id -u)" ] && [ $i -lt 50 ]; do
+        sleep 0.1; i=$((i + 1))
+    done
+    if [ -n "$PVMD_PID" ] && kill -0 "$PVMD_PID" 2>/dev/null; then
+        kill -TERM "$PVMD_PID" 2>/dev/null; sleep 0.5
+        kill -KILL "$PVMD_PID" 2>/dev/null || true
+    fi
+    rm -rf "$PVM_TMP"
+}
+trap pvm_stop EXIT
+trap 'exit 130' INT TERM
+
+# Tasks still enrolled in the private VM (beyond the console query itself).
+pvm_ntasks() {
+    echo ps | timeout 10 pvm 2>/dev/null | grep -c '^ *[a-z]*  *t[0-9a-f]' || true
+}
+
+# Compare two PNGs: prints the max abs channel difference (0..255).
+png_maxdiff() {
+    "$BIN/vprender" --compare "$1" "$2"
+}

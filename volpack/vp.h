@@ -1,0 +1,275 @@
+/*
+ * vp.h: public interface of our shear-warp volume renderer.
+ *
+ * Algorithm: P. Lacroute and M. Levoy, "Fast Volume Rendering Using a
+ * Shear-Warp Factorization of the Viewing Transformation", SIGGRAPH 1994,
+ * and Lacroute's thesis (Stanford, 1995).  The view is factored into a
+ * shear of the volume slices along the principal viewing axis and a 2D
+ * warp; slices are composited front to back into an intermediate image in
+ * sheared space, which is then warped once to the final image.
+ *
+ * Who calls it: the slaves (slave/render.c), the single-process renderer
+ * (master/vprender.c), tests and benchmarks.  No PVM, no libpng here.
+ *
+ * Conventions (every module relies on them):
+ *  - Voxel (object) coordinates: x fastest, then y, then z; voxel centres
+ *    at integer positions 0..dim-1.
+ *  - World coordinates: the volume centred at the origin and scaled so its
+ *    largest dimension spans [-0.5, 0.5] (VolPack's default framing).
+ *  - The view matrix maps world to eye coordinates; eye x is right, eye y
+ *    is up, eye +z points toward the viewer; the projection is parallel
+ *    along -z.  The image spans eye x,y in [-0.5, 0.5]*zoom^-1 ... i.e. at
+ *    zoom 1 a unit of world length is the image width (square pixels;
+ *    for non-square images the shorter side decides the span).
+ *  - Image rows are stored top row first (as PNG wants).
+ *  - Images are float RGBA, premultiplied alpha, 0..1.
+ *  - Light directions are given in eye coordinates (toward the light).
+ *
+ * Errors: every function that can fail returns 0 or a negative VP_ERR_*
+ * code, and keeps the first error's message in the context
+ * (vp_error()).  Nothing here prints or exits.
+ */
+#ifndef VP_H
+#define VP_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+/* ---- error codes ---- */
+enum {
+    VP_OK = 0,
+    VP_ERR_NOMEM = -1,      /* allocation failed */
+    VP_ERR_BAD_VALUE = -2,  /* a parameter out of range */
+    VP_ERR_IO = -3,         /* read error, truncated file */
+    VP_ERR_FORMAT = -4,     /* bad or inconsistent file header */
+    VP_ERR_STATE = -5,      /* call made before its inputs were set */
+    VP_ERR_DATA = -6        /* NaN/Inf in float voxels */
+};
+
+/* ---- scalar types ---- */
+enum vp_type {
+    VP_TYPE_NONE = 0,
+    VP_TYPE_UINT8,
+    VP_TYPE_UINT16,
+    VP_TYPE_FLOAT32,
+    VP_TYPE_COUNT
+};
+size_t vp_type_size(int type);          /* bytes per voxel, 0 if invalid */
+const char *vp_type_name(int type);     /* "uint8", ... or "none" */
+
+#define VP_MAX_DIM 4096                 /* per axis */
+
+/* ---- volume files (vp_io.c) ---- */
+enum vp_format {
+    VP_FMT_NONE = 0,
+    VP_FMT_DEN,         /* VolPack .den, 62-byte header, uint8 */
+    VP_FMT_RAW,         /* headerless, layout given by the user */
+    VP_FMT_NRRD,        /* .nrrd (attached) or .nhdr (detached) */
+    VP_FMT_COUNT
+};
+
+/* Describes where and how the voxels of a volume are stored.  Filled by
+ * vp_volfile_open() or vp_volfile_raw(); plain data, may be copied and
+ * sent in a message (paths are inline). */
+typedef struct vp_volfile {
+    char path[1024];        /* the file the user named */
+    char datapath[1024];    /* the file holding the voxels (.nhdr: detached) */
+    int format;             /* enum vp_format */
+    int type;               /* enum vp_type */
+    int big_endian;         /* 1 when the stored multi-byte data is BE */
+    int gzip;               /* 1 when the data is gzip-compressed (NRRD) */
+    uint64_t offset;        /* byte offset of the first voxel in datapath */
+    size_t dim[3];          /* x, y, z voxel counts, 1..VP_MAX_DIM */
+    double spacing[3];      /* voxel spacing (1 if unknown); informational */
+} vp_volfile;
+
+/* Read the header of a .den, .nrrd or .nhdr file (chosen by content and
+ * name) and check it against the file size.  On error, fills err with a
+ * message naming the file, the field, the bad value and what was
+ * expected, and returns VP_ERR_*. */
+int vp_volfile_open(vp_volfile *vf, const char *path, char *err, size_t errlen);
+
+/* Describe a raw file: dims, type, endianness (0 = little), header skip.
+ * Checks that the file exists and is large enough. */
+int vp_volfile_raw(vp_volfile *vf, const char *path, const size_t dim[3],
+                   int type, int big_endian, uint64_t skip,
+                   char *err, size_t errlen);
+
+/* Read the box [lo, hi) (voxel coords, clipped by the caller to the
+ * volume) into out, x fastest, in the file's type converted to host byte
+ * order.  Reads only the rows it needs (gzip data is streamed).  Float
+ * data holding NaN or Inf is rejected with VP_ERR_DATA naming the first
+ * bad voxel. */
+int vp_volfile_read(const vp_volfile *vf, const size_t lo[3],
+                    const size_t hi[3], void *out, char *err, size_t errlen);
+
+/* ---- rendering parameters ---- */
+#define VP_MAX_RAMP 64
+#define VP_MAX_LIGHTS 8
+
+typedef struct vp_ramp {        /* piecewise-linear y(x), x increasing */
+    int n;                      /* points, 0 = not set */
+    float x[VP_MAX_RAMP];       /* data units (scalar or gradient) */
+    float y[VP_MAX_RAMP];       /* opacity 0..1 */
+} vp_ramp;
+
+typedef struct vp_color_ramp {  /* piecewise-linear rgb(x) */
+    int n;                      /* points, 0 = white everywhere */
+    float x[VP_MAX_RAMP];       /* scalar, increasing */
+    float rgb[VP_MAX_RAMP][3];  /* 0..1 */
+} vp_color_ramp;
+
+typedef struct vp_light {
+    float dir[3];               /* toward the light, eye coords, any length */
+    float rgb[3];               /* 0..1 */
+} vp_light;
+
+enum vp_mode {
+    VP_MODE_CLASSIFIED = 0,     /* RLE classified volume, 3 axis copies */
+    VP_MODE_OCTREE,             /* min-max octree, classify on the fly */
+    VP_MODE_BRUTE,              /* every voxel, simplest correct path */
+    VP_MODE_COUNT
+};
+
+/* Everything a frame depends on besides the voxels.  Plain data: the
+ * scene parser fills it, the master sends it, vp_params_set() copies it
+ * and works out what changed. */
+typedef struct vp_params {
+    /* classification */
+    vp_ramp opacity_scalar;     /* n >= 2 required */
+    vp_ramp opacity_gradient;   /* n == 0: no gradient term */
+    vp_color_ramp color;        /* n == 0: white */
+    float min_opacity;          /* voxels with opacity <= this are dropped */
+    float max_ray_opacity;      /* early ray termination, (0, 1] */
+    /* shading */
+    int shading;                /* 0 = off (emission = colour), 1 = phong */
+    float ambient, diffuse, specular, shininess;
+    int two_sided;              /* 1: light both sides of a surface */
+    int nlights;                /* 0..VP_MAX_LIGHTS */
+    vp_light lights[VP_MAX_LIGHTS];
+    int depthcue;               /* 0 = off */
+    float dc_front, dc_density; /* front * exp(-density * depth) */
+    /* quality and path */
+    int slices_per_voxel;       /* 1 (VolPack), 2 or 4 */
+    float image_scale;          /* intermediate image resolution, 1 = voxel */
+    int mode;                   /* enum vp_mode */
+    /* view */
+    double view[16];            /* world -> eye rotation/scale, row-major */
+    double zoom;                /* > 0, 1 = largest dimension spans image */
+    double tx, ty;              /* image-plane shift in image widths */
+    int width, height;          /* final image, 1..8192 */
+    float background[3];        /* for RGB output by the caller */
+} vp_params;
+
+/* Fill p with defaults: opacity ramp 0..max -> 0..1 linear over
+ * [0, 255], no gradient term, white, min 0, max ray 1, shading off,
+ * one white light (0,0,1), no depth cue, quality 1 1, classified,
+ * identity view, zoom 1, 256x256, black. */
+void vp_params_default(vp_params *p);
+
+/* ---- the context ---- */
+typedef struct vp_context vp_context;
+
+vp_context *vp_context_new(void);               /* NULL on no memory */
+void vp_context_free(vp_context *ctx);          /* NULL-safe */
+const char *vp_error(const vp_context *ctx);    /* "" when no error */
+int vp_errcode(const vp_context *ctx);
+
+/* Set the volume: the global dimensions and type, the brick this context
+ * owns, [lo, hi), and the voxels of the stored box [glo, ghi) which
+ * contains the owned brick plus a ghost border (1 voxel where the volume
+ * continues; clipped at the volume's faces).  voxels is BORROWED: it must
+ * stay valid and unchanged until the next vp_volume_set or free.  For a
+ * whole volume pass lo = glo = 0, hi = ghi = dim.  Invalidates all
+ * derived data. */
+typedef struct vp_brick {
+    size_t dim[3];      /* global volume dims */
+    size_t lo[3];       /* owned brick, global voxel coords */
+    size_t hi[3];
+    size_t glo[3];      /* stored box incl. ghost border */
+    size_t ghi[3];
+} vp_brick;
+int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
+                  const void *voxels);
+
+/* Copy the parameters, validating them (ramps increasing, ranges), and
+ * invalidate only the derived data that depends on what changed (a view
+ * change keeps the classified volume; a light change keeps the normals).
+ * On error the context keeps its previous parameters. */
+int vp_params_set(vp_context *ctx, const vp_params *p);
+
+/* ---- the intermediate image, shared by all bricks of a frame ---- */
+/* Every brick of the same volume and view renders into the same sheared
+ * frame of size w x h; compositing bricks' intermediate images with the
+ * "over" operator in visibility order, then warping once, gives the
+ * whole-volume image up to float rounding. */
+typedef struct vp_interm {
+    int w, h;           /* full intermediate frame size */
+    int x0, y0, x1, y1; /* bounding box of non-empty pixels, [x0,x1) */
+    float *rgba;        /* w*h*4, premultiplied; OWNED by the context */
+} vp_interm;
+
+/* Render the context's brick into its intermediate image.  The returned
+ * vp_interm points into the context and stays valid until the next
+ * render or free. */
+int vp_render_interm(vp_context *ctx, vp_interm *out);
+
+/* The intermediate frame geometry for the current view (same for every
+ * brick); does not render. */
+int vp_interm_size(vp_context *ctx, int *w, int *h);
+
+/* Warp an intermediate image (of this view) to the final image:
+ * out is width*height*4 floats, premultiplied RGBA, rows top first. */
+int vp_warp(vp_context *ctx, const float *interm_rgba, int w, int h,
+            float *out);
+
+/* Render the whole brick straight to the final image (interm + warp). */
+int vp_render(vp_context *ctx, float *out);
+
+/* Visibility order of bricks for the current view: a brick with a smaller
+ * key lies in front of one with a larger key.  Defined for bricks from a
+ * k-d split: for two disjoint boxes it orders them front to back along
+ * the principal viewing axis and the shear direction. */
+double vp_brick_order_key(vp_context *ctx, const size_t lo[3],
+                          const size_t hi[3]);
+
+/* "over" for premultiplied RGBA float images: front = front over back
+ * on the box [x0,x1)x[y0,y1) of two w-wide images. */
+void vp_over(float *front, const float *back, int w, int x0, int y0,
+             int x1, int y1);
+
+/* ---- statistics of the last render (for --stats and benchmarks) ---- */
+typedef struct vp_stats {
+    double classify_ms;     /* building classified / octree data */
+    double shade_ms;        /* shading tables */
+    double composite_ms;    /* slices into the intermediate image */
+    double warp_ms;
+    size_t classified_bytes;    /* memory of the classified volume */
+    double bytes_per_voxel;     /* classified bytes / non-empty voxel */
+    size_t nonempty_voxels;     /* voxels above min_opacity in the brick */
+    unsigned rebuilt;           /* VP_BUILT_* bits built this frame */
+    unsigned effects;           /* VP_FX_* bits active this frame */
+} vp_stats;
+
+enum {
+    VP_BUILT_GRADIENT = 1u << 0,
+    VP_BUILT_NORMALS = 1u << 1,
+    VP_BUILT_CLASSIFIED = 1u << 2,
+    VP_BUILT_OCTREE = 1u << 3,
+    VP_BUILT_SHADE_TABLE = 1u << 4
+};
+enum {
+    VP_FX_GRADIENT_OPACITY = 1u << 0,
+    VP_FX_SHADING = 1u << 1,
+    VP_FX_SPECULAR = 1u << 2,
+    VP_FX_COLOR = 1u << 3,
+    VP_FX_DEPTHCUE = 1u << 4
+};
+void vp_stats_get(const vp_context *ctx, vp_stats *st);
+
+/* Count voxels whose classified opacity exceeds min_opacity in the box
+ * [lo, hi) of the stored voxels (for k-d load balancing). */
+int vp_count_nonempty(vp_context *ctx, const size_t lo[3], const size_t hi[3],
+                      size_t *count);
+
+#endif
