@@ -37,7 +37,7 @@ ifeq ($(PKG_LIBS),)
 PKG_LIBS   := -lpng16 -lz
 endif
 
-CPPFLAGS += -Ivolpack -Icommon -D_GNU_SOURCE
+CPPFLAGS += -Ivolpack -Icommon -Itests/ref -D_GNU_SOURCE
 CFLAGS   += -std=c11 $(OPT) $(WARN) -MMD -MP $(PKG_CFLAGS)
 LDFLAGS  += $(OPT)
 PVM_LIBS := -lpvm3
@@ -63,7 +63,8 @@ COMMPVM_SRC := $(wildcard common/*_pvm.c)
 MASTER_SRC  := $(filter-out master/vprender.c,$(wildcard master/*.c))
 SLAVE_SRC   := $(wildcard slave/*.c)
 VPRENDER_SRC:= master/vprender.c
-REF_SRC     := $(wildcard tests/ref/*.c)
+REF_SRC     := $(wildcard tests/ref/*_main.c)
+REFLIB_SRC  := $(filter-out %_main.c,$(wildcard tests/ref/*.c))
 UNIT_SRC    := $(wildcard tests/unit/test_*.c)
 BENCH_SRC   := $(wildcard tests/bench/*.c)
 
@@ -72,6 +73,7 @@ obj = $(patsubst %.c,$(BUILD)/%.o,$(1))
 LIBVP      := $(BUILD)/libvp.a
 LIBCOMMON  := $(BUILD)/libcommon.a
 LIBCOMMPVM := $(BUILD)/libcommpvm.a
+LIBREF     := $(BUILD)/libref.a
 
 BINS := bin/vprender
 ifneq ($(MASTER_SRC),)
@@ -111,6 +113,8 @@ $(LIBCOMMON): $(call obj,$(COMMON_SRC))
 	$(Q)rm -f $@ && ar rcs $@ $^
 $(LIBCOMMPVM): $(call obj,$(COMMPVM_SRC))
 	$(Q)rm -f $@ && ar rcs $@ $^
+$(LIBREF): $(call obj,$(REFLIB_SRC))
+	$(Q)rm -f $@ && ar rcs $@ $^
 
 bin/master: $(call obj,$(MASTER_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
 	@mkdir -p bin
@@ -127,7 +131,7 @@ bin/vprender: $(call obj,$(VPRENDER_SRC)) $(LIBCOMMON) $(LIBVP)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LIBS)
 
-bin/refrender: $(call obj,$(REF_SRC)) $(LIBCOMMON) $(LIBVP)
+bin/refrender: $(call obj,$(REF_SRC)) $(LIBREF) $(LIBCOMMON) $(LIBVP)
 	@mkdir -p bin
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LIBS)
@@ -137,7 +141,7 @@ $(BUILD)/tests/%.o: tests/unit/%.c
 	@mkdir -p $(dir $@)
 	@$(if $(Q),echo "  CC      $<")
 	$(Q)$(CC) $(CPPFLAGS) -Itests $(TEST_VP_CFLAGS) $(CFLAGS) -c -o $@ $<
-$(BUILD)/tests/%: $(BUILD)/tests/%.o $(LIBCOMMON) $(LIBVP)
+$(BUILD)/tests/%: $(BUILD)/tests/%.o $(LIBREF) $(LIBCOMMON) $(LIBVP)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(TEST_VP_LIBS) $(LIBS)
 
@@ -145,29 +149,29 @@ $(BUILD)/bench/%.o: tests/bench/%.c
 	@mkdir -p $(dir $@)
 	@$(if $(Q),echo "  CC      $<")
 	$(Q)$(CC) $(CPPFLAGS) -Itests $(TEST_VP_CFLAGS) $(CFLAGS) -c -o $@ $<
-$(BUILD)/bench/%: $(BUILD)/bench/%.o $(LIBCOMMON) $(LIBVP)
+$(BUILD)/bench/%: $(BUILD)/bench/%.o $(LIBREF) $(LIBCOMMON) $(LIBVP)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(TEST_VP_LIBS) $(LIBS)
 
-tests: all $(UNIT_BINS) $(BENCH_BINS)
+tests: $(UNIT_BINS) $(BENCH_BINS)
 
 # The runner prints one line per test and ends with 'N passed, N failed'.
-check: tests
+check: all tests
 	@BUILD=$(BUILD) sh tests/run.sh
 
 check-unit: tests
 	@BUILD=$(BUILD) sh tests/run.sh unit
 
-check-integration: tests
+check-integration: all tests
 	@BUILD=$(BUILD) sh tests/run.sh integration
 
 demo: all
 	@sh scripts/demo.sh
 
-bench: tests
+bench: all tests
 	@BUILD=$(BUILD) sh scripts/bench.sh
 
-accuracy: tests
+accuracy: all tests
 	@BUILD=$(BUILD) sh scripts/accuracy.sh
 
 install: all

@@ -72,6 +72,7 @@ typedef struct scene {
     unsigned changed;           /* SCENE_CH_* since the last render */
     char render_file[1024];     /* 'render FILE' argument, "" if none */
     int frames;                 /* renders seen so far */
+    int lights_user;            /* 1 once a 'light' line replaced the default */
     char dir[1024];             /* base for relative paths, "" = cwd */
     char err[768];              /* message of the last error */
 } scene;

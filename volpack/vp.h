@@ -191,6 +191,12 @@ typedef struct vp_brick {
 } vp_brick;
 int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
                   const void *voxels);
+/* Ghost border (voxels on each side, clipped at the volume's faces) that
+ * makes a brick's render exactly match its part of the whole-volume
+ * render: samples read voxels [lo, hi+1) and their central-difference
+ * gradients one more on each side.  A thinner border still renders, with
+ * one-sided gradients at the brick's faces. */
+#define VP_GHOST 2
 
 /* Copy the parameters, validating them (ramps increasing, ranges), and
  * invalidate only the derived data that depends on what changed (a view
@@ -230,6 +236,11 @@ int vp_render(vp_context *ctx, float *out);
  * key lies in front of one with a larger key.  Defined for bricks from a
  * k-d split: for two disjoint boxes it orders them front to back along
  * the principal viewing axis and the shear direction. */
+/* (r1:) exact for two boxes that share their extents on the other two
+ * axes, i.e. the two halves of a k-d split node; for the leaves of a
+ * deeper k-d tree, order by traversing the tree and putting, at every
+ * node, the child with the smaller key in front (a single sort of the
+ * leaves by key can be wrong when leaves differ in size). */
 double vp_brick_order_key(vp_context *ctx, const size_t lo[3],
                           const size_t hi[3]);
 
@@ -271,5 +282,28 @@ void vp_stats_get(const vp_context *ctx, vp_stats *st);
  * [lo, hi) of the stored voxels (for k-d load balancing). */
 int vp_count_nonempty(vp_context *ctx, const size_t lo[3], const size_t hi[3],
                       size_t *count);
+
+/* ---- test volumes and writers (vp_gen.c) ---- */
+enum vp_gen_kind {
+    VP_GEN_NONE = 0,
+    VP_GEN_SPHERE,          /* constant-density ball, radius 0.4*min dim,
+                               value 200 (uint8/16) or 1.0 (float), 0 outside */
+    VP_GEN_MARSCHNER_LOBB,  /* Marschner & Lobb 1994 test signal, alpha 0.25,
+                               f_M 6, over [-1,1]^3; 0..1 mapped to full range */
+    VP_GEN_PHANTOM,         /* a head-like phantom: shells, ellipsoids */
+    VP_GEN_RAMP,            /* linear ramp along z, 0 .. full range */
+    VP_GEN_COUNT
+};
+/* Fill out (dim[0]*dim[1]*dim[2] voxels of the given type, x fastest). */
+int vp_gen_volume(void *out, int type, const size_t dim[3], int kind,
+                  char *err, size_t errlen);
+/* Trilinear resampling of in (idim) to out (odim), same type. */
+int vp_volume_resample(void *out, const size_t odim[3], const void *in,
+                       const size_t idim[3], int type, char *err,
+                       size_t errlen);
+/* Write a NRRD file (.nrrd attached header; raw, or gzip if gzip != 0),
+ * through a temporary file renamed into place. */
+int vp_nrrd_write(const char *path, const void *voxels, int type,
+                  const size_t dim[3], int gzip, char *err, size_t errlen);
 
 #endif

@@ -1,0 +1,216 @@
+/*
+ * collect.c: rebroadcast tree and the zlib-compressed collect to PE 0
+ * (collect.h).
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <zlib.h>
+
+#include "collect.h"
+
+int collect_tree_parent(int rank)
+{
+    int bit = 1;
+
+    if (rank <= 0)
+        return -1;
+    while (bit * 2 <= rank)
+        bit *= 2;
+    return rank - bit;
+}
+
+int collect_tree_forward(comm *c, int tag, const void *buf, size_t len,
+                         uint64_t *bytes)
+{
+    int mask = 1, rc;
+
+    while (mask <= c->rank)
+        mask *= 2;
+    for (; c->rank + mask < c->size; mask *= 2) {
+        rc = comm_send(c, c->rank + mask, tag, buf, len);
+        if (rc)
+            return rc;
+        if (bytes)
+            *bytes += len;
+    }
+    return 0;
+}
+
+void collect_init(collect *k)
+{
+    memset(k, 0, sizeof *k);
+    msg_buf_init(&k->sb);
+}
+
+void collect_free(collect *k)
+{
+    msg_buf_free(&k->sb);
+    free(k->z);
+    free(k->rows);
+    memset(k, 0, sizeof *k);
+}
+
+/* Grow a scratch buffer; 0 or -1. */
+static int grow(void **p, size_t *cap, size_t need)
+{
+    void *q;
+    if (need <= *cap)
+        return 0;
+    q = realloc(*p, need);
+    if (q == NULL)
+        return -1;
+    *p = q;
+    *cap = need;
+    return 0;
+}
+
+int collect_send(collect *k, comm *c, int frame, const float *img, int w,
+                 const bswap_rect *data, int use_zlib, const msg_timing *t)
+{
+    msg_piece m;
+    size_t raw, rw, y;
+    const void *payload;
+    int rc;
+
+    memset(&m, 0, sizeof m);
+    m.frame = frame;
+    m.pe = c->rank;
+    if (!bswap_rect_empty(data)) {
+        m.x0 = data->x0;
+        m.y0 = data->y0;
+        m.x1 = data->x1;
+        m.y1 = data->y1;
+    }
+    rw = (size_t)(m.x1 - m.x0) * 4;
+    raw = rw * (size_t)(m.y1 - m.y0) * sizeof(float);
+    m.raw_len = raw;
+    /* gather the rect's rows contiguously */
+    if (grow((void **)&k->rows, &k->rowscap, raw ? raw : 1)) {
+        snprintf(k->err, sizeof k->err, "collect: no memory for %zu "
+                 "bytes", raw);
+        return COMM_ERR_NOMEM;
+    }
+    for (y = (size_t)m.y0; y < (size_t)m.y1; y++)
+        memcpy(k->rows + (y - (size_t)m.y0) * rw,
+               img + (y * (size_t)w + (size_t)m.x0) * 4,
+               rw * sizeof(float));
+    payload = k->rows;
+    m.data_len = raw;
+    if (use_zlib && raw > 0) {
+        uLongf zl = compressBound((uLong)raw);
+        if (grow((void **)&k->z, &k->zcap, zl)) {
+            snprintf(k->err, sizeof k->err, "collect: no memory for %lu "
+                     "bytes", (unsigned long)zl);
+            return COMM_ERR_NOMEM;
+        }
+        if (compress2(k->z, &zl, (const Bytef *)k->rows, (uLong)raw, 1)
+            != Z_OK) {
+            snprintf(k->err, sizeof k->err, "collect: zlib compress of "
+                     "%zu bytes failed", raw);
+            return COMM_ERR_SYS;
+        }
+        m.zlib = 1;
+        m.data_len = zl;
+        payload = k->z;
+    }
+    m.t = *t;
+    /* the header is small and fixed: count the whole message */
+    if (msg_pack_piece(&k->sb, &m, payload)) {
+        snprintf(k->err, sizeof k->err, "collect: no memory to pack");
+        return COMM_ERR_NOMEM;
+    }
+    m.t.collect_bytes = k->sb.len;
+    if (msg_pack_piece(&k->sb, &m, payload)) {
+        snprintf(k->err, sizeof k->err, "collect: no memory to pack");
+        return COMM_ERR_NOMEM;
+    }
+    rc = comm_send(c, 0, MSG_TAG_PIECE, k->sb.p, k->sb.len);
+    if (rc) {
+        snprintf(k->err, sizeof k->err, "collect: send to pe 0: %s",
+                 c->err);
+        return rc;
+    }
+    k->bytes_sent = k->sb.len;
+    return 0;
+}
+
+/* Copy rows of a rect (stride = rect width) into the w-wide image. */
+static void place(float *out, int w, const msg_piece *m, const float *rows)
+{
+    size_t rw = (size_t)(m->x1 - m->x0) * 4, y;
+    for (y = (size_t)m->y0; y < (size_t)m->y1; y++)
+        memcpy(out + (y * (size_t)w + (size_t)m->x0) * 4,
+               rows + (y - (size_t)m->y0) * rw, rw * sizeof(float));
+}
+
+int collect_gather(collect *k, comm *c, int frame, const float *own_img,
+                   const bswap_rect *own, float *out, int w, int h,
+                   msg_timing *times)
+{
+    unsigned char seen[MSG_MAX_PES];
+    msg_piece m;
+    int i, rc, from;
+    char e[200];
+
+    memset(out, 0, (size_t)w * (size_t)h * 4 * sizeof(float));
+    memset(seen, 0, sizeof seen);
+    if (!bswap_rect_empty(own)) {
+        int y;
+        size_t rw = (size_t)(own->x1 - own->x0) * 4;
+        for (y = own->y0; y < own->y1; y++)
+            memcpy(out + ((size_t)y * (size_t)w + (size_t)own->x0) * 4,
+                   own_img + ((size_t)y * (size_t)w + (size_t)own->x0) * 4,
+                   rw * sizeof(float));
+    }
+    for (i = 1; i < c->size; i++) {
+        void *buf;
+        size_t len;
+        const float *rows;
+
+        rc = comm_recv(c, COMM_ANY, MSG_TAG_PIECE, &buf, &len, &from);
+        if (rc) {
+            snprintf(k->err, sizeof k->err, "collect: receive: %s",
+                     c->err);
+            return rc;
+        }
+        if (msg_unpack_piece(&m, buf, len, e, sizeof e)) {
+            snprintf(k->err, sizeof k->err, "collect: from pe %d: %s",
+                     from, e);
+            return COMM_ERR_ARG;
+        }
+        if (m.pe != from || m.pe < 1 || m.pe >= c->size || seen[m.pe]
+            || m.frame != frame || m.x1 > w || m.y1 > h) {
+            snprintf(k->err, sizeof k->err, "collect: unexpected piece "
+                     "(pe %d from rank %d, frame %d of %d, rect to %d,%d "
+                     "in %dx%d)", m.pe, from, m.frame, frame, m.x1, m.y1,
+                     w, h);
+            return COMM_ERR_ARG;
+        }
+        seen[m.pe] = 1;
+        if (times)
+            times[m.pe] = m.t;
+        if (m.raw_len == 0)
+            continue;
+        if (m.zlib) {
+            uLongf rl = (uLongf)m.raw_len;
+            if (grow((void **)&k->rows, &k->rowscap, (size_t)m.raw_len)) {
+                snprintf(k->err, sizeof k->err, "collect: no memory");
+                return COMM_ERR_NOMEM;
+            }
+            if (uncompress((Bytef *)k->rows, &rl, m.data,
+                           (uLong)m.data_len) != Z_OK
+                || rl != (uLongf)m.raw_len) {
+                snprintf(k->err, sizeof k->err, "collect: piece of pe %d: "
+                         "zlib data does not inflate to %llu bytes", m.pe,
+                         (unsigned long long)m.raw_len);
+                return COMM_ERR_ARG;
+            }
+            rows = k->rows;
+        } else {
+            rows = (const float *)m.data;
+        }
+        place(out, w, &m, rows);
+    }
+    return 0;
+}

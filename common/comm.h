@@ -1,0 +1,143 @@
+/*
+ * comm.h: the communicator table the parallel pipeline talks through.
+ *
+ * A comm is a small table of functions (send, receive) plus the caller's
+ * rank and the number of slaves, in the spirit of IceT's communicator:
+ * binary-swap (bswap.c), collect and the rebroadcast tree (collect.c)
+ * only see this header, so they run unchanged over PVM (comm_pvm.c, the
+ * only file that includes pvm3.h) and over threads in one process
+ * (comm_loop.c, for unit tests).
+ *
+ * Ranks 0..size-1 are the slaves (PEs); COMM_MASTER names the master.
+ * Messages are byte strings with an integer tag; between one sender and
+ * one receiver they arrive in the order sent.
+ *
+ * Errors: functions return 0 or a negative COMM_ERR_* and keep a message
+ * in c->err.  Nothing here prints or exits.
+ */
+#ifndef COMM_H
+#define COMM_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+enum {
+    COMM_OK = 0,
+    COMM_ERR_NOMEM = -1,        /* allocation failed */
+    COMM_ERR_ARG = -2,          /* bad rank, tag or length */
+    COMM_ERR_SYS = -3,          /* the transport failed (pvmd gone, ...) */
+    COMM_ERR_PEER_DIED = -4,    /* a task we depend on exited */
+    COMM_ERR_TIMEOUT = -5       /* nothing arrived in time */
+};
+
+#define COMM_ANY (-1)           /* receive from any source */
+#define COMM_MASTER (-2)        /* the master process (not a PE) */
+#define COMM_TAG_MAX 100000     /* tags are 1..COMM_TAG_MAX */
+
+typedef struct comm comm;
+
+/* One communicator endpoint.  The function pointers are the transport;
+ * impl is its private state (owned by the transport). */
+struct comm {
+    int rank;                   /* 0..size-1, or COMM_MASTER */
+    int size;                   /* number of slaves (PEs), >= 1 */
+    /* Send len bytes to dest (a rank or COMM_MASTER) with a tag.  buf is
+     * borrowed only for the duration of the call. */
+    int (*send)(comm *c, int dest, int tag, const void *buf, size_t len);
+    /* Receive the next message from src (rank, COMM_MASTER or COMM_ANY)
+     * with the tag (COMM_ANY: any tag).  *buf points into storage OWNED
+     * by the comm, valid until the next recv on this comm.  *from and
+     * *got_tag may be NULL.  timeout_ms < 0 blocks (the transport still
+     * returns COMM_ERR_PEER_DIED if a task it watches exits). */
+    int (*recv)(comm *c, int src, int tag, int timeout_ms, void **buf,
+                size_t *len, int *from, int *got_tag);
+    void *impl;                 /* transport state, owned */
+    uint64_t bytes_sent;        /* running total, for the timing tables */
+    char err[256];              /* message of the last error */
+};
+
+/* Convenience wrappers that also count bytes. */
+int comm_send(comm *c, int dest, int tag, const void *buf, size_t len);
+int comm_recv(comm *c, int src, int tag, void **buf, size_t *len,
+              int *from);
+int comm_recv_timed(comm *c, int src, int tag, int timeout_ms, void **buf,
+                    size_t *len, int *from, int *got_tag);
+
+/* ---- comm_loop.c: P ranks as threads of one process ---- */
+typedef struct comm_loop comm_loop;
+
+/* Create mailboxes for size ranks plus the master.  NULL on no memory. */
+comm_loop *comm_loop_new(int size);
+void comm_loop_free(comm_loop *lp);             /* NULL-safe */
+/* The endpoint of rank (0..size-1 or COMM_MASTER); owned by lp. */
+comm *comm_loop_get(comm_loop *lp, int rank);
+/* Run fn(comm, arg_i) for every rank 0..size-1 in its own thread and
+ * wait for all; args[i] is passed to rank i (args may be NULL).  Returns
+ * 0 if every fn returned 0, else the first non-zero result. */
+int comm_loop_run(comm_loop *lp, int (*fn)(comm *c, void *arg),
+                  void **args);
+
+/* ---- comm_pvm.c: PVM 3 transport and task management ----
+ * Only bin/master and bin/slave link these (libcommpvm.a). */
+
+/* Information about this task after commpvm_enroll. */
+typedef struct commpvm_self {
+    int tid;                    /* my task id */
+    int parent;                 /* parent tid (> 0 for a slave) */
+    int is_slave;               /* 1 iff parent > 0 */
+    int started_pvmd;           /* 1 if commpvm_enroll started the pvmd */
+} commpvm_self;
+
+/* Join the virtual machine; if no pvmd runs and start_pvmd is set,
+ * start a private one on localhost first.  Ignores SIGTERM-on-halt
+ * concerns for the caller (see commpvm_halt).  Returns 0 or COMM_ERR_*,
+ * with the message in err. */
+int commpvm_enroll(commpvm_self *self, int start_pvmd, char *err,
+                   size_t errlen);
+
+/* Name of a PVM error code ("PvmNoFile"), "PvmOk" for 0. */
+const char *commpvm_strerror(int code);
+
+/* Route and fragment options: direct task-to-task TCP when direct != 0.
+ * Returns 0 or COMM_ERR_SYS. */
+int commpvm_route_set(int direct, char *err, size_t errlen);
+
+/* Send the output of spawned tasks to stream (stderr) with task-id
+ * prefixes; NULL stops catching. */
+void commpvm_catchout(void *stream);
+
+/* Spawn n copies of the absolute path prog with argv (NULL-terminated,
+ * may be NULL) on this host; tids[] receives the task ids.  Returns the
+ * number started (n on success) or a negative COMM_ERR_*; err names the
+ * program and the PVM error. */
+int commpvm_spawn(const char *prog, char **argv, int n, int *tids,
+                  char *err, size_t errlen);
+
+/* Ask for a PvmTaskExit notification (tag MSG_TAG_EXIT) for each tid. */
+int commpvm_notify_exit(const int *tids, int n, int tag);
+
+/* Kill one task (SIGTERM through its pvmd). */
+void commpvm_kill(int tid);
+
+/* Leave the VM (stops catching output first so it cannot block). */
+void commpvm_exit(void);
+
+/* Halt the whole VM (ignores SIGTERM in the caller first). */
+void commpvm_halt(void);
+
+/* Build a communicator over PVM.  tids[0..size-1] are the PEs' task ids,
+ * master the master's tid; rank is mine (COMM_MASTER for the master).
+ * exit_tag is the tag PvmTaskExit notifications arrive with: a receive
+ * that sees one for a watched tid returns COMM_ERR_PEER_DIED and stores
+ * the dead tid (commpvm_dead_tid).  Returns NULL on no memory. */
+comm *commpvm_comm_new(int rank, int size, const int *tids, int master,
+                       int exit_tag);
+void commpvm_comm_free(comm *c);                /* NULL-safe */
+/* tid that exited, as seen by the last COMM_ERR_PEER_DIED, else 0. */
+int commpvm_dead_tid(const comm *c);
+/* Rank (0..size-1) of a tid, COMM_MASTER for the master, or COMM_ANY. */
+int commpvm_rank_of(const comm *c, int tid);
+/* Process id of a task (from pvm_tasks), or -1. */
+int commpvm_pid_of(int tid);
+
+#endif

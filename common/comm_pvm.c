@@ -1,0 +1,394 @@
+/*
+ * comm_pvm.c: the PVM 3 transport behind comm.h, and the task management
+ * the master and the slaves need (enroll, start/halt a private pvmd,
+ * spawn, exit notifications, output catching).  The only file that
+ * includes pvm3.h; linked only by bin/master and bin/slave.
+ *
+ * Receives use a custom matching function (pvm_recvf) that accepts the
+ * wanted source and tag OR a PvmTaskExit notification, so a PE blocked
+ * on a partner that died wakes up at once instead of hanging.  Sends
+ * pack large payloads with PvmDataInPlace (one fragment, no copy; see
+ * PVM.md section 3: 8-25x faster than the default packing) and small
+ * ones with PvmDataRaw.
+ */
+#include <errno.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/time.h>
+#include <unistd.h>
+
+#include <pvm3.h>
+
+#include "comm.h"
+
+#define INPLACE_MIN 16384   /* bytes: below this Raw packing is faster */
+
+static const struct {
+    int code;
+    const char *name;
+} pvm_errs[] = {
+    { PvmOk, "PvmOk" }, { PvmBadParam, "PvmBadParam" },
+    { PvmMismatch, "PvmMismatch" }, { PvmOverflow, "PvmOverflow" },
+    { PvmNoData, "PvmNoData" }, { PvmNoHost, "PvmNoHost" },
+    { PvmNoFile, "PvmNoFile (no such executable)" },
+    { PvmNoMem, "PvmNoMem" }, { PvmBadMsg, "PvmBadMsg" },
+    { PvmSysErr, "PvmSysErr (pvmd not responding)" },
+    { PvmNoBuf, "PvmNoBuf" }, { PvmNoSuchBuf, "PvmNoSuchBuf" },
+    { PvmNullGroup, "PvmNullGroup" }, { PvmDupGroup, "PvmDupGroup" },
+    { PvmNoGroup, "PvmNoGroup" }, { PvmNotInGroup, "PvmNotInGroup" },
+    { PvmNoInst, "PvmNoInst" }, { PvmHostFail, "PvmHostFail" },
+    { PvmNoParent, "PvmNoParent" }, { PvmNotImpl, "PvmNotImpl" },
+    { PvmDSysErr, "PvmDSysErr" }, { PvmBadVersion, "PvmBadVersion" },
+    { PvmOutOfRes, "PvmOutOfRes" }, { PvmDupHost, "PvmDupHost" },
+    { PvmCantStart, "PvmCantStart" }, { PvmAlready, "PvmAlready" },
+    { PvmNoTask, "PvmNoTask" }, { PvmNotFound, "PvmNotFound" },
+    { PvmExists, "PvmExists" },
+    { PvmParentNotSet, "PvmParentNotSet" },
+    { PvmIPLoopback, "PvmIPLoopback" },
+};
+
+const char *commpvm_strerror(int code)
+{
+    size_t i;
+    for (i = 0; i < sizeof pvm_errs / sizeof pvm_errs[0]; i++)
+        if (pvm_errs[i].code == code)
+            return pvm_errs[i].name;
+    return "unknown PVM error";
+}
+
+/* Is a pvmd address file present for this user (PVM_TMP or /tmp)? */
+static int pvmd_file_exists(void)
+{
+    const char *tmp = getenv("PVM_TMP");
+    const char *vmid = getenv("PVM_VMID");
+    char path[1200];
+    struct stat st;
+
+    if (tmp == NULL || tmp[0] == '\0')
+        tmp = "/tmp";
+    if (vmid && vmid[0])
+        snprintf(path, sizeof path, "%s/pvmd.%u.%s", tmp,
+                 (unsigned)getuid(), vmid);
+    else
+        snprintf(path, sizeof path, "%s/pvmd.%u", tmp, (unsigned)getuid());
+    return stat(path, &st) == 0;
+}
+
+int commpvm_enroll(commpvm_self *self, int start_pvmd, char *err,
+                   size_t errlen)
+{
+    int rc;
+
+    memset(self, 0, sizeof *self);
+    if (getenv("PVM_ROOT") == NULL)
+        setenv("PVM_ROOT", "/usr/lib/pvm3", 0);
+    pvm_setopt(PvmAutoErr, 0);
+    if (start_pvmd && !pvmd_file_exists()) {
+        char *argv[] = { "-nlocalhost", NULL };
+        rc = pvm_start_pvmd(1, argv, 1);
+        if (rc < 0 && rc != PvmDupHost) {
+            snprintf(err, errlen, "cannot start a pvmd: %s (%d)",
+                     commpvm_strerror(rc), rc);
+            return COMM_ERR_SYS;
+        }
+        self->started_pvmd = rc == 0;
+    }
+    rc = pvm_mytid();
+    if (rc < 0) {
+        snprintf(err, errlen, "cannot join the virtual machine: %s (%d)%s",
+                 commpvm_strerror(rc), rc,
+                 start_pvmd ? "" : " (is a pvmd running?)");
+        return COMM_ERR_SYS;
+    }
+    self->tid = rc;
+    self->parent = pvm_parent();
+    self->is_slave = self->parent > 0;
+    return 0;
+}
+
+int commpvm_route_set(int direct, char *err, size_t errlen)
+{
+    int rc = pvm_setopt(PvmRoute, direct ? PvmRouteDirect : PvmAllowDirect);
+    if (rc < 0) {
+        snprintf(err, errlen, "pvm_setopt(PvmRoute): %s",
+                 commpvm_strerror(rc));
+        return COMM_ERR_SYS;
+    }
+    rc = pvm_setopt(PvmFragSize, 1048576);
+    if (rc < 0) {
+        snprintf(err, errlen, "pvm_setopt(PvmFragSize, 1048576): %s",
+                 commpvm_strerror(rc));
+        return COMM_ERR_SYS;
+    }
+    return 0;
+}
+
+void commpvm_catchout(void *stream)
+{
+    pvm_setopt(PvmShowTids, 1);
+    pvm_catchout((FILE *)stream);
+}
+
+int commpvm_spawn(const char *prog, char **argv, int n, int *tids,
+                  char *err, size_t errlen)
+{
+    int got, i;
+
+    if (prog[0] != '/') {
+        snprintf(err, errlen, "cannot spawn '%s': not an absolute path "
+                 "(pvmd does not search $PATH)", prog);
+        return COMM_ERR_ARG;
+    }
+    if (access(prog, X_OK) != 0) {
+        snprintf(err, errlen, "cannot spawn '%s': %s", prog,
+                 strerror(errno));
+        return COMM_ERR_ARG;
+    }
+    got = pvm_spawn((char *)prog, argv, PvmTaskDefault, NULL, n, tids);
+    if (got < 0) {
+        snprintf(err, errlen, "cannot spawn '%s': %s (%d)", prog,
+                 commpvm_strerror(got), got);
+        return COMM_ERR_SYS;
+    }
+    if (got < n) {
+        int code = 0;
+        for (i = 0; i < n; i++)
+            if (tids[i] < 0) {
+                code = tids[i];
+                break;
+            }
+        snprintf(err, errlen, "cannot spawn '%s': started %d of %d tasks: "
+                 "%s (%d)", prog, got, n, commpvm_strerror(code), code);
+        return got;
+    }
+    return got;
+}
+
+int commpvm_notify_exit(const int *tids, int n, int tag)
+{
+    int rc = pvm_notify(PvmTaskExit, tag, n, (int *)tids);
+    return rc < 0 ? COMM_ERR_SYS : 0;
+}
+
+void commpvm_kill(int tid)
+{
+    if (tid > 0)
+        pvm_kill(tid);
+}
+
+void commpvm_exit(void)
+{
+    pvm_catchout(NULL);
+    pvm_exit();
+}
+
+void commpvm_halt(void)
+{
+    signal(SIGTERM, SIG_IGN);
+    pvm_catchout(NULL);
+    pvm_halt();
+}
+
+/* ---- the communicator ---- */
+
+typedef struct pvm_comm {
+    comm c;                 /* first: comm* is a pvm_comm* */
+    int *tids;              /* size entries, owned */
+    int master;             /* master tid */
+    int exit_tag;
+    int dead;               /* tid seen in the last exit notification */
+    unsigned char *buf;     /* last received payload, owned, reused */
+    size_t cap;
+} pvm_comm;
+
+/* Matching state for pvm_recvf (libpvm is single-threaded). */
+static int match_exit_tag = -1;
+
+static int comm_match(int mid, int tid, int tag)
+{
+    int len, mtag, src;
+
+    if (pvm_bufinfo(mid, &len, &mtag, &src) < 0)
+        return 0;
+    if (mtag == match_exit_tag && match_exit_tag > 0)
+        return 1;
+    if ((tid == -1 || tid == src) && (tag == -1 || tag == mtag))
+        return 1;
+    return 0;
+}
+
+static int tid_of(const pvm_comm *pc, int rank)
+{
+    if (rank == COMM_MASTER)
+        return pc->master;
+    if (rank == COMM_ANY)
+        return -1;
+    if (rank >= 0 && rank < pc->c.size)
+        return pc->tids[rank];
+    return 0;
+}
+
+int commpvm_rank_of(const comm *c, int tid)
+{
+    const pvm_comm *pc = (const pvm_comm *)c;
+    int i;
+    if (tid == pc->master)
+        return COMM_MASTER;
+    for (i = 0; i < c->size; i++)
+        if (pc->tids[i] == tid)
+            return i;
+    return COMM_ANY;
+}
+
+int commpvm_dead_tid(const comm *c)
+{
+    return ((const pvm_comm *)c)->dead;
+}
+
+static int pvm_comm_send(comm *c, int dest, int tag, const void *buf,
+                         size_t len)
+{
+    pvm_comm *pc = (pvm_comm *)c;
+    int tid = tid_of(pc, dest), rc;
+
+    if (tid <= 0 || tag < 1 || tag > COMM_TAG_MAX || len > 0x7fff0000u) {
+        snprintf(c->err, sizeof c->err, "send: bad destination %d, tag %d "
+                 "or length %zu", dest, tag, len);
+        return COMM_ERR_ARG;
+    }
+    rc = pvm_initsend(len >= INPLACE_MIN ? PvmDataInPlace : PvmDataRaw);
+    if (rc >= 0 && len > 0)
+        rc = pvm_pkbyte((char *)buf, (int)len, 1);
+    if (rc >= 0)
+        rc = pvm_send(tid, tag);
+    if (rc < 0) {
+        snprintf(c->err, sizeof c->err, "pvm_send to t%x (tag %d, %zu "
+                 "bytes): %s", tid, tag, len, commpvm_strerror(rc));
+        return COMM_ERR_SYS;
+    }
+    return 0;
+}
+
+static int pvm_comm_recv(comm *c, int src, int tag, int timeout_ms,
+                         void **buf, size_t *len, int *from, int *got_tag)
+{
+    pvm_comm *pc = (pvm_comm *)c;
+    int tid = tid_of(pc, src), bufid, blen, btag, bsrc, rc;
+
+    if (tid == 0) {
+        snprintf(c->err, sizeof c->err, "recv: bad source %d", src);
+        return COMM_ERR_ARG;
+    }
+    match_exit_tag = pc->exit_tag;
+    if (timeout_ms >= 0) {
+        struct timeval tv;
+        tv.tv_sec = timeout_ms / 1000;
+        tv.tv_usec = (timeout_ms % 1000) * 1000;
+        bufid = pvm_trecv(tid, tag, &tv);
+    } else {
+        bufid = pvm_recv(tid, tag);
+    }
+    if (bufid == 0) {
+        snprintf(c->err, sizeof c->err, "nothing received within %d ms",
+                 timeout_ms);
+        return COMM_ERR_TIMEOUT;
+    }
+    if (bufid < 0) {
+        snprintf(c->err, sizeof c->err, "pvm_recv: %s (%d)",
+                 commpvm_strerror(bufid), bufid);
+        return COMM_ERR_SYS;
+    }
+    pvm_bufinfo(bufid, &blen, &btag, &bsrc);
+    if (btag == pc->exit_tag && pc->exit_tag > 0) {
+        int dead = 0;
+        pvm_upkint(&dead, 1, 1);
+        pvm_freebuf(bufid);
+        pc->dead = dead;
+        if (from)
+            *from = commpvm_rank_of(c, dead);
+        if (got_tag)
+            *got_tag = btag;
+        snprintf(c->err, sizeof c->err, "task t%x exited", dead);
+        return COMM_ERR_PEER_DIED;
+    }
+    if ((size_t)blen + 1 > pc->cap) {
+        unsigned char *q = realloc(pc->buf, (size_t)blen + 1);
+        if (q == NULL) {
+            pvm_freebuf(bufid);
+            snprintf(c->err, sizeof c->err, "recv: no memory for %d bytes",
+                     blen);
+            return COMM_ERR_NOMEM;
+        }
+        pc->buf = q;
+        pc->cap = (size_t)blen + 1;
+    }
+    rc = blen > 0 ? pvm_upkbyte((char *)pc->buf, blen, 1) : 0;
+    pvm_freebuf(bufid);
+    if (rc < 0) {
+        snprintf(c->err, sizeof c->err, "pvm_upkbyte of %d bytes from t%x: "
+                 "%s", blen, bsrc, commpvm_strerror(rc));
+        return COMM_ERR_SYS;
+    }
+    pc->buf[blen] = 0;
+    *buf = pc->buf;
+    *len = (size_t)blen;
+    if (from)
+        *from = commpvm_rank_of(c, bsrc);
+    if (got_tag)
+        *got_tag = btag;
+    return 0;
+}
+
+comm *commpvm_comm_new(int rank, int size, const int *tids, int master,
+                       int exit_tag)
+{
+    pvm_comm *pc = calloc(1, sizeof *pc);
+
+    if (pc == NULL || size < 0)
+        goto out_free;
+    pc->tids = calloc((size_t)size + 1, sizeof *pc->tids);
+    if (pc->tids == NULL)
+        goto out_free;
+    if (size > 0)
+        memcpy(pc->tids, tids, (size_t)size * sizeof *tids);
+    pc->master = master;
+    pc->exit_tag = exit_tag;
+    pc->c.rank = rank;
+    pc->c.size = size;
+    pc->c.send = pvm_comm_send;
+    pc->c.recv = pvm_comm_recv;
+    pc->c.impl = pc;
+    /* our matcher stays installed: it is the default one plus exit
+     * notifications */
+    match_exit_tag = exit_tag;
+    pvm_recvf(comm_match);
+    return &pc->c;
+out_free:
+    if (pc)
+        free(pc->tids);
+    free(pc);
+    return NULL;
+}
+
+void commpvm_comm_free(comm *c)
+{
+    pvm_comm *pc = (pvm_comm *)c;
+    if (pc == NULL)
+        return;
+    free(pc->tids);
+    free(pc->buf);
+    free(pc);
+}
+
+/* pid of a task on this VM (for diagnostics and tests), or -1. */
+int commpvm_pid_of(int tid)
+{
+    struct pvmtaskinfo *ti;
+    int n = 0;
+    if (pvm_tasks(tid, &n, &ti) < 0 || n < 1)
+        return -1;
+    return ti[0].ti_pid;
+}

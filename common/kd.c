@@ -1,0 +1,324 @@
+/*
+ * kd.c: k-d decomposition balanced on non-transparent voxels (kd.h).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "kd.h"
+
+#define KD_MAX_CELLS (4u << 20)
+
+kd_grid *kd_grid_new(const size_t dim[3], size_t cell)
+{
+    kd_grid *g;
+    size_t n;
+    int a;
+
+    for (a = 0; a < 3; a++)
+        if (dim[a] < 1 || dim[a] > VP_MAX_DIM)
+            return NULL;
+    if (cell == 0) {
+        cell = 1;
+        for (;;) {
+            n = 1;
+            for (a = 0; a < 3; a++)
+                n *= (dim[a] + cell - 1) / cell;
+            if (n <= KD_MAX_CELLS)
+                break;
+            cell *= 2;
+        }
+    }
+    g = calloc(1, sizeof *g);
+    if (g == NULL)
+        return NULL;
+    n = 1;
+    for (a = 0; a < 3; a++) {
+        g->dim[a] = dim[a];
+        g->g[a] = (dim[a] + cell - 1) / cell;
+        n *= g->g[a];
+    }
+    g->cell = cell;
+    g->count = calloc(n, sizeof *g->count);
+    if (g->count == NULL) {
+        free(g);
+        return NULL;
+    }
+    return g;
+}
+
+void kd_grid_free(kd_grid *g)
+{
+    if (g == NULL)
+        return;
+    free(g->count);
+    free(g);
+}
+
+float kd_ramp_eval(const vp_ramp *r, float v)
+{
+    int i;
+
+    if (r->n <= 0)
+        return 0;
+    if (v <= r->x[0])
+        return r->y[0];
+    if (v >= r->x[r->n - 1])
+        return r->y[r->n - 1];
+    for (i = 1; i < r->n; i++)
+        if (v <= r->x[i]) {
+            float dx = r->x[i] - r->x[i - 1];
+            float t = dx > 0 ? (v - r->x[i - 1]) / dx : 1;
+            return r->y[i - 1] + t * (r->y[i] - r->y[i - 1]);
+        }
+    return r->y[r->n - 1];
+}
+
+int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
+                     int type, const vp_ramp *opacity, float min_opacity)
+{
+    unsigned char *lut = NULL;
+    size_t nx = g->dim[0], ny = g->dim[1], x, y, z, i = 0;
+    size_t lutn = 0;
+
+    if (z1 > g->dim[2] || z0 > z1)
+        return KD_ERR_ARG;
+    if (type == VP_TYPE_UINT8)
+        lutn = 256;
+    else if (type == VP_TYPE_UINT16)
+        lutn = 65536;
+    else if (type != VP_TYPE_FLOAT32)
+        return KD_ERR_ARG;
+    if (lutn) {
+        lut = malloc(lutn);
+        if (lut == NULL)
+            return KD_ERR_NOMEM;
+        for (x = 0; x < lutn; x++)
+            lut[x] = kd_ramp_eval(opacity, (float)x) > min_opacity;
+    }
+    for (z = z0; z < z1; z++) {
+        uint64_t *plane = g->count + (z / g->cell) * g->g[0] * g->g[1];
+        for (y = 0; y < ny; y++) {
+            uint64_t *row = plane + (y / g->cell) * g->g[0];
+            for (x = 0; x < nx; x++, i++) {
+                int on;
+                if (type == VP_TYPE_UINT8)
+                    on = lut[((const uint8_t *)voxels)[i]];
+                else if (type == VP_TYPE_UINT16)
+                    on = lut[((const uint16_t *)voxels)[i]];
+                else
+                    on = kd_ramp_eval(opacity, ((const float *)voxels)[i])
+                        > min_opacity;
+                row[x / g->cell] += (uint64_t)on;
+            }
+        }
+    }
+    free(lut);
+    return 0;
+}
+
+/* Cell range of a voxel box (the box is cell-aligned except at the
+ * volume's far faces). */
+static void cell_range(const kd_grid *g, const size_t lo[3],
+                       const size_t hi[3], size_t clo[3], size_t chi[3])
+{
+    int a;
+    for (a = 0; a < 3; a++) {
+        clo[a] = lo[a] / g->cell;
+        chi[a] = (hi[a] + g->cell - 1) / g->cell;
+    }
+}
+
+uint64_t kd_grid_sum(const kd_grid *g, const size_t lo[3],
+                     const size_t hi[3])
+{
+    size_t clo[3], chi[3], x, y, z;
+    uint64_t s = 0;
+
+    cell_range(g, lo, hi, clo, chi);
+    for (z = clo[2]; z < chi[2]; z++)
+        for (y = clo[1]; y < chi[1]; y++)
+            for (x = clo[0]; x < chi[0]; x++)
+                s += g->count[(z * g->g[1] + y) * g->g[0] + x];
+    return s;
+}
+
+typedef struct kd_job {
+    const kd_grid *g;
+    size_t (*lo)[3];
+    size_t (*hi)[3];
+    uint64_t *counts;
+    int next;           /* next leaf index */
+    uint64_t *prof;     /* scratch profile, max(g) entries */
+    char *err;
+    size_t errlen;
+} kd_job;
+
+static size_t ncells(const size_t clo[3], const size_t chi[3])
+{
+    return (chi[0] - clo[0]) * (chi[1] - clo[1]) * (chi[2] - clo[2]);
+}
+
+/* Weight profile of the box along axis a: prof[k - clo[a]]. */
+static uint64_t profile(kd_job *j, const size_t clo[3], const size_t chi[3],
+                        int a, int by_volume)
+{
+    const kd_grid *g = j->g;
+    size_t c[3], k;
+    uint64_t tot = 0;
+
+    memset(j->prof, 0, (chi[a] - clo[a]) * sizeof *j->prof);
+    for (c[2] = clo[2]; c[2] < chi[2]; c[2]++)
+        for (c[1] = clo[1]; c[1] < chi[1]; c[1]++)
+            for (c[0] = clo[0]; c[0] < chi[0]; c[0]++) {
+                uint64_t w;
+                if (by_volume) {
+                    int b;
+                    w = 1;
+                    for (b = 0; b < 3; b++) {
+                        size_t v0 = c[b] * g->cell;
+                        size_t v1 = v0 + g->cell;
+                        if (v1 > g->dim[b])
+                            v1 = g->dim[b];
+                        w *= v1 - v0;
+                    }
+                } else {
+                    w = g->count[(c[2] * g->g[1] + c[1]) * g->g[0] + c[0]];
+                }
+                k = c[a] - clo[a];
+                j->prof[k] += w;
+                tot += w;
+            }
+    return tot;
+}
+
+static int split_box(kd_job *j, const size_t lo[3], const size_t hi[3],
+                     int P)
+{
+    const kd_grid *g = j->g;
+    size_t clo[3], chi[3], order[3], best_c = 0, k;
+    int P1 = P / 2, P2 = P - P1, a, ai, best_axis = -1, by_volume;
+    double best_diff = 0, best_geo = 0;
+
+    if (P == 1) {
+        memcpy(j->lo[j->next], lo, 3 * sizeof(size_t));
+        memcpy(j->hi[j->next], hi, 3 * sizeof(size_t));
+        if (j->counts)
+            j->counts[j->next] = kd_grid_sum(g, lo, hi);
+        j->next++;
+        return 0;
+    }
+    cell_range(g, lo, hi, clo, chi);
+    by_volume = kd_grid_sum(g, lo, hi) == 0;
+    /* axes by decreasing extent in cells (ties: z, y, x, so that slabs
+     * of an x-fastest file stay contiguous) */
+    order[0] = 2, order[1] = 1, order[2] = 0;
+    for (ai = 0; ai < 3; ai++)
+        for (k = ai + 1; k < 3; k++)
+            if (chi[order[k]] - clo[order[k]]
+                > chi[order[ai]] - clo[order[ai]]) {
+                size_t t = order[ai];
+                order[ai] = order[k];
+                order[k] = t;
+            }
+    for (ai = 0; ai < 3 && best_axis < 0; ai++) {
+        size_t n, other, c;
+        uint64_t tot, left = 0;
+        double target;
+
+        a = (int)order[ai];
+        n = chi[a] - clo[a];
+        if (n < 2)
+            continue;
+        other = ncells(clo, chi) / n;
+        tot = profile(j, clo, chi, a, by_volume);
+        target = (double)tot * P1 / P;
+        for (c = 1; c < n; c++) {
+            double diff, geo;
+            left += j->prof[c - 1];
+            if (c * other < (size_t)P1 || (n - c) * other < (size_t)P2)
+                continue;
+            diff = fabs((double)left - target);
+            geo = fabs((double)c - (double)n * P1 / P);
+            if (best_axis < 0 || diff < best_diff
+                || (diff == best_diff && geo < best_geo)) {
+                best_axis = a;
+                best_c = clo[a] + c;
+                best_diff = diff;
+                best_geo = geo;
+            }
+        }
+    }
+    if (best_axis < 0) {
+        snprintf(j->err, j->errlen, "cannot split a box of %zux%zux%zu "
+                 "cells into %d bricks (expected at least one cell per "
+                 "brick)", chi[0] - clo[0], chi[1] - clo[1],
+                 chi[2] - clo[2], P);
+        return KD_ERR_ARG;
+    }
+    {
+        size_t lhi[3], rlo[3], cut = best_c * g->cell;
+        int rc;
+        if (cut > g->dim[best_axis])
+            cut = g->dim[best_axis];
+        memcpy(lhi, hi, sizeof lhi);
+        memcpy(rlo, lo, sizeof rlo);
+        lhi[best_axis] = cut;
+        rlo[best_axis] = cut;
+        rc = split_box(j, lo, lhi, P1);
+        if (rc)
+            return rc;
+        return split_box(j, rlo, hi, P2);
+    }
+}
+
+int kd_split(const kd_grid *g, int P, size_t (*lo)[3], size_t (*hi)[3],
+             uint64_t *counts, double *imbalance, char *err, size_t errlen)
+{
+    kd_job j;
+    size_t vlo[3] = { 0, 0, 0 }, maxg;
+    uint64_t *cnt = counts;
+    int rc, i;
+
+    if (P < 1) {
+        snprintf(err, errlen, "kd split: bad number of bricks %d "
+                 "(expected >= 1)", P);
+        return KD_ERR_ARG;
+    }
+    maxg = g->g[0];
+    if (g->g[1] > maxg)
+        maxg = g->g[1];
+    if (g->g[2] > maxg)
+        maxg = g->g[2];
+    memset(&j, 0, sizeof j);
+    j.g = g;
+    j.lo = lo;
+    j.hi = hi;
+    j.err = err;
+    j.errlen = errlen;
+    j.prof = calloc(maxg, sizeof *j.prof);
+    if (cnt == NULL)
+        cnt = calloc((size_t)P, sizeof *cnt);
+    if (j.prof == NULL || cnt == NULL) {
+        free(j.prof);
+        if (cnt != counts)
+            free(cnt);
+        return KD_ERR_NOMEM;
+    }
+    j.counts = cnt;
+    rc = split_box(&j, vlo, g->dim, P);
+    if (rc == 0 && imbalance) {
+        uint64_t mx = 0, sum = 0;
+        for (i = 0; i < P; i++) {
+            sum += cnt[i];
+            if (cnt[i] > mx)
+                mx = cnt[i];
+        }
+        *imbalance = sum ? (double)mx * P / (double)sum : 1.0;
+    }
+    free(j.prof);
+    if (cnt != counts)
+        free(cnt);
+    return rc;
+}

@@ -1,0 +1,66 @@
+/*
+ * kd.h: k-d decomposition of a volume into P bricks (any P >= 1),
+ * balanced on the number of non-transparent voxels, as the slaves of the
+ * binary-swap renderer need (Ma et al. 1994 split the volume by a k-d
+ * tree so that every split plane separates the PEs into two groups of
+ * adjacent bricks, which keeps a visibility order for any view).
+ *
+ * The counts live on a coarse grid of cells (cell^3 voxels each); the
+ * caller feeds the voxels slab by slab (kd_grid_add_slab) so the whole
+ * volume never has to be in memory at once.  Splits fall on cell
+ * boundaries.  Recursion: a box holding P bricks is cut across its
+ * longest axis (in cells) into parts for floor(P/2) and ceil(P/2) bricks
+ * at the cut that best matches the count ratio; empty volumes are split
+ * by voxel count instead.
+ *
+ * Who calls it: the master (master/setup.c), tests/unit/test_kd.c.
+ * Library code: never prints or exits.
+ */
+#ifndef KD_H
+#define KD_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "vp.h"
+
+enum {
+    KD_OK = 0,
+    KD_ERR_NOMEM = -1,
+    KD_ERR_ARG = -2
+};
+
+typedef struct kd_grid {
+    size_t dim[3];      /* volume dims in voxels */
+    size_t cell;        /* cell edge in voxels, >= 1 */
+    size_t g[3];        /* cells per axis: ceil(dim / cell) */
+    uint64_t *count;    /* g[0]*g[1]*g[2] non-empty counts, owned */
+} kd_grid;
+
+/* A grid for a volume; cell 0 chooses the smallest edge that keeps the
+ * grid at or under 4 M cells.  NULL on bad dims or no memory. */
+kd_grid *kd_grid_new(const size_t dim[3], size_t cell);
+void kd_grid_free(kd_grid *g);                  /* NULL-safe */
+
+/* Opacity of a scalar through the piecewise-linear ramp (clamped at the
+ * ends; 0 if the ramp has no points). */
+float kd_ramp_eval(const vp_ramp *r, float v);
+
+/* Count the voxels of z-slices [z0, z1) (full x-y planes, x fastest, in
+ * the given type) whose scalar opacity exceeds min_opacity and add them
+ * to the grid.  Returns 0 or KD_ERR_ARG. */
+int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
+                     int type, const vp_ramp *opacity, float min_opacity);
+
+/* Non-empty voxels in the cell-aligned box [lo, hi) (voxel coords). */
+uint64_t kd_grid_sum(const kd_grid *g, const size_t lo[3],
+                     const size_t hi[3]);
+
+/* Split the volume into P bricks: lo[i], hi[i] for i < P.  Bricks are in
+ * k-d leaf order.  counts[i] (may be NULL) receives each brick's
+ * non-empty voxels; *imbalance (may be NULL) max/mean of them (1 = ideal;
+ * 1 when the volume is empty).  Returns 0, KD_ERR_ARG (P < 1 or more
+ * bricks than cells, message in err) or KD_ERR_NOMEM. */
+int kd_split(const kd_grid *g, int P, size_t (*lo)[3], size_t (*hi)[3],
+             uint64_t *counts, double *imbalance, char *err, size_t errlen);
+
+#endif

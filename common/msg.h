@@ -1,0 +1,206 @@
+/*
+ * msg.h: message tags, the protocol version, and serialisation of every
+ * message between the master and the slaves (PEs) to and from byte
+ * buffers.  The encoding is explicit little-endian, so it does not
+ * depend on the transport's packing.  Every unpack checks the magic,
+ * the version, the kind, the length and the ranges of what it reads, and
+ * names the field and the expected range when it rejects a message.
+ *
+ * Who calls it: master/, slave/, common/bswap.c, common/collect.c and
+ * tests/unit/test_msg.c.  Library code: never prints or exits.
+ */
+#ifndef MSG_H
+#define MSG_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "vp.h"
+
+#define MSG_MAGIC 0x534d5056u   /* "VPMS" little-endian */
+#define MSG_VERSION 1u
+#define MSG_MAX_PES 256         /* largest P the messages can describe */
+#define MSG_COOKIE_LEN 16       /* doorbell cookie bytes */
+
+/* Tags (also the "kind" field inside each message). */
+enum {
+    MSG_TAG_NONE = 0,
+    MSG_TAG_EXIT = 1,       /* PvmTaskExit notification (from pvmd) */
+    MSG_TAG_INIT = 2,       /* master -> each PE: ranks, tids, options */
+    MSG_TAG_BELL = 3,       /* PE 0 -> master: doorbell port */
+    MSG_TAG_VOLUME = 4,     /* master -> PE 0 -> tree: file + bricks */
+    MSG_TAG_FRAME = 5,      /* master -> PE 0 -> tree: what changed */
+    MSG_TAG_QUIT = 6,       /* master -> PE 0 -> tree */
+    MSG_TAG_PIECE = 7,      /* PE -> PE 0: compressed final piece */
+    MSG_TAG_IMAGE = 8,      /* PE 0 -> master: warped image + timing */
+    MSG_TAG_ERROR = 9,      /* PE -> master: pe, code, text */
+    MSG_TAG_FOLD = 10,      /* binary-swap: extra PE folds into partner */
+    MSG_TAG_SWAP = 11,      /* binary-swap rounds use SWAP + round */
+    MSG_TAG_COUNT = 40
+};
+
+enum {                      /* msg_init.flags */
+    MSG_F_ZLIB = 1u << 0,   /* compress collect pieces */
+    MSG_F_DIRECT = 1u << 1, /* PvmRouteDirect between tasks */
+    MSG_F_STATS = 1u << 2   /* send renderer statistics */
+};
+
+enum {                      /* msg_frame.what */
+    MSG_FR_VIEW = 1u << 0,  /* view, zoom, shift, image size, background */
+    MSG_FR_TF = 1u << 1     /* classification, shading, quality, mode */
+};
+
+/* ---- growable writer and bounded reader ---- */
+typedef struct msg_buf {
+    unsigned char *p;       /* owned */
+    size_t len;             /* bytes written */
+    size_t cap;
+    int err;                /* sticky: 1 after an allocation failure */
+} msg_buf;
+
+void msg_buf_init(msg_buf *b);
+void msg_buf_free(msg_buf *b);              /* keeps b reusable */
+void msg_buf_reset(msg_buf *b);             /* len = 0, keeps memory */
+void msg_put_u32(msg_buf *b, uint32_t v);
+void msg_put_i32(msg_buf *b, int32_t v);
+void msg_put_u64(msg_buf *b, uint64_t v);
+void msg_put_f32(msg_buf *b, float v);
+void msg_put_f64(msg_buf *b, double v);
+void msg_put_bytes(msg_buf *b, const void *p, size_t n);
+void msg_put_floats(msg_buf *b, const float *v, size_t n);
+void msg_put_str(msg_buf *b, const char *s);
+/* Reserve n bytes and return where they go (NULL on no memory). */
+unsigned char *msg_put_space(msg_buf *b, size_t n);
+/* Write the common header: magic, version, kind. */
+void msg_put_header(msg_buf *b, int kind);
+
+typedef struct msg_rd {
+    const unsigned char *p; /* borrowed */
+    size_t len;
+    size_t pos;
+    int err;                /* sticky: 1 after reading past the end */
+} msg_rd;
+
+void msg_rd_init(msg_rd *r, const void *p, size_t len);
+uint32_t msg_get_u32(msg_rd *r);
+int32_t msg_get_i32(msg_rd *r);
+uint64_t msg_get_u64(msg_rd *r);
+float msg_get_f32(msg_rd *r);
+double msg_get_f64(msg_rd *r);
+void msg_get_bytes(msg_rd *r, void *out, size_t n);
+void msg_get_floats(msg_rd *r, float *out, size_t n);
+/* Pointer to the next n bytes (NULL, err set, if fewer remain). */
+const unsigned char *msg_get_span(msg_rd *r, size_t n);
+/* Reads a string into out (at most cap-1 chars); err if too long. */
+void msg_get_str(msg_rd *r, char *out, size_t cap);
+/* Check magic, version and kind; 0 or -1 with err filled. */
+int msg_get_header(msg_rd *r, int kind, char *err, size_t errlen);
+
+/* Name of a tag for messages ("frame"), "?" if unknown. */
+const char *msg_tag_name(int tag);
+
+/* ---- the messages ---- */
+
+/* master -> every PE, once. */
+typedef struct msg_init {
+    int rank;                   /* 0..size-1 */
+    int size;                   /* 1..MSG_MAX_PES */
+    int master_tid;
+    int tids[MSG_MAX_PES];      /* tids of ranks 0..size-1 */
+    unsigned flags;             /* MSG_F_* */
+    int frag_size;              /* PvmFragSize to use, 0 = default */
+    int delay_ms;               /* test hook: sleep this long in render */
+    unsigned char cookie[MSG_COOKIE_LEN]; /* doorbell cookie (PE 0) */
+} msg_init;
+
+/* The volume: where the voxels are and who owns which brick. */
+typedef struct msg_volume {
+    vp_volfile vf;              /* file description (never voxels) */
+    int nbricks;                /* == number of PEs */
+    size_t lo[MSG_MAX_PES][3];  /* brick of PE i, [lo, hi) */
+    size_t hi[MSG_MAX_PES][3];
+    int ghost;                  /* ghost border in voxels, >= 1 */
+} msg_volume;
+
+/* One frame: header plus the sections named in 'what'.  Unpacking
+ * applies the sections onto *p, leaving the others unchanged. */
+typedef struct msg_frame {
+    int frame;                  /* 1-based frame number */
+    unsigned what;              /* MSG_FR_* present */
+    double t_sent;              /* master's CLOCK_REALTIME at send, s */
+} msg_frame;
+
+/* Timing of one PE for one frame (ms) and bytes it sent. */
+typedef struct msg_timing {
+    double setup_ms;            /* frame message received -> render */
+    double render_ms;           /* vp_render_interm */
+    double composite_ms;        /* binary-swap */
+    double collect_ms;          /* compress + send (PE 0: + assemble, warp) */
+    uint64_t composite_bytes;   /* bytes sent during binary-swap */
+    uint64_t collect_bytes;     /* bytes sent during collect */
+    /* renderer statistics of this PE's last render */
+    double classify_ms, shade_ms, vp_composite_ms, warp_ms;
+    uint64_t classified_bytes;
+    uint64_t nonempty_voxels;
+    double bytes_per_voxel;
+    unsigned rebuilt, effects;
+} msg_timing;
+
+/* PE -> PE 0 after binary-swap: the non-empty part of its final piece.
+ * Pixels are float RGBA premultiplied, row by row over the data rect,
+ * raw or zlib-compressed. */
+typedef struct msg_piece {
+    int frame;
+    int pe;
+    int x0, y0, x1, y1;         /* data rect in the intermediate image */
+    int zlib;                   /* 1: data is zlib-compressed */
+    uint64_t raw_len;           /* bytes before compression */
+    uint64_t data_len;          /* bytes that follow */
+    msg_timing t;
+    const unsigned char *data;  /* borrowed: points into the message */
+} msg_piece;
+
+/* PE 0 -> master: the finished image and the frame's timing. */
+typedef struct msg_image {
+    int frame;
+    int width, height;          /* final image, 1..8192 */
+    msg_timing tmax;            /* max over PEs (bytes: sums over PEs) */
+    msg_timing t0;              /* PE 0's own values (stats) */
+    double imbalance;           /* max/mean non-empty voxels, >= 1 */
+    const float *rgba;          /* borrowed: width*height*4 floats */
+} msg_image;
+
+typedef struct msg_error {
+    int pe;
+    int code;
+    char text[512];
+} msg_error;
+
+/* Each pack function resets b and writes one whole message; returns 0 or
+ * -1 on no memory.  Each unpack returns 0 or -1 with err naming the
+ * message, the field, the value and the expected range. */
+int msg_pack_init(msg_buf *b, const msg_init *m);
+int msg_unpack_init(msg_init *m, const void *buf, size_t len, char *err,
+                    size_t errlen);
+int msg_pack_bell(msg_buf *b, int port, const char *host);
+int msg_unpack_bell(int *port, char *host, size_t hostcap, const void *buf,
+                    size_t len, char *err, size_t errlen);
+int msg_pack_volume(msg_buf *b, const msg_volume *m);
+int msg_unpack_volume(msg_volume *m, const void *buf, size_t len,
+                      char *err, size_t errlen);
+int msg_pack_frame(msg_buf *b, const msg_frame *f, const vp_params *p);
+int msg_unpack_frame(msg_frame *f, vp_params *p, const void *buf,
+                     size_t len, char *err, size_t errlen);
+int msg_pack_quit(msg_buf *b);
+int msg_unpack_quit(const void *buf, size_t len, char *err, size_t errlen);
+/* data (data_len bytes) is appended after the header. */
+int msg_pack_piece(msg_buf *b, const msg_piece *m, const void *data);
+int msg_unpack_piece(msg_piece *m, const void *buf, size_t len, char *err,
+                     size_t errlen);
+int msg_pack_image(msg_buf *b, const msg_image *m, const float *rgba);
+int msg_unpack_image(msg_image *m, const void *buf, size_t len, char *err,
+                     size_t errlen);
+int msg_pack_error(msg_buf *b, const msg_error *m);
+int msg_unpack_error(msg_error *m, const void *buf, size_t len, char *err,
+                     size_t errlen);
+
+#endif

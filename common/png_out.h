@@ -1,0 +1,34 @@
+/*
+ * png_out.h: PNG frames in and out.  png_out.c is the only file that
+ * includes png.h; libpng's setjmp stays inside each function and becomes
+ * a return code.  Used by the master, the single-process renderer, the
+ * reference renderer and tests.
+ */
+#ifndef PNG_OUT_H
+#define PNG_OUT_H
+
+#include <stddef.h>
+
+/* Write a w x h premultiplied float RGBA image (rows top first, 0..1) as
+ * an 8-bit PNG.  keep_alpha != 0 writes RGBA (un-premultiplied); else RGB
+ * composited over bg (bg may be NULL for black).  The file is written to
+ * PATH.tmp.PID and renamed, so readers never see half a frame.  Returns 0
+ * or -1 with err set. */
+int png_out_write(const char *path, int w, int h, const float *rgba,
+                  const float bg[3], int keep_alpha, char *err, size_t errlen);
+
+/* Write a grey (1 channel) PNG from w*h floats 0..1, same conventions. */
+int png_out_write_grey(const char *path, int w, int h, const float *v,
+                       char *err, size_t errlen);
+
+/* Read any PNG as 8-bit RGBA (w*h*4 bytes, malloc'd, caller frees).
+ * Returns 0 or -1 with err set. */
+int png_in_read(const char *path, int *w, int *h, unsigned char **rgba,
+                char *err, size_t errlen);
+
+/* Quantise a premultiplied float RGBA pixel array to 8-bit RGB over bg,
+ * as png_out_write does (exposed so tests compare what is written). */
+void png_out_to_rgb8(unsigned char *out, const float *rgba, size_t npix,
+                     const float bg[3]);
+
+#endif

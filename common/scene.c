@@ -1,0 +1,797 @@
+/*
+ * scene.c: parser of the scene language (see scene.h for the grammar).
+ *
+ * One line at a time: tokenise, look the command up in a table, parse and
+ * range-check its arguments into a scratch copy of the state, and only
+ * commit the copy when the whole line is valid, so an error leaves the
+ * state as it was.  Library code: never prints, never exits.
+ */
+#include "scene.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAX_TOK 512
+
+struct line_ctx {
+    scene *s;               /* scratch state being modified */
+    const char *file;
+    int line;
+    const char *cmd;        /* command name, for messages */
+    int ntok;
+    char *tok[MAX_TOK];
+};
+
+static int fail(struct line_ctx *c, const char *fmt, ...)
+{
+    char what[600];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(what, sizeof what, fmt, ap);
+    va_end(ap);
+    snprintf(c->s->err, sizeof c->s->err, "%s:%d: '%s': %s",
+             c->file ? c->file : "-", c->line, c->cmd, what);
+    return -1;
+}
+
+/* Parse token i as a finite number in [lo, hi]; name says what it is. */
+static int num(struct line_ctx *c, int i, double lo, double hi,
+               const char *name, double *out)
+{
+    char *end;
+    double v;
+    if (i >= c->ntok)
+        return fail(c, "missing %s (expected a number in %g..%g)", name, lo,
+                    hi);
+    errno = 0;
+    v = strtod(c->tok[i], &end);
+    if (end == c->tok[i] || *end != '\0' || errno == ERANGE || !isfinite(v))
+        return fail(c, "bad %s '%s' (expected a number in %g..%g)", name,
+                    c->tok[i], lo, hi);
+    if (v < lo || v > hi)
+        return fail(c, "%s %s out of range (expected %g..%g)", name,
+                    c->tok[i], lo, hi);
+    *out = v;
+    return 0;
+}
+
+static int integer(struct line_ctx *c, int i, long lo, long hi,
+                   const char *name, long *out)
+{
+    char *end;
+    long v;
+    if (i >= c->ntok)
+        return fail(c, "missing %s (expected an integer in %ld..%ld)", name,
+                    lo, hi);
+    errno = 0;
+    v = strtol(c->tok[i], &end, 10);
+    if (end == c->tok[i] || *end != '\0' || errno == ERANGE)
+        return fail(c, "bad %s '%s' (expected an integer in %ld..%ld)", name,
+                    c->tok[i], lo, hi);
+    if (v < lo || v > hi)
+        return fail(c, "%s %ld out of range (expected %ld..%ld)", name, v, lo,
+                    hi);
+    *out = v;
+    return 0;
+}
+
+static int nargs(struct line_ctx *c, int min, int max, const char *usage)
+{
+    int n = c->ntok - 1;
+    if (n < min || n > max)
+        return fail(c, "%d argument%s (expected %s)", n, n == 1 ? "" : "s",
+                    usage);
+    return 0;
+}
+
+static int is(const char *a, const char *b)
+{
+    return strcmp(a, b) == 0;
+}
+
+/* ---- matrices (row-major 4x4) ---- */
+
+static void mat_identity(double m[16])
+{
+    int i;
+    for (i = 0; i < 16; i++)
+        m[i] = (i % 5 == 0) ? 1.0 : 0.0;
+}
+
+/* m = a * m */
+static void mat_premul(double m[16], const double a[16])
+{
+    double r[16];
+    int i, j, k;
+    for (i = 0; i < 4; i++)
+        for (j = 0; j < 4; j++) {
+            double sum = 0;
+            for (k = 0; k < 4; k++)
+                sum += a[4 * i + k] * m[4 * k + j];
+            r[4 * i + j] = sum;
+        }
+    memcpy(m, r, sizeof r);
+}
+
+static void mat_rotation(double m[16], int axis, double deg)
+{
+    double t = deg * (M_PI / 180.0), c = cos(t), s = sin(t);
+    int a = (axis + 1) % 3, b = (axis + 2) % 3;
+    /* exact values at multiples of 90 degrees keep axis-aligned views
+     * exactly axis-aligned */
+    if (fmod(deg, 90.0) == 0.0) {
+        long q = ((long)(deg / 90.0) % 4 + 4) % 4;
+        static const double cs[4][2] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
+        c = cs[q][0];
+        s = cs[q][1];
+    }
+    mat_identity(m);
+    m[4 * a + a] = c;
+    m[4 * a + b] = -s;
+    m[4 * b + a] = s;
+    m[4 * b + b] = c;
+}
+
+/* ---- commands ---- */
+
+static int parse_ramp(struct line_ctx *c, int first, vp_ramp *r,
+                      const char *what, double xmax)
+{
+    int n = c->ntok - first, i;
+    if (n < 4 || n % 2 != 0)
+        return fail(c, "%d values (expected pairs %s0 A0 %s1 A1 ..., at "
+                       "least 2 pairs)", n, what, what);
+    if (n / 2 > VP_MAX_RAMP)
+        return fail(c, "%d points (expected at most %d)", n / 2,
+                    VP_MAX_RAMP);
+    r->n = n / 2;
+    for (i = 0; i < r->n; i++) {
+        double x, y;
+        char name[32];
+        snprintf(name, sizeof name, "%s%d", what, i);
+        if (num(c, first + 2 * i, -xmax, xmax, name, &x) < 0)
+            return -1;
+        snprintf(name, sizeof name, "A%d", i);
+        if (num(c, first + 2 * i + 1, 0, 1, name, &y) < 0)
+            return -1;
+        if (i > 0 && !(x > r->x[i - 1]))
+            return fail(c, "ramp out of order: %s%d = %s after %g "
+                           "(expected increasing values)", what, i,
+                        c->tok[first + 2 * i], (double)r->x[i - 1]);
+        r->x[i] = (float)x;
+        r->y[i] = (float)y;
+    }
+    return 0;
+}
+
+static int cmd_volume(struct line_ctx *c)
+{
+    scene *s = c->s;
+    scene_volume v;
+    const char *path;
+    memset(&v, 0, sizeof v);
+    if (c->ntok < 2)
+        return fail(c, "missing PATH (expected 'volume PATH' or 'volume "
+                       "PATH raw NX NY NZ TYPE [le|be] [SKIP]')");
+    path = c->tok[1];
+    if (path[0] == '/' || !s->dir[0]) {
+        if (strlen(path) >= sizeof v.path)
+            return fail(c, "path too long");
+        snprintf(v.path, sizeof v.path, "%s", path);
+    } else {
+        size_t ld = strlen(s->dir), lp = strlen(path);
+        if (ld + lp + 2 > sizeof v.path)
+            return fail(c, "path too long");
+        memcpy(v.path, s->dir, ld);
+        v.path[ld] = '/';
+        memcpy(v.path + ld + 1, path, lp + 1);
+    }
+    if (c->ntok == 2) {
+        v.raw = 0;
+    } else {
+        long d;
+        int i;
+        const char *t;
+        if (!is(c->tok[2], "raw"))
+            return fail(c, "unknown format '%s' (expected 'raw' or nothing)",
+                        c->tok[2]);
+        if (nargs(c, 6, 8, "PATH raw NX NY NZ TYPE [le|be] [SKIP]") < 0)
+            return -1;
+        v.raw = 1;
+        for (i = 0; i < 3; i++) {
+            static const char *nm[3] = {"NX", "NY", "NZ"};
+            if (integer(c, 3 + i, 1, VP_MAX_DIM, nm[i], &d) < 0)
+                return -1;
+            v.dim[i] = (size_t)d;
+        }
+        t = c->tok[6];
+        if (is(t, "uint8"))
+            v.type = VP_TYPE_UINT8;
+        else if (is(t, "uint16"))
+            v.type = VP_TYPE_UINT16;
+        else if (is(t, "float32"))
+            v.type = VP_TYPE_FLOAT32;
+        else
+            return fail(c, "unknown TYPE '%s' (expected uint8, uint16 or "
+                           "float32)", t);
+        if (c->ntok > 7) {
+            if (is(c->tok[7], "le"))
+                v.big_endian = 0;
+            else if (is(c->tok[7], "be"))
+                v.big_endian = 1;
+            else
+                return fail(c, "unknown ENDIAN '%s' (expected le or be)",
+                            c->tok[7]);
+        }
+        if (c->ntok > 8) {
+            char *end;
+            unsigned long long k;
+            errno = 0;
+            k = strtoull(c->tok[8], &end, 10);
+            if (c->tok[8][0] == '-' || *end || errno)
+                return fail(c, "bad SKIP '%s' (expected a byte count >= 0)",
+                            c->tok[8]);
+            v.skip = k;
+        }
+    }
+    s->vol = v;
+    s->have_volume = 1;
+    s->changed |= SCENE_CH_VOLUME;
+    return 0;
+}
+
+static int cmd_image(struct line_ctx *c)
+{
+    long w, h;
+    if (nargs(c, 2, 2, "W H") < 0 || integer(c, 1, 1, 8192, "W", &w) < 0 ||
+        integer(c, 2, 1, 8192, "H", &h) < 0)
+        return -1;
+    c->s->p.width = (int)w;
+    c->s->p.height = (int)h;
+    c->s->changed |= SCENE_CH_IMAGE;
+    return 0;
+}
+
+static int cmd_background(struct line_ctx *c)
+{
+    double v[3];
+    int i;
+    if (nargs(c, 3, 3, "R G B, each 0..1") < 0)
+        return -1;
+    for (i = 0; i < 3; i++)
+        if (num(c, 1 + i, 0, 1, i == 0 ? "R" : i == 1 ? "G" : "B", &v[i]) < 0)
+            return -1;
+    for (i = 0; i < 3; i++)
+        c->s->p.background[i] = (float)v[i];
+    c->s->changed |= SCENE_CH_IMAGE;
+    return 0;
+}
+
+static int cmd_opacity(struct line_ctx *c)
+{
+    scene *s = c->s;
+    if (c->ntok < 2)
+        return fail(c, "missing kind (expected 'scalar' or 'gradient')");
+    if (is(c->tok[1], "scalar")) {
+        if (parse_ramp(c, 2, &s->p.opacity_scalar, "V", 1e30) < 0)
+            return -1;
+    } else if (is(c->tok[1], "gradient")) {
+        if (c->ntok == 3 && is(c->tok[2], "off"))
+            s->p.opacity_gradient.n = 0;
+        else if (parse_ramp(c, 2, &s->p.opacity_gradient, "G", 1e30) < 0)
+            return -1;
+    } else {
+        return fail(c, "unknown kind '%s' (expected 'scalar' or "
+                       "'gradient')", c->tok[1]);
+    }
+    s->changed |= SCENE_CH_TF;
+    return 0;
+}
+
+static int cmd_color(struct line_ctx *c)
+{
+    vp_color_ramp *r = &c->s->p.color;
+    int n = c->ntok - 1, i, k;
+    if (n == 1 && is(c->tok[1], "off")) {
+        r->n = 0;
+        c->s->changed |= SCENE_CH_TF;
+        return 0;
+    }
+    if (n < 8 || n % 4 != 0)
+        return fail(c, "%d values (expected groups V R G B, at least 2)", n);
+    if (n / 4 > VP_MAX_RAMP)
+        return fail(c, "%d points (expected at most %d)", n / 4,
+                    VP_MAX_RAMP);
+    r->n = n / 4;
+    for (i = 0; i < r->n; i++) {
+        double x, v;
+        char name[32];
+        snprintf(name, sizeof name, "V%d", i);
+        if (num(c, 1 + 4 * i, -1e30, 1e30, name, &x) < 0)
+            return -1;
+        if (i > 0 && !(x > r->x[i - 1]))
+            return fail(c, "ramp out of order: V%d = %s after %g (expected "
+                           "increasing values)", i, c->tok[1 + 4 * i],
+                        (double)r->x[i - 1]);
+        r->x[i] = (float)x;
+        for (k = 0; k < 3; k++) {
+            snprintf(name, sizeof name, "%c%d", "RGB"[k], i);
+            if (num(c, 2 + 4 * i + k, 0, 1, name, &v) < 0)
+                return -1;
+            r->rgb[i][k] = (float)v;
+        }
+    }
+    c->s->changed |= SCENE_CH_TF;
+    return 0;
+}
+
+static int cmd_min_opacity(struct line_ctx *c)
+{
+    double a;
+    if (nargs(c, 1, 1, "A in 0..1") < 0 ||
+        num(c, 1, 0, 0.999999, "A", &a) < 0)
+        return -1;
+    c->s->p.min_opacity = (float)a;
+    c->s->changed |= SCENE_CH_TF;
+    return 0;
+}
+
+static int cmd_max_ray(struct line_ctx *c)
+{
+    double a;
+    if (nargs(c, 1, 1, "A in 0.001..1") < 0 || num(c, 1, 0.001, 1, "A", &a) < 0)
+        return -1;
+    c->s->p.max_ray_opacity = (float)a;
+    c->s->changed |= SCENE_CH_TF;
+    return 0;
+}
+
+static int cmd_shading(struct line_ctx *c)
+{
+    vp_params *p = &c->s->p;
+    double a, d, sp, n;
+    if (c->ntok == 2 && is(c->tok[1], "off")) {
+        p->shading = 0;
+        c->s->changed |= SCENE_CH_SHADE;
+        return 0;
+    }
+    if (c->ntok < 2 || !is(c->tok[1], "phong"))
+        return fail(c, "expected 'off' or 'phong AMBIENT DIFFUSE SPECULAR "
+                       "SHININESS [two-sided]'");
+    if (nargs(c, 5, 6, "phong AMBIENT DIFFUSE SPECULAR SHININESS "
+                       "[two-sided]") < 0 ||
+        num(c, 2, 0, 100, "AMBIENT", &a) < 0 ||
+        num(c, 3, 0, 100, "DIFFUSE", &d) < 0 ||
+        num(c, 4, 0, 100, "SPECULAR", &sp) < 0 ||
+        num(c, 5, 0, 100000, "SHININESS", &n) < 0)
+        return -1;
+    if (c->ntok == 7 && !is(c->tok[6], "two-sided"))
+        return fail(c, "unknown flag '%s' (expected 'two-sided')", c->tok[6]);
+    p->shading = 1;
+    p->ambient = (float)a;
+    p->diffuse = (float)d;
+    p->specular = (float)sp;
+    p->shininess = (float)n;
+    p->two_sided = c->ntok == 7;
+    c->s->changed |= SCENE_CH_SHADE;
+    return 0;
+}
+
+static int cmd_light(struct line_ctx *c, int *user_lights)
+{
+    vp_params *p = &c->s->p;
+    double v[6] = {0, 0, 0, 1, 1, 1};
+    int i;
+    if (c->ntok == 2 && is(c->tok[1], "clear")) {
+        p->nlights = 0;
+        *user_lights = 1;
+        c->s->changed |= SCENE_CH_SHADE;
+        return 0;
+    }
+    if (c->ntok != 4 && c->ntok != 7)
+        return fail(c, "%d arguments (expected DX DY DZ [R G B] or 'clear')",
+                    c->ntok - 1);
+    for (i = 0; i + 1 < c->ntok; i++) {
+        static const char *nm[6] = {"DX", "DY", "DZ", "R", "G", "B"};
+        if (num(c, 1 + i, i < 3 ? -1e6 : 0, i < 3 ? 1e6 : 1, nm[i], &v[i]) < 0)
+            return -1;
+    }
+    if (v[0] == 0 && v[1] == 0 && v[2] == 0)
+        return fail(c, "zero direction (expected a non-zero vector)");
+    if (!*user_lights) {        /* the first light replaces the default */
+        p->nlights = 0;
+        *user_lights = 1;
+    }
+    if (p->nlights >= VP_MAX_LIGHTS)
+        return fail(c, "too many lights (expected at most %d; use 'light "
+                       "clear')", VP_MAX_LIGHTS);
+    for (i = 0; i < 3; i++) {
+        p->lights[p->nlights].dir[i] = (float)v[i];
+        p->lights[p->nlights].rgb[i] = (float)v[3 + i];
+    }
+    p->nlights++;
+    c->s->changed |= SCENE_CH_SHADE;
+    return 0;
+}
+
+static int cmd_depthcue(struct line_ctx *c)
+{
+    vp_params *p = &c->s->p;
+    double f, d;
+    if (c->ntok == 2 && is(c->tok[1], "off")) {
+        p->depthcue = 0;
+        c->s->changed |= SCENE_CH_SHADE;
+        return 0;
+    }
+    if (nargs(c, 2, 2, "'off' or FRONT DENSITY") < 0 ||
+        num(c, 1, 1e-6, 1e6, "FRONT", &f) < 0 ||
+        num(c, 2, 0, 1e4, "DENSITY", &d) < 0)
+        return -1;
+    p->depthcue = 1;
+    p->dc_front = (float)f;
+    p->dc_density = (float)d;
+    c->s->changed |= SCENE_CH_SHADE;
+    return 0;
+}
+
+static int cmd_quality(struct line_ctx *c)
+{
+    long spv;
+    double sc;
+    if (nargs(c, 2, 2, "SLICES_PER_VOXEL IMAGE_SCALE") < 0 ||
+        integer(c, 1, 1, 8, "SLICES_PER_VOXEL", &spv) < 0 ||
+        num(c, 2, 0.0625, 16, "IMAGE_SCALE", &sc) < 0)
+        return -1;
+    c->s->p.slices_per_voxel = (int)spv;
+    c->s->p.image_scale = (float)sc;
+    c->s->changed |= SCENE_CH_QUALITY;
+    return 0;
+}
+
+static int cmd_mode(struct line_ctx *c)
+{
+    const char *m;
+    if (nargs(c, 1, 1, "classified, octree or brute") < 0)
+        return -1;
+    m = c->tok[1];
+    if (is(m, "classified"))
+        c->s->p.mode = VP_MODE_CLASSIFIED;
+    else if (is(m, "octree"))
+        c->s->p.mode = VP_MODE_OCTREE;
+    else if (is(m, "brute"))
+        c->s->p.mode = VP_MODE_BRUTE;
+    else
+        return fail(c, "unknown mode '%s' (expected classified, octree or "
+                       "brute)", m);
+    c->s->changed |= SCENE_CH_QUALITY;
+    return 0;
+}
+
+static int cmd_view(struct line_ctx *c)
+{
+    vp_params *p = &c->s->p;
+    if (nargs(c, 1, 1, "'reset'") < 0)
+        return -1;
+    if (!is(c->tok[1], "reset"))
+        return fail(c, "unknown argument '%s' (expected 'reset')", c->tok[1]);
+    mat_identity(p->view);
+    p->zoom = 1;
+    p->tx = p->ty = 0;
+    c->s->changed |= SCENE_CH_VIEW;
+    return 0;
+}
+
+static int cmd_rotate(struct line_ctx *c)
+{
+    double deg, r[16];
+    int axis;
+    if (nargs(c, 2, 2, "x|y|z DEGREES") < 0)
+        return -1;
+    if (is(c->tok[1], "x"))
+        axis = 0;
+    else if (is(c->tok[1], "y"))
+        axis = 1;
+    else if (is(c->tok[1], "z"))
+        axis = 2;
+    else
+        return fail(c, "bad axis '%s' (expected x, y or z)", c->tok[1]);
+    if (num(c, 2, -1e6, 1e6, "DEGREES", &deg) < 0)
+        return -1;
+    /* rotations compose in the order given: the first applies first */
+    mat_rotation(r, axis, deg);
+    mat_premul(c->s->p.view, r);
+    c->s->changed |= SCENE_CH_VIEW;
+    return 0;
+}
+
+static int cmd_scale(struct line_ctx *c)
+{
+    double s;
+    if (nargs(c, 1, 1, "S > 0") < 0 || num(c, 1, 1e-6, 1e6, "S", &s) < 0)
+        return -1;
+    if (c->s->p.zoom * s < 1e-6 || c->s->p.zoom * s > 1e6)
+        return fail(c, "zoom %g out of range (expected 1e-06..1e+06)",
+                    c->s->p.zoom * s);
+    c->s->p.zoom *= s;
+    c->s->changed |= SCENE_CH_VIEW;
+    return 0;
+}
+
+static int cmd_translate(struct line_ctx *c)
+{
+    double x, y;
+    if (nargs(c, 2, 2, "TX TY") < 0 || num(c, 1, -1e4, 1e4, "TX", &x) < 0 ||
+        num(c, 2, -1e4, 1e4, "TY", &y) < 0)
+        return -1;
+    c->s->p.tx += x;
+    c->s->p.ty += y;
+    c->s->changed |= SCENE_CH_VIEW;
+    return 0;
+}
+
+static int cmd_render(struct line_ctx *c)
+{
+    if (nargs(c, 0, 1, "nothing or FILE.png") < 0)
+        return -1;
+    if (!c->s->have_volume)
+        return fail(c, "no volume set (expected a 'volume' line before the "
+                       "first render)");
+    if (c->ntok == 2) {
+        if (strlen(c->tok[1]) >= sizeof c->s->render_file)
+            return fail(c, "file name too long");
+        snprintf(c->s->render_file, sizeof c->s->render_file, "%s",
+                 c->tok[1]);
+    } else {
+        c->s->render_file[0] = '\0';
+    }
+    c->s->frames++;
+    return SCENE_RENDER;
+}
+
+/* ---- public ---- */
+
+void scene_init(scene *s)
+{
+    memset(s, 0, sizeof *s);
+    vp_params_default(&s->p);
+    s->changed = ~0u;
+}
+
+void scene_set_dir(scene *s, const char *dir)
+{
+    snprintf(s->dir, sizeof s->dir, "%s", dir ? dir : "");
+}
+
+void scene_rendered(scene *s)
+{
+    s->changed = 0;
+    s->render_file[0] = '\0';
+}
+
+int scene_feed(scene *s, const char *file, int line, const char *text)
+{
+    static const char *names[] = {
+        "volume", "image", "background", "opacity", "color", "min-opacity",
+        "max-ray-opacity", "shading", "light", "depthcue", "quality", "mode",
+        "view", "rotate", "scale", "translate", "render", "quit"};
+    struct line_ctx c;
+    char buf[8192];
+    char *p;
+    scene *tmp;
+    int rc = SCENE_NONE, user_lights;
+    size_t i;
+
+    if (strlen(text) >= sizeof buf) {
+        snprintf(s->err, sizeof s->err, "%s:%d: line too long (expected at "
+                 "most %zu characters)", file ? file : "-", line,
+                 sizeof buf - 1);
+        return -1;
+    }
+    snprintf(buf, sizeof buf, "%s", text);
+    if ((p = strchr(buf, '#')) != NULL)
+        *p = '\0';
+    memset(&c, 0, sizeof c);
+    c.file = file;
+    c.line = line;
+    for (p = buf; *p;) {
+        while (*p && isspace((unsigned char)*p))
+            *p++ = '\0';
+        if (!*p)
+            break;
+        if (c.ntok == MAX_TOK) {
+            snprintf(s->err, sizeof s->err, "%s:%d: too many words (expected "
+                     "at most %d)", file ? file : "-", line, MAX_TOK);
+            return -1;
+        }
+        c.tok[c.ntok++] = p;
+        while (*p && !isspace((unsigned char)*p))
+            p++;
+    }
+    if (c.ntok == 0)
+        return SCENE_NONE;
+    c.cmd = c.tok[0];
+
+    tmp = malloc(sizeof *tmp);
+    if (!tmp) {
+        snprintf(s->err, sizeof s->err, "%s:%d: out of memory",
+                 file ? file : "-", line);
+        return -1;
+    }
+    *tmp = *s;
+    c.s = tmp;
+    /* the first 'light' line replaces the default light */
+    user_lights = s->lights_user;
+
+    for (i = 0; i < sizeof names / sizeof names[0]; i++)
+        if (is(c.cmd, names[i]))
+            break;
+    switch (i) {
+    case 0: rc = cmd_volume(&c); break;
+    case 1: rc = cmd_image(&c); break;
+    case 2: rc = cmd_background(&c); break;
+    case 3: rc = cmd_opacity(&c); break;
+    case 4: rc = cmd_color(&c); break;
+    case 5: rc = cmd_min_opacity(&c); break;
+    case 6: rc = cmd_max_ray(&c); break;
+    case 7: rc = cmd_shading(&c); break;
+    case 8: rc = cmd_light(&c, &user_lights); break;
+    case 9: rc = cmd_depthcue(&c); break;
+    case 10: rc = cmd_quality(&c); break;
+    case 11: rc = cmd_mode(&c); break;
+    case 12: rc = cmd_view(&c); break;
+    case 13: rc = cmd_rotate(&c); break;
+    case 14: rc = cmd_scale(&c); break;
+    case 15: rc = cmd_translate(&c); break;
+    case 16: rc = cmd_render(&c); break;
+    case 17:
+        rc = nargs(&c, 0, 0, "no arguments") < 0 ? -1 : SCENE_QUIT;
+        break;
+    default:
+        rc = fail(&c, "unknown command (expected one of volume, image, "
+                      "background, opacity, color, min-opacity, "
+                      "max-ray-opacity, shading, light, depthcue, quality, "
+                      "mode, view, rotate, scale, translate, render, quit)");
+        break;
+    }
+    if (rc < 0) {
+        snprintf(s->err, sizeof s->err, "%s", tmp->err);
+    } else {
+        tmp->lights_user = user_lights;
+        *s = *tmp;
+    }
+    free(tmp);
+    return rc;
+}
+
+int scene_check_file(scene *s, const char *path)
+{
+    FILE *f = fopen(path, "r");
+    char line[8192];
+    int lineno = 0, renders = 0, rc;
+    if (!f) {
+        snprintf(s->err, sizeof s->err, "cannot open scene '%s': %s", path,
+                 strerror(errno));
+        return -1;
+    }
+    while (fgets(line, sizeof line, f)) {
+        lineno++;
+        if (!strchr(line, '\n') && !feof(f)) {
+            snprintf(s->err, sizeof s->err, "%s:%d: line too long (expected "
+                     "at most %zu characters)", path, lineno,
+                     sizeof line - 2);
+            fclose(f);
+            return -1;
+        }
+        rc = scene_feed(s, path, lineno, line);
+        if (rc < 0) {
+            fclose(f);
+            return -1;
+        }
+        if (rc == SCENE_RENDER) {
+            renders++;
+            scene_rendered(s);
+        }
+        if (rc == SCENE_QUIT)
+            break;
+    }
+    if (ferror(f)) {
+        snprintf(s->err, sizeof s->err, "cannot read scene '%s': %s", path,
+                 strerror(errno));
+        fclose(f);
+        return -1;
+    }
+    fclose(f);
+    return renders;
+}
+
+static void put_ramp(char **b, size_t *len, const char *name,
+                     const vp_ramp *r)
+{
+    int i, k;
+    k = snprintf(*b, *len, "%s", name);
+    for (i = 0; i < r->n && k >= 0 && (size_t)k < *len; i++)
+        k += snprintf(*b + k, *len - (size_t)k, " %g %g", (double)r->x[i],
+                      (double)r->y[i]);
+    if (r->n == 0 && k >= 0 && (size_t)k < *len)
+        k += snprintf(*b + k, *len - (size_t)k, " off");
+    if (k >= 0 && (size_t)k < *len)
+        k += snprintf(*b + k, *len - (size_t)k, "\n");
+    if (k < 0 || (size_t)k >= *len)
+        k = (int)*len - 1;
+    *b += k;
+    *len -= (size_t)k;
+}
+
+void scene_describe(const scene *s, char *buf, size_t len)
+{
+    const vp_params *p = &s->p;
+    char *b = buf;
+    int k, i;
+    static const char *modes[] = {"classified", "octree", "brute"};
+    if (len == 0)
+        return;
+    buf[0] = '\0';
+#define PUT(...)                                                         \
+    do {                                                                 \
+        k = snprintf(b, len, __VA_ARGS__);                               \
+        if (k < 0 || (size_t)k >= len)                                   \
+            return;                                                      \
+        b += k;                                                          \
+        len -= (size_t)k;                                                \
+    } while (0)
+    if (s->have_volume) {
+        if (s->vol.raw)
+            PUT("volume %s raw %zu %zu %zu %s %s %llu\n", s->vol.path,
+                s->vol.dim[0], s->vol.dim[1], s->vol.dim[2],
+                vp_type_name(s->vol.type), s->vol.big_endian ? "be" : "le",
+                (unsigned long long)s->vol.skip);
+        else
+            PUT("volume %s\n", s->vol.path);
+    }
+    PUT("image %d %d\n", p->width, p->height);
+    PUT("background %g %g %g\n", (double)p->background[0],
+        (double)p->background[1], (double)p->background[2]);
+    put_ramp(&b, &len, "opacity scalar", &p->opacity_scalar);
+    put_ramp(&b, &len, "opacity gradient", &p->opacity_gradient);
+    if (p->color.n == 0) {
+        PUT("color off\n");
+    } else {
+        PUT("color");
+        for (i = 0; i < p->color.n; i++)
+            PUT(" %g %g %g %g", (double)p->color.x[i],
+                (double)p->color.rgb[i][0], (double)p->color.rgb[i][1],
+                (double)p->color.rgb[i][2]);
+        PUT("\n");
+    }
+    PUT("min-opacity %g\nmax-ray-opacity %g\n", (double)p->min_opacity,
+        (double)p->max_ray_opacity);
+    if (p->shading)
+        PUT("shading phong %g %g %g %g%s\n", (double)p->ambient,
+            (double)p->diffuse, (double)p->specular, (double)p->shininess,
+            p->two_sided ? " two-sided" : "");
+    else
+        PUT("shading off\n");
+    PUT("light clear\n");
+    for (i = 0; i < p->nlights; i++)
+        PUT("light %g %g %g %g %g %g\n", (double)p->lights[i].dir[0],
+            (double)p->lights[i].dir[1], (double)p->lights[i].dir[2],
+            (double)p->lights[i].rgb[0], (double)p->lights[i].rgb[1],
+            (double)p->lights[i].rgb[2]);
+    if (p->depthcue)
+        PUT("depthcue %g %g\n", (double)p->dc_front, (double)p->dc_density);
+    else
+        PUT("depthcue off\n");
+    PUT("quality %d %g\n", p->slices_per_voxel, (double)p->image_scale);
+    PUT("mode %s\n", p->mode >= 0 && p->mode < 3 ? modes[p->mode] : "?");
+    PUT("# view matrix (world -> eye), zoom %g, translate %g %g\n", p->zoom,
+        p->tx, p->ty);
+    for (i = 0; i < 3; i++)
+        PUT("#   %9.6f %9.6f %9.6f\n", p->view[4 * i], p->view[4 * i + 1],
+            p->view[4 * i + 2]);
+#undef PUT
+}

@@ -1,0 +1,177 @@
+/*
+ * frames.c: what the master does with each finished image: names it
+ * (the -o pattern or the 'render FILE' argument; relative names under
+ * the scene's directory when started from the pvm console), writes it
+ * as PNG through a temporary file and a rename (common/png_out.c),
+ * appends a timing row (per-phase maximum over PEs, as the paper's
+ * Tables 1 and 2), shows progress on a terminal, and prints the median
+ * of each phase at the end.
+ */
+#include <errno.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "master.h"
+#include "png_out.h"
+
+void frames_output_name(const master *m, const scene *s, int index,
+                        char *out, size_t len)
+{
+    char name[1100];
+
+    if (s->render_file[0])
+        snprintf(name, sizeof name, "%s", s->render_file);
+    else
+        snprintf(name, sizeof name, m->o.pattern, index);
+    if (name[0] != '/' && m->out_dir[0])
+        snprintf(out, len, "%s/%s", m->out_dir, name);
+    else
+        snprintf(out, len, "%s", name);
+}
+
+int frames_write(master *m, const char *name, const msg_image *img,
+                 const scene *s, char *err, size_t errlen)
+{
+    (void)m;
+    return png_out_write(name, img->width, img->height, img->rgba,
+                         s->p.background, m->o.alpha, err, errlen) < 0
+        ? -1 : 0;
+}
+
+void frames_timing_open(master *m)
+{
+    if (m->o.timing == NULL)
+        return;
+    m->timing = fopen(m->o.timing, "w");
+    if (m->timing == NULL)
+        master_die(m, "cannot write '%s': %s", m->o.timing,
+                   strerror(errno));
+    fprintf(m->timing, "frame,pes,setup_ms,render_ms,composite_ms,"
+            "collect_ms,write_ms,total_ms,composite_bytes,collect_bytes,"
+            "imbalance,classify_ms,shade_ms,warp_ms,nonempty_voxels\n");
+    fflush(m->timing);
+}
+
+void frames_record(master *m, const msg_image *img, double write_ms,
+                   double total_ms)
+{
+    master_row *r;
+
+    if (m->nrows == m->rows_cap) {
+        int cap = m->rows_cap ? m->rows_cap * 2 : 64;
+        master_row *q = realloc(m->rows, (size_t)cap * sizeof *q);
+        if (q == NULL)
+            master_die(m, "out of memory");
+        m->rows = q;
+        m->rows_cap = cap;
+    }
+    r = &m->rows[m->nrows++];
+    r->frame = img->frame;
+    r->setup = img->tmax.setup_ms;
+    r->render = img->tmax.render_ms;
+    r->composite = img->tmax.composite_ms;
+    r->collect = img->tmax.collect_ms;
+    r->write = write_ms;
+    r->total = total_ms;
+    r->composite_bytes = img->tmax.composite_bytes;
+    r->collect_bytes = img->tmax.collect_bytes;
+    if (m->timing) {
+        fprintf(m->timing, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%llu,%llu,"
+                "%.4f,%.3f,%.3f,%.3f,%llu\n", r->frame, m->o.npes, r->setup,
+                r->render, r->composite, r->collect, r->write, r->total,
+                (unsigned long long)r->composite_bytes,
+                (unsigned long long)r->collect_bytes, img->imbalance,
+                img->tmax.classify_ms, img->tmax.shade_ms, img->t0.warp_ms,
+                (unsigned long long)img->tmax.nonempty_voxels);
+        if (fflush(m->timing) != 0)
+            master_die(m, "cannot write '%s': %s", m->o.timing,
+                       strerror(errno));
+    }
+}
+
+void frames_progress(const master *m)
+{
+    double secs;
+
+    if (m->o.quiet || m->o.stats || !isatty(2))
+        return;
+    secs = (master_now_ms() - m->t_start) / 1e3;
+    if (m->o.frames_hint > 0)
+        fprintf(stderr, "\rmaster: frame %d of %d, %.1f frames/s   ",
+                m->frame, m->o.frames_hint,
+                secs > 0 ? m->frame / secs : 0.0);
+    else
+        fprintf(stderr, "\rmaster: frame %d, %.1f frames/s   ", m->frame,
+                secs > 0 ? m->frame / secs : 0.0);
+}
+
+static int cmp_d(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double median_of(const master *m, size_t off, double *scratch)
+{
+    int i;
+    for (i = 0; i < m->nrows; i++)
+        scratch[i] = *(const double *)((const char *)&m->rows[i] + off);
+    qsort(scratch, (size_t)m->nrows, sizeof *scratch, cmp_d);
+    return m->nrows % 2 ? scratch[m->nrows / 2]
+        : (scratch[m->nrows / 2 - 1] + scratch[m->nrows / 2]) / 2;
+}
+
+void frames_summary(master *m)
+{
+    static const struct {
+        const char *name;
+        size_t off;
+    } ph[] = {
+        { "setup", offsetof(master_row, setup) },
+        { "render", offsetof(master_row, render) },
+        { "composite", offsetof(master_row, composite) },
+        { "collect", offsetof(master_row, collect) },
+        { "write", offsetof(master_row, write) },
+        { "total", offsetof(master_row, total) },
+    };
+    double *scratch;
+    uint64_t cb = 0, kb = 0;
+    size_t i;
+    int k;
+
+    if (m->timing) {
+        fclose(m->timing);
+        m->timing = NULL;
+    }
+    if (m->nrows == 0 || m->o.quiet)
+        return;
+    if (isatty(2) && !m->o.stats)
+        fputc('\n', stderr);
+    scratch = malloc((size_t)m->nrows * sizeof *scratch);
+    if (scratch == NULL)
+        return;
+    for (k = 0; k < m->nrows; k++) {
+        cb += m->rows[k].composite_bytes;
+        kb += m->rows[k].collect_bytes;
+    }
+    printf("master: %d frames on %d PEs (zlib %s, route %s); median ms "
+           "per phase, max over PEs:\n", m->nrows, m->o.npes,
+           m->o.no_zlib ? "off" : "on",
+           m->o.no_direct ? "via pvmd" : "direct");
+    printf("| PEs |");
+    for (i = 0; i < sizeof ph / sizeof ph[0]; i++)
+        printf(" %s |", ph[i].name);
+    printf(" composite bytes | collect bytes |\n|---|");
+    for (i = 0; i < sizeof ph / sizeof ph[0]; i++)
+        printf("---|");
+    printf("---|---|\n| %d |", m->o.npes);
+    for (i = 0; i < sizeof ph / sizeof ph[0]; i++)
+        printf(" %.2f |", median_of(m, ph[i].off, scratch));
+    printf(" %llu | %llu |\n", (unsigned long long)(cb / (uint64_t)m->nrows),
+           (unsigned long long)(kb / (uint64_t)m->nrows));
+    fflush(stdout);
+    free(scratch);
+}

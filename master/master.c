@@ -1,0 +1,398 @@
+/*
+ * master.c: bin/master, the master process of the parallel volume
+ * renderer (after "Binary-Swap and Shear-Warp Volume Renderer on the
+ * T3D", 1995, over PVM 3 instead of the T3D's shared memory).
+ *
+ *   master [options] [SCENE | -]
+ *
+ * Reads frame commands in the scene language (common/scene.h) from the
+ * scene file and then from standard input ('-' or no SCENE: standard
+ * input only).  Everything that can be checked is checked before any
+ * slave is spawned: the options, every line of the scene file, and the
+ * header of every volume it names.  At the first 'render' it starts the
+ * virtual machine and its slaves (pvmrun.c), then sends per frame only
+ * what changed to PE 0 and writes the image it gets back (frames.c).
+ *
+ * The options live in one table (name, type, min, max, default, help)
+ * that drives parsing, --help and the range checks.
+ */
+#include <errno.h>
+#include <limits.h>
+#include <malloc.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "master.h"
+
+enum opt_type { OPT_FLAG, OPT_INT, OPT_STR };
+
+typedef struct opt {
+    const char *name;       /* "-n", "--timing" */
+    int type;               /* enum opt_type */
+    long min, max;          /* OPT_INT range */
+    const char *def;        /* default as text (for --help) */
+    const char *arg;        /* argument name in --help */
+    size_t off;             /* field in master_opts */
+    const char *help;
+} opt;
+
+#define OFF(f) offsetof(master_opts, f)
+
+static const opt opts[] = {
+    { "-n", OPT_INT, 1, MSG_MAX_PES, "CPUs", "P", OFF(npes),
+      "number of slaves (PEs) to spawn" },
+    { "-o", OPT_STR, 0, 0, "frame%04d.png", "PATTERN", OFF(pattern),
+      "output frame names, one %d (frame index from 0); relative names "
+      "are taken from the scene file's directory when started from the "
+      "pvm console, else from the working directory" },
+    { "--alpha", OPT_FLAG, 0, 1, "off", NULL, OFF(alpha),
+      "write RGBA PNGs (default: RGB over the background)" },
+    { "--timing", OPT_STR, 0, 0, "none", "FILE.csv", OFF(timing),
+      "write one CSV row of per-phase times (max over PEs) per frame" },
+    { "--stats", OPT_FLAG, 0, 1, "off", NULL, OFF(stats),
+      "print renderer statistics per frame on stderr" },
+    { "--no-zlib", OPT_FLAG, 0, 1, "off", NULL, OFF(no_zlib),
+      "send collect pieces uncompressed" },
+    { "--no-direct", OPT_FLAG, 0, 1, "off", NULL, OFF(no_direct),
+      "route messages through the pvmds (default: PvmRouteDirect)" },
+    { "--slave", OPT_STR, 0, 0, "next to master", "PATH", OFF(slave),
+      "the slave executable (absolute path)" },
+    { "--timeout", OPT_INT, 1, 86400, "600", "S", OFF(timeout_s),
+      "give up when a frame takes longer than S seconds" },
+    { "--frames", OPT_INT, 0, 100000000, "0", "N", OFF(frames_hint),
+      "expected frame count for the progress line (0: count the scene)" },
+    { "--render-delay", OPT_INT, 0, 600000, "0", "MS", OFF(delay_ms),
+      "testing: every PE sleeps MS before rendering each frame" },
+    { "--quiet", OPT_FLAG, 0, 1, "off", NULL, OFF(quiet),
+      "no progress line and no summary table" },
+    { "--verbose", OPT_FLAG, 0, 1, "off", NULL, OFF(verbose),
+      "print the PEs' task ids, pids and bricks" },
+    { "--help", OPT_FLAG, 0, 1, "", NULL, (size_t)-1, "this text" },
+};
+#define NOPTS (sizeof opts / sizeof opts[0])
+
+double master_now_ms(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
+}
+
+void master_die(master *m, const char *fmt, ...)
+{
+    va_list ap;
+
+    fflush(stdout);
+    fprintf(stderr, "master: error: ");
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+    if (m && m->started)
+        pvmrun_abort(m);
+    exit(1);
+}
+
+static void usage(FILE *f)
+{
+    size_t i;
+
+    fprintf(f, "usage: master [options] [SCENE | -]\n"
+            "Renders the frames of a scene with P slaves over PVM "
+            "(binary-swap, shear-warp).\nFrame commands come from SCENE, "
+            "then from standard input ('-': standard input only).\n"
+            "options:\n");
+    for (i = 0; i < NOPTS; i++) {
+        char lhs[40];
+        snprintf(lhs, sizeof lhs, "%s%s%s", opts[i].name,
+                 opts[i].arg ? " " : "", opts[i].arg ? opts[i].arg : "");
+        fprintf(f, "  %-20s %s", lhs, opts[i].help);
+        if (opts[i].type == OPT_INT)
+            fprintf(f, " (%ld..%ld, default %s)", opts[i].min, opts[i].max,
+                    opts[i].def);
+        else if (opts[i].def[0] && strcmp(opts[i].def, "off") != 0)
+            fprintf(f, " (default %s)", opts[i].def);
+        fputc('\n', f);
+    }
+}
+
+static void parse_options(master *m, int argc, char **argv)
+{
+    int i;
+    size_t k;
+
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const opt *o = NULL;
+
+        if (a[0] != '-' || strcmp(a, "-") == 0) {
+            if (m->scene_path)
+                master_die(m, "more than one scene given ('%s' and '%s')",
+                           m->scene_path, a);
+            m->scene_path = a;
+            continue;
+        }
+        for (k = 0; k < NOPTS; k++)
+            if (strcmp(a, opts[k].name) == 0)
+                o = &opts[k];
+        if (o == NULL)
+            master_die(m, "unknown option '%s' (see 'master --help')", a);
+        if (o->off == (size_t)-1) {
+            usage(stdout);
+            exit(0);
+        }
+        if (o->type == OPT_FLAG) {
+            *(int *)((char *)&m->o + o->off) = 1;
+            continue;
+        }
+        if (++i >= argc)
+            master_die(m, "option '%s' needs a value (%s)", a, o->arg);
+        if (o->type == OPT_STR) {
+            if (argv[i][0] == '\0')
+                master_die(m, "bad value for '%s': '' (expected %s)", a,
+                           o->arg);
+            *(const char **)((char *)&m->o + o->off) = argv[i];
+        } else {
+            char *end;
+            long v;
+            errno = 0;
+            v = strtol(argv[i], &end, 10);
+            if (errno || end == argv[i] || *end || v < o->min
+                || v > o->max)
+                master_die(m, "bad value for '%s': '%s' (expected an "
+                           "integer %ld..%ld)", a, argv[i], o->min, o->max);
+            *(int *)((char *)&m->o + o->off) = (int)v;
+        }
+    }
+}
+
+/* The output pattern must hold exactly one integer conversion. */
+static void check_pattern(master *m)
+{
+    const char *p = m->o.pattern, *q;
+    int n = 0;
+
+    for (q = p; (q = strchr(q, '%')) != NULL; q++) {
+        if (q[1] == '%') {
+            q++;
+            continue;
+        }
+        q++;
+        while (*q == '0' || (*q >= '1' && *q <= '9'))
+            q++;
+        if (*q != 'd' && *q != 'i')
+            master_die(m, "bad value for '-o': '%s' (expected one %%d-style "
+                       "conversion, e.g. frames/f%%04d.png)", p);
+        n++;
+    }
+    if (n > 1)
+        master_die(m, "bad value for '-o': '%s' (expected at most one %%d "
+                   "conversion)", p);
+}
+
+/* Directory part of path into out ("" if none). */
+static void dir_of(const char *path, char *out, size_t len)
+{
+    const char *slash = strrchr(path, '/');
+    if (slash == NULL) {
+        out[0] = '\0';
+        return;
+    }
+    if (slash == path)
+        snprintf(out, len, "/");
+    else
+        snprintf(out, len, "%.*s", (int)(slash - path), path);
+}
+
+/* Check every line of the scene file and every volume header it names,
+ * before anything is spawned.  Returns the number of renders. */
+static int check_scene_file(master *m, const scene *init)
+{
+    scene *s = malloc(sizeof *s);
+    FILE *f;
+    char line[8192], err[2400];
+    int lineno = 0, renders = 0, rc;
+
+    if (s == NULL)
+        master_die(m, "out of memory");
+    *s = *init;
+    f = fopen(m->scene_path, "r");
+    if (f == NULL)
+        master_die(m, "cannot open scene '%s': %s", m->scene_path,
+                   strerror(errno));
+    while (fgets(line, sizeof line, f)) {
+        lineno++;
+        rc = scene_feed(s, m->scene_path, lineno, line);
+        if (rc < 0)
+            master_die(m, "%s", s->err);
+        if (rc == SCENE_QUIT)
+            break;
+        if (rc == SCENE_RENDER) {
+            if (renders == 0 || (s->changed & SCENE_CH_VOLUME)) {
+                vp_volfile vf;
+                if (setup_volfile(s, &vf, err, sizeof err))
+                    master_die(m, "%s:%d: 'render': %s", m->scene_path,
+                               lineno, err);
+            }
+            renders++;
+            scene_rendered(s);
+        }
+    }
+    if (ferror(f))
+        master_die(m, "cannot read scene '%s': %s", m->scene_path,
+                   strerror(errno));
+    fclose(f);
+    free(s);
+    return renders;
+}
+
+/* Is the volume of s the one the PEs hold? */
+static void volume_key(const scene *s, char *key, size_t len)
+{
+    snprintf(key, len, "%d %s %zu %zu %zu %d %d %llu", s->vol.raw,
+             s->vol.path, s->vol.dim[0], s->vol.dim[1], s->vol.dim[2],
+             s->vol.type, s->vol.big_endian,
+             (unsigned long long)s->vol.skip);
+}
+
+static void do_render(master *m, scene *s, const char *file, int lineno)
+{
+    char err[2400], key[1100], name[2100];
+    unsigned what = 0;
+    msg_image img;
+    double t0, tw;
+
+    volume_key(s, key, sizeof key);
+    if (!m->started || strcmp(key, m->volkey) != 0) {
+        vp_volfile vf;
+        if (setup_volfile(s, &vf, err, sizeof err))
+            master_die(m, "%s:%d: 'render': %s", file, lineno, err);
+        if (setup_bricks(m, s, &vf, err, sizeof err))
+            master_die(m, "%s:%d: 'render': %s", file, lineno, err);
+        if (!m->started)
+            pvmrun_start(m);
+        pvmrun_volume(m);
+        snprintf(m->volkey, sizeof m->volkey, "%s", key);
+        what = MSG_FR_VIEW | MSG_FR_TF;
+    }
+    if (m->frame == 0)
+        what = MSG_FR_VIEW | MSG_FR_TF;
+    if (s->changed & (SCENE_CH_VIEW | SCENE_CH_IMAGE))
+        what |= MSG_FR_VIEW;
+    if (s->changed & (SCENE_CH_TF | SCENE_CH_SHADE | SCENE_CH_QUALITY))
+        what |= MSG_FR_TF;
+    t0 = master_now_ms();
+    pvmrun_frame(m, s, what, &img);
+    frames_output_name(m, s, m->frame - 1, name, sizeof name);
+    tw = master_now_ms();
+    if (frames_write(m, name, &img, s, err, sizeof err) != 0)
+        master_die(m, "frame %d: %s", m->frame, err);
+    tw = master_now_ms() - tw;
+    frames_record(m, &img, tw, master_now_ms() - t0);
+    if (m->o.stats)
+        fprintf(stderr, "master: frame %d: %s: render %.2f composite %.2f "
+                "collect %.2f ms (max over PEs); classify %.2f shade %.2f "
+                "ms; classified %llu bytes, %.2f bytes/voxel, %llu "
+                "non-empty voxels; effects 0x%x rebuilt 0x%x\n", m->frame,
+                name, img.tmax.render_ms, img.tmax.composite_ms,
+                img.tmax.collect_ms, img.tmax.classify_ms,
+                img.tmax.shade_ms,
+                (unsigned long long)img.tmax.classified_bytes,
+                img.tmax.nonempty_voxels
+                    ? (double)img.tmax.classified_bytes
+                          / (double)img.tmax.nonempty_voxels : 0.0,
+                (unsigned long long)img.tmax.nonempty_voxels,
+                img.tmax.effects, img.tmax.rebuilt);
+    frames_progress(m);
+}
+
+/* Feed a stream of lines; returns 1 after 'quit'. */
+static int run_stream(master *m, scene *s, FILE *f, const char *fname)
+{
+    char line[8192];
+    int lineno = 0, rc;
+
+    while (fgets(line, sizeof line, f)) {
+        lineno++;
+        rc = scene_feed(s, fname, lineno, line);
+        if (rc < 0)
+            master_die(m, "%s", s->err);
+        if (rc == SCENE_QUIT)
+            return 1;
+        if (rc == SCENE_RENDER) {
+            do_render(m, s, fname, lineno);
+            scene_rendered(s);
+        }
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    master *m;
+    scene *s;
+    long ncpu;
+    int quit = 0, renders = 0;
+
+    /* PVM.md 3.2: keep big message buffers out of mmap/munmap churn */
+    mallopt(M_MMAP_THRESHOLD, 256 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
+    m = calloc(1, sizeof *m);
+    s = malloc(sizeof *s);
+    if (m == NULL || s == NULL) {
+        fprintf(stderr, "master: error: out of memory\n");
+        return 1;
+    }
+    m->bell = -1;
+    ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    m->o.npes = ncpu < 1 ? 1 : ncpu > MSG_MAX_PES ? MSG_MAX_PES : (int)ncpu;
+    m->o.pattern = "frame%04d.png";
+    m->o.timeout_s = 600;
+    parse_options(m, argc, argv);
+    check_pattern(m);
+    if (m->scene_path && strcmp(m->scene_path, "-") == 0)
+        m->scene_path = NULL;
+
+    scene_init(s);
+    if (m->scene_path) {
+        char dir[1024];
+        dir_of(m->scene_path, dir, sizeof dir);
+        scene_set_dir(s, dir);
+        /* Spawned by a pvmd (the console's 'spawn'): the working
+         * directory is $HOME, so relative outputs go next to the scene */
+        if (getenv("PVMEPID") != NULL)
+            snprintf(m->out_dir, sizeof m->out_dir, "%s", dir);
+        renders = check_scene_file(m, s);
+    }
+    if (m->o.frames_hint == 0)
+        m->o.frames_hint = renders;
+    frames_timing_open(m);
+    msg_buf_init(&m->sb);
+
+    if (m->scene_path) {
+        FILE *f = fopen(m->scene_path, "r");
+        if (f == NULL)
+            master_die(m, "cannot open scene '%s': %s", m->scene_path,
+                       strerror(errno));
+        quit = run_stream(m, s, f, m->scene_path);
+        fclose(f);
+        /* frame commands continue on standard input */
+        scene_set_dir(s, NULL);
+    }
+    if (!quit)
+        run_stream(m, s, stdin, "-");
+    if (m->started)
+        pvmrun_quit(m);
+    frames_summary(m);
+    msg_buf_free(&m->sb);
+    free(m->vol);
+    free(m->rows);
+    free(s);
+    free(m);
+    return 0;
+}

@@ -1,0 +1,109 @@
+/*
+ * master.h: internals of bin/master, the master process of the parallel
+ * renderer (the T3D paper's host program, over PVM 3).
+ *
+ *   master.c   options table, scene validation, the frame loop
+ *   setup.c    volume header checks and the k-d decomposition
+ *   pvmrun.c   the virtual machine: pvmd, spawn, INIT, doorbell, volume,
+ *              frames, quit, and what happens when a PE dies
+ *   frames.c   output names, PNG frames, timing CSV, summary, progress
+ */
+#ifndef MASTER_H
+#define MASTER_H
+
+#include <stdio.h>
+#include <stdint.h>
+
+#include "comm.h"
+#include "kd.h"
+#include "msg.h"
+#include "scene.h"
+#include "vp.h"
+
+/* Option values (filled from the options table). */
+typedef struct master_opts {
+    int npes;               /* -n */
+    const char *pattern;    /* -o, printf pattern with one %d */
+    int alpha;              /* --alpha */
+    const char *timing;     /* --timing FILE.csv */
+    int stats;              /* --stats */
+    int no_zlib;            /* --no-zlib */
+    int no_direct;          /* --no-direct */
+    const char *slave;      /* --slave PATH (default: next to master) */
+    int timeout_s;          /* --timeout */
+    int delay_ms;           /* --render-delay (tests) */
+    int quiet;              /* --quiet */
+    int verbose;            /* --verbose */
+    int frames_hint;        /* --frames N for the progress line */
+} master_opts;
+
+/* One timing row (times: max over PEs, ms). */
+typedef struct master_row {
+    int frame;
+    double setup, render, composite, collect, write, total;
+    uint64_t composite_bytes, collect_bytes;
+} master_row;
+
+typedef struct master {
+    master_opts o;
+    const char *scene_path;     /* NULL for stdin only */
+    char out_dir[1024];         /* base for relative output names, "" */
+    /* VM */
+    int started;                /* slaves running */
+    int started_pvmd;
+    int mytid;
+    int tids[MSG_MAX_PES];
+    int alive[MSG_MAX_PES];
+    comm *c;                    /* owned */
+    int bell;                   /* doorbell socket to PE 0, -1 */
+    /* volume */
+    msg_volume *vol;            /* owned */
+    char volkey[1100];          /* the volume last sent */
+    uint64_t counts[MSG_MAX_PES];
+    double imbalance;
+    /* frames */
+    int frame;                  /* frames sent so far */
+    vp_params sent;             /* parameters the PEs hold */
+    msg_buf sb;                 /* send buffer */
+    FILE *timing;               /* owned */
+    master_row *rows;           /* owned, for the summary */
+    int nrows, rows_cap;
+    double t_start;             /* first frame sent, ms */
+} master;
+
+/* master.c */
+void master_die(master *m, const char *fmt, ...)
+    __attribute__((format(printf, 2, 3), noreturn));
+double master_now_ms(void);
+
+/* setup.c: fill vf for the scene's current volume (header checks);
+ * 0 or -1 with err. */
+int setup_volfile(const scene *s, vp_volfile *vf, char *err, size_t errlen);
+/* The k-d decomposition for npes on this volume with the scene's
+ * transfer function (reads the file slab by slab); fills m->vol,
+ * m->counts, m->imbalance.  0 or -1 with err. */
+int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
+                 char *err, size_t errlen);
+
+/* pvmrun.c */
+void pvmrun_start(master *m);                  /* dies on failure */
+void pvmrun_volume(master *m);                 /* send m->vol */
+/* Send one frame; receive the image; returns the image message. */
+void pvmrun_frame(master *m, const scene *s, unsigned what,
+                  msg_image *img);
+void pvmrun_quit(master *m);                   /* orderly end */
+void pvmrun_abort(master *m);                  /* kill slaves, halt */
+
+/* frames.c */
+void frames_output_name(const master *m, const scene *s, int index,
+                        char *out, size_t len);
+/* Write the frame as PNG (temp file + rename); 0 or -1 with err. */
+int frames_write(master *m, const char *name, const msg_image *img,
+                 const scene *s, char *err, size_t errlen);
+void frames_timing_open(master *m);            /* dies on failure */
+void frames_record(master *m, const msg_image *img, double write_ms,
+                   double total_ms);
+void frames_progress(const master *m);
+void frames_summary(master *m);
+
+#endif

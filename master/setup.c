@@ -1,0 +1,126 @@
+/*
+ * setup.c: the master's volume work before any voxel is rendered:
+ * checking the volume file's header (so a bad file is reported before
+ * anything is spawned), making its paths absolute (slaves run in another
+ * working directory), and the k-d decomposition into one brick per PE,
+ * balanced on the voxels the frame's transfer function makes
+ * non-transparent (common/kd.c).  The master reads the file slab by
+ * slab to count; it never sends voxels, each slave reads its own brick.
+ */
+#include <errno.h>
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "master.h"
+
+static int make_absolute(char *path, size_t cap, char *err, size_t errlen)
+{
+    char *abs = realpath(path, NULL);
+
+    if (abs == NULL) {
+        snprintf(err, errlen, "cannot open volume '%s': %s", path,
+                 strerror(errno));
+        return -1;
+    }
+    if (strlen(abs) >= cap) {
+        snprintf(err, errlen, "volume path too long: '%s'", abs);
+        free(abs);
+        return -1;
+    }
+    snprintf(path, cap, "%s", abs);
+    free(abs);
+    return 0;
+}
+
+int setup_volfile(const scene *s, vp_volfile *vf, char *err, size_t errlen)
+{
+    int rc;
+
+    if (!s->have_volume) {
+        snprintf(err, errlen, "no volume set (expected a 'volume' line)");
+        return -1;
+    }
+    if (s->vol.raw)
+        rc = vp_volfile_raw(vf, s->vol.path, s->vol.dim, s->vol.type,
+                            s->vol.big_endian, s->vol.skip, err, errlen);
+    else
+        rc = vp_volfile_open(vf, s->vol.path, err, errlen);
+    if (rc < 0)
+        return -1;
+    if (make_absolute(vf->path, sizeof vf->path, err, errlen)
+        || make_absolute(vf->datapath, sizeof vf->datapath, err, errlen))
+        return -1;
+    return 0;
+}
+
+int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
+                 char *err, size_t errlen)
+{
+    size_t ts = vp_type_size(vf->type), plane, nz, z, lo[3], hi[3];
+    kd_grid *g;
+    void *buf;
+    int i, a, rc, P = m->o.npes;
+
+    if (m->vol == NULL) {
+        m->vol = calloc(1, sizeof *m->vol);
+        if (m->vol == NULL) {
+            snprintf(err, errlen, "out of memory");
+            return -1;
+        }
+    }
+    g = kd_grid_new(vf->dim, 0);
+    plane = vf->dim[0] * vf->dim[1] * ts;
+    /* slabs of at most ~16 MiB (at least one plane) */
+    nz = (16u << 20) / (plane ? plane : 1);
+    if (nz < 1)
+        nz = 1;
+    buf = malloc(nz * plane);
+    if (g == NULL || buf == NULL) {
+        kd_grid_free(g);
+        free(buf);
+        snprintf(err, errlen, "out of memory for the k-d counts of '%s'",
+                 vf->path);
+        return -1;
+    }
+    for (z = 0; z < vf->dim[2]; z += nz) {
+        size_t z1 = z + nz < vf->dim[2] ? z + nz : vf->dim[2];
+        lo[0] = lo[1] = 0;
+        lo[2] = z;
+        hi[0] = vf->dim[0];
+        hi[1] = vf->dim[1];
+        hi[2] = z1;
+        if (vp_volfile_read(vf, lo, hi, buf, err, errlen) < 0) {
+            kd_grid_free(g);
+            free(buf);
+            return -1;
+        }
+        kd_grid_add_slab(g, z, z1, buf, vf->type, &s->p.opacity_scalar,
+                         s->p.min_opacity);
+    }
+    free(buf);
+    rc = kd_split(g, P, m->vol->lo, m->vol->hi, m->counts, &m->imbalance,
+                  err, errlen);
+    kd_grid_free(g);
+    if (rc)
+        return -1;
+    m->vol->vf = *vf;
+    m->vol->nbricks = P;
+    m->vol->ghost = 1;
+    if (m->o.verbose) {
+        for (i = 0; i < P; i++) {
+            fprintf(stderr, "master: pe %d brick", i);
+            for (a = 0; a < 3; a++)
+                fprintf(stderr, " [%zu,%zu)", m->vol->lo[i][a],
+                        m->vol->hi[i][a]);
+            fprintf(stderr, " %llu non-empty voxels\n",
+                    (unsigned long long)m->counts[i]);
+        }
+    }
+    if (!m->o.quiet)
+        fprintf(stderr, "master: %d bricks of '%s', load imbalance %.3f "
+                "(max/mean non-empty voxels)\n", P, vf->path,
+                m->imbalance);
+    return 0;
+}

@@ -1,0 +1,445 @@
+/*
+ * vprender.c: the single-process renderer.  Reads the same scene language
+ * as the master (common/scene.h), renders each frame with our shear-warp
+ * library in one process (volpack/vp.h) and writes PNG frames.  For users
+ * without PVM, for tests (the P = 1 reference of the parallel pipeline),
+ * and a few tools: making test volumes and comparing images.
+ *
+ *   vprender [options] SCENE|-
+ *   vprender --mkvol KIND N OUT.nrrd        sphere|ml|phantom|ramp, N^3
+ *   vprender --resample IN FACTOR OUT.nrrd  trilinear up/down-sampling
+ *   vprender --compare A.png B.png          max abs difference, PSNR
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "png_out.h"
+#include "scene.h"
+#include "vp.h"
+
+static const char *prog = "vprender";
+
+static void die(const char *fmt, ...)
+{
+    va_list ap;
+    fprintf(stderr, "%s: error: ", prog);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+    exit(1);
+}
+
+static double now_ms(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
+}
+
+/* ---- options (one table drives parsing and --help) ---- */
+struct opt {
+    const char *name;
+    const char *arg;        /* NULL: a flag */
+    const char *help;
+};
+static const struct opt opts[] = {
+    {"-o", "PATTERN", "output frame names, printf-style (default "
+                      "frame%04d.png)"},
+    {"--alpha", NULL, "write RGBA PNGs (default: RGB over the background)"},
+    {"--stats", NULL, "print renderer statistics per frame on stderr"},
+    {"--timing", "FILE.csv", "write per-frame times as CSV"},
+    {"--repeat", "N", "render each frame N times, report the median (1..1000)"},
+    {"--quiet", NULL, "no progress output"},
+    {"--mkvol", "KIND N OUT", "write a test volume: sphere, ml, phantom, ramp"},
+    {"--resample", "IN FACTOR OUT", "write IN resampled by FACTOR (0.1..8)"},
+    {"--compare", "A B", "print max abs channel difference and PSNR of 2 PNGs"},
+    {"--help", NULL, "this text"},
+};
+
+static void usage(FILE *f)
+{
+    size_t i;
+    fprintf(f, "usage: %s [options] SCENE|-\n", prog);
+    for (i = 0; i < sizeof opts / sizeof opts[0]; i++)
+        fprintf(f, "  %-10s %-14s %s\n", opts[i].name,
+                opts[i].arg ? opts[i].arg : "", opts[i].help);
+}
+
+/* ---- tools ---- */
+
+static int tool_compare(const char *a, const char *b)
+{
+    unsigned char *pa, *pb;
+    int wa, ha, wb, hb, maxd = 0;
+    char err[2400];
+    size_t i, n;
+    double se = 0, psnr;
+    if (png_in_read(a, &wa, &ha, &pa, err, sizeof err) < 0)
+        die("%s", err);
+    if (png_in_read(b, &wb, &hb, &pb, err, sizeof err) < 0)
+        die("%s", err);
+    if (wa != wb || ha != hb)
+        die("images differ in size: '%s' is %dx%d, '%s' is %dx%d", a, wa, ha,
+            b, wb, hb);
+    n = (size_t)wa * ha;
+    for (i = 0; i < n * 4; i++) {
+        int d = abs((int)pa[i] - (int)pb[i]);
+        if (d > maxd)
+            maxd = d;
+        if (i % 4 != 3)
+            se += (double)d * d;
+    }
+    se /= (double)n * 3;
+    psnr = se > 0 ? 10 * log10(255.0 * 255.0 / se) : INFINITY;
+    printf("maxdiff %d psnr %.2f\n", maxd, psnr);
+    free(pa);
+    free(pb);
+    return 0;
+}
+
+static void *read_volume(const vp_volfile *vf, char *err, size_t errlen)
+{
+    size_t lo[3] = {0, 0, 0};
+    size_t n = vf->dim[0] * vf->dim[1] * vf->dim[2];
+    void *v = malloc(n * vp_type_size(vf->type));
+    if (!v) {
+        snprintf(err, errlen, "cannot read '%s': out of memory for %zu "
+                 "voxels", vf->path, n);
+        return NULL;
+    }
+    if (vp_volfile_read(vf, lo, vf->dim, v, err, errlen) < 0) {
+        free(v);
+        return NULL;
+    }
+    return v;
+}
+
+static int tool_mkvol(const char *kind, const char *ns, const char *out)
+{
+    char err[2400], *end;
+    long n = strtol(ns, &end, 10);
+    size_t dim[3];
+    int k;
+    void *v;
+    if (!strcmp(kind, "sphere"))
+        k = VP_GEN_SPHERE;
+    else if (!strcmp(kind, "ml"))
+        k = VP_GEN_MARSCHNER_LOBB;
+    else if (!strcmp(kind, "phantom"))
+        k = VP_GEN_PHANTOM;
+    else if (!strcmp(kind, "ramp"))
+        k = VP_GEN_RAMP;
+    else
+        die("bad value for '--mkvol': kind '%s' (expected sphere, ml, "
+            "phantom or ramp)", kind);
+    if (*end || n < 1 || n > 1024)
+        die("bad value for '--mkvol': size '%s' (expected 1..1024)", ns);
+    dim[0] = dim[1] = dim[2] = (size_t)n;
+    v = malloc(dim[0] * dim[1] * dim[2]);
+    if (!v)
+        die("out of memory");
+    if (vp_gen_volume(v, VP_TYPE_UINT8, dim, k, err, sizeof err) < 0 ||
+        vp_nrrd_write(out, v, VP_TYPE_UINT8, dim, 0, err, sizeof err) < 0)
+        die("%s", err);
+    free(v);
+    return 0;
+}
+
+static int tool_resample(const char *in, const char *fs, const char *out)
+{
+    char err[2400], *end;
+    double f = strtod(fs, &end);
+    vp_volfile vf;
+    size_t odim[3];
+    void *v, *o;
+    int i;
+    if (*end || !(f >= 0.1 && f <= 8))
+        die("bad value for '--resample': factor '%s' (expected 0.1..8)", fs);
+    if (vp_volfile_open(&vf, in, err, sizeof err) < 0)
+        die("%s", err);
+    v = read_volume(&vf, err, sizeof err);
+    if (!v)
+        die("%s", err);
+    for (i = 0; i < 3; i++) {
+        double d = floor(vf.dim[i] * f + 0.5);
+        odim[i] = d < 1 ? 1 : (size_t)d;
+        if (odim[i] > VP_MAX_DIM)
+            die("resampled size %zu on axis %d exceeds %d", odim[i], i,
+                VP_MAX_DIM);
+    }
+    o = malloc(odim[0] * odim[1] * odim[2] * vp_type_size(vf.type));
+    if (!o)
+        die("out of memory");
+    if (vp_volume_resample(o, odim, v, vf.dim, vf.type, err, sizeof err) < 0 ||
+        vp_nrrd_write(out, o, vf.type, odim, 0, err, sizeof err) < 0)
+        die("%s", err);
+    free(v);
+    free(o);
+    return 0;
+}
+
+/* ---- rendering ---- */
+
+struct run {
+    const char *pattern;
+    int alpha, stats, quiet, repeat;
+    FILE *timing;
+    vp_context *ctx;
+    vp_volfile vf;
+    void *voxels;           /* owned */
+    char volkey[1100];      /* the volume currently loaded */
+    float *image;           /* owned, width*height*4 */
+    size_t image_len;
+    int frame;
+};
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static void load_volume(struct run *r, const scene *s)
+{
+    char err[2400], key[1100];
+    vp_brick b;
+    int i;
+    snprintf(key, sizeof key, "%d %s", s->vol.raw, s->vol.path);
+    if (r->voxels && !strcmp(key, r->volkey))
+        return;
+    if (s->vol.raw) {
+        if (vp_volfile_raw(&r->vf, s->vol.path, s->vol.dim, s->vol.type,
+                           s->vol.big_endian, s->vol.skip, err,
+                           sizeof err) < 0)
+            die("%s", err);
+    } else if (vp_volfile_open(&r->vf, s->vol.path, err, sizeof err) < 0) {
+        die("%s", err);
+    }
+    free(r->voxels);
+    r->voxels = read_volume(&r->vf, err, sizeof err);
+    if (!r->voxels)
+        die("%s", err);
+    memset(&b, 0, sizeof b);
+    for (i = 0; i < 3; i++) {
+        b.dim[i] = b.hi[i] = b.ghi[i] = r->vf.dim[i];
+        b.lo[i] = b.glo[i] = 0;
+    }
+    if (vp_volume_set(r->ctx, &b, r->vf.type, r->voxels) < 0)
+        die("volume '%s': %s", s->vol.path, vp_error(r->ctx));
+    snprintf(r->volkey, sizeof r->volkey, "%s", key);
+}
+
+static void frame_name(const struct run *r, const scene *s, char *out,
+                       size_t len)
+{
+    if (s->render_file[0]) {
+        snprintf(out, len, "%s", s->render_file);
+        return;
+    }
+    snprintf(out, len, r->pattern, r->frame);
+}
+
+static void render_frame(struct run *r, scene *s)
+{
+    char err[2400], name[1100];
+    double t0, t1, times[1000], wt;
+    size_t need = (size_t)s->p.width * s->p.height * 4;
+    int i;
+    vp_stats st;
+
+    load_volume(r, s);
+    if (vp_params_set(r->ctx, &s->p) < 0)
+        die("frame %d: %s", r->frame, vp_error(r->ctx));
+    if (need > r->image_len) {
+        free(r->image);
+        r->image = malloc(need * sizeof(float));
+        if (!r->image)
+            die("out of memory for a %dx%d image", s->p.width, s->p.height);
+        r->image_len = need;
+    }
+    for (i = 0; i < r->repeat; i++) {
+        t0 = now_ms();
+        if (vp_render(r->ctx, r->image) < 0)
+            die("frame %d: %s", r->frame, vp_error(r->ctx));
+        times[i] = now_ms() - t0;
+        if (i == 0)
+            vp_stats_get(r->ctx, &st);
+    }
+    qsort(times, (size_t)r->repeat, sizeof times[0], cmp_double);
+    frame_name(r, s, name, sizeof name);
+    t0 = now_ms();
+    if (png_out_write(name, s->p.width, s->p.height, r->image,
+                      s->p.background, r->alpha, err, sizeof err) < 0)
+        die("%s", err);
+    t1 = now_ms();
+    wt = t1 - t0;
+    if (r->timing)
+        fprintf(r->timing, "%d,1,0,%.3f,0,0,%.3f,%.3f,0,0,%.3f,%.3f,%.3f\n",
+                r->frame, times[r->repeat / 2], wt, times[r->repeat / 2] + wt,
+                st.classify_ms, st.composite_ms, st.warp_ms);
+    if (r->stats)
+        fprintf(stderr, "frame %d: %s render %.3f ms (median of %d) "
+                "classify %.3f shade %.3f composite %.3f warp %.3f ms; "
+                "classified %zu bytes, %.2f bytes/voxel, %zu non-empty "
+                "voxels; effects 0x%x rebuilt 0x%x\n", r->frame, name,
+                times[r->repeat / 2], r->repeat, st.classify_ms, st.shade_ms,
+                st.composite_ms, st.warp_ms, st.classified_bytes,
+                st.bytes_per_voxel, st.nonempty_voxels, st.effects,
+                st.rebuilt);
+    else if (!r->quiet && isatty(2))
+        fprintf(stderr, "\rframe %d: %s (%.1f ms)   ", r->frame, name,
+                times[r->repeat / 2]);
+    r->frame++;
+}
+
+static int run_stream(struct run *r, scene *s, FILE *f, const char *fname)
+{
+    char line[8192];
+    int lineno = 0, rc;
+    while (fgets(line, sizeof line, f)) {
+        lineno++;
+        rc = scene_feed(s, fname, lineno, line);
+        if (rc < 0)
+            die("%s", s->err);
+        if (rc == SCENE_RENDER) {
+            render_frame(r, s);
+            scene_rendered(s);
+        } else if (rc == SCENE_QUIT) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    struct run r;
+    scene *s;
+    const char *scene_path = NULL, *timing_path = NULL;
+    int i;
+
+    memset(&r, 0, sizeof r);
+    r.pattern = "frame%04d.png";
+    r.repeat = 1;
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            usage(stdout);
+            return 0;
+        } else if (!strcmp(a, "--compare")) {
+            if (i + 2 >= argc)
+                die("'--compare' needs two PNG files");
+            return tool_compare(argv[i + 1], argv[i + 2]);
+        } else if (!strcmp(a, "--mkvol")) {
+            if (i + 3 >= argc)
+                die("'--mkvol' needs KIND N OUT.nrrd");
+            return tool_mkvol(argv[i + 1], argv[i + 2], argv[i + 3]);
+        } else if (!strcmp(a, "--resample")) {
+            if (i + 3 >= argc)
+                die("'--resample' needs IN FACTOR OUT.nrrd");
+            return tool_resample(argv[i + 1], argv[i + 2], argv[i + 3]);
+        } else if (!strcmp(a, "-o")) {
+            if (++i >= argc)
+                die("'-o' needs a PATTERN");
+            r.pattern = argv[i];
+        } else if (!strcmp(a, "--alpha")) {
+            r.alpha = 1;
+        } else if (!strcmp(a, "--stats")) {
+            r.stats = 1;
+        } else if (!strcmp(a, "--quiet")) {
+            r.quiet = 1;
+        } else if (!strcmp(a, "--timing")) {
+            if (++i >= argc)
+                die("'--timing' needs FILE.csv");
+            timing_path = argv[i];
+        } else if (!strcmp(a, "--repeat")) {
+            char *end;
+            long n;
+            if (++i >= argc)
+                die("'--repeat' needs N");
+            n = strtol(argv[i], &end, 10);
+            if (*end || n < 1 || n > 1000)
+                die("bad value for '--repeat': '%s' (expected 1..1000)",
+                    argv[i]);
+            r.repeat = (int)n;
+        } else if (a[0] == '-' && a[1]) {
+            usage(stderr);
+            die("unknown option '%s'", a);
+        } else if (!scene_path) {
+            scene_path = a;
+        } else {
+            die("more than one scene given ('%s' and '%s')", scene_path, a);
+        }
+    }
+    if (!scene_path) {
+        usage(stderr);
+        die("no scene given (expected a file or '-' for standard input)");
+    }
+    {   /* the pattern must hold at most one integer conversion */
+        const char *p = strchr(r.pattern, '%');
+        if (p && (strchr(p + 1, '%') || !strpbrk(p, "di")))
+            die("bad value for '-o': '%s' (expected one %%d-style "
+                "conversion)", r.pattern);
+    }
+
+    s = malloc(sizeof *s);
+    if (!s)
+        die("out of memory");
+    scene_init(s);
+    if (strcmp(scene_path, "-") != 0) {
+        /* validate the whole file before rendering anything */
+        char dir[1024], *slash;
+        scene_set_dir(s, NULL);
+        snprintf(dir, sizeof dir, "%s", scene_path);
+        slash = strrchr(dir, '/');
+        if (slash) {
+            *slash = '\0';
+            scene_set_dir(s, dir[0] ? dir : "/");
+        }
+        {
+            scene *chk = malloc(sizeof *chk);
+            if (!chk)
+                die("out of memory");
+            *chk = *s;
+            if (scene_check_file(chk, scene_path) < 0)
+                die("%s", chk->err);
+            free(chk);
+        }
+    }
+    r.ctx = vp_context_new();
+    if (!r.ctx)
+        die("out of memory");
+    if (timing_path) {
+        r.timing = fopen(timing_path, "w");
+        if (!r.timing)
+            die("cannot write '%s': %s", timing_path, strerror(errno));
+        fprintf(r.timing, "frame,pes,setup_ms,render_ms,composite_ms,"
+                "collect_ms,write_ms,total_ms,composite_bytes,collect_bytes,"
+                "classify_ms,vp_composite_ms,warp_ms\n");
+    }
+    if (!strcmp(scene_path, "-")) {
+        run_stream(&r, s, stdin, "-");
+    } else {
+        FILE *f = fopen(scene_path, "r");
+        if (!f)
+            die("cannot open scene '%s': %s", scene_path, strerror(errno));
+        run_stream(&r, s, f, scene_path);
+        fclose(f);
+    }
+    if (!r.quiet && !r.stats && isatty(2) && r.frame)
+        fputc('\n', stderr);
+    if (r.timing && fclose(r.timing) != 0)
+        die("cannot write '%s': %s", timing_path, strerror(errno));
+    vp_context_free(r.ctx);
+    free(r.voxels);
+    free(r.image);
+    free(s);
+    return 0;
+}

@@ -1,0 +1,124 @@
+/*
+ * test_kd.c: k-d decomposition (common/kd.c).  For P = 1..16 the bricks
+ * must tile the volume exactly (every voxel in one brick), and on a
+ * volume whose opaque voxels are a ball off to one side the non-empty
+ * counts must be balanced: max/mean <= 1 + levels*P*plane/total, where
+ * plane is the ball's largest cross-section (pi r^2) and levels =
+ * ceil(log2 P): cuts fall on voxel planes, so each split level can miss
+ * its target by at most one plane of the ball.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "kd.h"
+#include "tap.h"
+
+static void fill_ball(uint8_t *v, const size_t d[3], double cx, double cy,
+                      double cz, double r)
+{
+    size_t x, y, z, i = 0;
+    for (z = 0; z < d[2]; z++)
+        for (y = 0; y < d[1]; y++)
+            for (x = 0; x < d[0]; x++, i++) {
+                double dx = x - cx, dy = y - cy, dz = z - cz;
+                v[i] = dx * dx + dy * dy + dz * dz <= r * r ? 200 : 10;
+            }
+}
+
+int main(void)
+{
+    size_t d[3] = { 61, 47, 39 };
+    size_t n = d[0] * d[1] * d[2];
+    uint8_t *v = malloc(n);
+    vp_ramp ramp;
+    kd_grid *g;
+    size_t lo[64][3], hi[64][3];
+    uint64_t cnt[64], total;
+    double imb;
+    char err[256];
+    int P, rc;
+
+    memset(&ramp, 0, sizeof ramp);
+    ramp.n = 2;
+    ramp.x[0] = 0, ramp.y[0] = 0;
+    ramp.x[1] = 255, ramp.y[1] = 1;
+    tap_ok(fabsf(kd_ramp_eval(&ramp, 51) - 0.2f) < 1e-6f
+           && kd_ramp_eval(&ramp, -5) == 0 && kd_ramp_eval(&ramp, 300) == 1,
+           "ramp evaluation (linear, clamped)");
+
+    fill_ball(v, d, 40, 20, 15, 12);
+    g = kd_grid_new(d, 1);
+    /* add in two slabs to exercise slab feeding */
+    kd_grid_add_slab(g, 0, 20, v, VP_TYPE_UINT8, &ramp, 0.1f);
+    kd_grid_add_slab(g, 20, d[2], v + 20 * d[0] * d[1], VP_TYPE_UINT8,
+                     &ramp, 0.1f);
+    {
+        size_t z0[3] = { 0, 0, 0 }, i, ref = 0;
+        for (i = 0; i < n; i++)
+            ref += v[i] > 25;       /* opacity > 0.1 <=> value > 25.5 */
+        total = kd_grid_sum(g, z0, d);
+        tap_ok(total == ref && total > 1000,
+               "grid counts the ball's voxels (%llu == %zu)",
+               (unsigned long long)total, ref);
+    }
+    for (P = 1; P <= 16; P++) {
+        uint8_t *own = calloc(n, 1);
+        size_t x, y, z, i, bad = 0;
+        int k;
+        int levels = (int)ceil(log2((double)P));
+        double bound = 1 + levels * P * (3.14159 * 12 * 12) / (double)total;
+
+        rc = kd_split(g, P, lo, hi, cnt, &imb, err, sizeof err);
+        for (k = 0; k < P && rc == 0; k++)
+            for (z = lo[k][2]; z < hi[k][2]; z++)
+                for (y = lo[k][1]; y < hi[k][1]; y++)
+                    for (x = lo[k][0]; x < hi[k][0]; x++)
+                        own[(z * d[1] + y) * d[0] + x]++;
+        for (i = 0; i < n; i++)
+            bad += own[i] != 1;
+        tap_ok(rc == 0 && bad == 0, "P=%d: bricks tile the volume "
+               "(%zu voxels not covered exactly once)", P, bad);
+        tap_ok(rc == 0 && imb <= bound, "P=%d: imbalance %.3f <= %.3f",
+               P, imb, bound);
+        free(own);
+    }
+    kd_grid_free(g);
+
+    /* coarse cells and an empty volume: split by volume, still tiles */
+    memset(v, 0, n);
+    g = kd_grid_new(d, 4);
+    kd_grid_add_slab(g, 0, d[2], v, VP_TYPE_UINT8, &ramp, 0.1f);
+    rc = kd_split(g, 7, lo, hi, cnt, &imb, err, sizeof err);
+    {
+        size_t vol[7], mn = (size_t)-1, mx = 0;
+        int k;
+        for (k = 0; k < 7 && rc == 0; k++) {
+            vol[k] = (hi[k][0] - lo[k][0]) * (hi[k][1] - lo[k][1])
+                * (hi[k][2] - lo[k][2]);
+            if (vol[k] < mn)
+                mn = vol[k];
+            if (vol[k] > mx)
+                mx = vol[k];
+        }
+        tap_ok(rc == 0 && imb == 1.0 && mx < 2 * mn,
+               "empty volume: split by volume (bricks %zu..%zu voxels)", mn,
+               mx);
+    }
+    kd_grid_free(g);
+
+    {
+        size_t t[3] = { 2, 1, 1 };
+        g = kd_grid_new(t, 1);
+        rc = kd_split(g, 3, lo, hi, cnt, &imb, err, sizeof err);
+        tap_ok(rc == KD_ERR_ARG && strstr(err, "into 3 bricks") != NULL,
+               "too many bricks rejected: %s", err);
+        rc = kd_split(g, 0, lo, hi, cnt, &imb, err, sizeof err);
+        tap_ok(rc == KD_ERR_ARG && strstr(err, "expected >= 1") != NULL,
+               "P=0 rejected: %s", err);
+        kd_grid_free(g);
+    }
+    free(v);
+    return tap_done();
+}

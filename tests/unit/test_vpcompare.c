@@ -1,0 +1,401 @@
+/*
+ * test_vpcompare.c: agreement of our shear-warp renderer (volpack/) with
+ * VolPack 1.0b3 (Debian's libvolpack1-dev, linked only by tests) on the
+ * brainsmall.den MRI head with the settings of VolPack's rendervolume
+ * example, plus a second view and an RGB (colour ramp) scene.
+ *
+ * How VolPack is driven here (found by experiment): "rotate y 130 then
+ * rotate x -15" in our scene language (the object is rotated about y,
+ * then about x: view = Rx * Ry) is vpRotate(Y, 130) followed by
+ * vpRotate(X, -15) on VP_MODEL; VolPack's light direction (0.3, 0.3, 1)
+ * is our light toward (0.3, 0.3, 1) in eye space (the model matrix is
+ * identity when the light is set); VolPack's luminance image rows and
+ * ours are both top row first.
+ *
+ * What differs from VolPack, and why (so the images agree to ~35-40 dB,
+ * not exactly):
+ *  - normals: VolPack's 13-bit normal code vs our 14-bit octahedral code;
+ *    shading tables evaluated at slightly different normals.
+ *  - opacity and colour: VolPack stores 8-bit opacities and 8-bit pixels
+ *    during compositing; we keep opacity to 1/65535 and composite in float.
+ *  - opacity correction: we correct every sample for the sample spacing
+ *    (1 - (1 - a)^spacing) with float precision; VolPack uses a table.
+ *  - depth cueing: VolPack quantises depth to 1/255 per table entry; we
+ *    evaluate the exponential per sample.
+ *  - gradients at the volume faces: one-sided differences here.
+ *  - the warp: both bilinear, but VolPack's rounding of the intermediate
+ *    image origin differs from ours by a fraction of a pixel.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "tap.h"
+#include "vp.h"
+
+#ifdef HAVE_VOLPACK
+#include <volpack.h>
+#endif
+
+#define BRAIN "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
+#define NX 128
+#define NY 128
+#define NZ 84
+#define IMG 256
+
+static unsigned char *load_brain(void)
+{
+    FILE *f = fopen(BRAIN, "rb");
+    unsigned char *v;
+    size_t n = (size_t)NX * NY * NZ;
+    if (!f)
+        return NULL;
+    v = malloc(n);
+    if (!v || fseek(f, 62, SEEK_SET) != 0 || fread(v, 1, n, f) != n) {
+        free(v);
+        fclose(f);
+        return NULL;
+    }
+    fclose(f);
+    return v;
+}
+
+/* one scene: rotations applied to the object in order */
+typedef struct scene_def {
+    int nrot;
+    char axis[4];
+    double deg[4];
+    int rgb;            /* colour ramp instead of grey */
+    int depthcue;
+} scene_def;
+
+static void rot_mul(double m[16], char axis, double deg)
+{
+    double r[16] = { 0 }, t[16];
+    double c = cos(deg * M_PI / 180.0), s = sin(deg * M_PI / 180.0);
+    int a = axis == 'x' ? 0 : axis == 'y' ? 1 : 2;
+    int p = (a + 1) % 3, q = (a + 2) % 3;
+    r[15] = 1.0;
+    r[a * 4 + a] = 1.0;
+    r[p * 4 + p] = c;
+    r[p * 4 + q] = -s;
+    r[q * 4 + p] = s;
+    r[q * 4 + q] = c;
+    /* m = r * m: the new rotation acts after the previous ones */
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++) {
+            t[i * 4 + j] = 0;
+            for (int k = 0; k < 4; k++)
+                t[i * 4 + j] += r[i * 4 + k] * m[k * 4 + j];
+        }
+    memcpy(m, t, sizeof t);
+}
+
+static const float ramp_col[3][4] = {
+    /* scalar, r, g, b */
+    { 0, 1.0f, 0.3f, 0.2f }, { 128, 1.0f, 0.9f, 0.6f }, { 255, 0.4f, 0.6f, 1.0f }
+};
+
+static void our_params(vp_params *p, const scene_def *sd)
+{
+    vp_params_default(p);
+    p->opacity_scalar.n = 3;
+    p->opacity_scalar.x[0] = 0;  p->opacity_scalar.y[0] = 0;
+    p->opacity_scalar.x[1] = 24; p->opacity_scalar.y[1] = 1;
+    p->opacity_scalar.x[2] = 255; p->opacity_scalar.y[2] = 1;
+    p->opacity_gradient.n = 4;
+    p->opacity_gradient.x[0] = 0;   p->opacity_gradient.y[0] = 0;
+    p->opacity_gradient.x[1] = 5;   p->opacity_gradient.y[1] = 0;
+    p->opacity_gradient.x[2] = 20;  p->opacity_gradient.y[2] = 1;
+    p->opacity_gradient.x[3] = 221; p->opacity_gradient.y[3] = 1;
+    p->min_opacity = 0.05f;
+    p->max_ray_opacity = 0.95f;
+    p->shading = 1;
+    p->ambient = 0.18f;
+    p->diffuse = 0.35f;
+    p->specular = 0.39f;
+    p->shininess = 10.0f;
+    p->nlights = 1;
+    p->lights[0].dir[0] = 0.3f;
+    p->lights[0].dir[1] = 0.3f;
+    p->lights[0].dir[2] = 1.0f;
+    p->lights[0].rgb[0] = p->lights[0].rgb[1] = p->lights[0].rgb[2] = 1;
+    p->depthcue = sd->depthcue;
+    p->dc_front = 1.4f;
+    p->dc_density = 1.5f;
+    p->width = p->height = IMG;
+    /* VolPack's pixel (x, y) shows image point (x, y) where ours shows
+     * (x + 0.5, y + 0.5): shift by half a pixel to compare */
+    p->tx = getenv("VPCOMPARE_TX") ? atof(getenv("VPCOMPARE_TX")) / IMG
+                                   : -0.5 / IMG;
+    p->ty = getenv("VPCOMPARE_TY") ? atof(getenv("VPCOMPARE_TY")) / IMG
+                                   : -0.5 / IMG;
+    if (sd->rgb) {
+        p->color.n = 3;
+        for (int i = 0; i < 3; i++) {
+            p->color.x[i] = ramp_col[i][0];
+            for (int c = 0; c < 3; c++)
+                p->color.rgb[i][c] = ramp_col[i][c + 1];
+        }
+    }
+    for (int i = 0; i < 16; i++)
+        p->view[i] = (i % 5) == 0;
+    {
+        /* shift the object along object z by dz voxels (see the top) */
+        double dz = getenv("VPCOMPARE_DZ") ? atof(getenv("VPCOMPARE_DZ"))
+                                           : 0.0;
+        if (dz != 0.0) {
+            p->view[3] += 0;
+            p->view[11] += dz / NX;
+        }
+    }
+    if (getenv("VPCOMPARE_OROT")) {
+        char a[4][8];
+        double d[4];
+        int k = sscanf(getenv("VPCOMPARE_OROT"), "%7s %lf %7s %lf", a[0],
+                       &d[0], a[1], &d[1]);
+        for (int r = 0; r < k / 2; r++)
+            rot_mul(p->view, a[r][0], d[r]);
+        return;
+    }
+    for (int r = 0; r < sd->nrot; r++)
+        rot_mul(p->view, sd->axis[r], sd->deg[r]);
+}
+
+/* our render, as 8-bit channels (nch 1: luminance = red channel) */
+static int our_render(const unsigned char *vol, const scene_def *sd,
+                      int mode, unsigned char *out, int nch)
+{
+    vp_context *ctx = vp_context_new();
+    vp_brick b;
+    vp_params p;
+    float *img = malloc((size_t)IMG * IMG * 4 * sizeof(float));
+    int rc;
+    memset(&b, 0, sizeof b);
+    b.dim[0] = b.hi[0] = b.ghi[0] = NX;
+    b.dim[1] = b.hi[1] = b.ghi[1] = NY;
+    b.dim[2] = b.hi[2] = b.ghi[2] = NZ;
+    our_params(&p, sd);
+    p.mode = mode;
+    if (getenv("VPCOMPARE_FLAT"))
+        p.shading = 0;
+    rc = vp_volume_set(ctx, &b, VP_TYPE_UINT8, vol);
+    if (!rc)
+        rc = vp_params_set(ctx, &p);
+    if (!rc)
+        rc = vp_render(ctx, img);
+    if (rc)
+        tap_diag("our render failed: %s", vp_error(ctx));
+    for (int i = 0; !rc && i < IMG * IMG; i++)
+        for (int c = 0; c < nch; c++) {
+            float v = img[i * 4 + c] * 255.0f;
+            out[i * nch + c] =
+                (unsigned char)(v < 0 ? 0 : v > 255 ? 255 : v + 0.5f);
+        }
+    free(img);
+    vp_context_free(ctx);
+    return rc;
+}
+
+static double psnr(const unsigned char *a, const unsigned char *b, size_t n)
+{
+    double se = 0;
+    for (size_t i = 0; i < n; i++) {
+        double d = (double)a[i] - b[i];
+        se += d * d;
+    }
+    if (se == 0)
+        return 99.0;
+    return 10.0 * log10(255.0 * 255.0 / (se / n));
+}
+
+static void dump_pgm(const char *path, const unsigned char *img, int nch)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f)
+        return;
+    fprintf(f, "%s\n%d %d\n255\n", nch == 1 ? "P5" : "P6", IMG, IMG);
+    fwrite(img, (size_t)nch, (size_t)IMG * IMG, f);
+    fclose(f);
+}
+
+#ifdef HAVE_VOLPACK
+typedef struct {
+    short normal;
+    unsigned char density;
+    unsigned char gradient;
+} vvox;
+
+static int volpack_render(const unsigned char *vol, const scene_def *sd,
+                          unsigned char *out, int nch)
+{
+    vpContext *vpc = vpCreateContext();
+    size_t n = (size_t)NX * NY * NZ;
+    vvox *vox = malloc(n * sizeof *vox), dummy;
+    float dens[256], grad[VP_GRAD_MAX + 1];
+    float shade[(VP_NORM_MAX + 1) * 3], wtab[256 * 3];
+    int dx[3] = { 0, 24, 255 }, gx[4] = { 0, 5, 20, 221 };
+    float dy[3] = { 0, 1, 1 }, gy[4] = { 0, 0, 1, 1 };
+    int rc = 0;
+    (void)dummy;
+    vpSetVolumeSize(vpc, NX, NY, NZ);
+    vpSetVoxelSize(vpc, sizeof(vvox), 3, 2, 2);
+    vpSetVoxelField(vpc, 0, sizeof(short),
+                    (int)((char *)&dummy.normal - (char *)&dummy),
+                    VP_NORM_MAX);
+    vpSetVoxelField(vpc, 1, 1, (int)((char *)&dummy.density - (char *)&dummy),
+                    255);
+    vpSetVoxelField(vpc, 2, 1,
+                    (int)((char *)&dummy.gradient - (char *)&dummy),
+                    VP_GRAD_MAX);
+    vpSetRawVoxels(vpc, vox, (int)(n * sizeof *vox), sizeof(vvox),
+                   NX * sizeof(vvox), NX * NY * sizeof(vvox));
+    if (vpVolumeNormals(vpc, (unsigned char *)vol, (int)n, 1, 2, 0) != VP_OK)
+        rc = -1;
+    vpRamp(dens, sizeof(float), 3, dx, dy);
+    vpRamp(grad, sizeof(float), 4, gx, gy);
+    vpSetClassifierTable(vpc, 0, 1, dens, sizeof dens);
+    vpSetClassifierTable(vpc, 1, 2, grad, sizeof grad);
+    vpSetd(vpc, VP_MIN_VOXEL_OPACITY, 0.05);
+    vpSetd(vpc, VP_MAX_RAY_OPACITY, 0.95);
+    if (!rc && vpClassifyVolume(vpc) != VP_OK)
+        rc = -2;
+    if (nch == 1) {
+        vpSetLookupShader(vpc, 1, 1, 0, shade,
+                          (int)((VP_NORM_MAX + 1) * sizeof(float)), 0, NULL,
+                          0);
+    } else {
+        /* the colour ramp as VolPack's materials: 3 materials (the ramp
+         * points), weights by the density, so that colour = sum of
+         * material colours weighted by the ramp's interpolation */
+        static float mshade[(VP_NORM_MAX + 1) * 3 * 3];
+        for (int v = 0; v < 256; v++) {
+            float w0 = 0, w1 = 0, w2 = 0;
+            if (v <= 128) {
+                w1 = v / 128.0f;
+                w0 = 1 - w1;
+            } else {
+                w2 = (v - 128) / 127.0f;
+                w1 = 1 - w2;
+            }
+            wtab[v * 3 + 0] = w0;
+            wtab[v * 3 + 1] = w1;
+            wtab[v * 3 + 2] = w2;
+        }
+        vpSetLookupShader(vpc, 3, 3, 0, mshade, (int)sizeof mshade, 1, wtab,
+                          (int)sizeof wtab);
+    }
+    for (int m = 0; m < (nch == 1 ? 1 : 3); m++) {
+        double r = nch == 1 ? 1 : ramp_col[m][1];
+        double g = nch == 1 ? 1 : ramp_col[m][2];
+        double bl = nch == 1 ? 1 : ramp_col[m][3];
+        vpSetMaterial(vpc, VP_MATERIAL0 + m, VP_AMBIENT, VP_BOTH_SIDES,
+                      0.18, 0.18, 0.18);
+        vpSetMaterial(vpc, VP_MATERIAL0 + m, VP_DIFFUSE, VP_BOTH_SIDES,
+                      0.35 * r, 0.35 * g, 0.35 * bl);
+        vpSetMaterial(vpc, VP_MATERIAL0 + m, VP_SPECULAR, VP_BOTH_SIDES,
+                      0.39, 0.39, 0.39);
+        vpSetMaterial(vpc, VP_MATERIAL0 + m, VP_SHINYNESS, VP_BOTH_SIDES,
+                      10.0, 0, 0);
+    }
+    vpSetLight(vpc, VP_LIGHT0, VP_DIRECTION, 0.3, 0.3, 1.0);
+    vpSetLight(vpc, VP_LIGHT0, VP_COLOR, 1.0, 1.0, 1.0);
+    vpEnable(vpc, VP_LIGHT0, 1);
+    if (sd->depthcue) {
+        vpSetDepthCueing(vpc, 1.4, 1.5);
+        vpEnable(vpc, VP_DEPTH_CUE, 1);
+    }
+    vpCurrentMatrix(vpc, VP_MODEL);
+    vpIdentityMatrix(vpc);
+    for (int r = 0; r < sd->nrot; r++)
+        vpRotate(vpc, sd->axis[r] == 'x' ? VP_X_AXIS :
+                      sd->axis[r] == 'y' ? VP_Y_AXIS : VP_Z_AXIS,
+                 sd->deg[r]);
+    vpSetImage(vpc, out, IMG, IMG, IMG * nch,
+               nch == 1 ? VP_LUMINANCE : VP_RGB);
+    if (getenv("VPCOMPARE_FLAT")) {
+        for (int i = 0; i < (VP_NORM_MAX + 1) * nch; i++)
+            shade[i] = 255.0f;
+    } else if (!rc && vpShadeTable(vpc) != VP_OK)
+        rc = -3;
+    if (!rc && vpRenderClassifiedVolume(vpc) != VP_OK)
+        rc = -4;
+    /* VolPack's image row 0 is the bottom of the view (eye y = -0.5);
+     * ours is the top: flip */
+    for (int y = 0; !rc && y < IMG / 2; y++)
+        for (int x = 0; x < IMG * nch; x++) {
+            unsigned char t = out[y * IMG * nch + x];
+            out[y * IMG * nch + x] = out[(IMG - 1 - y) * IMG * nch + x];
+            out[(IMG - 1 - y) * IMG * nch + x] = t;
+        }
+    if (rc)
+        tap_diag("VolPack failed (%d): %s", rc,
+                 vpGetErrorString(vpGetError(vpc)));
+    vpDestroyContext(vpc);
+    free(vox);
+    return rc;
+}
+#endif
+
+int main(void)
+{
+    unsigned char *vol = load_brain();
+    static const scene_def scenes[] = {
+        { 2, { 'y', 'x' }, { 130, -15 }, 0, 1 },   /* rendervolume */
+        { 2, { 'x', 'z' }, { 60, 25 }, 0, 1 },     /* a second view */
+        { 2, { 'y', 'x' }, { 130, -15 }, 1, 0 },   /* RGB colour ramp */
+    };
+    static const char *names[] = { "rendervolume view", "second view",
+                                   "RGB colour ramp" };
+    const char *dump = getenv("VPCOMPARE_DUMP");
+    const char *rot = getenv("VPCOMPARE_ROT");   /* "y 130 x -15": scene 0 */
+    scene_def sc[3];
+    memcpy(sc, scenes, sizeof sc);
+    if (getenv("VPCOMPARE_NODC"))
+        sc[0].depthcue = 0;
+    if (rot) {
+        char a[4][8];
+        double d[4];
+        int k = sscanf(rot, "%7s %lf %7s %lf %7s %lf", a[0], &d[0], a[1],
+                       &d[1], a[2], &d[2]);
+        sc[0].nrot = k / 2;
+        for (int r = 0; r < k / 2; r++) {
+            sc[0].axis[r] = a[r][0];
+            sc[0].deg[r] = d[r];
+        }
+    }
+    if (!vol) {
+        tap_skip_one("brainsmall.den not found at " BRAIN, "VolPack agreement");
+        return tap_done();
+    }
+#ifndef HAVE_VOLPACK
+    tap_skip_one("VolPack (libvolpack1-dev) not installed",
+                 "VolPack agreement");
+#else
+    for (int s = 0; s < 3; s++) {
+        int nch = sc[s].rgb ? 3 : 1;
+        size_t n = (size_t)IMG * IMG * nch;
+        unsigned char *a = calloc(n, 1), *b = calloc(n, 1);
+        int ra = our_render(vol, &sc[s], VP_MODE_CLASSIFIED, a, nch);
+        int rb = volpack_render(vol, &sc[s], b, nch);
+        double q = psnr(a, b, n);
+        if (dump) {
+            char path[512];
+            snprintf(path, sizeof path, "%s/cmp%d_ours.p%cm", dump, s,
+                     nch == 1 ? 'g' : 'p');
+            dump_pgm(path, a, nch);
+            snprintf(path, sizeof path, "%s/cmp%d_volpack.p%cm", dump, s,
+                     nch == 1 ? 'g' : 'p');
+            dump_pgm(path, b, nch);
+        }
+        tap_ok(!ra && !rb && q >= 35.0,
+               "%s: classified path vs VolPack PSNR %.2f dB (>= 35)",
+               names[s], q);
+        free(a);
+        free(b);
+    }
+#endif
+    free(vol);
+    return tap_done();
+}

@@ -1,0 +1,257 @@
+/*
+ * vp_classify.c: classification (Lacroute & Levoy 1994, section 4; as in
+ * VolPack): opacity = scalar ramp(value) * gradient ramp(|grad|), colour
+ * index from the scalar, gradients by central differences in data units
+ * per voxel (for 8-bit data |grad| <= 255*sqrt(3)/2 = 220.8, VolPack's
+ * 0..221 scale), normals as octahedral codes.  Every render path calls the
+ * functions here, so all paths classify a voxel identically.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "vp_internal.h"
+
+/* Piecewise-linear ramp, clamped to the end values outside [x0, xn-1]. */
+float vp__ramp_eval(const vp_ramp *r, float x)
+{
+    int i;
+    if (r->n <= 0)
+        return 1.0f;
+    if (x <= r->x[0])
+        return r->y[0];
+    if (x >= r->x[r->n - 1])
+        return r->y[r->n - 1];
+    for (i = 1; i < r->n - 1 && x > r->x[i]; i++)
+        ;
+    {
+        float t = (x - r->x[i - 1]) / (r->x[i] - r->x[i - 1]);
+        return r->y[i - 1] + t * (r->y[i] - r->y[i - 1]);
+    }
+}
+
+static void color_eval(const vp_color_ramp *r, float x, float out[3])
+{
+    int i;
+    if (r->n <= 0) {
+        out[0] = out[1] = out[2] = 1.0f;
+        return;
+    }
+    if (x <= r->x[0] || r->n == 1) {
+        memcpy(out, r->rgb[0], 3 * sizeof(float));
+        return;
+    }
+    if (x >= r->x[r->n - 1]) {
+        memcpy(out, r->rgb[r->n - 1], 3 * sizeof(float));
+        return;
+    }
+    for (i = 1; i < r->n - 1 && x > r->x[i]; i++)
+        ;
+    {
+        float t = (x - r->x[i - 1]) / (r->x[i] - r->x[i - 1]);
+        for (int c = 0; c < 3; c++)
+            out[c] = r->rgb[i - 1][c] + t * (r->rgb[i][c] - r->rgb[i - 1][c]);
+    }
+}
+
+/* Rebuild the classification tables when the parameters or the volume
+ * changed.  Errors: VP_ERR_STATE (no volume or params), VP_ERR_NOMEM. */
+int vp__tf_update(vp_context *ctx)
+{
+    const vp_params *p = &ctx->p;
+    size_t n;
+    if (!ctx->have_volume)
+        return vp__fail(ctx, VP_ERR_STATE, "no volume set (vp_volume_set)");
+    if (ctx->tf_valid)
+        return VP_OK;
+    /* gradient quantisation: top level = largest possible |grad| */
+    {
+        double range = (double)ctx->vmax - (double)ctx->vmin;
+        if (!(range > 0))
+            range = 1.0;
+        ctx->grad_max = range * sqrt(3.0) / 2.0;
+        ctx->gq_scale = (VP_GLEVELS - 1) / ctx->grad_max;
+    }
+    for (int l = 0; l < VP_GLEVELS; l++)
+        ctx->op_g[l] = p->opacity_gradient.n > 0
+            ? vp__ramp_eval(&p->opacity_gradient, (float)(l / ctx->gq_scale))
+            : 1.0f;
+    free(ctx->op_s);
+    ctx->op_s = NULL;
+    ctx->op_s_n = 0;
+    if (ctx->type != VP_TYPE_FLOAT32) {
+        n = ctx->type == VP_TYPE_UINT8 ? 256 : 65536;
+        ctx->op_s = malloc(n * sizeof(float));
+        if (!ctx->op_s)
+            return vp__fail(ctx, VP_ERR_NOMEM, "no memory for opacity table");
+        for (size_t v = 0; v < n; v++)
+            ctx->op_s[v] = vp__ramp_eval(&p->opacity_scalar, (float)v);
+        ctx->op_s_n = n;
+    } else {
+        n = VP_CLEVELS;
+    }
+    free(ctx->ctab);
+    ctx->ctab = malloc(n * 3 * sizeof(float));
+    if (!ctx->ctab)
+        return vp__fail(ctx, VP_ERR_NOMEM, "no memory for colour table");
+    ctx->ctab_n = n;
+    for (size_t v = 0; v < n; v++) {
+        float x = ctx->type == VP_TYPE_FLOAT32
+            ? ctx->vmin + (ctx->vmax - ctx->vmin) * (float)v /
+              (float)(VP_CLEVELS - 1)
+            : (float)v;
+        color_eval(&p->color, x, &ctx->ctab[v * 3]);
+    }
+    ctx->tf_valid = 1;
+    return VP_OK;
+}
+
+/* Scalar at object (x, y, z), which must lie in the stored box. */
+float vp__value(const vp_context *ctx, size_t x, size_t y, size_t z)
+{
+    const vp_brick *b = &ctx->brick;
+    size_t i = ((z - b->glo[2]) * ctx->sdim[1] + (y - b->glo[1])) *
+               ctx->sdim[0] + (x - b->glo[0]);
+    switch (ctx->type) {
+    case VP_TYPE_UINT8: return ((const uint8_t *)ctx->voxels)[i];
+    case VP_TYPE_UINT16: return ((const uint16_t *)ctx->voxels)[i];
+    default: return ((const float *)ctx->voxels)[i];
+    }
+}
+
+/* Octahedral normal code: the unit sphere folded onto [-1,1]^2 and cut
+ * into VP_NGRID^2 cells. */
+unsigned vp__normal_encode(double nx, double ny, double nz)
+{
+    double s = fabs(nx) + fabs(ny) + fabs(nz), u, v;
+    int iu, iv;
+    if (!(s > 0))
+        return VP_NZERO;
+    u = nx / s;
+    v = ny / s;
+    if (nz < 0) {
+        double tu = (1.0 - fabs(v)) * (u >= 0 ? 1.0 : -1.0);
+        double tv = (1.0 - fabs(u)) * (v >= 0 ? 1.0 : -1.0);
+        u = tu;
+        v = tv;
+    }
+    iu = (int)((u * 0.5 + 0.5) * VP_NGRID);
+    iv = (int)((v * 0.5 + 0.5) * VP_NGRID);
+    if (iu < 0) iu = 0;
+    if (iu > VP_NGRID - 1) iu = VP_NGRID - 1;
+    if (iv < 0) iv = 0;
+    if (iv > VP_NGRID - 1) iv = VP_NGRID - 1;
+    return (unsigned)(iv * VP_NGRID + iu);
+}
+
+/* Unit normal at the centre of a code's cell; zero vector for VP_NZERO. */
+void vp__normal_decode(unsigned code, double n[3])
+{
+    double u, v, z, len;
+    if (code >= VP_NZERO) {
+        n[0] = n[1] = n[2] = 0.0;
+        return;
+    }
+    u = ((code % VP_NGRID) + 0.5) / VP_NGRID * 2.0 - 1.0;
+    v = ((code / VP_NGRID) + 0.5) / VP_NGRID * 2.0 - 1.0;
+    z = 1.0 - fabs(u) - fabs(v);
+    if (z < 0) {
+        double tu = (1.0 - fabs(v)) * (u >= 0 ? 1.0 : -1.0);
+        double tv = (1.0 - fabs(u)) * (v >= 0 ? 1.0 : -1.0);
+        u = tu;
+        v = tv;
+    }
+    len = sqrt(u * u + v * v + z * z);
+    n[0] = u / len;
+    n[1] = v / len;
+    n[2] = z / len;
+}
+
+/* Central difference along one object axis at global coordinate c, with
+ * one-sided differences where the neighbour is outside the volume or the
+ * stored box. */
+static double diff_axis(const vp_context *ctx, int d, size_t x, size_t y,
+                        size_t z)
+{
+    const vp_brick *b = &ctx->brick;
+    size_t c[3] = { x, y, z }, lo[3] = { x, y, z }, hi[3] = { x, y, z };
+    int has_lo = c[d] > b->glo[d];
+    int has_hi = c[d] + 1 < b->ghi[d];
+    if (has_lo)
+        lo[d]--;
+    if (has_hi)
+        hi[d]++;
+    if (!has_lo && !has_hi)
+        return 0.0;
+    {
+        double fh = vp__value(ctx, hi[0], hi[1], hi[2]);
+        double fl = vp__value(ctx, lo[0], lo[1], lo[2]);
+        return (has_lo && has_hi) ? (fh - fl) * 0.5 : fh - fl;
+    }
+}
+
+void vp__gradient(const vp_context *ctx, size_t x, size_t y, size_t z,
+                  uint16_t *gq, uint16_t *nc)
+{
+    double g[3], m, q;
+    for (int d = 0; d < 3; d++)
+        g[d] = diff_axis(ctx, d, x, y, z);
+    m = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+    q = m * ctx->gq_scale + 0.5;
+    *gq = (uint16_t)(q > VP_GLEVELS - 1 ? VP_GLEVELS - 1 : q);
+    /* normal points away from the denser side */
+    *nc = (uint16_t)(m > 0 ? vp__normal_encode(-g[0], -g[1], -g[2])
+                           : VP_NZERO);
+}
+
+static inline float scalar_opacity(const vp_context *ctx, float val)
+{
+    if (ctx->op_s)
+        return ctx->op_s[(size_t)val];
+    return vp__ramp_eval(&ctx->p.opacity_scalar, val);
+}
+
+static inline unsigned color_index(const vp_context *ctx, float val)
+{
+    if (ctx->type != VP_TYPE_FLOAT32)
+        return (unsigned)val;
+    {
+        float r = ctx->vmax - ctx->vmin;
+        float t = r > 0 ? (val - ctx->vmin) / r : 0.0f;
+        int i = (int)(t * (VP_CLEVELS - 1) + 0.5f);
+        if (i < 0) i = 0;
+        if (i > VP_CLEVELS - 1) i = VP_CLEVELS - 1;
+        return (unsigned)i;
+    }
+}
+
+int vp__classify_from(const vp_context *ctx, float val, unsigned gq,
+                      unsigned nc, vp_cvox *cv)
+{
+    float a = scalar_opacity(ctx, val);
+    unsigned q;
+    if (a <= ctx->p.min_opacity)
+        return 0;
+    a *= ctx->op_g[gq];
+    if (a <= ctx->p.min_opacity)
+        return 0;
+    q = (unsigned)(a * 65535.0f + 0.5f);
+    if (q == 0)
+        return 0;
+    cv->a = (uint16_t)q;
+    cv->n = (uint16_t)(ctx->need_norm ? nc : VP_NZERO);
+    cv->c = (uint16_t)color_index(ctx, val);
+    return 1;
+}
+
+int vp__classify(const vp_context *ctx, size_t x, size_t y, size_t z,
+                 vp_cvox *cv)
+{
+    float val = vp__value(ctx, x, y, z);
+    uint16_t gq = 0, nc = VP_NZERO;
+    if (scalar_opacity(ctx, val) <= ctx->p.min_opacity)
+        return 0;
+    if (ctx->need_grad)
+        vp__gradient(ctx, x, y, z, &gq, &nc);
+    return vp__classify_from(ctx, val, gq, nc, cv);
+}

@@ -1,0 +1,316 @@
+/*
+ * vp_composite.c: compositing the volume slices into the intermediate
+ * image in sheared space (Lacroute & Levoy 1994, section 4), shared by
+ * the three render paths.
+ *
+ * Each path fills a dense shaded slice (premultiplied RGBA per voxel, with
+ * the nonempty span of every row); the compositor walks the intermediate
+ * image rows a slice touches, and for each pixel not yet opaque takes the
+ * bilinear sample of the slice's 2x2 voxel cell (trilinear between two
+ * slices when slices_per_voxel > 1), corrects its opacity for the sample
+ * spacing (a' = 1 - (1 - a)^spacing, colour scaled alike), applies depth
+ * cueing and composites it front to back ("over", float, premultiplied).
+ * Transparent rows and spans are skipped; so are pixels that reached
+ * max_ray_opacity (early ray termination).
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "vp_internal.h"
+
+/* Size the ring slices for the need-box and clear the spans. */
+static int slices_prepare(vp_context *ctx)
+{
+    size_t pw = vp__nb_perm(ctx, 0) + 2, ph = vp__nb_perm(ctx, 1) + 2;
+    size_t want = pw * ph * 4;
+    for (int r = 0; r < 2; r++) {
+        vp_slice *s = &ctx->slice[r];
+        if (want > ctx->slice_cap || !s->px) {
+            free(s->px);
+            free(s->sx0);
+            free(s->sx1);
+            s->px = calloc(want, sizeof(float));
+            s->sx0 = malloc(ph * sizeof(int));
+            s->sx1 = malloc(ph * sizeof(int));
+            if (!s->px || !s->sx0 || !s->sx1)
+                return vp__fail(ctx, VP_ERR_NOMEM,
+                                "no memory for slice buffers (%zux%zu)",
+                                pw, ph);
+        } else {
+            memset(s->px, 0, want * sizeof(float));
+        }
+        for (size_t j = 0; j < ph; j++) {
+            s->sx0[j] = 1;
+            s->sx1[j] = 0;
+        }
+        s->k = -1;
+        s->any = 0;
+    }
+    if (want > ctx->slice_cap)
+        ctx->slice_cap = want;
+    return VP_OK;
+}
+
+/* Zero the nonempty spans of a slice before it is refilled. */
+static void slice_clear(vp_context *ctx, vp_slice *s)
+{
+    size_t pw = vp__nb_perm(ctx, 0) + 2, ph = vp__nb_perm(ctx, 1) + 2;
+    if (s->any)
+        for (size_t j = 0; j < ph; j++) {
+            if (s->sx0[j] < s->sx1[j])
+                memset(&s->px[(j * pw + (size_t)s->sx0[j]) * 4], 0,
+                       (size_t)(s->sx1[j] - s->sx0[j]) * 4 * sizeof(float));
+            s->sx0[j] = 1;
+            s->sx1[j] = 0;
+        }
+    s->any = 0;
+    s->k = -1;
+}
+
+/* Brute-force path: classify and shade every voxel of slice k (global
+ * perm k) of the need-box. */
+void vp__brute_fill(vp_context *ctx, int k, vp_slice *s)
+{
+    const int *pm = ctx->v.perm;
+    size_t ni = vp__nb_perm(ctx, 0), nj = vp__nb_perm(ctx, 1);
+    size_t i0 = vp__nb_lo_perm(ctx, 0), j0 = vp__nb_lo_perm(ctx, 1);
+    size_t pw = ni + 2, o[3];
+    vp_cvox cv;
+    o[pm[2]] = (size_t)k;
+    for (size_t jj = 0; jj < nj; jj++) {
+        int x0 = -1, x1 = -1;
+        o[pm[1]] = j0 + jj;
+        for (size_t ii = 0; ii < ni; ii++) {
+            o[pm[0]] = i0 + ii;
+            if (!vp__classify(ctx, o[0], o[1], o[2], &cv))
+                continue;
+            vp__shade(ctx, &cv, &s->px[((jj + 1) * pw + ii + 1) * 4]);
+            if (x0 < 0)
+                x0 = (int)ii + 1;
+            x1 = (int)ii + 2;
+        }
+        if (x0 >= 0) {
+            s->sx0[jj + 1] = x0;
+            s->sx1[jj + 1] = x1;
+            s->any = 1;
+        }
+    }
+}
+
+/* Get the shaded slice k into the ring, keeping slice keep if held. */
+static vp_slice *slice_get(vp_context *ctx, int k, int keep)
+{
+    vp_slice *s;
+    for (int r = 0; r < 2; r++)
+        if (ctx->slice[r].k == k)
+            return &ctx->slice[r];
+    s = ctx->slice[0].k == keep && keep >= 0 ? &ctx->slice[1]
+                                              : &ctx->slice[0];
+    slice_clear(ctx, s);
+    switch (ctx->p.mode) {
+    case VP_MODE_CLASSIFIED: vp__rle_fill(ctx, k, s); break;
+    case VP_MODE_OCTREE: vp__octree_fill(ctx, k, s); break;
+    default: vp__brute_fill(ctx, k, s); break;
+    }
+    s->k = k;
+    return s;
+}
+
+static inline float opc_ratio(const float *opc, float a)
+{
+    float x = a * VP_OCLEVELS;
+    int i = (int)x;
+    float f;
+    if (i >= VP_OCLEVELS)
+        return opc[VP_OCLEVELS];
+    f = x - (float)i;
+    return opc[i] + f * (opc[i + 1] - opc[i]);
+}
+
+/* Composite one sample plane at perm depth kk = k + t of slice s0 (and
+ * s1 = slice k+1 weighted t when t > 0) into the intermediate image. */
+static void plane_composite(vp_context *ctx, int k, double t,
+                            const vp_slice *s0, const vp_slice *s1)
+{
+    const vp_view *v = &ctx->v;
+    const vp_params *p = &ctx->p;
+    float *im = ctx->interm;
+    int w = v->w, h = v->h;
+    double s = v->scale, inv_s = 1.0 / s, kk = k + t;
+    double si = v->shi * kk, sj = v->shj * kk;
+    long cli, chi, clj, chj;
+    long i0 = (long)vp__nb_lo_perm(ctx, 0), j0 = (long)vp__nb_lo_perm(ctx, 1);
+    size_t pw = vp__nb_perm(ctx, 0) + 2;
+    float maxop = p->max_ray_opacity;
+    float tw = (float)t, tw0 = 1.0f - tw;
+    float dcz = 1.0f;
+    int dc = p->depthcue, unit = s == 1.0;
+    long b_lo, b_hi;
+    vp__brick_cells(ctx, 0, &cli, &chi);
+    vp__brick_cells(ctx, 1, &clj, &chj);
+    if (dc)
+        dcz = (float)(p->dc_front *
+                      exp(-p->dc_density * (v->dep[0] + v->dep[3] * kk)));
+    b_lo = (long)floor(s * ((double)clj - sj) + v->ob) - 1;
+    b_hi = (long)ceil(s * ((double)chj - sj) + v->ob) + 1;
+    if (b_lo < 0) b_lo = 0;
+    if (b_hi > h) b_hi = h;
+    for (long b = b_lo; b < b_hi; b++) {
+        double jf = unit ? (double)(b - (long)v->ob) + sj
+                         : (b - v->ob) * inv_s + sj;
+        long fj = (long)floor(jf), lj, x0, x1, a_lo, a_hi;
+        float wy = (float)(jf - (double)fj), wy0 = 1.0f - wy;
+        const float *r00, *r01, *r10 = NULL, *r11 = NULL;
+        if (fj < clj || fj >= chj)
+            continue;
+        lj = fj - j0 + 1;
+        /* union of nonempty voxel spans of the rows read, local padded i */
+        x0 = s0->sx0[lj] < s0->sx0[lj + 1] ? s0->sx0[lj] : s0->sx0[lj + 1];
+        x1 = s0->sx1[lj] > s0->sx1[lj + 1] ? s0->sx1[lj] : s0->sx1[lj + 1];
+        if (s0->sx0[lj] >= s0->sx1[lj]) {
+            x0 = s0->sx0[lj + 1];
+            x1 = s0->sx1[lj + 1];
+        } else if (s0->sx0[lj + 1] >= s0->sx1[lj + 1]) {
+            x0 = s0->sx0[lj];
+            x1 = s0->sx1[lj];
+        }
+        if (s1) {
+            for (int q = 0; q < 2; q++) {
+                long u0 = s1->sx0[lj + q], u1 = s1->sx1[lj + q];
+                if (u0 >= u1)
+                    continue;
+                if (x0 >= x1) {
+                    x0 = u0;
+                    x1 = u1;
+                } else {
+                    if (u0 < x0) x0 = u0;
+                    if (u1 > x1) x1 = u1;
+                }
+            }
+        }
+        if (x0 >= x1)
+            continue;
+        /* cells touching those voxels, as global corners, owned only */
+        x0 = x0 - 1 + i0 - 1;
+        x1 = x1 - 1 + i0;
+        if (x0 < cli) x0 = cli;
+        if (x1 > chi) x1 = chi;
+        if (x0 >= x1)
+            continue;
+        a_lo = (long)floor(s * ((double)x0 - si) + v->oa) - 1;
+        a_hi = (long)ceil(s * ((double)x1 - si) + v->oa) + 1;
+        if (a_lo < 0) a_lo = 0;
+        if (a_hi > w) a_hi = w;
+        r00 = &s0->px[(size_t)lj * pw * 4];
+        r01 = r00 + pw * 4;
+        if (s1) {
+            r10 = &s1->px[(size_t)lj * pw * 4];
+            r11 = r10 + pw * 4;
+        }
+        {
+            float *row = &im[(size_t)b * w * 4];
+            float dcb = dc ? dcz * ctx->dc_b[b] : 1.0f;
+            int touched = 0;
+            long ta0 = 0, ta1 = 0;
+            for (long a = a_lo; a < a_hi; a++) {
+                double xf = unit ? (double)(a - (long)v->oa) + si
+                                 : (a - v->oa) * inv_s + si;
+                long fi = (long)floor(xf), li;
+                float wx, wx0, c[4], R, *P = &row[a * 4];
+                if (fi < x0 || fi >= x1)
+                    continue;
+                if (P[3] >= maxop)
+                    continue;
+                wx = (float)(xf - (double)fi);
+                wx0 = 1.0f - wx;
+                li = (fi - i0 + 1) * 4;
+                {
+                    float w00 = wx0 * wy0, w10 = wx * wy0;
+                    float w01 = wx0 * wy, w11 = wx * wy;
+                    for (int q = 0; q < 4; q++)
+                        c[q] = w00 * r00[li + q] + w10 * r00[li + 4 + q] +
+                               w01 * r01[li + q] + w11 * r01[li + 4 + q];
+                    if (s1)
+                        for (int q = 0; q < 4; q++)
+                            c[q] = tw0 * c[q] +
+                                   tw * (w00 * r10[li + q] +
+                                         w10 * r10[li + 4 + q] +
+                                         w01 * r11[li + q] +
+                                         w11 * r11[li + 4 + q]);
+                }
+                if (!(c[3] > 0.0f))
+                    continue;
+                R = opc_ratio(ctx->opc, c[3]);
+                {
+                    float tr = 1.0f - P[3];
+                    float cr = R * tr;
+                    if (dc) {
+                        float f = cr * dcb * ctx->dc_a[a];
+                        P[0] += f * c[0];
+                        P[1] += f * c[1];
+                        P[2] += f * c[2];
+                    } else {
+                        P[0] += cr * c[0];
+                        P[1] += cr * c[1];
+                        P[2] += cr * c[2];
+                    }
+                    P[3] += cr * c[3];
+                }
+                if (!touched) {
+                    ta0 = a;
+                    touched = 1;
+                }
+                ta1 = a + 1;
+            }
+            if (touched) {
+                if (ta0 < ctx->bx0) ctx->bx0 = (int)ta0;
+                if (ta1 > ctx->bx1) ctx->bx1 = (int)ta1;
+                if (b < ctx->by0) ctx->by0 = (int)b;
+                if (b + 1 > ctx->by1) ctx->by1 = (int)b + 1;
+            }
+        }
+    }
+}
+
+/* Composite the brick's slices front to back into ctx->interm. */
+int vp__composite(vp_context *ctx)
+{
+    const vp_view *v = &ctx->v;
+    int spv = ctx->p.slices_per_voxel, rc;
+    long kl, kh, nkg = (long)ctx->brick.dim[v->perm[2]];
+    long knb = (long)ctx->nb_hi[v->perm[2]];
+    size_t n = (size_t)v->w * (size_t)v->h * 4;
+    ctx->interm = vp__grow(ctx->interm, &ctx->interm_cap, n, sizeof(float));
+    if (!ctx->interm)
+        return vp__fail(ctx, VP_ERR_NOMEM,
+                        "no memory for the %dx%d intermediate image", v->w,
+                        v->h);
+    memset(ctx->interm, 0, n * sizeof(float));
+    ctx->iw = v->w;
+    ctx->ih = v->h;
+    ctx->bx0 = v->w;
+    ctx->by0 = v->h;
+    ctx->bx1 = ctx->by1 = 0;
+    if ((rc = slices_prepare(ctx)))
+        return rc;
+    vp__brick_cells(ctx, 2, &kl, &kh);
+    for (long q = 0; q < kh - kl; q++) {
+        long k = v->kdir > 0 ? kl + q : kh - 1 - q;
+        int between = spv > 1 && k + 1 < nkg && k + 1 < knb;
+        vp_slice *s0, *s1 = NULL;
+        s0 = slice_get(ctx, (int)k, between ? (int)k + 1 : -1);
+        if (between)
+            s1 = slice_get(ctx, (int)k + 1, (int)k);
+        if (!s0->any && (!s1 || !s1->any))
+            continue;
+        for (int m = 0; m < (between ? spv : 1); m++) {
+            int mm = v->kdir > 0 ? m : (between ? spv - 1 - m : 0);
+            double t = (double)mm / spv;
+            plane_composite(ctx, (int)k, t, s0, mm > 0 ? s1 : NULL);
+        }
+    }
+    if (ctx->bx0 >= ctx->bx1 || ctx->by0 >= ctx->by1)
+        ctx->bx0 = ctx->by0 = ctx->bx1 = ctx->by1 = 0;
+    return VP_OK;
+}

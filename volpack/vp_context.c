@@ -1,0 +1,457 @@
+/*
+ * vp_context.c: the renderer context (shear-warp, Lacroute & Levoy 1994):
+ * creation, parameter defaults and validation, dirty flags that decide
+ * which derived data a parameter change invalidates, the volume, errors
+ * and statistics.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "vp_internal.h"
+
+/* Record the first error of a call sequence; returns code. */
+int vp__fail(vp_context *ctx, int code, const char *fmt, ...)
+{
+    va_list ap;
+    ctx->err = code;
+    va_start(ap, fmt);
+    vsnprintf(ctx->msg, sizeof ctx->msg, fmt, ap);
+    va_end(ap);
+    return code;
+}
+
+double vp__now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+/* Grow *ptr to hold want elements of elem bytes; returns the (possibly
+ * moved) block or NULL on no memory (the old block is then freed). */
+void *vp__grow(void *ptr, size_t *cap, size_t want, size_t elem)
+{
+    void *np;
+    if (want <= *cap && ptr)
+        return ptr;
+    if (want == 0)
+        want = 1;
+    if (want > (size_t)-1 / elem) {
+        free(ptr);
+        *cap = 0;
+        return NULL;
+    }
+    np = realloc(ptr, want * elem);
+    if (!np) {
+        free(ptr);
+        *cap = 0;
+        return NULL;
+    }
+    *cap = want;
+    return np;
+}
+
+size_t vp__tsize(int type)
+{
+    switch (type) {
+    case VP_TYPE_UINT8: return 1;
+    case VP_TYPE_UINT16: return 2;
+    case VP_TYPE_FLOAT32: return 4;
+    default: return 0;
+    }
+}
+
+void vp_params_default(vp_params *p)
+{
+    memset(p, 0, sizeof *p);
+    p->opacity_scalar.n = 2;
+    p->opacity_scalar.x[0] = 0.0f;
+    p->opacity_scalar.y[0] = 0.0f;
+    p->opacity_scalar.x[1] = 255.0f;
+    p->opacity_scalar.y[1] = 1.0f;
+    p->min_opacity = 0.0f;
+    p->max_ray_opacity = 1.0f;
+    p->shading = 0;
+    p->ambient = 0.1f;      /* VolPack's material defaults */
+    p->diffuse = 0.4f;
+    p->specular = 0.5f;
+    p->shininess = 10.0f;
+    p->nlights = 1;
+    p->lights[0].dir[2] = 1.0f;
+    p->lights[0].rgb[0] = p->lights[0].rgb[1] = p->lights[0].rgb[2] = 1.0f;
+    p->dc_front = 1.0f;
+    p->dc_density = 0.0f;
+    p->slices_per_voxel = 1;
+    p->image_scale = 1.0f;
+    p->mode = VP_MODE_CLASSIFIED;
+    for (int i = 0; i < 4; i++)
+        p->view[i * 5] = 1.0;
+    p->zoom = 1.0;
+    p->width = 256;
+    p->height = 256;
+}
+
+vp_context *vp_context_new(void)
+{
+    vp_context *ctx = calloc(1, sizeof *ctx);
+    if (!ctx)
+        return NULL;
+    vp_params_default(&ctx->p);
+    ctx->slice[0].k = ctx->slice[1].k = -1;
+    return ctx;
+}
+
+static void slice_free(vp_slice *s)
+{
+    free(s->px);
+    free(s->sx0);
+    free(s->sx1);
+    memset(s, 0, sizeof *s);
+    s->k = -1;
+}
+
+void vp_context_free(vp_context *ctx)
+{
+    if (!ctx)
+        return;
+    vp__rle_free(ctx);
+    vp__octree_free(ctx);
+    slice_free(&ctx->slice[0]);
+    slice_free(&ctx->slice[1]);
+    free(ctx->op_s);
+    free(ctx->ctab);
+    free(ctx->sh_diff);
+    free(ctx->sh_spec);
+    free(ctx->dc_a);
+    free(ctx->dc_b);
+    free(ctx->interm);
+    free(ctx->scratch);
+    free(ctx);
+}
+
+const char *vp_error(const vp_context *ctx)
+{
+    return ctx ? ctx->msg : "no context";
+}
+
+int vp_errcode(const vp_context *ctx)
+{
+    return ctx ? ctx->err : VP_ERR_STATE;
+}
+
+/* ---- volume ---- */
+
+int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
+                  const void *voxels)
+{
+    static const char ax[3] = { 'x', 'y', 'z' };
+    size_t n = 1;
+    if (!b || !voxels)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "vp_volume_set: null brick or voxels");
+    if (vp__tsize(type) == 0)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "vp_volume_set: bad value for 'type': %d "
+                        "(expected uint8, uint16 or float32)", type);
+    for (int d = 0; d < 3; d++) {
+        if (b->dim[d] < 1 || b->dim[d] > VP_MAX_DIM)
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "vp_volume_set: bad value for 'dim.%c': %zu "
+                            "(expected 1..%d)", ax[d], b->dim[d],
+                            VP_MAX_DIM);
+        if (!(b->glo[d] <= b->lo[d] && b->lo[d] < b->hi[d] &&
+              b->hi[d] <= b->ghi[d] && b->ghi[d] <= b->dim[d]))
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "vp_volume_set: bad brick along %c: owned "
+                            "[%zu,%zu) stored [%zu,%zu) dim %zu (expected "
+                            "glo <= lo < hi <= ghi <= dim)", ax[d],
+                            b->lo[d], b->hi[d], b->glo[d], b->ghi[d],
+                            b->dim[d]);
+        ctx->sdim[d] = b->ghi[d] - b->glo[d];
+        n *= ctx->sdim[d];
+    }
+    if (type == VP_TYPE_FLOAT32) {
+        const float *f = voxels;
+        float lo = INFINITY, hi = -INFINITY;
+        for (size_t i = 0; i < n; i++) {
+            if (!isfinite(f[i])) {
+                size_t x = i % ctx->sdim[0];
+                size_t y = (i / ctx->sdim[0]) % ctx->sdim[1];
+                size_t z = i / ctx->sdim[0] / ctx->sdim[1];
+                return vp__fail(ctx, VP_ERR_DATA,
+                                "vp_volume_set: voxel (%zu,%zu,%zu) is %s "
+                                "(expected a finite float)",
+                                x + b->glo[0], y + b->glo[1], z + b->glo[2],
+                                isnan(f[i]) ? "NaN" : "Inf");
+            }
+            if (f[i] < lo) lo = f[i];
+            if (f[i] > hi) hi = f[i];
+        }
+        ctx->vmin = lo;
+        ctx->vmax = hi;
+    } else {
+        ctx->vmin = 0.0f;
+        ctx->vmax = type == VP_TYPE_UINT8 ? 255.0f : 65535.0f;
+    }
+    ctx->brick = *b;
+    ctx->type = type;
+    ctx->voxels = voxels;
+    ctx->have_volume = 1;
+    vp__needbox(ctx);
+    /* everything derived from the voxels is stale */
+    vp__rle_free(ctx);
+    vp__octree_free(ctx);
+    ctx->tf_valid = 0;
+    ctx->view_valid = 0;
+    ctx->shade_valid = 0;
+    ctx->slice[0].k = ctx->slice[1].k = -1;
+    ctx->err = 0;
+    ctx->msg[0] = '\0';
+    return VP_OK;
+}
+
+/* ---- parameters ---- */
+
+static int check_ramp(vp_context *ctx, const char *name, const vp_ramp *r,
+                      int minpts)
+{
+    if (r->n < minpts || r->n > VP_MAX_RAMP || (r->n == 1))
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for '%s.n': %d (expected %s2..%d)", name,
+                        r->n, minpts == 0 ? "0 or " : "", VP_MAX_RAMP);
+    for (int i = 0; i < r->n; i++) {
+        if (!isfinite(r->x[i]) || !isfinite(r->y[i]) || r->y[i] < 0.0f ||
+            r->y[i] > 1.0f)
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "bad value for '%s' point %d: (%g, %g) "
+                            "(expected finite x, y in 0..1)", name, i,
+                            (double)r->x[i], (double)r->y[i]);
+        if (i > 0 && !(r->x[i] > r->x[i - 1]))
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "bad value for '%s' point %d: x %g after %g "
+                            "(expected increasing x)", name, i,
+                            (double)r->x[i], (double)r->x[i - 1]);
+    }
+    return VP_OK;
+}
+
+static int check_params(vp_context *ctx, const vp_params *p)
+{
+    int rc;
+    double det;
+    const double *m = p->view;
+    if ((rc = check_ramp(ctx, "opacity_scalar", &p->opacity_scalar, 2)))
+        return rc;
+    if ((rc = check_ramp(ctx, "opacity_gradient", &p->opacity_gradient, 0)))
+        return rc;
+    if (p->color.n < 0 || p->color.n > VP_MAX_RAMP)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'color.n': %d (expected 0..%d)",
+                        p->color.n, VP_MAX_RAMP);
+    for (int i = 0; i < p->color.n; i++) {
+        if (!isfinite(p->color.x[i]) ||
+            (i > 0 && !(p->color.x[i] > p->color.x[i - 1])))
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "bad value for 'color' point %d: x %g "
+                            "(expected finite, increasing)", i,
+                            (double)p->color.x[i]);
+        for (int c = 0; c < 3; c++)
+            if (!(p->color.rgb[i][c] >= 0.0f && p->color.rgb[i][c] <= 1.0f))
+                return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                                "bad value for 'color' point %d: component "
+                                "%g (expected 0..1)", i,
+                                (double)p->color.rgb[i][c]);
+    }
+    if (!(p->min_opacity >= 0.0f && p->min_opacity < 1.0f))
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'min_opacity': %g (expected 0..1)",
+                        (double)p->min_opacity);
+    if (!(p->max_ray_opacity > 0.0f && p->max_ray_opacity <= 1.0f))
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'max_ray_opacity': %g (expected "
+                        "(0, 1])", (double)p->max_ray_opacity);
+    if (p->shading != 0 && p->shading != 1)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'shading': %d (expected 0 or 1)",
+                        p->shading);
+    if (!(p->ambient >= 0 && p->ambient <= 100 && p->diffuse >= 0 &&
+          p->diffuse <= 100 && p->specular >= 0 && p->specular <= 100 &&
+          p->shininess >= 0 && p->shininess <= 1e4))
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'phong': %g %g %g %g (expected "
+                        "coefficients 0..100, shininess 0..10000)",
+                        (double)p->ambient, (double)p->diffuse,
+                        (double)p->specular, (double)p->shininess);
+    if (p->nlights < 0 || p->nlights > VP_MAX_LIGHTS)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'nlights': %d (expected 0..%d)",
+                        p->nlights, VP_MAX_LIGHTS);
+    for (int l = 0; l < p->nlights; l++) {
+        const vp_light *L = &p->lights[l];
+        double len = (double)L->dir[0] * L->dir[0] +
+                     (double)L->dir[1] * L->dir[1] +
+                     (double)L->dir[2] * L->dir[2];
+        if (!(len > 1e-20 && isfinite(len)))
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "bad value for 'light %d' direction: (%g, %g, "
+                            "%g) (expected a nonzero finite vector)", l,
+                            (double)L->dir[0], (double)L->dir[1],
+                            (double)L->dir[2]);
+        for (int c = 0; c < 3; c++)
+            if (!(L->rgb[c] >= 0.0f && L->rgb[c] <= 1.0f))
+                return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                                "bad value for 'light %d' colour: %g "
+                                "(expected 0..1)", l, (double)L->rgb[c]);
+    }
+    if (p->depthcue && !(p->dc_front > 0.0f && p->dc_front <= 100.0f &&
+                         p->dc_density >= 0.0f && p->dc_density <= 100.0f))
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'depthcue': %g %g (expected front "
+                        "in (0, 100], density 0..100)",
+                        (double)p->dc_front, (double)p->dc_density);
+    if (p->slices_per_voxel != 1 && p->slices_per_voxel != 2 &&
+        p->slices_per_voxel != 4)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'slices_per_voxel': %d (expected 1, "
+                        "2 or 4)", p->slices_per_voxel);
+    if (!(p->image_scale >= 0.125f && p->image_scale <= 16.0f))
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'image_scale': %g (expected "
+                        "0.125..16)", (double)p->image_scale);
+    if (p->mode < 0 || p->mode >= VP_MODE_COUNT)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'mode': %d (expected 0..%d)", p->mode,
+                        VP_MODE_COUNT - 1);
+    for (int i = 0; i < 16; i++)
+        if (!isfinite(p->view[i]))
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "bad value for 'view[%d]': %g (expected finite)",
+                            i, p->view[i]);
+    det = m[0] * (m[5] * m[10] - m[6] * m[9]) -
+          m[1] * (m[4] * m[10] - m[6] * m[8]) +
+          m[2] * (m[4] * m[9] - m[5] * m[8]);
+    if (!(fabs(det) > 1e-12))
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'view': determinant %g (expected a "
+                        "nonsingular matrix)", det);
+    if (!(p->zoom > 1e-6 && p->zoom < 1e6))
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'zoom': %g (expected 1e-6..1e6)",
+                        p->zoom);
+    if (!isfinite(p->tx) || !isfinite(p->ty) || fabs(p->tx) > 1e6 ||
+        fabs(p->ty) > 1e6)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'translate': %g %g (expected finite)",
+                        p->tx, p->ty);
+    if (p->width < 1 || p->width > 8192 || p->height < 1 ||
+        p->height > 8192)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bad value for 'image': %dx%d (expected 1..8192)",
+                        p->width, p->height);
+    return VP_OK;
+}
+
+/* Which effects the parameters call for (VP_FX_*). */
+static unsigned effects_of(const vp_params *p)
+{
+    unsigned fx = 0;
+    if (p->opacity_gradient.n > 0)
+        fx |= VP_FX_GRADIENT_OPACITY;
+    if (p->shading) {
+        fx |= VP_FX_SHADING;
+        if (p->specular > 0.0f && p->nlights > 0)
+            fx |= VP_FX_SPECULAR;
+    }
+    if (p->color.n > 0) {
+        for (int i = 0; i < p->color.n; i++)
+            if (p->color.rgb[i][0] != p->color.rgb[i][1] ||
+                p->color.rgb[i][0] != p->color.rgb[i][2] ||
+                p->color.rgb[i][0] != p->color.rgb[0][0])
+                fx |= VP_FX_COLOR;
+    }
+    if (p->depthcue)
+        fx |= VP_FX_DEPTHCUE;
+    return fx;
+}
+
+#define SAME(f) (memcmp(&o->f, &p->f, sizeof p->f) == 0)
+
+int vp_params_set(vp_context *ctx, const vp_params *p)
+{
+    const vp_params *o = &ctx->p;
+    int rc;
+    if (!p)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE, "vp_params_set: null params");
+    if ((rc = check_params(ctx, p)))
+        return rc;
+    if (ctx->have_params) {
+        int tf = !(SAME(opacity_scalar) && SAME(opacity_gradient) &&
+                   SAME(color) && SAME(min_opacity));
+        int shade_on = !SAME(shading);
+        int light = !(SAME(ambient) && SAME(diffuse) && SAME(specular) &&
+                      SAME(shininess) && SAME(two_sided) && SAME(nlights) &&
+                      SAME(lights) && SAME(depthcue) && SAME(dc_front) &&
+                      SAME(dc_density));
+        int view = !(SAME(view) && SAME(zoom) && SAME(tx) && SAME(ty) &&
+                     SAME(width) && SAME(height) && SAME(image_scale) &&
+                     SAME(slices_per_voxel));
+        if (tf || shade_on) {
+            ctx->tf_valid = 0;
+            ctx->rle_valid = 0;
+            ctx->oct.open_valid = 0;
+        }
+        if (light || view || shade_on || tf)
+            ctx->shade_valid = 0;
+        if (view)
+            ctx->view_valid = 0;
+    } else {
+        ctx->tf_valid = ctx->rle_valid = 0;
+        ctx->oct.open_valid = 0;
+        ctx->view_valid = ctx->shade_valid = 0;
+    }
+    ctx->p = *p;
+    ctx->have_params = 1;
+    ctx->fx = effects_of(p);
+    ctx->need_norm = p->shading != 0;
+    ctx->need_grad = p->opacity_gradient.n > 0 || ctx->need_norm;
+    ctx->slice[0].k = ctx->slice[1].k = -1;
+    return VP_OK;
+}
+
+void vp_stats_get(const vp_context *ctx, vp_stats *st)
+{
+    if (!ctx || !st)
+        return;
+    *st = ctx->st;
+}
+
+int vp_count_nonempty(vp_context *ctx, const size_t lo[3], const size_t hi[3],
+                      size_t *count)
+{
+    const vp_brick *b = &ctx->brick;
+    size_t l[3], h[3], n = 0;
+    int rc;
+    vp_cvox cv;
+    *count = 0;
+    if (!ctx->have_volume)
+        return vp__fail(ctx, VP_ERR_STATE,
+                        "vp_count_nonempty: no volume set");
+    if ((rc = vp__tf_update(ctx)))
+        return rc;
+    for (int d = 0; d < 3; d++) {
+        l[d] = lo[d] < b->glo[d] ? b->glo[d] : lo[d];
+        h[d] = hi[d] > b->ghi[d] ? b->ghi[d] : hi[d];
+        if (l[d] >= h[d])
+            return VP_OK;
+    }
+    for (size_t z = l[2]; z < h[2]; z++)
+        for (size_t y = l[1]; y < h[1]; y++)
+            for (size_t x = l[0]; x < h[0]; x++)
+                n += (size_t)vp__classify(ctx, x, y, z, &cv);
+    *count = n;
+    return VP_OK;
+}

@@ -1,0 +1,217 @@
+/*
+ * vp_internal.h: the renderer context and the interfaces between the
+ * pipeline stages of volpack/ (shear-warp, Lacroute & Levoy 1994).
+ * Only the volpack/ sources include it.
+ *
+ * Pipeline: vp_context.c (parameters, dirty flags, errors) ->
+ * vp_view.c (factoring the view into shear and warp) ->
+ * vp_classify.c (opacity, colour index, gradient, normal code) ->
+ * vp_shade.c (per-view Phong tables, shading one voxel) ->
+ * vp_rle.c / vp_octree.c / brute (vp_composite.c) fill shaded slices ->
+ * vp_composite.c (slices into the float intermediate image) ->
+ * vp_warp.c (2D warp to the final image) ; vp_brick.c (ownership, order).
+ *
+ * Coordinate spaces named in comments:
+ *   object  = voxel coordinates (x, y, z), global volume
+ *   perm    = object axes permuted so k is the principal viewing axis:
+ *             c = 2: (i,j,k) = (x,y,z); c = 0: (y,z,x); c = 1: (z,x,y)
+ *   sheared = intermediate image pixels (a, b); pixel centres at integers
+ *   image   = final image, continuous (U, V), pixel (x, y) centre at +0.5
+ */
+#ifndef VP_INTERNAL_H
+#define VP_INTERNAL_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "vp.h"
+
+/* Normal encoding: octahedral map of the unit sphere onto a
+ * VP_NGRID x VP_NGRID grid (VP_NGRID^2 codes, ~1.4 degree cells), plus one
+ * code for "no normal" (zero gradient: ambient only, never NaN). */
+#define VP_NGRID 128
+#define VP_NCODES (VP_NGRID * VP_NGRID + 1)
+#define VP_NZERO (VP_NGRID * VP_NGRID)
+
+/* Gradient magnitudes are quantised to VP_GLEVELS steps over
+ * [0, grad_max] (same quantisation in every path). */
+#define VP_GLEVELS 4096
+/* Colour index for float data: VP_CLEVELS bins over the data range. */
+#define VP_CLEVELS 4096
+/* Opacity correction table resolution over alpha in [0, 1]. */
+#define VP_OCLEVELS 4096
+
+/* One classified voxel (6 bytes): opacity quantised to 1/65535, normal
+ * code, colour index (scalar for integer types, bin for float). */
+typedef struct vp_cvox {
+    uint16_t a;         /* opacity * 65535, > min_opacity */
+    uint16_t n;         /* normal code 0..VP_NCODES-1 */
+    uint16_t c;         /* colour table index */
+} vp_cvox;
+
+/* Factored view (vp_view.c). */
+typedef struct vp_view {
+    int axis;               /* principal axis c (0 x, 1 y, 2 z) */
+    int perm[3];            /* perm[0] = object axis of i, [1] j, [2] k */
+    int kdir;               /* +1: k increasing is front to back, -1 */
+    double shi, shj;        /* perm i, j change per unit k along a ray */
+    double scale;           /* image_scale: sheared pixels per voxel */
+    double oa, ob;          /* sheared a = scale*(i - shi*k) + oa, ditto */
+    int w, h;               /* intermediate frame (global) */
+    double A[3][4];         /* object -> (U, V, eye z) */
+    double wa[2][3];        /* image (U,V,1) -> sheared (a, b) */
+    double spacing;         /* ray length per unit k, voxel units */
+    double dep[4];          /* VolPack depth = dep0 + dep1*a + dep2*b +
+                               dep3*k (0 front, 1 back) */
+    double eye_n[3][3];     /* object normal -> eye normal (inverse
+                               transpose of the linear part) */
+} vp_view;
+
+/* A dense shaded slice: premultiplied RGBA per voxel of the brick's
+ * need-box in perm (i, j), with one zero pad voxel on every side. */
+typedef struct vp_slice {
+    float *px;          /* (ni+2)*(nj+2)*4 floats, OWNED */
+    int *sx0, *sx1;     /* per padded row: nonempty voxels [sx0, sx1) in
+                           local padded i, sx0 >= sx1 when empty; OWNED */
+    int k;              /* global perm k held, -1 none */
+    int any;            /* 1 when some voxel is nonempty */
+} vp_slice;
+
+/* Run-length classified volume for one principal axis (vp_rle.c). */
+typedef struct vp_rle {
+    int built;
+    size_t ni, nj, nk;      /* need-box dims in perm order */
+    size_t *row_run;        /* (nj*nk + 1) offsets into runs, OWNED */
+    size_t *row_vox;        /* (nj*nk + 1) offsets into vox, OWNED */
+    uint16_t *runs;         /* alternating transparent, nonempty lengths,
+                               starting with transparent; OWNED */
+    vp_cvox *vox;           /* nonempty voxels in run order, OWNED */
+    size_t nruns, nvox;
+} vp_rle;
+
+/* Min-max blocks over the unclassified volume (vp_octree.c). */
+#define VP_OCT_B 8          /* leaf block edge, voxels */
+typedef struct vp_octree {
+    int built;              /* gradient/normal per voxel and block ranges */
+    size_t nb[3];           /* blocks per object axis over the need-box */
+    float *bmin, *bmax;     /* scalar range per block, OWNED */
+    uint16_t *bgmax;        /* max quantised gradient per block, OWNED */
+    uint8_t *bopen;         /* per block: 1 when it may be nonempty under
+                               the current classification, OWNED */
+    int open_valid;
+    uint16_t *gq;           /* per need-box voxel: quantised |gradient|,
+                               OWNED (NULL when not needed) */
+    uint16_t *nc;           /* per need-box voxel: normal code, OWNED */
+    int has_grad, has_norm;
+} vp_octree;
+
+struct vp_context {
+    /* ---- user parameters ---- */
+    int have_volume;
+    vp_brick brick;             /* copied */
+    int type;                   /* enum vp_type */
+    const void *voxels;         /* BORROWED, stored box [glo, ghi) */
+    size_t sdim[3];             /* stored box dims */
+    int have_params;
+    vp_params p;                /* copied, validated */
+
+    /* ---- derived data ---- */
+    size_t nb_lo[3], nb_hi[3];  /* need-box, object coords: voxels the
+                                   brick's samples read */
+    float vmin, vmax;           /* data range (float type), else 0..max */
+    double grad_max;            /* |gradient| at quantisation top */
+    double gq_scale;            /* levels per data unit */
+    float *op_s;                /* scalar opacity table (int types),
+                                   OWNED; NULL for float */
+    size_t op_s_n;
+    float op_g[VP_GLEVELS];     /* gradient opacity per level */
+    float *ctab;                /* colour per index, rgb, OWNED */
+    size_t ctab_n;
+    int tf_valid;               /* tables above match p */
+    unsigned fx;                /* VP_FX_* of the current params */
+    int need_grad, need_norm;   /* classification needs them */
+
+    int view_valid;
+    vp_view v;
+    int shade_valid;
+    float *sh_diff;             /* VP_NCODES*3 diffuse per normal, OWNED */
+    float *sh_spec;             /* VP_NCODES*3 specular, OWNED */
+    float ambient[3];
+    float opc[VP_OCLEVELS + 2]; /* opacity correction ratio a'/a */
+    double opc_spacing;         /* spacing the table was built for */
+    float *dc_a, *dc_b;         /* depth-cue factor per sheared a, b */
+    int dc_aw, dc_bh;
+
+    vp_rle rle[3];              /* per principal axis */
+    int rle_valid;              /* classification the rle was built for */
+    vp_octree oct;
+    vp_slice slice[2];          /* ring of shaded slices */
+    size_t slice_cap;           /* floats allocated per slice */
+
+    float *interm;              /* intermediate image, OWNED */
+    size_t interm_cap;          /* floats */
+    int iw, ih;                 /* its frame */
+    int bx0, by0, bx1, by1;     /* nonempty box of the last render */
+    float *scratch;             /* per-row classify scratch, OWNED */
+    size_t scratch_cap;
+
+    /* ---- diagnostics ---- */
+    int err;
+    char msg[256];
+    vp_stats st;
+};
+
+/* vp_context.c */
+int vp__fail(vp_context *ctx, int code, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+double vp__now_ms(void);
+void *vp__grow(void *ptr, size_t *cap, size_t want, size_t elem);
+size_t vp__tsize(int type);
+
+/* vp_view.c: factor the current view (global dims), fill ctx->v. */
+int vp__view_update(vp_context *ctx);
+
+/* vp_classify.c */
+int vp__tf_update(vp_context *ctx);            /* tables from params */
+float vp__value(const vp_context *ctx, size_t sx, size_t sy, size_t sz);
+/* classify the voxel at object (x, y, z), which lies in the need-box;
+ * returns 1 and fills *cv when its opacity exceeds min_opacity. */
+int vp__classify(const vp_context *ctx, size_t x, size_t y, size_t z,
+                 vp_cvox *cv);
+/* gradient at object (x, y, z): quantised magnitude and normal code */
+void vp__gradient(const vp_context *ctx, size_t x, size_t y, size_t z,
+                  uint16_t *gq, uint16_t *nc);
+/* classification from value, gradient level, normal code */
+int vp__classify_from(const vp_context *ctx, float val, unsigned gq,
+                      unsigned nc, vp_cvox *cv);
+float vp__ramp_eval(const vp_ramp *r, float x);
+unsigned vp__normal_encode(double nx, double ny, double nz);
+void vp__normal_decode(unsigned code, double n[3]);
+
+/* vp_shade.c */
+int vp__shade_update(vp_context *ctx);          /* per-view tables */
+void vp__shade(const vp_context *ctx, const vp_cvox *cv, float out[4]);
+
+/* vp_rle.c */
+int vp__rle_build(vp_context *ctx);
+void vp__rle_free(vp_context *ctx);
+void vp__rle_fill(vp_context *ctx, int k, vp_slice *s);
+
+/* vp_octree.c */
+int vp__octree_build(vp_context *ctx);
+void vp__octree_free(vp_context *ctx);
+int vp__octree_open(vp_context *ctx);           /* per classification */
+void vp__octree_fill(vp_context *ctx, int k, vp_slice *s);
+
+/* vp_composite.c */
+void vp__brute_fill(vp_context *ctx, int k, vp_slice *s);
+int vp__composite(vp_context *ctx);
+
+/* vp_brick.c: sample ownership of the context's brick, perm coords:
+ * cells [cl, ch) along perm axis d (d = 0 i, 1 j), slices [kl, kh). */
+void vp__brick_cells(const vp_context *ctx, int d, long *cl, long *ch);
+void vp__needbox(vp_context *ctx);
+/* need-box size along perm axis d */
+size_t vp__nb_perm(const vp_context *ctx, int d);
+size_t vp__nb_lo_perm(const vp_context *ctx, int d);
+
+#endif

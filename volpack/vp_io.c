@@ -1,0 +1,1396 @@
+/*
+ * vp_io.c: volume file readers for the shear-warp renderer (Lacroute &
+ * Levoy 1994): VolPack .den files, headerless raw files and NRRD files
+ * (Teem's "nearly raw raster data": .nrrd with an attached header, .nhdr
+ * with a detached one; raw or gzip encoding).
+ *
+ * vp_volfile_open() / vp_volfile_raw() read and check a header and fill
+ * a plain vp_volfile that says where the voxels are; vp_volfile_read()
+ * then reads any sub-brick of it, touching only the rows inside the box
+ * (pread, contiguous rows merged; gzip data is inflated as a stream and
+ * the bytes outside the box are discarded).  Data comes back in host
+ * byte order.  Float volumes holding NaN or Inf are rejected.
+ * vf->path keeps the name the user gave (for messages); vf->datapath is
+ * made absolute, so the description can be sent to processes running
+ * in another directory.
+ *
+ * Who calls it: the master (to check a volume before spawning), the
+ * slaves (to read their bricks), master/vprender.c, tests, benchmarks.
+ *
+ * Errors: every function returns 0 or VP_ERR_* and writes one message
+ * into (err, errlen) naming the file, the field, the bad value and what
+ * was expected.  Nothing here prints or exits.
+ */
+#include "vp.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#define DEN_HEADER_BYTES 62
+#define NRRD_HEADER_MAX (1u << 20)      /* longest header we accept */
+#define IO_CHUNK ((size_t)1 << 30)      /* largest single pread */
+#define IO_GAP_MAX ((size_t)4 << 10)    /* bridge row gaps up to a page */
+#define IO_SCRATCH ((size_t)4 << 20)    /* bytes of bridged rows */
+#define GZ_INBUF ((size_t)256 << 10)    /* compressed bytes per pread */
+#define GZ_SKIPBUF ((size_t)256 << 10)  /* discarded inflated bytes */
+#define IO_HUGE_MIN ((size_t)8 << 20)   /* outputs worth huge pages */
+
+typedef unsigned long long ull;
+
+/* ---- small helpers ---- */
+
+/* Format a message into (err, errlen) and return code. */
+static int io_fail(char *err, size_t errlen, int code, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static int io_fail(char *err, size_t errlen, int code, const char *fmt, ...)
+{
+    va_list ap;
+
+    if (err && errlen) {
+        va_start(ap, fmt);
+        vsnprintf(err, errlen, fmt, ap);
+        va_end(ap);
+    }
+    return code;
+}
+
+static int host_big_endian(void)
+{
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
+    return 1;
+#else
+    return 0;
+#endif
+}
+
+size_t vp_type_size(int type)
+{
+    switch (type) {
+    case VP_TYPE_UINT8: return 1;
+    case VP_TYPE_UINT16: return 2;
+    case VP_TYPE_FLOAT32: return 4;
+    default: return 0;
+    }
+}
+
+const char *vp_type_name(int type)
+{
+    switch (type) {
+    case VP_TYPE_UINT8: return "uint8";
+    case VP_TYPE_UINT16: return "uint16";
+    case VP_TYPE_FLOAT32: return "float32";
+    default: return "none";
+    }
+}
+
+/* Read n bytes at off into buf, retrying short reads and EINTR.  Returns
+ * 0, or -1 with errno set, or 1 at end of file (*got says how far). */
+static int pread_full(int fd, void *buf, size_t n, uint64_t off, size_t *got)
+{
+    unsigned char *p = buf;
+    size_t done = 0;
+
+    while (done < n) {
+        size_t want = n - done;
+        ssize_t r;
+
+        if (want > IO_CHUNK)
+            want = IO_CHUNK;
+        r = pread(fd, p + done, want, (off_t)(off + done));
+        if (r < 0) {
+            if (errno == EINTR)
+                continue;
+            if (got)
+                *got = done;
+            return -1;
+        }
+        if (r == 0) {
+            if (got)
+                *got = done;
+            return 1;
+        }
+        done += (size_t)r;
+    }
+    if (got)
+        *got = done;
+    return 0;
+}
+
+/* Open path for reading; owner, when not NULL, is the header that named
+ * it.  Returns the descriptor or VP_ERR_IO. */
+static int open_rd(const char *path, uint64_t *size, char *err,
+                   size_t errlen, const char *owner)
+{
+    struct stat st;
+    const char *what = owner ? "data file" : "volume";
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+
+    if (fd < 0) {
+        if (owner)
+            return io_fail(err, errlen, VP_ERR_IO,
+                           "cannot open data file '%s' named by '%s': %s",
+                           path, owner, strerror(errno));
+        return io_fail(err, errlen, VP_ERR_IO, "cannot open %s '%s': %s",
+                       what, path, strerror(errno));
+    }
+    if (fstat(fd, &st) != 0) {
+        int e = errno;
+        close(fd);
+        return io_fail(err, errlen, VP_ERR_IO, "cannot stat %s '%s': %s",
+                       what, path, strerror(e));
+    }
+    if (S_ISDIR(st.st_mode)) {
+        close(fd);
+        return io_fail(err, errlen, VP_ERR_IO, "cannot read %s '%s': %s",
+                       what, path, strerror(EISDIR));
+    }
+    *size = (uint64_t)st.st_size;
+    return fd;
+}
+
+static int copy_path(char *dst, size_t dstlen, const char *src,
+                     const char *field, char *err, size_t errlen)
+{
+    size_t n = strlen(src);
+
+    if (n == 0)
+        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                       "empty %s (expected a file name)", field);
+    if (n >= dstlen)
+        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                       "%s '%.60s...' is too long (%zu bytes, expected "
+                       "at most %zu)", field, src, n, dstlen - 1);
+    memcpy(dst, src, n + 1);
+    return 0;
+}
+
+/* dst = src made absolute (relative to the working directory), so a
+ * vp_volfile stays valid in a process started elsewhere (PVM tasks start
+ * in $HOME).  Symbolic links are kept. */
+static int make_abs(char *dst, size_t dstlen, const char *src,
+                    const char *owner, char *err, size_t errlen)
+{
+    char cwd[4096];
+    int n;
+
+    if (src[0] == '/') {
+        n = snprintf(dst, dstlen, "%s", src);
+    } else {
+        if (!getcwd(cwd, sizeof cwd))
+            return io_fail(err, errlen, VP_ERR_IO,
+                           "'%s': cannot get the working directory: %s",
+                           owner, strerror(errno));
+        while (src[0] == '.' && src[1] == '/')
+            src += 2;
+        n = snprintf(dst, dstlen, "%s%s%s", cwd,
+                     cwd[strlen(cwd) - 1] == '/' ? "" : "/", src);
+    }
+    if (n < 0 || (size_t)n >= dstlen)
+        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                       "'%s': data path is too long (%d bytes, expected at "
+                       "most %zu)", owner, n, dstlen - 1);
+    return 0;
+}
+
+/* Bytes of voxel data, or 0 when the layout is invalid. */
+static uint64_t data_bytes(const size_t dim[3], int type)
+{
+    return (uint64_t)dim[0] * dim[1] * dim[2] * vp_type_size(type);
+}
+
+static const char *ends_with(const char *s, const char *suffix)
+{
+    size_t n = strlen(s), m = strlen(suffix);
+
+    if (n >= m && strcasecmp(s + n - m, suffix) == 0)
+        return s + n - m;
+    return NULL;
+}
+
+/* ---- VolPack .den ---- */
+
+static int den_s16(const unsigned char *p, int be)
+{
+    unsigned v = be ? ((unsigned)p[0] << 8 | p[1])
+                    : ((unsigned)p[1] << 8 | p[0]);
+    return (int)(int16_t)(uint16_t)v;
+}
+
+static long den_s32(const unsigned char *p, int be)
+{
+    uint32_t v;
+
+    if (be)
+        v = (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 |
+            (uint32_t)p[2] << 8 | p[3];
+    else
+        v = (uint32_t)p[3] << 24 | (uint32_t)p[2] << 16 |
+            (uint32_t)p[1] << 8 | p[0];
+    return (long)(int32_t)v;
+}
+
+/* The header: short version; short orig_min[3], orig_max[3], orig_len[3],
+ * extr_min[3], extr_max[3], extr_len[3], map_min[3], map_max[3],
+ * map_len[3]; short warps; int length; then length uint8 voxels. */
+static int den_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
+                    size_t errlen)
+{
+    unsigned char h[DEN_HEADER_BYTES];
+    const char *p = vf->path;
+    int version, be, ml[3], i;
+    long length;
+    uint64_t nvox, need;
+
+    if (fsize < DEN_HEADER_BYTES)
+        return io_fail(err, errlen, VP_ERR_IO,
+                       "'%s': file is truncated at %llu bytes (expected "
+                       "at least the %d-byte .den header)", p, (ull)fsize,
+                       DEN_HEADER_BYTES);
+    if (pread_full(fd, h, sizeof h, 0, NULL) != 0)
+        return io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", p,
+                       strerror(errno ? errno : EIO));
+    version = h[0] | h[1] << 8;
+    if (version == 1)
+        be = 0;
+    else if (version == 0x0100)
+        be = 1;
+    else
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': field 'version' is %d (expected 1, or 256 "
+                       "when byte-swapped)", p, version);
+    for (i = 0; i < 3; i++)
+        ml[i] = den_s16(h + 50 + 2 * i, be);
+    for (i = 0; i < 3; i++)
+        if (ml[i] < 1 || ml[i] > VP_MAX_DIM)
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'map_len' is %dx%dx%d (expected "
+                           "1..%d per axis)", p, ml[0], ml[1], ml[2],
+                           VP_MAX_DIM);
+    nvox = (uint64_t)ml[0] * (uint64_t)ml[1] * (uint64_t)ml[2];
+    length = den_s32(h + 58, be);
+    if (length < 0 || (uint64_t)length != nvox)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': field 'length' is %ld (expected the product "
+                       "of map_len %dx%dx%d = %llu)", p, length, ml[0],
+                       ml[1], ml[2], (ull)nvox);
+    need = DEN_HEADER_BYTES + nvox;
+    if (fsize < need)
+        return io_fail(err, errlen, VP_ERR_IO,
+                       "'%s': file is truncated at %llu bytes (expected "
+                       "%d-byte header + %dx%dx%d voxels = %llu bytes)",
+                       p, (ull)fsize, DEN_HEADER_BYTES, ml[0], ml[1], ml[2],
+                       (ull)need);
+    vf->format = VP_FMT_DEN;
+    vf->type = VP_TYPE_UINT8;
+    vf->big_endian = be;
+    vf->gzip = 0;
+    vf->offset = DEN_HEADER_BYTES;
+    for (i = 0; i < 3; i++) {
+        vf->dim[i] = (size_t)ml[i];
+        vf->spacing[i] = 1.0;
+    }
+    return make_abs(vf->datapath, sizeof vf->datapath, vf->path, vf->path,
+                    err, errlen);
+}
+
+/* ---- NRRD ---- */
+
+/* The header fields that matter to us, as text until checked. */
+typedef struct nrrd_hdr {
+    char type[64];
+    char encoding[64];
+    char endian[64];
+    char sizes[256];
+    char spacings[512];
+    char dirs[1024];            /* space directions */
+    char datafile[1024];
+    long long dimension;        /* -1 = missing */
+    long long lineskip;         /* 0 default */
+    long long byteskip;         /* 0 default, -1 = data at the end */
+    int have_type, have_encoding, have_endian, have_sizes, have_spacings;
+    int have_dirs, have_datafile, have_lineskip, have_byteskip;
+    uint64_t data_start;        /* byte after the blank line (attached) */
+    int attached;               /* a blank line ended the header */
+} nrrd_hdr;
+
+static void trim(char *s)
+{
+    size_t n = strlen(s), i = 0;
+
+    while (n > 0 && (s[n - 1] == ' ' || s[n - 1] == '\t' ||
+                     s[n - 1] == '\r' || s[n - 1] == '\n'))
+        s[--n] = '\0';
+    while (s[i] == ' ' || s[i] == '\t')
+        i++;
+    if (i)
+        memmove(s, s + i, n - i + 1);
+}
+
+/* Parse a whole decimal integer (optional sign); 0 on success. */
+static int parse_ll(const char *s, long long *v)
+{
+    char *end;
+
+    errno = 0;
+    *v = strtoll(s, &end, 10);
+    if (end == s || errno != 0)
+        return -1;
+    while (*end == ' ' || *end == '\t')
+        end++;
+    return *end ? -1 : 0;
+}
+
+/* Split s into at most max whitespace-separated unsigned integers.
+ * Returns the count, or -1 when a token is not a number. */
+static int parse_sizes(const char *s, long long *v, int max)
+{
+    int n = 0;
+
+    while (*s) {
+        char *end;
+
+        while (*s == ' ' || *s == '\t')
+            s++;
+        if (!*s)
+            break;
+        if (n == max)
+            return max + 1;
+        if (!(*s >= '0' && *s <= '9'))
+            return -1;
+        errno = 0;
+        v[n] = strtoll(s, &end, 10);
+        if (errno || (*end && *end != ' ' && *end != '\t'))
+            return -1;
+        n++;
+        s = end;
+    }
+    return n;
+}
+
+/* Copy a field's text into a fixed buffer, rejecting duplicates. */
+static int nrrd_set(char *dst, size_t dstlen, int *have, const char *val,
+                    const char *path, const char *field, char *err,
+                    size_t errlen)
+{
+    if (*have)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': field '%s' appears twice (expected once)",
+                       path, field);
+    if (strlen(val) >= dstlen)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': field '%s' is too long (%zu bytes, expected "
+                       "at most %zu)", path, field, strlen(val), dstlen - 1);
+    memcpy(dst, val, strlen(val) + 1);
+    *have = 1;
+    return 0;
+}
+
+/* One "field: value" line of the header. */
+static int nrrd_field(nrrd_hdr *h, const char *field, const char *val,
+                      const char *path, char *err, size_t errlen)
+{
+    long long v;
+
+    if (strcasecmp(field, "type") == 0)
+        return nrrd_set(h->type, sizeof h->type, &h->have_type, val, path,
+                        "type", err, errlen);
+    if (strcasecmp(field, "encoding") == 0)
+        return nrrd_set(h->encoding, sizeof h->encoding, &h->have_encoding,
+                        val, path, "encoding", err, errlen);
+    if (strcasecmp(field, "endian") == 0)
+        return nrrd_set(h->endian, sizeof h->endian, &h->have_endian, val,
+                        path, "endian", err, errlen);
+    if (strcasecmp(field, "sizes") == 0)
+        return nrrd_set(h->sizes, sizeof h->sizes, &h->have_sizes, val,
+                        path, "sizes", err, errlen);
+    if (strcasecmp(field, "spacings") == 0)
+        return nrrd_set(h->spacings, sizeof h->spacings, &h->have_spacings,
+                        val, path, "spacings", err, errlen);
+    if (strcasecmp(field, "space directions") == 0)
+        return nrrd_set(h->dirs, sizeof h->dirs, &h->have_dirs, val, path,
+                        "space directions", err, errlen);
+    if (strcasecmp(field, "data file") == 0 ||
+        strcasecmp(field, "datafile") == 0) {
+        /* "LIST" (file names follow) and "FORMAT MIN MAX STEP" name
+         * several files: one brick per file is not supported */
+        if (val[0] == '\0' || strcmp(val, "LIST") == 0 ||
+            strncmp(val, "LIST ", 5) == 0 || strchr(val, '%'))
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'data file' is '%s' (expected one "
+                           "file name; lists and formats are not "
+                           "supported)", path, val);
+        return nrrd_set(h->datafile, sizeof h->datafile, &h->have_datafile,
+                        val, path, "data file", err, errlen);
+    }
+    if (strcasecmp(field, "dimension") == 0) {
+        if (h->dimension != -1)
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'dimension' appears twice (expected "
+                           "once)", path);
+        if (parse_ll(val, &v) != 0 || v < 0)
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'dimension' is '%s' (expected 3)",
+                           path, val);
+        h->dimension = v;
+        return 0;
+    }
+    if (strcasecmp(field, "line skip") == 0 ||
+        strcasecmp(field, "lineskip") == 0) {
+        if (h->have_lineskip)
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'line skip' appears twice (expected "
+                           "once)", path);
+        if (parse_ll(val, &v) != 0 || v < 0)
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'line skip' is '%s' (expected an "
+                           "integer >= 0)", path, val);
+        h->lineskip = v;
+        h->have_lineskip = 1;
+        return 0;
+    }
+    if (strcasecmp(field, "byte skip") == 0 ||
+        strcasecmp(field, "byteskip") == 0) {
+        if (h->have_byteskip)
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'byte skip' appears twice (expected "
+                           "once)", path);
+        if (parse_ll(val, &v) != 0 || v < -1)
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'byte skip' is '%s' (expected an "
+                           "integer >= -1)", path, val);
+        h->byteskip = v;
+        h->have_byteskip = 1;
+        return 0;
+    }
+    if (strcasecmp(field, "block size") == 0 ||
+        strcasecmp(field, "blocksize") == 0)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': field 'block size' is not supported (expected "
+                       "type uint8, uint16 or float)", path);
+    /* Everything else (content, labels, units, kinds, centers, space,
+     * space origin, min/max, ...) does not change where the voxels are. */
+    return 0;
+}
+
+/* Voxel spacing from "space directions: (a,b,c) (d,e,f) (g,h,i)"; leaves
+ * sp unchanged for axes given as "none" or unparsable text. */
+static void nrrd_dirs_spacing(const char *s, double sp[3])
+{
+    int axis = 0;
+
+    while (*s && axis < 3) {
+        while (*s == ' ' || *s == '\t')
+            s++;
+        if (*s == '(') {
+            double c[3], len;
+            int n;
+            char *end;
+
+            s++;
+            for (n = 0; n < 3; n++) {
+                c[n] = strtod(s, &end);
+                if (end == s)
+                    break;
+                s = end;
+                while (*s == ' ')
+                    s++;
+                if (*s == ',')
+                    s++;
+            }
+            if (n == 3 && *s == ')') {
+                len = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+                if (isfinite(len) && len > 0)
+                    sp[axis] = len;
+            }
+            while (*s && *s != ')')
+                s++;
+            if (*s)
+                s++;
+        } else if (strncasecmp(s, "none", 4) == 0) {
+            s += 4;
+        } else {
+            return;
+        }
+        axis++;
+    }
+}
+
+/* Parse the header text buf[0..len) (len < buffer size, NUL-terminated
+ * at len).  eof: the buffer holds the whole file. */
+static int nrrd_parse(nrrd_hdr *h, char *buf, size_t len, int eof,
+                      const char *path, char *err, size_t errlen)
+{
+    size_t pos = 0;
+    int lineno = 0, rc;
+
+    memset(h, 0, sizeof *h);
+    h->dimension = -1;
+    while (pos < len) {
+        char *line = buf + pos, *nl = memchr(line, '\n', len - pos);
+        char *sep;
+
+        lineno++;
+        if (!nl) {
+            if (!eof)
+                return io_fail(err, errlen, VP_ERR_FORMAT,
+                               "'%s': header is longer than %u bytes "
+                               "(expected a blank line ending it)", path,
+                               NRRD_HEADER_MAX);
+            nl = buf + len;     /* last line without a newline */
+        }
+        *nl = '\0';
+        pos = (size_t)(nl - buf) + 1;
+        if (nl > line && nl[-1] == '\r')
+            nl[-1] = '\0';
+        if (lineno == 1) {
+            /* NRRD0001..NRRD0005, and the early NRRD00.01 */
+            if (!(strncmp(line, "NRRD000", 7) == 0 && line[7] >= '1' &&
+                  line[7] <= '5' && line[8] == '\0') &&
+                strcmp(line, "NRRD00.01") != 0)
+                return io_fail(err, errlen, VP_ERR_FORMAT,
+                               "'%s': bad magic '%.20s' (expected "
+                               "NRRD0001..NRRD0005)", path, line);
+            continue;
+        }
+        if (line[0] == '\0') {
+            h->attached = 1;
+            h->data_start = pos > len ? len : pos;
+            return 0;
+        }
+        if (line[0] == '#')
+            continue;
+        sep = strstr(line, ": ");
+        {
+            const char *kv = strstr(line, ":=");
+            if (kv && (!sep || kv < sep))
+                continue;       /* "key:=value" pair: not a field */
+        }
+        if (!sep) {
+            size_t n = strlen(line);
+            if (n > 0 && line[n - 1] == ':')
+                sep = line + n - 1;     /* "field:" with empty value */
+            else
+                return io_fail(err, errlen, VP_ERR_FORMAT,
+                               "'%s': header line %d is '%.40s' (expected "
+                               "'field: value')", path, lineno, line);
+        }
+        *sep = '\0';
+        {
+            char *val = sep[1] ? sep + 2 : sep + 1;
+            trim(line);
+            trim(val);
+            rc = nrrd_field(h, line, val, path, err, errlen);
+            if (rc)
+                return rc;
+        }
+    }
+    if (lineno == 0)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': file is empty (expected a NRRD header)", path);
+    return 0;           /* header ended at end of file: detached */
+}
+
+/* Skip n lines of datapath from byte start; *off gets the byte after the
+ * n-th newline. */
+static int nrrd_skip_lines(int fd, uint64_t start, long long n, uint64_t *off,
+                           const char *dpath, char *err, size_t errlen)
+{
+    unsigned char buf[16384];
+    uint64_t at = start;
+
+    while (n > 0) {
+        size_t got = 0, i;
+        int r = pread_full(fd, buf, sizeof buf, at, &got);
+
+        if (r < 0)
+            return io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
+                           dpath, strerror(errno));
+        for (i = 0; i < got && n > 0; i++)
+            if (buf[i] == '\n')
+                n--;
+        at += i;
+        if (n > 0 && r == 1)
+            return io_fail(err, errlen, VP_ERR_IO,
+                           "'%s': file ends at byte %llu before the lines "
+                           "of field 'line skip' were skipped", dpath,
+                           (ull)at);
+    }
+    *off = at;
+    return 0;
+}
+
+static int nrrd_type(const char *s)
+{
+    static const char *const u8[] = {
+        "uchar", "unsigned char", "uint8", "uint8_t", NULL };
+    static const char *const u16[] = {
+        "ushort", "unsigned short", "unsigned short int", "uint16",
+        "uint16_t", NULL };
+    int i;
+
+    for (i = 0; u8[i]; i++)
+        if (strcasecmp(s, u8[i]) == 0)
+            return VP_TYPE_UINT8;
+    for (i = 0; u16[i]; i++)
+        if (strcasecmp(s, u16[i]) == 0)
+            return VP_TYPE_UINT16;
+    if (strcasecmp(s, "float") == 0)
+        return VP_TYPE_FLOAT32;
+    return VP_TYPE_NONE;
+}
+
+static int nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
+                     size_t errlen)
+{
+    const char *p = vf->path;
+    size_t cap = fsize < NRRD_HEADER_MAX ? (size_t)fsize : NRRD_HEADER_MAX;
+    size_t got = 0;
+    char *buf;
+    nrrd_hdr h;
+    long long sz[4];
+    int rc, n, i, dfd = -1;
+    uint64_t dsize = fsize, off, nbytes;
+
+    buf = malloc(cap + 1);
+    if (!buf)
+        return io_fail(err, errlen, VP_ERR_NOMEM,
+                       "out of memory reading the header of '%s'", p);
+    if (pread_full(fd, buf, cap, 0, &got) < 0) {
+        free(buf);
+        return io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", p,
+                       strerror(errno));
+    }
+    buf[got] = '\0';
+    rc = nrrd_parse(&h, buf, got, got == fsize, p, err, errlen);
+    free(buf);
+    if (rc)
+        return rc;
+
+    if (h.dimension == -1)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': missing field 'dimension' (expected 3)", p);
+    if (h.dimension != 3)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': field 'dimension' is %lld (expected 3)", p,
+                       h.dimension);
+    if (!h.have_type)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': missing field 'type' (expected uint8, uint16 "
+                       "or float)", p);
+    vf->type = nrrd_type(h.type);
+    if (vf->type == VP_TYPE_NONE)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': field 'type' is '%s' (expected uint8, uint16 "
+                       "or float)", p, h.type);
+    if (!h.have_sizes)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': missing field 'sizes' (expected 3 sizes, "
+                       "1..%d each)", p, VP_MAX_DIM);
+    n = parse_sizes(h.sizes, sz, 3);
+    if (n != 3)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': field 'sizes' is '%s' (expected 3 sizes, "
+                       "1..%d each)", p, h.sizes, VP_MAX_DIM);
+    for (i = 0; i < 3; i++)
+        if (sz[i] < 1 || sz[i] > VP_MAX_DIM)
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'sizes' is %lldx%lldx%lld (expected "
+                           "1..%d per axis)", p, sz[0], sz[1], sz[2],
+                           VP_MAX_DIM);
+    if (!h.have_encoding)
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': missing field 'encoding' (expected raw or "
+                       "gzip)", p);
+    if (strcasecmp(h.encoding, "raw") == 0)
+        vf->gzip = 0;
+    else if (strcasecmp(h.encoding, "gzip") == 0 ||
+             strcasecmp(h.encoding, "gz") == 0)
+        vf->gzip = 1;
+    else
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': field 'encoding' is '%s' (expected raw or "
+                       "gzip)", p, h.encoding);
+    vf->big_endian = 0;
+    if (h.have_endian) {
+        if (strcasecmp(h.endian, "little") == 0)
+            vf->big_endian = 0;
+        else if (strcasecmp(h.endian, "big") == 0)
+            vf->big_endian = 1;
+        else
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'endian' is '%s' (expected little "
+                           "or big)", p, h.endian);
+    } else if (vp_type_size(vf->type) > 1) {
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': missing field 'endian' (expected little or "
+                       "big for type '%s')", p, h.type);
+    }
+    for (i = 0; i < 3; i++) {
+        vf->dim[i] = (size_t)sz[i];
+        vf->spacing[i] = 1.0;
+    }
+    if (h.have_spacings) {
+        const char *s = h.spacings;
+        for (i = 0; i < 3; i++) {
+            char *end;
+            double v = strtod(s, &end);
+            if (end == s)
+                break;          /* informational only: keep 1 */
+            if (isfinite(v) && v != 0)
+                vf->spacing[i] = fabs(v);
+            s = end;
+        }
+    } else if (h.have_dirs) {
+        nrrd_dirs_spacing(h.dirs, vf->spacing);
+    }
+    nbytes = data_bytes(vf->dim, vf->type);
+
+    /* Where the data is: attached after the blank line, or the file
+     * named by 'data file', relative to the header's directory. */
+    if (h.have_datafile) {
+        const char *slash = strrchr(p, '/');
+        char rel[sizeof vf->datapath];
+        int len;
+
+        if (h.datafile[0] == '/' || !slash)
+            len = snprintf(rel, sizeof rel, "%s", h.datafile);
+        else
+            len = snprintf(rel, sizeof rel, "%.*s/%s", (int)(slash - p), p,
+                           h.datafile);
+        if (len < 0 || (size_t)len >= sizeof rel)
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': field 'data file' makes a path of %d "
+                           "bytes (expected at most %zu)", p, len,
+                           sizeof rel - 1);
+        rc = make_abs(vf->datapath, sizeof vf->datapath, rel, p, err,
+                      errlen);
+        if (rc)
+            return rc;
+        off = 0;
+    } else if (h.attached) {
+        rc = make_abs(vf->datapath, sizeof vf->datapath, vf->path, p, err,
+                      errlen);
+        if (rc)
+            return rc;
+        off = h.data_start;
+    } else {
+        return io_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': missing field 'data file' (expected it in a "
+                       "detached header, or a blank line before attached "
+                       "data)", p);
+    }
+
+    if (h.have_datafile) {
+        dfd = open_rd(vf->datapath, &dsize, err, errlen, p);
+        if (dfd < 0)
+            return dfd;
+    } else {
+        dfd = fd;
+    }
+    rc = 0;
+    if (h.lineskip > 0)
+        rc = nrrd_skip_lines(dfd, off, h.lineskip, &off, vf->datapath, err,
+                             errlen);
+    if (!rc && vf->gzip) {
+        unsigned char mg[4];
+
+        if (h.byteskip != 0)
+            rc = io_fail(err, errlen, VP_ERR_FORMAT,
+                         "'%s': field 'byte skip' is %lld with gzip "
+                         "encoding (expected 0)", p, h.byteskip);
+        else if (dsize < off + 18)
+            rc = io_fail(err, errlen, VP_ERR_IO,
+                         "'%s': file is truncated at %llu bytes (expected "
+                         "gzip data after byte %llu)", vf->datapath,
+                         (ull)dsize, (ull)off);
+        else if (pread_full(dfd, mg, 2, off, NULL) != 0)
+            rc = io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
+                         vf->datapath, strerror(errno ? errno : EIO));
+        else if (mg[0] != 0x1f || mg[1] != 0x8b)
+            rc = io_fail(err, errlen, VP_ERR_FORMAT,
+                         "'%s': data at byte %llu starts %02x %02x (expected "
+                         "gzip magic 1f 8b)", vf->datapath, (ull)off,
+                         mg[0], mg[1]);
+        else if (pread_full(dfd, mg, 4, dsize - 4, NULL) != 0)
+            rc = io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
+                         vf->datapath, strerror(errno ? errno : EIO));
+        else {
+            /* RFC 1952: the trailer ends with the inflated size mod 2^32
+             * (for a single-member stream, as Teem and zlib write). */
+            uint32_t isize = (uint32_t)mg[0] | (uint32_t)mg[1] << 8 |
+                             (uint32_t)mg[2] << 16 | (uint32_t)mg[3] << 24;
+            if (isize != (uint32_t)nbytes)
+                rc = io_fail(err, errlen, VP_ERR_IO,
+                             "'%s': gzip data inflates to %u bytes mod 2^32 "
+                             "(expected %llu for %zux%zux%zu %s); truncated?",
+                             vf->datapath, isize, (ull)nbytes, vf->dim[0],
+                             vf->dim[1], vf->dim[2], vp_type_name(vf->type));
+        }
+    } else if (!rc) {
+        if (h.byteskip == -1) {
+            if (dsize < off + nbytes)
+                rc = io_fail(err, errlen, VP_ERR_IO,
+                             "'%s': file is truncated at %llu bytes "
+                             "(expected %llu data bytes after byte %llu)",
+                             vf->datapath, (ull)dsize, (ull)nbytes,
+                             (ull)off);
+            else
+                off = dsize - nbytes;
+        } else {
+            off += (uint64_t)h.byteskip;
+            if (dsize < off + nbytes)
+                rc = io_fail(err, errlen, VP_ERR_IO,
+                             "'%s': file is truncated at %llu bytes "
+                             "(expected %llu-byte header + %zux%zux%zu %s = "
+                             "%llu bytes)", vf->datapath, (ull)dsize,
+                             (ull)off, vf->dim[0], vf->dim[1], vf->dim[2],
+                             vp_type_name(vf->type), (ull)(off + nbytes));
+        }
+    }
+    if (dfd != fd)
+        close(dfd);
+    if (rc)
+        return rc;
+    vf->format = VP_FMT_NRRD;
+    vf->offset = off;
+    return 0;
+}
+
+int vp_volfile_open(vp_volfile *vf, const char *path, char *err,
+                    size_t errlen)
+{
+    unsigned char magic[8] = { 0 };
+    uint64_t fsize = 0;
+    size_t got = 0;
+    int fd, rc;
+
+    if (!vf || !path)
+        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                       "vp_volfile_open: NULL argument");
+    memset(vf, 0, sizeof *vf);
+    rc = copy_path(vf->path, sizeof vf->path, path, "volume path", err,
+                   errlen);
+    if (rc)
+        return rc;
+    fd = open_rd(path, &fsize, err, errlen, NULL);
+    if (fd < 0)
+        return fd;
+    if (pread_full(fd, magic, sizeof magic, 0, &got) < 0) {
+        rc = io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", path,
+                     strerror(errno));
+    } else if (got >= 4 && memcmp(magic, "NRRD", 4) == 0) {
+        rc = nrrd_open(vf, fd, fsize, err, errlen);
+    } else if (ends_with(path, ".den") ||
+               (got >= 2 && ((magic[0] == 1 && magic[1] == 0) ||
+                             (magic[0] == 0 && magic[1] == 1)))) {
+        rc = den_open(vf, fd, fsize, err, errlen);
+    } else if (ends_with(path, ".nrrd") || ends_with(path, ".nhdr")) {
+        rc = io_fail(err, errlen, VP_ERR_FORMAT,
+                     "'%s': bad magic '%.4s' (expected NRRD0001..NRRD0005)",
+                     path, got >= 4 ? (const char *)magic : "");
+    } else {
+        rc = io_fail(err, errlen, VP_ERR_FORMAT,
+                     "'%s': unknown volume format (expected a .den file or "
+                     "a NRRD header; give headerless files a raw layout)",
+                     path);
+    }
+    close(fd);
+    if (rc)
+        memset(vf, 0, sizeof *vf);
+    return rc;
+}
+
+int vp_volfile_raw(vp_volfile *vf, const char *path, const size_t dim[3],
+                   int type, int big_endian, uint64_t skip,
+                   char *err, size_t errlen)
+{
+    uint64_t fsize, need;
+    int fd, rc, i;
+
+    if (!vf || !path || !dim)
+        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                       "vp_volfile_raw: NULL argument");
+    memset(vf, 0, sizeof *vf);
+    rc = copy_path(vf->path, sizeof vf->path, path, "volume path", err,
+                   errlen);
+    if (rc)
+        return rc;
+    for (i = 0; i < 3; i++)
+        if (dim[i] < 1 || dim[i] > VP_MAX_DIM)
+            return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                           "'%s': raw dims are %zux%zux%zu (expected 1..%d "
+                           "per axis)", path, dim[0], dim[1], dim[2],
+                           VP_MAX_DIM);
+    if (vp_type_size(type) == 0)
+        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                       "'%s': raw type is %d (expected uint8, uint16 or "
+                       "float32)", path, type);
+    if (big_endian != 0 && big_endian != 1)
+        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                       "'%s': raw endian is %d (expected 0 = little or "
+                       "1 = big)", path, big_endian);
+    fd = open_rd(path, &fsize, err, errlen, NULL);
+    if (fd < 0)
+        return fd;
+    close(fd);
+    need = skip + data_bytes(dim, type);
+    if (fsize < need)
+        return io_fail(err, errlen, VP_ERR_IO,
+                       "'%s': file is truncated at %llu bytes (expected "
+                       "%llu-byte skip + %zux%zux%zu %s = %llu bytes)",
+                       path, (ull)fsize, (ull)skip, dim[0], dim[1], dim[2],
+                       vp_type_name(type), (ull)need);
+    rc = make_abs(vf->datapath, sizeof vf->datapath, vf->path, vf->path,
+                  err, errlen);
+    if (rc)
+        return rc;
+    vf->format = VP_FMT_RAW;
+    vf->type = type;
+    vf->big_endian = big_endian;
+    vf->gzip = 0;
+    vf->offset = skip;
+    for (i = 0; i < 3; i++) {
+        vf->dim[i] = dim[i];
+        vf->spacing[i] = 1.0;
+    }
+    return 0;
+}
+
+/* ---- reading a box ---- */
+
+/* The box [lo,hi) as a sequence of runs: a run is a set of rows that lie
+ * back to back both in the file and in the output (whole x rows merge
+ * across y, whole slices merge across z). */
+typedef struct io_box {
+    size_t nx, ny;          /* file row and slice pitch, voxels */
+    size_t bx, by, bz;      /* box extent */
+    size_t ts;              /* bytes per voxel */
+    size_t run_rows;        /* rows per run */
+    size_t row_bytes;       /* bx * ts */
+} io_box;
+
+static void box_init(io_box *b, const vp_volfile *vf, const size_t lo[3],
+                     const size_t hi[3])
+{
+    b->nx = vf->dim[0];
+    b->ny = vf->dim[1];
+    b->bx = hi[0] - lo[0];
+    b->by = hi[1] - lo[1];
+    b->bz = hi[2] - lo[2];
+    b->ts = vp_type_size(vf->type);
+    b->row_bytes = b->bx * b->ts;
+    if (b->bx == b->nx && b->by == b->ny)
+        b->run_rows = b->by * b->bz;
+    else if (b->bx == b->nx)
+        b->run_rows = b->by;
+    else
+        b->run_rows = 1;
+}
+
+/* Byte offset, within the data, of box row r (0 .. by*bz-1). */
+static uint64_t box_row_offset(const io_box *b, const size_t lo[3], size_t r)
+{
+    uint64_t y = lo[1] + r % b->by, z = lo[2] + r / b->by;
+
+    return ((z * b->ny + y) * b->nx + lo[0]) * b->ts;
+}
+
+static int read_fail_short(const vp_volfile *vf, uint64_t at, uint64_t want,
+                           int r, char *err, size_t errlen)
+{
+    if (r < 0)
+        return io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
+                       vf->datapath, strerror(errno));
+    return io_fail(err, errlen, VP_ERR_IO,
+                   "'%s': file is truncated at byte %llu (expected data up "
+                   "to byte %llu)", vf->datapath, (ull)at, (ull)want);
+}
+
+static int read_raw(const vp_volfile *vf, int fd, const size_t lo[3],
+                    const size_t hi[3], unsigned char *out, char *err,
+                    size_t errlen)
+{
+    io_box b;
+    size_t nrows, r = 0, got;
+    size_t pitch, gap;
+    unsigned char *scratch = NULL;
+    int rc = 0, pr;
+
+    box_init(&b, vf, lo, hi);
+    nrows = b.by * b.bz;
+    pitch = b.nx * b.ts;
+    gap = pitch - b.row_bytes;
+
+    while (r < nrows && rc == 0) {
+        uint64_t off = vf->offset + box_row_offset(&b, lo, r);
+        size_t rows = b.run_rows, span, k;
+        size_t y = r % b.by;
+
+        if (rows > 1 || gap == 0 || gap > IO_GAP_MAX || pitch > IO_SCRATCH) {
+            /* contiguous run (or rows too far apart): straight to out */
+            size_t n = rows * b.row_bytes;
+            pr = pread_full(fd, out + r * b.row_bytes, n, off, &got);
+            if (pr)
+                rc = read_fail_short(vf, off + got, off + n, pr, err,
+                                     errlen);
+            r += rows;
+            continue;
+        }
+        /* short gaps: read several rows of one slice with the gaps in
+         * between and copy the rows out (fewer syscalls, same pages) */
+        rows = IO_SCRATCH / pitch;
+        if (rows > b.by - y)
+            rows = b.by - y;
+        if (!scratch) {
+            scratch = malloc(IO_SCRATCH);
+            if (!scratch)
+                return io_fail(err, errlen, VP_ERR_NOMEM,
+                               "out of memory reading '%s'", vf->datapath);
+        }
+        span = (rows - 1) * pitch + b.row_bytes;
+        pr = pread_full(fd, scratch, span, off, &got);
+        if (pr) {
+            rc = read_fail_short(vf, off + got, off + span, pr, err, errlen);
+            break;
+        }
+        for (k = 0; k < rows; k++)
+            memcpy(out + (r + k) * b.row_bytes, scratch + k * pitch,
+                   b.row_bytes);
+        r += rows;
+    }
+    free(scratch);
+    return rc;
+}
+
+/* A gzip stream read forward from a file descriptor. */
+typedef struct gz_in {
+    int fd;
+    const char *path;
+    uint64_t foff;              /* next compressed byte to pread */
+    uint64_t pos;               /* inflated bytes delivered so far */
+    z_stream zs;
+    int zinit;
+    int file_end;               /* no more compressed bytes */
+    int ended;                  /* zlib reported the end of the stream */
+    unsigned char *ibuf;        /* GZ_INBUF compressed bytes; owned */
+    unsigned char *skip;        /* GZ_SKIPBUF discard area; owned */
+} gz_in;
+
+/* Deliver the next n inflated bytes into dst, or discard them when dst
+ * is NULL. */
+static int gz_take(gz_in *g, unsigned char *dst, uint64_t n, uint64_t total,
+                   char *err, size_t errlen)
+{
+    while (n > 0) {
+        size_t want;
+        uInt before;
+        int ret;
+
+        if (g->zs.avail_in == 0 && !g->file_end) {
+            size_t got = 0;
+            int r = pread_full(g->fd, g->ibuf, GZ_INBUF, g->foff, &got);
+            if (r < 0)
+                return io_fail(err, errlen, VP_ERR_IO,
+                               "cannot read '%s': %s", g->path,
+                               strerror(errno));
+            if (r == 1)
+                g->file_end = 1;
+            g->foff += got;
+            g->zs.next_in = g->ibuf;
+            g->zs.avail_in = (uInt)got;
+        }
+        if (g->zs.avail_in == 0 && g->file_end)
+            return io_fail(err, errlen, VP_ERR_IO,
+                           "'%s': gzip data ends after %llu inflated bytes "
+                           "(expected %llu); truncated?", g->path,
+                           (ull)g->pos, (ull)total);
+        want = n < (uint64_t)(1u << 30) ? (size_t)n : (size_t)1 << 30;
+        if (!dst && want > GZ_SKIPBUF)
+            want = GZ_SKIPBUF;
+        g->zs.next_out = dst ? dst : g->skip;
+        g->zs.avail_out = (uInt)want;
+        before = g->zs.avail_out;
+        ret = inflate(&g->zs, Z_NO_FLUSH);
+        {
+            size_t made = before - g->zs.avail_out;
+            n -= made;
+            g->pos += made;
+            if (dst)
+                dst += made;
+        }
+        if (ret == Z_STREAM_END) {
+            /* concatenated members continue the data */
+            if (n == 0)
+                g->ended = 1;
+            else if (inflateReset(&g->zs) != Z_OK)
+                return io_fail(err, errlen, VP_ERR_IO,
+                               "'%s': gzip data is corrupt after %llu "
+                               "inflated bytes", g->path, (ull)g->pos);
+            continue;
+        }
+        if (ret == Z_BUF_ERROR && g->zs.avail_in == 0)
+            continue;           /* needs more input */
+        if (ret != Z_OK)
+            return io_fail(err, errlen, VP_ERR_IO,
+                           "'%s': gzip data is corrupt after %llu inflated "
+                           "bytes: %s", g->path, (ull)g->pos,
+                           g->zs.msg ? g->zs.msg : zError(ret));
+    }
+    return 0;
+}
+
+/* After the last data byte: inflate up to the end of the stream so zlib
+ * checks the CRC-32 and length in the gzip trailer. */
+static int gz_finish(gz_in *g, uint64_t total, char *err, size_t errlen)
+{
+    while (!g->ended) {
+        int ret;
+
+        if (g->zs.avail_in == 0 && !g->file_end) {
+            size_t got = 0;
+            int r = pread_full(g->fd, g->ibuf, GZ_INBUF, g->foff, &got);
+            if (r < 0)
+                return io_fail(err, errlen, VP_ERR_IO,
+                               "cannot read '%s': %s", g->path,
+                               strerror(errno));
+            if (r == 1)
+                g->file_end = 1;
+            g->foff += got;
+            g->zs.next_in = g->ibuf;
+            g->zs.avail_in = (uInt)got;
+        }
+        g->zs.next_out = g->skip;
+        g->zs.avail_out = (uInt)GZ_SKIPBUF;
+        ret = inflate(&g->zs, Z_NO_FLUSH);
+        if (g->zs.avail_out != (uInt)GZ_SKIPBUF)
+            return io_fail(err, errlen, VP_ERR_FORMAT,
+                           "'%s': gzip data is longer than %llu bytes "
+                           "(expected exactly the voxels)", g->path,
+                           (ull)total);
+        if (ret == Z_STREAM_END)
+            g->ended = 1;
+        else if (ret == Z_BUF_ERROR && g->zs.avail_in == 0 && g->file_end)
+            return io_fail(err, errlen, VP_ERR_IO,
+                           "'%s': gzip data ends before its trailer "
+                           "(expected CRC and length); truncated?",
+                           g->path);
+        else if (ret != Z_OK &&
+                 !(ret == Z_BUF_ERROR && g->zs.avail_in == 0))
+            return io_fail(err, errlen, VP_ERR_IO,
+                           "'%s': gzip data is corrupt: %s", g->path,
+                           g->zs.msg ? g->zs.msg : zError(ret));
+    }
+    return 0;
+}
+
+static int read_gzip(const vp_volfile *vf, int fd, const size_t lo[3],
+                     const size_t hi[3], unsigned char *out, char *err,
+                     size_t errlen)
+{
+    io_box b;
+    gz_in g;
+    size_t nrows, r, rows, pitch;
+    uint64_t total;
+    unsigned char *scratch = NULL;
+    int rc = 0;
+
+    box_init(&b, vf, lo, hi);
+    nrows = b.by * b.bz;
+    total = data_bytes(vf->dim, vf->type);
+    memset(&g, 0, sizeof g);
+    g.fd = fd;
+    g.path = vf->datapath;
+    g.foff = vf->offset;
+    g.ibuf = malloc(GZ_INBUF);
+    g.skip = malloc(GZ_SKIPBUF);
+    if (!g.ibuf || !g.skip) {
+        rc = io_fail(err, errlen, VP_ERR_NOMEM, "out of memory reading '%s'",
+                     vf->datapath);
+        goto out_free;
+    }
+    if (inflateInit2(&g.zs, 15 + 16) != Z_OK) {
+        rc = io_fail(err, errlen, VP_ERR_NOMEM,
+                     "cannot start inflating '%s'", vf->datapath);
+        goto out_free;
+    }
+    g.zinit = 1;
+    pitch = b.nx * b.ts;
+    for (r = 0; r < nrows && rc == 0; r += rows) {
+        uint64_t off = box_row_offset(&b, lo, r);
+        size_t span, k;
+
+        if (off > g.pos)
+            rc = gz_take(&g, NULL, off - g.pos, total, err, errlen);
+        if (rc)
+            break;
+        rows = b.run_rows;
+        if (rows > 1 || b.row_bytes == pitch) {
+            rc = gz_take(&g, out + r * b.row_bytes,
+                         (uint64_t)rows * b.row_bytes, total, err, errlen);
+            continue;
+        }
+        /* partial rows: the gaps must be inflated anyway, so inflate
+         * several rows of a slice in one piece (zlib's fast path wants
+         * large outputs) and copy the rows out */
+        if (!scratch) {
+            scratch = malloc(IO_SCRATCH);
+            if (!scratch) {
+                rc = io_fail(err, errlen, VP_ERR_NOMEM,
+                             "out of memory reading '%s'", vf->datapath);
+                break;
+            }
+        }
+        rows = IO_SCRATCH / pitch;
+        if (rows > b.by - r % b.by)
+            rows = b.by - r % b.by;
+        span = (rows - 1) * pitch + b.row_bytes;
+        rc = gz_take(&g, scratch, span, total, err, errlen);
+        for (k = 0; k < rows && !rc; k++)
+            memcpy(out + (r + k) * b.row_bytes, scratch + k * pitch,
+                   b.row_bytes);
+    }
+    if (!rc && g.pos == total)
+        rc = gz_finish(&g, total, err, errlen);
+out_free:
+    if (g.zinit)
+        inflateEnd(&g.zs);
+    free(g.ibuf);
+    free(g.skip);
+    free(scratch);
+    return rc;
+}
+
+static void swap_bytes(unsigned char *p, size_t n, size_t ts)
+{
+    size_t i;
+
+    if (ts == 2) {
+        for (i = 0; i < n; i++) {
+            uint16_t v;
+            memcpy(&v, p + 2 * i, 2);
+            v = __builtin_bswap16(v);
+            memcpy(p + 2 * i, &v, 2);
+        }
+    } else if (ts == 4) {
+        for (i = 0; i < n; i++) {
+            uint32_t v;
+            memcpy(&v, p + 4 * i, 4);
+            v = __builtin_bswap32(v);
+            memcpy(p + 4 * i, &v, 4);
+        }
+    }
+}
+
+/* Index of the first NaN/Inf float in p[0..n), or n. */
+static size_t first_nonfinite(const unsigned char *p, size_t n)
+{
+    const size_t block = 4096;
+    size_t i, j;
+
+    for (i = 0; i < n; i += block) {
+        size_t e = n - i < block ? n : i + block;
+        uint32_t any = 0;
+
+        /* an IEEE single is NaN or Inf exactly when its exponent bits
+         * are all ones; test a block branch-free first */
+        for (j = i; j < e; j++) {
+            uint32_t v;
+            memcpy(&v, p + 4 * j, 4);
+            any |= ((v & 0x7f800000u) == 0x7f800000u);
+        }
+        if (any)
+            for (j = i; j < e; j++) {
+                uint32_t v;
+                memcpy(&v, p + 4 * j, 4);
+                if ((v & 0x7f800000u) == 0x7f800000u)
+                    return j;
+            }
+    }
+    return n;
+}
+
+int vp_volfile_read(const vp_volfile *vf, const size_t lo[3],
+                    const size_t hi[3], void *out, char *err, size_t errlen)
+{
+    size_t ts, nvox, bad;
+    int fd, rc, i;
+    uint64_t fsize;
+
+    if (!vf || !lo || !hi || !out)
+        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                       "vp_volfile_read: NULL argument");
+    ts = vp_type_size(vf->type);
+    if (ts == 0 || vf->format <= VP_FMT_NONE || vf->format >= VP_FMT_COUNT)
+        return io_fail(err, errlen, VP_ERR_STATE,
+                       "'%s': volume file is not open (type %d, format %d)",
+                       vf->path, vf->type, vf->format);
+    for (i = 0; i < 3; i++) {
+        if (vf->dim[i] < 1 || vf->dim[i] > VP_MAX_DIM)
+            return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                           "'%s': dims are %zux%zux%zu (expected 1..%d per "
+                           "axis)", vf->path, vf->dim[0], vf->dim[1],
+                           vf->dim[2], VP_MAX_DIM);
+        if (lo[i] > hi[i] || hi[i] > vf->dim[i])
+            return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+                           "'%s': box [%zu,%zu)x[%zu,%zu)x[%zu,%zu) is "
+                           "outside the volume (expected lo <= hi <= "
+                           "%zux%zux%zu)", vf->path, lo[0], hi[0], lo[1],
+                           hi[1], lo[2], hi[2], vf->dim[0], vf->dim[1],
+                           vf->dim[2]);
+    }
+    nvox = (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+    if (nvox == 0)
+        return 0;
+    fd = open_rd(vf->datapath, &fsize, err, errlen, NULL);
+    if (fd < 0)
+        return fd;
+#ifdef MADV_HUGEPAGE
+    if (nvox * ts >= IO_HUGE_MIN) {
+        /* Every byte of out is about to be written: ask for huge pages
+         * on its aligned interior, which halves the cost of first-touch
+         * page faults (the larger part of reading a cached file into a
+         * fresh buffer).  Only a hint; failure is harmless. */
+        uintptr_t a = ((uintptr_t)out + ((uintptr_t)2 << 20) - 1) &
+                      ~(((uintptr_t)2 << 20) - 1);
+        uintptr_t e = ((uintptr_t)out + nvox * ts) &
+                      ~(((uintptr_t)2 << 20) - 1);
+        if (e > a)
+            (void)madvise((void *)a, e - a, MADV_HUGEPAGE);
+    }
+#endif
+    if (vf->gzip)
+        rc = read_gzip(vf, fd, lo, hi, out, err, errlen);
+    else
+        rc = read_raw(vf, fd, lo, hi, out, err, errlen);
+    close(fd);
+    if (rc)
+        return rc;
+    if (ts > 1 && (vf->big_endian != 0) != host_big_endian())
+        swap_bytes(out, nvox, ts);
+    if (vf->type == VP_TYPE_FLOAT32) {
+        bad = first_nonfinite(out, nvox);
+        if (bad < nvox) {
+            size_t bx = hi[0] - lo[0], by = hi[1] - lo[1];
+            float v;
+
+            memcpy(&v, (unsigned char *)out + 4 * bad, 4);
+            return io_fail(err, errlen, VP_ERR_DATA,
+                           "'%s': voxel (%zu,%zu,%zu) is %g (expected a "
+                           "finite float; NaN and Inf are rejected)",
+                           vf->path, lo[0] + bad % bx,
+                           lo[1] + bad / bx % by, lo[2] + bad / (bx * by),
+                           (double)v);
+        }
+    }
+    return 0;
+}

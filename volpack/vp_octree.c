@@ -1,0 +1,175 @@
+/*
+ * vp_octree.c: the min-max path (Lacroute & Levoy 1994, section 4.2;
+ * VolPack's min-max octree): the unclassified volume is summarised per
+ * VP_OCT_B^3 block by its scalar range and its largest gradient level,
+ * computed once per volume together with every voxel's gradient level and
+ * normal code.  A transfer-function change only re-tests the blocks
+ * (cheap); rendering classifies the voxels of open blocks on the fly.
+ * That makes this path fast when the classification changes every frame.
+ */
+#include <stdlib.h>
+#include <string.h>
+
+#include "vp_internal.h"
+
+void vp__octree_free(vp_context *ctx)
+{
+    vp_octree *o = &ctx->oct;
+    free(o->bmin);
+    free(o->bmax);
+    free(o->bgmax);
+    free(o->bopen);
+    free(o->gq);
+    free(o->nc);
+    memset(o, 0, sizeof *o);
+}
+
+/* Per-voxel gradient data and per-block ranges over the need-box.
+ * Errors: VP_ERR_NOMEM. */
+int vp__octree_build(vp_context *ctx)
+{
+    vp_octree *o = &ctx->oct;
+    size_t n[3], nv, nblk;
+    if (o->built && (o->has_grad || !ctx->need_grad))
+        return VP_OK;
+    vp__octree_free(ctx);
+    for (int d = 0; d < 3; d++) {
+        n[d] = ctx->nb_hi[d] - ctx->nb_lo[d];
+        o->nb[d] = (n[d] + VP_OCT_B - 1) / VP_OCT_B;
+    }
+    nv = n[0] * n[1] * n[2];
+    nblk = o->nb[0] * o->nb[1] * o->nb[2];
+    o->bmin = malloc(nblk * sizeof(float));
+    o->bmax = malloc(nblk * sizeof(float));
+    o->bgmax = calloc(nblk, sizeof(uint16_t));
+    o->bopen = calloc(nblk, 1);
+    if (!o->bmin || !o->bmax || !o->bgmax || !o->bopen)
+        goto out_nomem;
+    for (size_t b = 0; b < nblk; b++) {
+        o->bmin[b] = 1e38f;
+        o->bmax[b] = -1e38f;
+    }
+    if (ctx->need_grad) {
+        o->gq = malloc(nv * sizeof(uint16_t));
+        o->nc = malloc(nv * sizeof(uint16_t));
+        if (!o->gq || !o->nc)
+            goto out_nomem;
+        o->has_grad = o->has_norm = 1;
+        ctx->st.rebuilt |= VP_BUILT_GRADIENT | VP_BUILT_NORMALS;
+    }
+    for (size_t z = 0; z < n[2]; z++)
+        for (size_t y = 0; y < n[1]; y++)
+            for (size_t x = 0; x < n[0]; x++) {
+                size_t gx = ctx->nb_lo[0] + x, gy = ctx->nb_lo[1] + y;
+                size_t gz = ctx->nb_lo[2] + z, idx = (z * n[1] + y) * n[0] + x;
+                size_t b = ((z / VP_OCT_B) * o->nb[1] + y / VP_OCT_B) *
+                           o->nb[0] + x / VP_OCT_B;
+                float val = vp__value(ctx, gx, gy, gz);
+                if (val < o->bmin[b]) o->bmin[b] = val;
+                if (val > o->bmax[b]) o->bmax[b] = val;
+                if (o->gq) {
+                    vp__gradient(ctx, gx, gy, gz, &o->gq[idx], &o->nc[idx]);
+                    if (o->gq[idx] > o->bgmax[b])
+                        o->bgmax[b] = o->gq[idx];
+                }
+            }
+    o->built = 1;
+    o->open_valid = 0;
+    ctx->st.rebuilt |= VP_BUILT_OCTREE;
+    return VP_OK;
+out_nomem:
+    vp__octree_free(ctx);
+    return vp__fail(ctx, VP_ERR_NOMEM, "no memory for the min-max octree");
+}
+
+/* Largest scalar opacity over [lo, hi]: the ramp is piecewise linear, so
+ * the maximum is at an end or a ramp point inside. */
+static float ramp_max(const vp_ramp *r, float lo, float hi)
+{
+    float m = vp__ramp_eval(r, lo), e = vp__ramp_eval(r, hi);
+    if (e > m)
+        m = e;
+    for (int i = 0; i < r->n; i++)
+        if (r->x[i] > lo && r->x[i] < hi && r->y[i] > m)
+            m = r->y[i];
+    return m;
+}
+
+/* Mark the blocks that may hold a voxel above min_opacity. */
+int vp__octree_open(vp_context *ctx)
+{
+    vp_octree *o = &ctx->oct;
+    size_t nblk = o->nb[0] * o->nb[1] * o->nb[2];
+    float gmax_prefix[VP_GLEVELS];
+    if (o->open_valid)
+        return VP_OK;
+    gmax_prefix[0] = ctx->op_g[0];
+    for (int l = 1; l < VP_GLEVELS; l++)
+        gmax_prefix[l] = ctx->op_g[l] > gmax_prefix[l - 1]
+            ? ctx->op_g[l] : gmax_prefix[l - 1];
+    for (size_t b = 0; b < nblk; b++) {
+        float a;
+        if (o->bmin[b] > o->bmax[b]) {
+            o->bopen[b] = 0;
+            continue;
+        }
+        a = ramp_max(&ctx->p.opacity_scalar, o->bmin[b], o->bmax[b]);
+        if (ctx->need_grad && ctx->p.opacity_gradient.n > 0)
+            a *= gmax_prefix[o->bgmax[b]];
+        o->bopen[b] = a > ctx->p.min_opacity;
+    }
+    o->open_valid = 1;
+    return VP_OK;
+}
+
+/* Classify and shade the voxels of open blocks in slice k. */
+void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
+{
+    const vp_octree *o = &ctx->oct;
+    const int *pm = ctx->v.perm;
+    size_t n[3], ostr[3], str[3], bstr[3];
+    size_t ni = vp__nb_perm(ctx, 0), nj = vp__nb_perm(ctx, 1);
+    size_t kk = (size_t)k - ctx->nb_lo[pm[2]], pw = ni + 2;
+    for (int d = 0; d < 3; d++)
+        n[d] = ctx->nb_hi[d] - ctx->nb_lo[d];
+    ostr[0] = 1;
+    ostr[1] = n[0];
+    ostr[2] = n[0] * n[1];
+    bstr[0] = 1;
+    bstr[1] = o->nb[0];
+    bstr[2] = o->nb[0] * o->nb[1];
+    for (int q = 0; q < 3; q++)
+        str[q] = ostr[pm[q]];
+    if (kk >= n[pm[2]])
+        return;
+    for (size_t j = 0; j < nj; j++) {
+        int x0 = -1, x1 = -1;
+        size_t bb = (kk / VP_OCT_B) * bstr[pm[2]] +
+                    (j / VP_OCT_B) * bstr[pm[1]];
+        for (size_t i0 = 0; i0 < ni; i0 += VP_OCT_B) {
+            size_t ie = i0 + VP_OCT_B < ni ? i0 + VP_OCT_B : ni;
+            if (!o->bopen[bb + (i0 / VP_OCT_B) * bstr[pm[0]]])
+                continue;
+            for (size_t i = i0; i < ie; i++) {
+                size_t g[3], idx = kk * str[2] + j * str[1] + i * str[0];
+                vp_cvox cv;
+                g[pm[0]] = ctx->nb_lo[pm[0]] + i;
+                g[pm[1]] = ctx->nb_lo[pm[1]] + j;
+                g[pm[2]] = ctx->nb_lo[pm[2]] + kk;
+                if (!vp__classify_from(ctx, vp__value(ctx, g[0], g[1], g[2]),
+                                       o->gq ? o->gq[idx] : 0,
+                                       o->nc ? o->nc[idx] : VP_NZERO, &cv))
+                    continue;
+                vp__shade(ctx, &cv, &s->px[((j + 1) * pw + i + 1) * 4]);
+                if (x0 < 0)
+                    x0 = (int)i + 1;
+                x1 = (int)i + 2;
+            }
+        }
+        if (x0 >= 0) {
+            s->sx0[j + 1] = x0;
+            s->sx1[j + 1] = x1;
+            s->any = 1;
+        }
+    }
+}

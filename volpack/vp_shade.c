@@ -1,0 +1,151 @@
+/*
+ * vp_shade.c: per-view shading tables (Lacroute & Levoy 1994; the
+ * lookup-table Phong shader of VolPack and of the 1995 T3D renderer).
+ *
+ * For every normal code the Phong equation is split into a diffuse table
+ * and a specular table, so that a voxel's colour is
+ *     opacity * (ambient + tf_colour(value) * diffuse[n] + specular[n])
+ * (clamped to 1 per channel, as VolPack clamps its table).  Normals are
+ * transformed to eye space and turned toward the viewer (VolPack with a
+ * material on both sides); two_sided makes every light shine both ways
+ * (VolPack's VP_LIGHT_BOTH_SIDES).  Specular uses the halfway vector with
+ * the viewer at eye +z.  Also here: the opacity correction table and the
+ * depth-cue factors, which depend on the view.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "vp_internal.h"
+
+static void norm3(double v[3])
+{
+    double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (l > 0) {
+        v[0] /= l;
+        v[1] /= l;
+        v[2] /= l;
+    }
+}
+
+static void light_terms(const vp_params *p, const double n[3],
+                        float dif[3], float spe[3])
+{
+    for (int c = 0; c < 3; c++)
+        dif[c] = spe[c] = 0.0f;
+    for (int l = 0; l < p->nlights; l++) {
+        const vp_light *L = &p->lights[l];
+        for (int side = 0; side < (p->two_sided ? 2 : 1); side++) {
+            double ld[3], h[3], nl, nh, sp = 0.0;
+            for (int k = 0; k < 3; k++)
+                ld[k] = side ? -L->dir[k] : L->dir[k];
+            norm3(ld);
+            h[0] = ld[0];
+            h[1] = ld[1];
+            h[2] = ld[2] + 1.0;
+            norm3(h);
+            nl = n[0] * ld[0] + n[1] * ld[1] + n[2] * ld[2];
+            nh = n[0] * h[0] + n[1] * h[1] + n[2] * h[2];
+            if (nl < 0)
+                nl = 0;
+            if (nh > 0 && p->specular > 0)
+                sp = pow(nh, p->shininess);
+            for (int c = 0; c < 3; c++) {
+                dif[c] += (float)(L->rgb[c] * p->diffuse * nl);
+                spe[c] += (float)(L->rgb[c] * p->specular * sp);
+            }
+        }
+    }
+}
+
+/* Rebuild the view-dependent shading data.  Errors: VP_ERR_NOMEM. */
+int vp__shade_update(vp_context *ctx)
+{
+    const vp_params *p = &ctx->p;
+    vp_view *v = &ctx->v;
+    double t0 = vp__now_ms();
+    if (ctx->shade_valid)
+        return VP_OK;
+    if (p->shading) {
+        if (!ctx->sh_diff) {
+            ctx->sh_diff = malloc(VP_NCODES * 3 * sizeof(float));
+            ctx->sh_spec = malloc(VP_NCODES * 3 * sizeof(float));
+            if (!ctx->sh_diff || !ctx->sh_spec)
+                return vp__fail(ctx, VP_ERR_NOMEM,
+                                "no memory for shading tables");
+        }
+        for (unsigned code = 0; code < VP_NCODES; code++) {
+            double no[3], ne[3];
+            float *dif = &ctx->sh_diff[code * 3], *spe = &ctx->sh_spec[code * 3];
+            vp__normal_decode(code, no);
+            if (code == VP_NZERO) {
+                memset(dif, 0, 3 * sizeof(float));
+                memset(spe, 0, 3 * sizeof(float));
+                continue;
+            }
+            for (int r = 0; r < 3; r++)
+                ne[r] = v->eye_n[r][0] * no[0] + v->eye_n[r][1] * no[1] +
+                        v->eye_n[r][2] * no[2];
+            norm3(ne);
+            if (ne[2] < 0)
+                for (int r = 0; r < 3; r++)
+                    ne[r] = -ne[r];
+            light_terms(p, ne, dif, spe);
+        }
+        for (int c = 0; c < 3; c++)
+            ctx->ambient[c] = p->ambient;
+        ctx->st.rebuilt |= VP_BUILT_SHADE_TABLE;
+    }
+    /* opacity correction: ratio a'/a with a' = 1 - (1 - a)^spacing */
+    {
+        double sp = v->spacing / p->slices_per_voxel;
+        for (int i = 0; i <= VP_OCLEVELS + 1; i++) {
+            double a = (double)i / VP_OCLEVELS;
+            if (a > 1.0)
+                a = 1.0;
+            ctx->opc[i] = i == 0 ? (float)sp
+                                 : (float)((1.0 - pow(1.0 - a, sp)) / a);
+        }
+        ctx->opc_spacing = sp;
+    }
+    if (p->depthcue) {
+        float *na = realloc(ctx->dc_a, (size_t)v->w * sizeof(float));
+        float *nb;
+        if (!na)
+            return vp__fail(ctx, VP_ERR_NOMEM, "no memory for depth cue");
+        ctx->dc_a = na;
+        nb = realloc(ctx->dc_b, (size_t)v->h * sizeof(float));
+        if (!nb)
+            return vp__fail(ctx, VP_ERR_NOMEM, "no memory for depth cue");
+        ctx->dc_b = nb;
+        for (int a = 0; a < v->w; a++)
+            na[a] = (float)exp(-p->dc_density * v->dep[1] * a);
+        for (int b = 0; b < v->h; b++)
+            nb[b] = (float)exp(-p->dc_density * v->dep[2] * b);
+        ctx->dc_aw = v->w;
+        ctx->dc_bh = v->h;
+    }
+    ctx->shade_valid = 1;
+    ctx->st.shade_ms += vp__now_ms() - t0;
+    return VP_OK;
+}
+
+/* Shaded, premultiplied colour of a classified voxel. */
+void vp__shade(const vp_context *ctx, const vp_cvox *cv, float out[4])
+{
+    float a = cv->a * (1.0f / 65535.0f);
+    const float *tc = &ctx->ctab[(size_t)cv->c * 3];
+    if (ctx->p.shading) {
+        const float *d = &ctx->sh_diff[(size_t)cv->n * 3];
+        const float *s = &ctx->sh_spec[(size_t)cv->n * 3];
+        for (int c = 0; c < 3; c++) {
+            float col = ctx->ambient[c] + tc[c] * d[c] + s[c];
+            out[c] = a * (col < 1.0f ? col : 1.0f);
+        }
+    } else {
+        out[0] = a * tc[0];
+        out[1] = a * tc[1];
+        out[2] = a * tc[2];
+    }
+    out[3] = a;
+}

@@ -1,0 +1,160 @@
+/*
+ * vp_view.c: factoring the viewing transformation into a shear of the
+ * volume slices and a 2D warp (Lacroute & Levoy 1994, section 3, the
+ * parallel-projection case).  The factored view depends only on the
+ * global volume dims and the view parameters, so every brick of a frame
+ * gets the same intermediate frame.
+ */
+#include <math.h>
+#include <string.h>
+
+#include "vp_internal.h"
+
+static int inv3(const double m[3][3], double r[3][3])
+{
+    double det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+                 m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                 m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    if (!(fabs(det) > 1e-300))
+        return -1;
+    r[0][0] = (m[1][1] * m[2][2] - m[1][2] * m[2][1]) / det;
+    r[0][1] = (m[0][2] * m[2][1] - m[0][1] * m[2][2]) / det;
+    r[0][2] = (m[0][1] * m[1][2] - m[0][2] * m[1][1]) / det;
+    r[1][0] = (m[1][2] * m[2][0] - m[1][0] * m[2][2]) / det;
+    r[1][1] = (m[0][0] * m[2][2] - m[0][2] * m[2][0]) / det;
+    r[1][2] = (m[0][2] * m[1][0] - m[0][0] * m[1][2]) / det;
+    r[2][0] = (m[1][0] * m[2][1] - m[1][1] * m[2][0]) / det;
+    r[2][1] = (m[0][1] * m[2][0] - m[0][0] * m[2][1]) / det;
+    r[2][2] = (m[0][0] * m[1][1] - m[0][1] * m[1][0]) / det;
+    return 0;
+}
+
+/* Factor the current view; fills ctx->v.  Errors: VP_ERR_STATE,
+ * VP_ERR_BAD_VALUE (singular view, intermediate frame too large). */
+int vp__view_update(vp_context *ctx)
+{
+    vp_view *v = &ctx->v;
+    const vp_params *p = &ctx->p;
+    const size_t *dim = ctx->brick.dim;
+    double maxd, L[3][3], Li[3][3], d[3], S, s, ext[2][2];
+    int c, pm[3];
+    if (!ctx->have_volume || !ctx->have_params)
+        return vp__fail(ctx, VP_ERR_STATE,
+                        "volume or parameters not set before rendering");
+    if (ctx->view_valid)
+        return VP_OK;
+    memset(v, 0, sizeof *v);
+    maxd = (double)dim[0];
+    if ((double)dim[1] > maxd) maxd = (double)dim[1];
+    if ((double)dim[2] > maxd) maxd = (double)dim[2];
+    S = p->width < p->height ? p->width : p->height;
+    /* object -> world: centred, largest dimension spans 1 (VolPack);
+     * world -> eye: the view matrix; eye -> image: zoom, shift, rows top
+     * first. */
+    for (int r = 0; r < 3; r++)
+        for (int k = 0; k < 3; k++)
+            L[r][k] = p->view[r * 4 + k] / maxd;
+    {
+        double e[3][4];
+        for (int r = 0; r < 3; r++) {
+            double t = p->view[r * 4 + 3];
+            for (int k = 0; k < 3; k++) {
+                e[r][k] = L[r][k];
+                t -= L[r][k] * ((double)dim[k] - 1.0) * 0.5;
+            }
+            e[r][3] = t;
+        }
+        for (int k = 0; k < 4; k++) {
+            v->A[0][k] = e[0][k] * p->zoom * S;
+            v->A[1][k] = -e[1][k] * p->zoom * S;
+            v->A[2][k] = e[2][k];
+        }
+        v->A[0][3] += p->width * 0.5 + p->tx * S;
+        v->A[1][3] += p->height * 0.5 - p->ty * S;
+    }
+    if (inv3(L, Li))
+        return vp__fail(ctx, VP_ERR_BAD_VALUE, "singular view matrix");
+    for (int r = 0; r < 3; r++)
+        for (int k = 0; k < 3; k++)
+            v->eye_n[r][k] = Li[k][r];
+    /* ray direction in object space: no change of U and V, away from the
+     * viewer (eye z decreasing) */
+    d[0] = v->A[0][1] * v->A[1][2] - v->A[0][2] * v->A[1][1];
+    d[1] = v->A[0][2] * v->A[1][0] - v->A[0][0] * v->A[1][2];
+    d[2] = v->A[0][0] * v->A[1][1] - v->A[0][1] * v->A[1][0];
+    if (v->A[2][0] * d[0] + v->A[2][1] * d[1] + v->A[2][2] * d[2] > 0)
+        for (int k = 0; k < 3; k++)
+            d[k] = -d[k];
+    c = 2;
+    if (fabs(d[0]) > fabs(d[c]) ) c = 0;
+    if (fabs(d[1]) > fabs(d[c])) c = 1;
+    pm[0] = (c + 1) % 3;
+    pm[1] = (c + 2) % 3;
+    pm[2] = c;
+    v->axis = c;
+    memcpy(v->perm, pm, sizeof pm);
+    v->kdir = d[c] > 0 ? 1 : -1;
+    v->shi = d[pm[0]] / d[c];
+    v->shj = d[pm[1]] / d[c];
+    v->spacing = sqrt(1.0 + v->shi * v->shi + v->shj * v->shj);
+    s = p->image_scale;
+    v->scale = s;
+    /* sheared extents: samples lie at i in [-1, ni), k in [0, nk-1] */
+    for (int q = 0; q < 2; q++) {
+        double sh = q == 0 ? v->shi : v->shj;
+        double n = (double)dim[pm[q]], span = sh * ((double)dim[c] - 1.0);
+        ext[q][0] = -1.0 - (span > 0 ? span : 0.0);
+        ext[q][1] = n - (span < 0 ? span : 0.0);
+    }
+    v->oa = -floor(s * ext[0][0]);
+    v->ob = -floor(s * ext[1][0]);
+    {
+        double fw = ceil(s * ext[0][1] + v->oa) + 1.0;
+        double fh = ceil(s * ext[1][1] + v->ob) + 1.0;
+        if (fw * fh > (double)(1u << 28) || fw > 65536 || fh > 65536)
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "intermediate image %.0fx%.0f too large (lower "
+                            "'image_scale' %g)", fw, fh, s);
+        v->w = (int)fw;
+        v->h = (int)fh;
+    }
+    /* warp: sheared (a, b) -> image (U, V) is affine; invert it */
+    {
+        double m00 = v->A[0][pm[0]] / s, m01 = v->A[0][pm[1]] / s;
+        double m10 = v->A[1][pm[0]] / s, m11 = v->A[1][pm[1]] / s;
+        double t0 = v->A[0][3] - m00 * v->oa - m01 * v->ob;
+        double t1 = v->A[1][3] - m10 * v->oa - m11 * v->ob;
+        double det = m00 * m11 - m01 * m10;
+        if (!(fabs(det) > 1e-300))
+            return vp__fail(ctx, VP_ERR_BAD_VALUE, "degenerate warp");
+        v->wa[0][0] = m11 / det;
+        v->wa[0][1] = -m01 / det;
+        v->wa[1][0] = -m10 / det;
+        v->wa[1][1] = m00 / det;
+        v->wa[0][2] = -(v->wa[0][0] * t0 + v->wa[0][1] * t1);
+        v->wa[1][2] = -(v->wa[1][0] * t0 + v->wa[1][1] * t1);
+    }
+    /* VolPack's depth: 0 at the front clipping plane (eye z = +1), 1 at
+     * the back one (eye z = -1); affine in (a, b, k) */
+    {
+        const double *z = v->A[2];
+        double ez0 = z[3] - z[pm[0]] * v->oa / s - z[pm[1]] * v->ob / s;
+        v->dep[0] = (1.0 - ez0) * 0.5;
+        v->dep[1] = -z[pm[0]] / s * 0.5;
+        v->dep[2] = -z[pm[1]] / s * 0.5;
+        v->dep[3] = -(z[pm[0]] * v->shi + z[pm[1]] * v->shj + z[pm[2]]) *
+                    0.5;
+    }
+    ctx->view_valid = 1;
+    return VP_OK;
+}
+
+int vp_interm_size(vp_context *ctx, int *w, int *h)
+{
+    int rc = vp__view_update(ctx);
+    if (rc)
+        return rc;
+    *w = ctx->v.w;
+    *h = ctx->v.h;
+    return VP_OK;
+}
