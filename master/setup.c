@@ -107,7 +107,11 @@ int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
         return -1;
     m->vol->vf = *vf;
     m->vol->nbricks = P;
-    m->vol->ghost = 1;
+    /* 2, not 1: a sample between the last owned voxel and the ghost
+     * voxel is shaded with the ghost voxel's gradient, whose central
+     * difference needs the voxel beyond it (measured: ghost 1 differs by
+     * up to 21/255 from one process with phong shading at P = 2) */
+    m->vol->ghost = 2;
     if (m->o.verbose) {
         for (i = 0; i < P; i++) {
             fprintf(stderr, "master: pe %d brick", i);

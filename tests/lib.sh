@@ -81,3 +81,46 @@ pvm_ntasks() {
 png_maxdiff() {
     "$BIN/vprender" --compare "$1" "$2"
 }
+
+# ---- helpers for the master/slave tests (engineer p) ----
+
+# A volume for tests: VolPack's brainsmall.den when installed, else a
+# 64^3 phantom made by vprender.  Prints its absolute path.
+test_volume() {
+    b=/usr/share/doc/libvolpack1-dev/examples/brainsmall.den
+    if [ -r "$b" ]; then echo "$b"; return 0; fi
+    [ -f "$TRASH/phantom.nrrd" ] ||
+        "$BIN/vprender" --mkvol phantom 64 "$TRASH/phantom.nrrd" >&2 ||
+        fail "cannot make a phantom volume"
+    echo "$TRASH/phantom.nrrd"
+}
+
+# wait_gone SECONDS PID...: wait until none of the pids is alive; returns
+# 1 (and names the survivors on stderr) if some still are.
+wait_gone() {
+    secs=$1; shift
+    i=0
+    while [ $i -lt $((secs * 10)) ]; do
+        alive=
+        for p in "$@"; do kill -0 "$p" 2>/dev/null && alive="$alive $p"; done
+        [ -z "$alive" ] && return 0
+        sleep 0.1; i=$((i + 1))
+    done
+    echo "still alive:$alive" >&2
+    return 1
+}
+
+# wait_for_line SECONDS FILE REGEX: wait until FILE has a line matching.
+wait_for_line() {
+    i=0
+    while [ $i -lt $(($1 * 10)) ]; do
+        grep -q "$3" "$2" 2>/dev/null && return 0
+        sleep 0.1; i=$((i + 1))
+    done
+    return 1
+}
+
+# The pids of the PEs a 'master --verbose' run printed to FILE.
+pe_pids() {
+    sed -n 's/.*master: pe [0-9]* tid t[0-9a-f]* pid \([0-9]*\).*/\1/p' "$1"
+}

@@ -163,6 +163,7 @@ static int make_nrrd(const char *path, const void *vox, int type,
              "NRRD0004\n# test file\ntype: %s\ndimension: 3\n"
              "sizes: %zu %zu %zu\nspacings: 1.5 2 0.5\nendian: %s\n"
              "encoding: %s\nkinds: domain domain domain\n"
+             "space: left-posterior-superior\nspace origin: (0,0,0)\n"
              "content: a:=b test\nmykey:=my: value\n\n",
              nrrd_type_name(type), d[0], d[1], d[2], be ? "big" : "little",
              gz ? "gzip" : "raw");
@@ -670,6 +671,23 @@ static void test_boxes(void)
     }
 }
 
+/* Bytes this process has read through read/pread so far (Linux
+ * /proc/self/io 'rchar'), or -1 when unknown. */
+static long long bytes_read_so_far(void)
+{
+    FILE *f = fopen("/proc/self/io", "r");
+    char line[128];
+    long long v = -1;
+
+    if (!f)
+        return -1;
+    while (fgets(line, sizeof line, f))
+        if (sscanf(line, "rchar: %lld", &v) == 1)
+            break;
+    fclose(f);
+    return v;
+}
+
 /* Volumes over 2^32 bytes: a sparse 2048x2048x1024 uint8 file (4 GiB),
  * with marker voxels near the end. */
 static void test_large(void)
@@ -684,6 +702,7 @@ static void test_large(void)
     size_t lo[3] = { 2040, 2046, 1022 }, hi[3] = { 2048, 2048, 1024 };
     unsigned char box[8 * 2 * 2], one = 0;
     int fd, rc, ok;
+    long long before, after;
     vp_volfile vf;
 
     fd = open(p, O_RDWR | O_CREAT | O_TRUNC, 0644);
@@ -702,13 +721,23 @@ static void test_large(void)
     close(fd);
     rc = vp_volfile_raw(&vf, p, d, VP_TYPE_UINT8, 0, 0, errbuf,
                         sizeof errbuf);
+    before = bytes_read_so_far();
     if (rc == 0)
         rc = vp_volfile_read(&vf, lo, hi, box, errbuf, sizeof errbuf);
+    after = bytes_read_so_far();
     tap_ok(ok && rc == 0 && box[31] == 77 && box[1] == 55 && box[0] == 0,
            "raw 2048x2048x1024 (4 GiB): box at the end reads the markers "
            "at offsets beyond 2^32");
     if (rc)
         tap_diag("%s", errbuf);
+    /* 8x2x2 voxels: two rows per slice 2040 bytes apart, bridged into
+     * one pread of 2056 bytes per slice; allow 64 KiB of slack */
+    if (before >= 0 && after >= 0)
+        tap_ok(rc == 0 && after - before < 65536,
+               "reading an 8x2x2 box of a 4 GiB raw file reads %lld bytes "
+               "(expected < 64 KiB)", after - before);
+    else
+        tap_skip_one("no /proc/self/io", "bytes read for a small box");
 
     fd = open(hp, O_RDWR | O_CREAT | O_TRUNC, 0644);
     ok = fd >= 0 && write(fd, hdr, hl) == (ssize_t)hl &&

@@ -153,8 +153,8 @@ static void our_params(vp_params *p, const scene_def *sd)
     if (getenv("VPCOMPARE_OROT")) {
         char a[4][8];
         double d[4];
-        int k = sscanf(getenv("VPCOMPARE_OROT"), "%7s %lf %7s %lf", a[0],
-                       &d[0], a[1], &d[1]);
+        int k = sscanf(getenv("VPCOMPARE_OROT"), "%7s %lf %7s %lf %7s %lf",
+                       a[0], &d[0], a[1], &d[1], a[2], &d[2]);
         for (int r = 0; r < k / 2; r++)
             rot_mul(p->view, a[r][0], d[r]);
         return;
@@ -323,7 +323,7 @@ static int volpack_render(const unsigned char *vol, const scene_def *sd,
         rc = -4;
     /* VolPack's image row 0 is the bottom of the view (eye y = -0.5);
      * ours is the top: flip */
-    for (int y = 0; !rc && y < IMG / 2; y++)
+    for (int y = 0; !rc && !getenv("VPCOMPARE_NOFLIP") && y < IMG / 2; y++)
         for (int x = 0; x < IMG * nch; x++) {
             unsigned char t = out[y * IMG * nch + x];
             out[y * IMG * nch + x] = out[(IMG - 1 - y) * IMG * nch + x];

@@ -903,6 +903,12 @@ static void test_depthcue(void)
     const size_t dim[3] = {24, 24, 24};
     uint8_t *vol = make_blob(24, VP_TYPE_UINT8, 1);
     static const double dens[2] = {1.5, 50};
+    size_t i;
+
+    /* lift every voxel above the opacity threshold (40) so that the
+     * front slices, which dominate at density 50, are not empty */
+    for (i = 0; i < 24 * 24 * 24; i++)
+        vol[i] = (uint8_t)(60 + vol[i] * 195 / 255);
     vp_params p;
     float a[24 * 24 * 4], b[24 * 24 * 4];
     char msg[512];
@@ -991,16 +997,36 @@ static void test_determinism(void)
 }
 
 /* ---- 15. sample-spacing consistency under 2x upsampling ---- */
+
+/* Mean of channel c over an image (float or double). */
+static double fmean(const float *a, size_t n, int c)
+{
+    double s = 0;
+    size_t i;
+    for (i = 0; i < n; i++)
+        s += a[i * 4 + c];
+    return s / (double)n;
+}
+
+static double dmean(const double *a, size_t n, int c)
+{
+    double s = 0;
+    size_t i;
+    for (i = 0; i < n; i++)
+        s += a[i * 4 + c];
+    return s / (double)n;
+}
+
 static void test_spacing(void)
 {
-    const size_t d1[3] = {16, 16, 16}, d2[3] = {32, 32, 32};
+    const size_t d1[3] = {16, 16, 16}, d2[3] = {32, 32, 32}, np = 48 * 48;
     float *v1 = make_blob(16, VP_TYPE_FLOAT32, 1);
     float *v2 = malloc(32 * 32 * 32 * sizeof *v2);
-    vp_params p1, p2;
-    float *o1, *o2;
-    double *r1a, *r1b, *r2, rm_ours, mx, rm_q, rm_ref;
+    vp_params p1, p2, p3;
+    float *o1, *o2, *o3;
+    double *r1a, *r1b, *r2;
     char msg[512];
-    int i, rc;
+    int i, c, rc;
 
     rc = vp_volume_resample(v2, d2, v1, d1, VP_TYPE_FLOAT32, msg,
                             sizeof msg);
@@ -1011,9 +1037,17 @@ static void test_spacing(void)
         return;
     }
     params_blob(&p1, 48, 48, 1);
+    /* opacity linear in the value (0 -> 0, 255 -> 0.6): interpolating
+     * opacities (pre-classification) then equals classifying the
+     * interpolated value, so the coarse volume is not made more opaque
+     * by the ramp's kink (Jensen), which would blur what is tested */
+    p1.opacity_scalar.n = 2;
+    p1.opacity_scalar.x[1] = 255;
+    p1.opacity_scalar.y[1] = 0.6f;
     ref_rotate(p1.view, 1, 28);
     ref_rotate(p1.view, 0, 14);
     p2 = p1;
+    p3 = p1;
     /* voxels of the copy are half as long: opacity per voxel length
      * a' = 1 - sqrt(1 - a(v)), tabulated at 64 points over 0..255 (the
      * piecewise-linear error is below 1e-4 in a') */
@@ -1026,40 +1060,54 @@ static void test_spacing(void)
     }
     o1 = fimg(&p1);
     o2 = fimg(&p1);
+    o3 = fimg(&p1);
     r1a = dimg(&p1);
     r1b = dimg(&p1);
     r2 = dimg(&p1);
     rc = our_render(o1, &p1, v1, VP_TYPE_FLOAT32, d1, msg, sizeof msg);
     if (rc == 0)
         rc = our_render(o2, &p2, v2, VP_TYPE_FLOAT32, d2, msg, sizeof msg);
+    if (rc == 0)        /* the same copy with the UNcorrected ramp */
+        rc = our_render(o3, &p3, v2, VP_TYPE_FLOAT32, d2, msg, sizeof msg);
     if (tap_ok(rc == 0, "spacing: both volumes render (%s)",
                rc ? msg : "ok") &&
         ref_render(r1a, &p1, v1, VP_TYPE_FLOAT32, d1, 1.0, msg,
                    sizeof msg) == 0 &&
-        ref_render(r1b, &p1, v1, VP_TYPE_FLOAT32, d1, 0.5, msg,
+        ref_render(r1b, &p1, v1, VP_TYPE_FLOAT32, d1, 0.25, msg,
                    sizeof msg) == 0 &&
-        ref_render(r2, &p2, v2, VP_TYPE_FLOAT32, d2, 0.5, msg,
+        ref_render(r2, &p2, v2, VP_TYPE_FLOAT32, d2, 0.25, msg,
                    sizeof msg) == 0) {
-        float *t = malloc(sizeof *t * 48 * 48 * 4);
-        diff_ff(o1, o2, 48 * 48, &rm_ours, &mx);
-        for (i = 0; t && i < 48 * 48 * 4; i++)
-            t[i] = (float)r1a[i];
-        ref_image_compare(t, r1b, 48 * 48, &rm_q, NULL, NULL);
-        for (i = 0; t && i < 48 * 48 * 4; i++)
-            t[i] = (float)r2[i];
-        ref_image_compare(t, r1b, 48 * 48, &rm_ref, NULL, NULL);
-        /* the reference says how far the two volumes are apart as
-         * continuous fields (rm_ref: upsampling and ramp tabulation), and
-         * how much a step of 1 instead of 0.5 voxel changes the image
-         * (rm_q); ours samples one volume at spacing 1 and the other at
-         * 0.5 (old voxels), so allow rm_ref + 2 rm_q + 1e-3 */
-        tap_ok(rm_ours <= rm_ref + 2 * rm_q + 1e-3, "spacing: 16^3 vs 2x "
-               "upsampled with corrected opacity: rmse %.4g <= %.4g + "
-               "2*%.4g + 1e-3 (max %.4g)", rm_ours, rm_ref, rm_q, mx);
-        free(t);
+        /* Opacity correction is a global effect: it sets how much light
+         * the whole object absorbs, so compare image means per channel.
+         * A missing or doubled correction moves them by ~40% (see the
+         * uncorrected copy); resampling on a 16^3 instead of a 32^3
+         * grid moves them only through the curvature of 1 - exp(-tau)
+         * under the slices' and the warp's blur, measured at ~0.5-1% of
+         * the mean.  Allowed: the reference's own difference between the
+         * two volumes (upsampling, tabulation), twice what a step of 1
+         * instead of 1/4 voxel changes the reference's mean (ours
+         * samples at spacing >= 1 voxel), plus 2% of the mean. */
+        for (c = 0; c < 4; c++) {
+            double m1 = fmean(o1, np, c), m2 = fmean(o2, np, c);
+            double m3 = fmean(o3, np, c);
+            double dref = fabs(dmean(r1b, np, c) - dmean(r2, np, c));
+            double dq = fabs(dmean(r1a, np, c) - dmean(r1b, np, c));
+            double bound = dref + 2 * dq + 0.02 * dmean(r1b, np, c);
+            tap_ok(fabs(m1 - m2) <= bound, "spacing: channel %d mean, 16^3 "
+                   "%.5f vs 2x upsampled with corrected opacity %.5f: "
+                   "|diff| %.5f <= %.5f (uncorrected: %.5f)", c, m1, m2,
+                   fabs(m1 - m2), bound, m3);
+        }
+        {
+            double rm, mx;
+            diff_ff(o1, o2, np, &rm, &mx);
+            tap_diag("spacing: per-pixel rmse %.4g max %.4g (uncorrected "
+                     "copy: see the means)", rm, mx);
+        }
     }
     free(o1);
     free(o2);
+    free(o3);
     free(r1a);
     free(r1b);
     free(r2);
