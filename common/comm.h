@@ -98,9 +98,12 @@ int commpvm_enroll(commpvm_self *self, int start_pvmd, char *err,
 /* Name of a PVM error code ("PvmNoFile"), "PvmOk" for 0. */
 const char *commpvm_strerror(int code);
 
-/* Route and fragment options: direct task-to-task TCP when direct != 0.
- * Returns 0 or COMM_ERR_SYS. */
-int commpvm_route_set(int direct, char *err, size_t errlen);
+/* Route and fragment options: direct task-to-task TCP when direct != 0;
+ * PvmFragSize frag bytes (0: keep PVM's default of 4080).  Large
+ * payloads are packed in place (one fragment whatever the size), so the
+ * fragment size matters for the small messages only.  Returns 0 or
+ * COMM_ERR_SYS. */
+int commpvm_route_set(int direct, int frag, char *err, size_t errlen);
 
 /* Send the output of spawned tasks to stream (stderr) with task-id
  * prefixes; NULL stops catching. */

@@ -109,7 +109,7 @@ int commpvm_enroll(commpvm_self *self, int start_pvmd, char *err,
     return 0;
 }
 
-int commpvm_route_set(int direct, char *err, size_t errlen)
+int commpvm_route_set(int direct, int frag, char *err, size_t errlen)
 {
     int rc = pvm_setopt(PvmRoute, direct ? PvmRouteDirect : PvmAllowDirect);
     if (rc < 0) {
@@ -117,11 +117,13 @@ int commpvm_route_set(int direct, char *err, size_t errlen)
                  commpvm_strerror(rc));
         return COMM_ERR_SYS;
     }
-    rc = pvm_setopt(PvmFragSize, 1048576);
-    if (rc < 0) {
-        snprintf(err, errlen, "pvm_setopt(PvmFragSize, 1048576): %s",
-                 commpvm_strerror(rc));
-        return COMM_ERR_SYS;
+    if (frag > 0) {
+        rc = pvm_setopt(PvmFragSize, frag);
+        if (rc < 0) {
+            snprintf(err, errlen, "pvm_setopt(PvmFragSize, %d): %s", frag,
+                     commpvm_strerror(rc));
+            return COMM_ERR_SYS;
+        }
     }
     return 0;
 }

@@ -322,3 +322,49 @@ int kd_split(const kd_grid *g, int P, size_t (*lo)[3], size_t (*hi)[3],
         free(cnt);
     return rc;
 }
+
+/* Order bricks [first, first+n) into out; returns the count or -1. */
+static int order_range(int *out, const size_t (*lo)[3], const size_t (*hi)[3],
+                       int first, int n, const double d[3])
+{
+    int nl = n / 2, a, i, k;
+
+    if (n == 1) {
+        out[0] = first;
+        return 1;
+    }
+    /* the split axis: every left brick lies below every right brick */
+    for (a = 0; a < 3; a++) {
+        size_t lmax = 0, rmin = (size_t)-1;
+        for (i = first; i < first + nl; i++)
+            if (hi[i][a] > lmax)
+                lmax = hi[i][a];
+        for (i = first + nl; i < first + n; i++)
+            if (lo[i][a] < rmin)
+                rmin = lo[i][a];
+        if (lmax <= rmin)
+            break;
+    }
+    if (a == 3)
+        return -1;
+    if (d[a] > 0) {             /* the viewer is on the high side */
+        k = order_range(out, lo, hi, first + nl, n - nl, d);
+        if (k < 0 || order_range(out + k, lo, hi, first, nl, d) < 0)
+            return -1;
+    } else {
+        k = order_range(out, lo, hi, first, nl, d);
+        if (k < 0 || order_range(out + k, lo, hi, first + nl, n - nl, d) < 0)
+            return -1;
+    }
+    return n;
+}
+
+int kd_visibility_order(int *order, const size_t (*lo)[3],
+                        const size_t (*hi)[3], int P,
+                        const double toward_viewer[3])
+{
+    if (P < 1)
+        return KD_ERR_ARG;
+    return order_range(order, lo, hi, 0, P, toward_viewer) == P ? 0
+        : KD_ERR_ARG;
+}

@@ -63,4 +63,15 @@ uint64_t kd_grid_sum(const kd_grid *g, const size_t lo[3],
 int kd_split(const kd_grid *g, int P, size_t (*lo)[3], size_t (*hi)[3],
              uint64_t *counts, double *imbalance, char *err, size_t errlen);
 
+/* Front-to-back visibility order of the P bricks of kd_split (in its
+ * leaf order) for parallel rays: toward_viewer is the direction to the
+ * viewer in voxel coordinates.  The k-d tree is rebuilt from the leaf
+ * order (left half floor(P/2) bricks, right half the rest) and walked
+ * viewer-side child first, which is valid for every ray because each
+ * split plane is crossed at most once.  order[k] = brick at position k.
+ * Returns 0, or KD_ERR_ARG if the bricks are not a k-d split. */
+int kd_visibility_order(int *order, const size_t (*lo)[3],
+                        const size_t (*hi)[3], int P,
+                        const double toward_viewer[3]);
+
 #endif

@@ -19,6 +19,7 @@
 #include <errno.h>
 #include <limits.h>
 #include <malloc.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -60,6 +61,9 @@ static const opt opts[] = {
       "send collect pieces uncompressed" },
     { "--no-direct", OPT_FLAG, 0, 1, "off", NULL, OFF(no_direct),
       "route messages through the pvmds (default: PvmRouteDirect)" },
+    { "--frag-size", OPT_INT, 4080, 1048576, "1048576", "BYTES",
+      OFF(frag_size), "PvmFragSize for packed (small) messages; images "
+      "are packed in place, one fragment each" },
     { "--slave", OPT_STR, 0, 0, "next to master", "PATH", OFF(slave),
       "the slave executable (absolute path)" },
     { "--timeout", OPT_INT, 1, 86400, "600", "S", OFF(timeout_s),
@@ -75,6 +79,28 @@ static const opt opts[] = {
     { "--help", OPT_FLAG, 0, 1, "", NULL, (size_t)-1, "this text" },
 };
 #define NOPTS (sizeof opts / sizeof opts[0])
+
+/* SIGINT/SIGTERM while waiting for frame commands: fgets returns (no
+ * SA_RESTART) and the run ends through master_die, which kills the
+ * slaves and halts a private pvmd.  A second signal kills at once. */
+static volatile sig_atomic_t got_signal;
+
+static void on_signal(int sig)
+{
+    got_signal = sig;
+}
+
+static void catch_signals(void)
+{
+    struct sigaction sa;
+
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sa.sa_flags = SA_RESETHAND;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+}
 
 double master_now_ms(void)
 {
@@ -317,7 +343,7 @@ static int run_stream(master *m, scene *s, FILE *f, const char *fname)
     char line[8192];
     int lineno = 0, rc;
 
-    while (fgets(line, sizeof line, f)) {
+    while (!got_signal && fgets(line, sizeof line, f)) {
         lineno++;
         rc = scene_feed(s, fname, lineno, line);
         if (rc < 0)
@@ -329,6 +355,9 @@ static int run_stream(master *m, scene *s, FILE *f, const char *fname)
             scene_rendered(s);
         }
     }
+    if (got_signal)
+        master_die(m, "interrupted by signal %d after %d frames",
+                   (int)got_signal, m->frame);
     return 0;
 }
 
@@ -353,8 +382,11 @@ int main(int argc, char **argv)
     m->o.npes = ncpu < 1 ? 1 : ncpu > MSG_MAX_PES ? MSG_MAX_PES : (int)ncpu;
     m->o.pattern = "frame%04d.png";
     m->o.timeout_s = 600;
+    m->o.frag_size = 1048576;
+    catch_signals();
     parse_options(m, argc, argv);
     check_pattern(m);
+    pvmrun_check(m);
     if (m->scene_path && strcmp(m->scene_path, "-") == 0)
         m->scene_path = NULL;
 
@@ -384,6 +416,9 @@ int main(int argc, char **argv)
         /* frame commands continue on standard input */
         scene_set_dir(s, NULL);
     }
+    if (!quit && isatty(0) && !m->o.quiet)
+        fprintf(stderr, "master: reading frame commands from the terminal "
+                "(end with 'quit' or Ctrl-D)\n");
     if (!quit)
         run_stream(m, s, stdin, "-");
     if (m->started)

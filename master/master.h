@@ -29,6 +29,7 @@ typedef struct master_opts {
     int stats;              /* --stats */
     int no_zlib;            /* --no-zlib */
     int no_direct;          /* --no-direct */
+    int frag_size;          /* --frag-size, PvmFragSize bytes */
     const char *slave;      /* --slave PATH (default: next to master) */
     int timeout_s;          /* --timeout */
     int delay_ms;           /* --render-delay (tests) */
@@ -86,6 +87,7 @@ int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
                  char *err, size_t errlen);
 
 /* pvmrun.c */
+void pvmrun_check(master *m);                  /* slave executable */
 void pvmrun_start(master *m);                  /* dies on failure */
 void pvmrun_volume(master *m);                 /* send m->vol */
 /* Send one frame; receive the image; returns the image message. */

@@ -121,6 +121,20 @@ static void connect_bell(master *m, int port, const unsigned char *cookie)
     m->bell = fd;
 }
 
+void pvmrun_check(master *m)
+{
+    char prog[PATH_MAX + 16];
+
+    slave_path(m, prog, sizeof prog);
+    if (prog[0] != '/')
+        master_die(m, "bad value for '--slave': '%s' (expected an absolute "
+                   "path; pvmd does not search $PATH)", prog);
+    if (access(prog, X_OK) != 0)
+        master_die(m, "cannot find the slave executable '%s': %s (install "
+                   "it next to master or give --slave PATH)", prog,
+                   strerror(errno));
+}
+
 void pvmrun_start(master *m)
 {
     commpvm_self self;
@@ -133,10 +147,7 @@ void pvmrun_start(master *m)
     unsigned char cookie[MSG_COOKIE_LEN];
 
     slave_path(m, prog, sizeof prog);
-    if (access(prog, X_OK) != 0)
-        master_die(m, "cannot find the slave executable '%s': %s (install "
-                   "it next to master or give --slave PATH)", prog,
-                   strerror(errno));
+    pvmrun_check(m);
     signal(SIGPIPE, SIG_IGN);
     if (commpvm_enroll(&self, 1, err, sizeof err))
         master_die(m, "%s", err);
@@ -147,7 +158,8 @@ void pvmrun_start(master *m)
                    "master must be started from a shell or the pvm "
                    "console", self.parent);
     commpvm_catchout(stderr);
-    if (commpvm_route_set(!m->o.no_direct, err, sizeof err))
+    if (commpvm_route_set(!m->o.no_direct, m->o.frag_size, err,
+                          sizeof err))
         master_die(m, "%s", err);
     got = commpvm_spawn(prog, NULL, m->o.npes, m->tids, err, sizeof err);
     for (i = 0; i < m->o.npes; i++)
@@ -168,7 +180,7 @@ void pvmrun_start(master *m)
     in.flags = (m->o.no_zlib ? 0 : MSG_F_ZLIB)
         | (m->o.no_direct ? 0 : MSG_F_DIRECT) | (m->o.stats ? MSG_F_STATS
                                                   : 0);
-    in.frag_size = 1048576;
+    in.frag_size = m->o.frag_size;
     in.delay_ms = m->o.delay_ms;
     for (i = 0; i < m->o.npes; i++) {
         in.rank = i;

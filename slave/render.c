@@ -14,6 +14,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "kd.h"
 #include "slave.h"
 
 static double mono_ms(void)
@@ -107,23 +108,23 @@ void render_volume(slave *s, const void *buf, size_t len)
                    vp_error(s->ctx));
 }
 
-/* Visibility order of the PEs' bricks for the current view. */
+/* Visibility order of the PEs' bricks for the current view: walk the
+ * k-d tree viewer-side first (kd_visibility_order).  The direction to
+ * the viewer in voxel coordinates is the third row of the world-to-eye
+ * matrix (eye +z points at the viewer; world is voxel space centred and
+ * uniformly scaled). */
 static void brick_order(slave *s, int *order)
 {
-    double key[MSG_MAX_PES];
-    int P = s->init.size, i, j;
+    double d[3];
 
-    for (i = 0; i < P; i++) {
-        key[i] = vp_brick_order_key(s->ctx, s->vol->lo[i], s->vol->hi[i]);
-        order[i] = i;
-    }
-    /* insertion sort; ties keep rank order so every PE agrees */
-    for (i = 1; i < P; i++) {
-        int r = order[i];
-        for (j = i; j > 0 && key[order[j - 1]] > key[r]; j--)
-            order[j] = order[j - 1];
-        order[j] = r;
-    }
+    d[0] = s->p.view[8];
+    d[1] = s->p.view[9];
+    d[2] = s->p.view[10];
+    if (kd_visibility_order(order, (const size_t (*)[3])s->vol->lo,
+                            (const size_t (*)[3])s->vol->hi, s->init.size,
+                            d) != 0)
+        slave_fail(s, "the bricks of the volume message are not a k-d "
+                   "split in leaf order");
 }
 
 static void fill_stats(slave *s, msg_timing *t)
@@ -251,15 +252,13 @@ void render_frame(slave *s, const void *buf, size_t len)
                             im.w, im.h, s->times);
         if (rc)
             slave_fail(s, "frame %d: %s", f.frame, s->col.err);
+        /* collect ends when the intermediate image is assembled; the
+         * single warp is timed on its own */
+        t->collect_ms = mono_ms() - t0;
+        t0 = mono_ms();
         if (vp_warp(s->ctx, s->full, im.w, im.h, s->final) < 0)
             slave_fail(s, "frame %d: warp: %s", f.frame, vp_error(s->ctx));
-        t->collect_ms = mono_ms() - t0;
-        t->warp_ms = 0;
-        {
-            vp_stats st;
-            vp_stats_get(s->ctx, &st);
-            t->warp_ms = st.warp_ms;
-        }
+        t->warp_ms = mono_ms() - t0;
         reduce_times(s, &mx);
         memset(&mi, 0, sizeof mi);
         mi.frame = f.frame;

@@ -98,24 +98,26 @@ test_volume() {
 # wait_gone SECONDS PID...: wait until none of the pids is alive; returns
 # 1 (and names the survivors on stderr) if some still are.
 wait_gone() {
-    secs=$1; shift
-    i=0
-    while [ $i -lt $((secs * 10)) ]; do
-        alive=
-        for p in "$@"; do kill -0 "$p" 2>/dev/null && alive="$alive $p"; done
-        [ -z "$alive" ] && return 0
-        sleep 0.1; i=$((i + 1))
+    _wg_n=$(($1 * 10)); shift
+    _wg_i=0
+    while [ $_wg_i -lt $_wg_n ]; do
+        _wg_alive=
+        for _wg_p in "$@"; do
+            kill -0 "$_wg_p" 2>/dev/null && _wg_alive="$_wg_alive $_wg_p"
+        done
+        [ -z "$_wg_alive" ] && return 0
+        sleep 0.1; _wg_i=$((_wg_i + 1))
     done
-    echo "still alive:$alive" >&2
+    echo "still alive:$_wg_alive" >&2
     return 1
 }
 
 # wait_for_line SECONDS FILE REGEX: wait until FILE has a line matching.
 wait_for_line() {
-    i=0
-    while [ $i -lt $(($1 * 10)) ]; do
+    _wl_i=0
+    while [ $_wl_i -lt $(($1 * 10)) ]; do
         grep -q "$3" "$2" 2>/dev/null && return 0
-        sleep 0.1; i=$((i + 1))
+        sleep 0.1; _wl_i=$((_wl_i + 1))
     done
     return 1
 }

@@ -229,16 +229,12 @@ int vp__classify_from(const vp_context *ctx, float val, unsigned gq,
                       unsigned nc, vp_cvox *cv)
 {
     float a = scalar_opacity(ctx, val);
-    unsigned q;
     if (a <= ctx->p.min_opacity)
         return 0;
     a *= ctx->op_g[gq];
     if (a <= ctx->p.min_opacity)
         return 0;
-    q = (unsigned)(a * 65535.0f + 0.5f);
-    if (q == 0)
-        return 0;
-    cv->a = (uint16_t)q;
+    cv->a = a;
     cv->n = (uint16_t)(ctx->need_norm ? nc : VP_NZERO);
     cv->c = (uint16_t)color_index(ctx, val);
     return 1;

@@ -26,19 +26,24 @@ static int slices_prepare(vp_context *ctx)
     size_t want = pw * ph * 4;
     for (int r = 0; r < 2; r++) {
         vp_slice *s = &ctx->slice[r];
-        if (want > ctx->slice_cap || !s->px) {
+        if (want > s->px_cap || !s->px) {
             free(s->px);
-            free(s->sx0);
-            free(s->sx1);
             s->px = calloc(want, sizeof(float));
-            s->sx0 = malloc(ph * sizeof(int));
-            s->sx1 = malloc(ph * sizeof(int));
-            if (!s->px || !s->sx0 || !s->sx1)
-                return vp__fail(ctx, VP_ERR_NOMEM,
-                                "no memory for slice buffers (%zux%zu)",
-                                pw, ph);
+            s->px_cap = s->px ? want : 0;
         } else {
             memset(s->px, 0, want * sizeof(float));
+        }
+        if (ph > s->rows_cap || !s->sx0) {
+            free(s->sx0);
+            free(s->sx1);
+            s->sx0 = malloc(ph * sizeof(int));
+            s->sx1 = malloc(ph * sizeof(int));
+            s->rows_cap = ph;
+        }
+        if (!s->px || !s->sx0 || !s->sx1) {
+            s->px_cap = s->rows_cap = 0;
+            return vp__fail(ctx, VP_ERR_NOMEM,
+                            "no memory for slice buffers (%zux%zu)", pw, ph);
         }
         for (size_t j = 0; j < ph; j++) {
             s->sx0[j] = 1;

@@ -40,10 +40,11 @@
 /* Opacity correction table resolution over alpha in [0, 1]. */
 #define VP_OCLEVELS 4096
 
-/* One classified voxel (6 bytes): opacity quantised to 1/65535, normal
- * code, colour index (scalar for integer types, bin for float). */
+/* One classified voxel (8 bytes): opacity (float: tiny opacities over
+ * thousands of slices must not be quantised), normal code, colour index
+ * (scalar for integer types, bin for float). */
 typedef struct vp_cvox {
-    uint16_t a;         /* opacity * 65535, > min_opacity */
+    float a;            /* opacity, > min_opacity; 0 = empty */
     uint16_t n;         /* normal code 0..VP_NCODES-1 */
     uint16_t c;         /* colour table index */
 } vp_cvox;
@@ -60,8 +61,8 @@ typedef struct vp_view {
     double A[3][4];         /* object -> (U, V, eye z) */
     double wa[2][3];        /* image (U,V,1) -> sheared (a, b) */
     double spacing;         /* ray length per unit k, voxel units */
-    double dep[4];          /* VolPack depth = dep0 + dep1*a + dep2*b +
-                               dep3*k (0 front, 1 back) */
+    double dep[4];          /* cue depth = dep0 + dep1*a + dep2*b +
+                               dep3*k (0.5 - eye z) */
     double eye_n[3][3];     /* object normal -> eye normal (inverse
                                transpose of the linear part) */
 } vp_view;
@@ -72,6 +73,8 @@ typedef struct vp_slice {
     float *px;          /* (ni+2)*(nj+2)*4 floats, OWNED */
     int *sx0, *sx1;     /* per padded row: nonempty voxels [sx0, sx1) in
                            local padded i, sx0 >= sx1 when empty; OWNED */
+    size_t px_cap;      /* floats allocated in px */
+    size_t rows_cap;    /* entries allocated in sx0, sx1 */
     int k;              /* global perm k held, -1 none */
     int any;            /* 1 when some voxel is nonempty */
 } vp_slice;

@@ -133,7 +133,7 @@ int vp__shade_update(vp_context *ctx)
 /* Shaded, premultiplied colour of a classified voxel. */
 void vp__shade(const vp_context *ctx, const vp_cvox *cv, float out[4])
 {
-    float a = cv->a * (1.0f / 65535.0f);
+    float a = cv->a;
     const float *tc = &ctx->ctab[(size_t)cv->c * 3];
     if (ctx->p.shading) {
         const float *d = &ctx->sh_diff[(size_t)cv->n * 3];

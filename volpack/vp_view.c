@@ -69,8 +69,8 @@ int vp__view_update(vp_context *ctx)
             v->A[1][k] = -e[1][k] * p->zoom * S;
             v->A[2][k] = e[2][k];
         }
-        v->A[0][3] += p->width * 0.5 + p->tx * S;
-        v->A[1][3] += p->height * 0.5 - p->ty * S;
+        v->A[0][3] += p->width * 0.5 + p->tx * p->width;
+        v->A[1][3] += p->height * 0.5 - p->ty * p->width;
     }
     if (inv3(L, Li))
         return vp__fail(ctx, VP_ERR_BAD_VALUE, "singular view matrix");
@@ -134,16 +134,18 @@ int vp__view_update(vp_context *ctx)
         v->wa[0][2] = -(v->wa[0][0] * t0 + v->wa[0][1] * t1);
         v->wa[1][2] = -(v->wa[1][0] * t0 + v->wa[1][1] * t1);
     }
-    /* VolPack's depth: 0 at the front clipping plane (eye z = +1), 1 at
-     * the back one (eye z = -1); affine in (a, b, k) */
+    /* depth for depth cueing: 0 at eye z = +0.5 (the front of the unit
+     * world cube), 1 at eye z = -0.5; measured against VolPack's default
+     * clipping planes (brainsmall, identity view: VolPack's fog factor
+     * there implies depth 0.32 at the surface, this gives 0.30, while
+     * (1 - z) / 2 gives 0.40); affine in (a, b, k) */
     {
         const double *z = v->A[2];
         double ez0 = z[3] - z[pm[0]] * v->oa / s - z[pm[1]] * v->ob / s;
-        v->dep[0] = (1.0 - ez0) * 0.5;
-        v->dep[1] = -z[pm[0]] / s * 0.5;
-        v->dep[2] = -z[pm[1]] / s * 0.5;
-        v->dep[3] = -(z[pm[0]] * v->shi + z[pm[1]] * v->shj + z[pm[2]]) *
-                    0.5;
+        v->dep[0] = 0.5 - ez0;
+        v->dep[1] = -z[pm[0]] / s;
+        v->dep[2] = -z[pm[1]] / s;
+        v->dep[3] = -(z[pm[0]] * v->shi + z[pm[1]] * v->shj + z[pm[2]]);
     }
     ctx->view_valid = 1;
     return VP_OK;

@@ -62,12 +62,48 @@ int vp_render_interm(vp_context *ctx, vp_interm *out)
     return VP_OK;
 }
 
+/* Nonempty box of an intermediate image: rows/columns with alpha > 0 or
+ * any colour (premultiplied colour can be nonzero only with alpha, but
+ * be safe with emissive sums). */
+static void interm_box(const float *im, int w, int h, int box[4])
+{
+    int x0 = w, x1 = 0, y0 = h, y1 = 0;
+    for (int y = 0; y < h; y++) {
+        const float *r = &im[(size_t)y * w * 4];
+        int f = -1, l = -1;
+        for (int x = 0; x < w; x++)
+            if (r[x * 4 + 3] != 0.0f || r[x * 4] != 0.0f ||
+                r[x * 4 + 1] != 0.0f || r[x * 4 + 2] != 0.0f) {
+                f = x;
+                break;
+            }
+        if (f < 0)
+            continue;
+        for (int x = w - 1; x >= f; x--)
+            if (r[x * 4 + 3] != 0.0f || r[x * 4] != 0.0f ||
+                r[x * 4 + 1] != 0.0f || r[x * 4 + 2] != 0.0f) {
+                l = x;
+                break;
+            }
+        if (f < x0) x0 = f;
+        if (l + 1 > x1) x1 = l + 1;
+        if (y < y0) y0 = y;
+        y1 = y + 1;
+    }
+    box[0] = x0;
+    box[1] = y0;
+    box[2] = x1;
+    box[3] = y1;
+}
+
 /* Bilinear warp: each final pixel centre is mapped back to sheared space
- * and the intermediate image is sampled there (transparent outside). */
+ * and the intermediate image is sampled there (transparent outside).
+ * Only final pixels whose footprint meets the nonempty box of the
+ * intermediate image are computed; the rest are cleared. */
 int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
 {
     const vp_view *v = &ctx->v;
-    int W = ctx->p.width, H = ctx->p.height, rc;
+    int W = ctx->p.width, H = ctx->p.height, rc, box[4];
     double t0 = vp__now_ms();
     if (!ctx->have_params || !ctx->have_volume)
         return vp__fail(ctx, VP_ERR_STATE,
@@ -79,44 +115,62 @@ int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
         return vp__fail(ctx, VP_ERR_BAD_VALUE,
                         "vp_warp: intermediate image %dx%d (expected %dx%d "
                         "for this view)", w, h, v->w, v->h);
+    if (im == ctx->interm && ctx->iw == w && ctx->ih == h) {
+        box[0] = ctx->bx0;
+        box[1] = ctx->by0;
+        box[2] = ctx->bx1;
+        box[3] = ctx->by1;
+    } else {
+        interm_box(im, w, h, box);
+    }
+    memset(out, 0, (size_t)W * H * 4 * sizeof(float));
+    if (box[0] >= box[2] || box[1] >= box[3])
+        goto done;
     for (int y = 0; y < H; y++) {
         float *o = &out[(size_t)y * W * 4];
         double V = y + 0.5;
-        double ra = v->wa[0][1] * V + v->wa[0][2];
-        double rb = v->wa[1][1] * V + v->wa[1][2];
+        double ra = v->wa[0][1] * V + v->wa[0][2] + v->wa[0][0] * 0.5;
+        double rb = v->wa[1][1] * V + v->wa[1][2] + v->wa[1][0] * 0.5;
         double da = v->wa[0][0], db = v->wa[1][0];
-        int xs = 0, xe = W;
-        /* x range where (a, b) lies inside (-1, w) x (-1, h) */
+        double xs = 0, xe = W;
+        /* x range where (a, b) lies inside the box grown by one pixel:
+         * a in (box0 - 1, box2), b in (box1 - 1, box3) */
         for (int q = 0; q < 2; q++) {
             double r0 = q ? rb : ra, d = q ? db : da;
-            double lo = -1.0, hi = q ? h : w;
-            double x0f, x1f;
+            double lo = (q ? box[1] : box[0]) - 1.0, hi = q ? box[3] : box[2];
             if (d == 0.0) {
                 if (!(r0 > lo && r0 < hi))
-                    xs = xe = 0;
+                    xe = 0;
                 continue;
             }
-            x0f = (lo - r0) / d - 0.5;
-            x1f = (hi - r0) / d - 0.5;
-            if (x0f > x1f) {
-                double tmp = x0f;
-                x0f = x1f;
-                x1f = tmp;
+            {
+                double x0f = (lo - r0) / d, x1f = (hi - r0) / d;
+                if (x0f > x1f) {
+                    double tmp = x0f;
+                    x0f = x1f;
+                    x1f = tmp;
+                }
+                if (x0f - 1.0 > xs) xs = x0f - 1.0;
+                if (x1f + 1.0 < xe) xe = x1f + 1.0;
             }
-            xs = (int)fmax(xs, fmin(floor(x0f) - 1.0, (double)W));
-            xe = (int)fmin(xe, fmax(ceil(x1f) + 2.0, 0.0));
         }
         if (xs < 0) xs = 0;
         if (xe > W) xe = W;
-        if (xs > xe) xs = xe;
-        memset(o, 0, (size_t)W * 4 * sizeof(float));
-        for (int x = xs; x < xe; x++) {
-            double U = x + 0.5;
-            double a = da * U + ra, b = db * U + rb;
-            double fa = floor(a), fb = floor(b);
-            long ia = (long)fa, ib = (long)fb;
-            float wx = (float)(a - fa), wy = (float)(b - fb);
-            float acc[4] = { 0, 0, 0, 0 };
+        for (int x = (int)xs; x < (int)ceil(xe); x++) {
+            double a = da * x + ra, b = db * x + rb;
+            long ia = (long)(a + 2.0) - 2, ib = (long)(b + 2.0) - 2;
+            float wx = (float)(a - (double)ia), wy = (float)(b - (double)ib);
+            float *po = &o[x * 4];
+            if (ia >= 0 && ia + 1 < w && ib >= 0 && ib + 1 < h) {
+                const float *p0 = &im[((size_t)ib * w + (size_t)ia) * 4];
+                const float *p1 = p0 + (size_t)w * 4;
+                float w00 = (1.0f - wx) * (1.0f - wy), w10 = wx * (1.0f - wy);
+                float w01 = (1.0f - wx) * wy, w11 = wx * wy;
+                for (int c = 0; c < 4; c++)
+                    po[c] = w00 * p0[c] + w10 * p0[4 + c] + w01 * p1[c] +
+                            w11 * p1[4 + c];
+                continue;
+            }
             if (ia < -1 || ia >= w || ib < -1 || ib >= h)
                 continue;
             for (int dy = 0; dy < 2; dy++) {
@@ -128,18 +182,16 @@ int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
                     long xx = ia + dx;
                     float ww = wyy * (dx ? wx : 1.0f - wx);
                     const float *p;
-                    if (xx < 0 || xx >= w || ww == 0.0f)
+                    if (xx < 0 || xx >= w)
                         continue;
-                    p = &im[((size_t)yy * w + xx) * 4];
-                    acc[0] += ww * p[0];
-                    acc[1] += ww * p[1];
-                    acc[2] += ww * p[2];
-                    acc[3] += ww * p[3];
+                    p = &im[((size_t)yy * w + (size_t)xx) * 4];
+                    for (int c = 0; c < 4; c++)
+                        po[c] += ww * p[c];
                 }
             }
-            memcpy(&o[x * 4], acc, sizeof acc);
         }
     }
+done:
     ctx->st.warp_ms = vp__now_ms() - t0;
     return VP_OK;
 }

@@ -836,6 +836,19 @@ static void test_images(void)
         }
         p.tx = p.ty = 0;
     }
+    /* a visible shift on a non-square image: vp.h gives tx and ty in
+     * image WIDTHS (ref.h), so on 48x32 a shift of 0.1 is 4.8 pixels
+     * both ways; GENERIC bound */
+    p.width = 48;
+    p.height = 32;
+    p.tx = 0.1;
+    p.ty = 0.1;
+    if (vs_ref(&p, vol, VP_TYPE_UINT8, dim, 0.25, "translate 0.1 0.1 on "
+               "48x32", &rm, &mx) == 0)
+        tap_ok(rm <= 2 * base_rmse + 1e-3, "translate 0.1 0.1 on 48x32 "
+               "(shift in image widths): rmse vs ref %.4g <= %.4g", rm,
+               2 * base_rmse + 1e-3);
+    p.tx = p.ty = 0;
     free(vol);
 }
 

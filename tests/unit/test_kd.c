@@ -27,6 +27,57 @@ static void fill_ball(uint8_t *v, const size_t d[3], double cx, double cy,
             }
 }
 
+/* Rays from the viewer (toward -d) through random points must meet the
+ * bricks in the order kd_visibility_order gives: the position of each
+ * brick entered along a ray must increase. */
+static int check_order(const size_t d3[3], size_t (*lo)[3], size_t (*hi)[3],
+                       int P, unsigned *seed, int *bad_rays)
+{
+    int order[64], pos[64], k, ray, bad = 0;
+    double d[3];
+
+    for (k = 0; k < 3; k++) {
+        *seed = *seed * 1103515245u + 12345u;
+        d[k] = ((*seed >> 8) & 0xffff) / 32768.0 - 1.0;
+    }
+    if (kd_visibility_order(order, (const size_t (*)[3])lo,
+                            (const size_t (*)[3])hi, P, d) != 0)
+        return -1;
+    for (k = 0; k < P; k++)
+        pos[order[k]] = k;
+    for (ray = 0; ray < 200; ray++) {
+        double p[3], len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        double t;
+        int last = -1, a;
+        for (a = 0; a < 3; a++) {
+            *seed = *seed * 1103515245u + 12345u;
+            p[a] = ((*seed >> 8) & 0xffff) / 65536.0 * (double)d3[a];
+        }
+        for (t = -200; t <= 200; t += 0.25) {
+            double q[3];
+            int b;
+            for (a = 0; a < 3; a++)
+                q[a] = p[a] - t * d[a] / len;
+            for (b = 0; b < P; b++) {
+                for (a = 0; a < 3; a++)
+                    if (q[a] < (double)lo[b][a] || q[a] >= (double)hi[b][a])
+                        break;
+                if (a == 3)
+                    break;
+            }
+            if (b == P)
+                continue;
+            if (last >= 0 && pos[b] < pos[last]) {
+                bad++;
+                break;
+            }
+            last = b;
+        }
+    }
+    *bad_rays = bad;
+    return 0;
+}
+
 int main(void)
 {
     size_t d[3] = { 61, 47, 39 };
@@ -83,6 +134,31 @@ int main(void)
         tap_ok(rc == 0 && imb <= bound, "P=%d: imbalance %.3f <= %.3f",
                P, imb, bound);
         free(own);
+    }
+    {
+        unsigned seed = 7;
+        int worst = 0, fails = 0, trial;
+        for (P = 1; P <= 12; P++)
+            for (trial = 0; trial < 8; trial++) {
+                int bad = 0;
+                rc = kd_split(g, P, lo, hi, cnt, &imb, err, sizeof err);
+                if (rc || check_order(d, lo, hi, P, &seed, &bad) != 0)
+                    fails++;
+                if (bad > worst)
+                    worst = bad;
+            }
+        tap_ok(fails == 0 && worst == 0, "visibility order: rays from 96 "
+               "random directions meet bricks front to back for P=1..12 "
+               "(%d rays out of order, %d failures)", worst, fails);
+    }
+    {
+        size_t l2[2][3] = { { 0, 0, 0 }, { 0, 0, 5 } };
+        size_t h2[2][3] = { { 8, 8, 6 }, { 8, 8, 8 } };
+        double dz[3] = { 0, 0, 1 };
+        int ord[2];
+        tap_ok(kd_visibility_order(ord, (const size_t (*)[3])l2,
+                                   (const size_t (*)[3])h2, 2, dz)
+               == KD_ERR_ARG, "overlapping bricks are not a k-d split");
     }
     kd_grid_free(g);
 

@@ -22,6 +22,10 @@
 #include "ref.h"
 #include "tap.h"
 
+#ifdef HAVE_VOLPACK
+#include <volpack.h>
+#endif
+
 /* Parameters for an unshaded, constant-colour render of a W x H image. */
 static void params_basic(vp_params *p, int w, int h, float vmax, float a,
                          const float rgb[3])
@@ -173,7 +177,8 @@ static void test_sphere(void)
     size_t dim[3] = {32, 32, 32};
     struct ball b = {{15.5, 15.5, 15.5}, 10.0};
     const float rgb[3] = {1.0f, 0.6f, 0.3f};
-    const double a = (float)0.15, sigma = -log(1 - a), steps[3] = {1, 0.5, 0.25};
+    const double a = (float)0.15, sigma = -log(1 - a);
+    const double steps[3] = {1, 0.5, 0.25};
     double mean[3], worst[3], *img;
     vp_params p;
     ref_opts o;
@@ -561,6 +566,106 @@ static void test_misc(void)
     free(vol);
 }
 
+
+#ifdef HAVE_VOLPACK
+/* ---- 7. the depth-cue convention, checked against VolPack ----
+ * man vpSetDepthCueing: T = front * exp(-density * depth), depth 0 at the
+ * front clipping plane, 1 at the back one; VolPack's default window puts
+ * them at eye z = +-0.5 (man vpWindow).  An opaque constant cube shows T
+ * at its front face directly: at the identity view the face is ON the
+ * front plane (T = 1), at y 45 its front edge is 0.207 in front of it
+ * (T = e^0.207 = 1.23).  A convention with the planes at eye z = +-1
+ * would give e^-0.25 = 0.78 at the identity view instead. */
+struct vp_vox {
+    unsigned short n;       /* normal code (unused by the table) */
+    unsigned char d;        /* density: classified */
+    unsigned char g;        /* gradient: classified, table all 1 */
+};
+
+/* VolPack's centre pixel (0..255) of the 16^3 cube of value 200, opacity
+ * 1, shade 200, depth cue front 1 density dens, rotated deg about y. */
+static int volpack_centre(double dens, double deg)
+{
+    static struct vp_vox vol[16][16][16];
+    static float ctab[VP_NORM_MAX + 1], otab[256], gtab[VP_GRAD_MAX + 1];
+    static unsigned char img[64][64];
+    vpContext *vpc = vpCreateContext();
+    int i, j, k, rc;
+
+    for (i = 0; i < 16; i++)
+        for (j = 0; j < 16; j++)
+            for (k = 0; k < 16; k++) {
+                vol[i][j][k].n = 0;
+                vol[i][j][k].d = 200;
+                vol[i][j][k].g = 0;
+            }
+    for (i = 0; i <= VP_NORM_MAX; i++)
+        ctab[i] = 200;
+    for (i = 0; i < 256; i++)
+        otab[i] = i >= 100 ? 1.0f : 0.0f;
+    for (i = 0; i <= VP_GRAD_MAX; i++)
+        gtab[i] = 1;
+    vpSetVolumeSize(vpc, 16, 16, 16);
+    vpSetVoxelSize(vpc, sizeof(struct vp_vox), 3, 2, 2);
+    vpSetVoxelField(vpc, 0, 2, 0, VP_NORM_MAX);
+    vpSetVoxelField(vpc, 1, 1, 2, 255);
+    vpSetVoxelField(vpc, 2, 1, 3, VP_GRAD_MAX);
+    vpSetRawVoxels(vpc, vol, sizeof vol, sizeof(struct vp_vox),
+                   sizeof(struct vp_vox) * 16, sizeof(struct vp_vox) * 256);
+    vpSetClassifierTable(vpc, 0, 1, otab, sizeof otab);
+    vpSetClassifierTable(vpc, 1, 2, gtab, sizeof gtab);
+    vpSetLookupShader(vpc, 1, 1, 0, ctab, sizeof ctab, 0, NULL, 0);
+    vpSetd(vpc, VP_MIN_VOXEL_OPACITY, 0.0);
+    vpSetd(vpc, VP_MAX_RAY_OPACITY, 1.0);
+    vpSetDepthCueing(vpc, 1.0, dens);
+    vpEnable(vpc, VP_DEPTH_CUE, 1);
+    vpCurrentMatrix(vpc, VP_MODEL);
+    vpIdentityMatrix(vpc);
+    vpRotate(vpc, VP_Y_AXIS, deg);
+    vpSetImage(vpc, (unsigned char *)img, 64, 64, 64, VP_LUMINANCE);
+    rc = vpRenderRawVolume(vpc);
+    vpDestroyContext(vpc);
+    return rc == VP_OK ? img[32][32] : -1;
+}
+
+static void test_volpack_depthcue(void)
+{
+    static const double degs[2] = {0, 45};
+    size_t dim[3] = {16, 16, 16}, n = 4096, i;
+    uint8_t *vol = malloc(n);
+    double img[64 * 64 * 4];
+    vp_params p;
+    char err[256];
+    int k;
+
+    for (i = 0; i < n; i++)
+        vol[i] = 200;
+    params_basic(&p, 64, 64, 200, 1, (const float[3]){1, 1, 1});
+    p.opacity_scalar.y[0] = 1;
+    p.depthcue = 1;
+    p.dc_front = 1;
+    p.dc_density = 1;
+    for (k = 0; k < 2; k++) {
+        int vpx = volpack_centre(1.0, degs[k]), rc;
+        ref_identity(p.view);
+        ref_rotate(p.view, 1, degs[k]);
+        rc = ref_render(img, &p, vol, VP_TYPE_UINT8, dim, 0.25, err,
+                        sizeof err);
+        /* VolPack: 8-bit image, a depth table quantised at 1/255 and
+         * voxel centres at i - n/2 (half a voxel off ours): 2 levels at
+         * the identity view, 6 at 45 degrees where the offset moves the
+         * edge by 0.02 in depth */
+        tap_ok(rc == 0 && vpx >= 0 &&
+               fabs(vpx - 200 * img[(32 * 64 + 32) * 4]) <= (k ? 6 : 2),
+               "depth cue vs VolPack, y %g: VolPack %d, ref %.1f (planes "
+               "at +-1 would give %.1f)", degs[k], vpx,
+               200 * img[(32 * 64 + 32) * 4],
+               200 * exp(-(1 - (k ? sqrt(0.5) : 0.5)) / 2));
+    }
+    free(vol);
+}
+#endif
+
 int main(void)
 {
     test_slab();
@@ -569,5 +674,10 @@ int main(void)
     test_shading();
     test_depthcue();
     test_misc();
+#ifdef HAVE_VOLPACK
+    test_volpack_depthcue();
+#else
+    tap_skip_one("built without VolPack", "depth cue vs VolPack");
+#endif
     return tap_done();
 }

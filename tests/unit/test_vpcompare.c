@@ -4,13 +4,34 @@
  * brainsmall.den MRI head with the settings of VolPack's rendervolume
  * example, plus a second view and an RGB (colour ramp) scene.
  *
- * How VolPack is driven here (found by experiment): "rotate y 130 then
- * rotate x -15" in our scene language (the object is rotated about y,
- * then about x: view = Rx * Ry) is vpRotate(Y, 130) followed by
- * vpRotate(X, -15) on VP_MODEL; VolPack's light direction (0.3, 0.3, 1)
- * is our light toward (0.3, 0.3, 1) in eye space (the model matrix is
- * identity when the light is set); VolPack's luminance image rows and
- * ours are both top row first.
+ * How VolPack is driven to show OUR view (worked out by experiment with
+ * three blobs at distinct (x, y, z), depth cueing telling near from far):
+ *  - our scene "rotate y 130, rotate x -15" rotates the object about y,
+ *    then about x: view V = Rx(-15) Ry(130) (right-handed, eye +z toward
+ *    the viewer, image rows top first).
+ *  - VolPack's vpRotate(axis, d) post-multiplies the standard rotation
+ *    by -d (its matrices, as printed in vpRotate(3), act on column
+ *    vectors), and VolPack's image equals ours for the model matrix
+ *    Rx(180) V (it looks at the volume from the other side, rows bottom
+ *    first).  So our V = Rn ... R1 is VolPack's vpRotate(X, -180), then
+ *    vpRotate(axis_i, -deg_i) for i = n .. 1: for the rendervolume view,
+ *    vpRotate(X, -180), vpRotate(X, 15), vpRotate(Y, -130).
+ *  - lights: our light toward (lx, ly, lz) in eye space is VolPack's
+ *    vpSetLight direction (-lx, ly, lz) with an identity model matrix
+ *    (VolPack's vector points from the light, in its world space).
+ *  - depth cueing: ours uses depth = 0.5 - eye z (0 at the front of the
+ *    unit world cube); that matches VolPack's fog factor on brainsmall.
+ *  - registration: VolPack's warp puts its image a view-dependent
+ *    fraction of a pixel (here up to 1.25 pixels) away from ours, so the
+ *    test searches our image-plane shift on a 1/4-pixel grid (tx, ty) and
+ *    compares at the best one; the shift found is printed.
+ * Knobs for experiments: VPCOMPARE_DUMP=DIR writes both images (PGM/PPM);
+ * VPCOMPARE_ROT="y 130 x -15" replaces scene 0's rotations (both
+ * renderers), VPCOMPARE_OROT those of ours only, VPCOMPARE_VPRAW passes
+ * the rotations to VolPack unconverted; VPCOMPARE_FLAT (no shading),
+ * VPCOMPARE_NODC (no depth cue), VPCOMPARE_LIGHT="x y z" (ours),
+ * VPCOMPARE_DXYZ="dx dy dz" (object shift, voxels), VPCOMPARE_SYNTH
+ * (three blobs instead of the head).
  *
  * What differs from VolPack, and why (so the images agree to ~35-40 dB,
  * not exactly):
@@ -23,8 +44,11 @@
  *  - depth cueing: VolPack quantises depth to 1/255 per table entry; we
  *    evaluate the exponential per sample.
  *  - gradients at the volume faces: one-sided differences here.
- *  - the warp: both bilinear, but VolPack's rounding of the intermediate
- *    image origin differs from ours by a fraction of a pixel.
+ *  - the warp: both bilinear, but VolPack's image origin differs from
+ *    ours by a view-dependent fraction of a pixel (registered above).
+ *  - RGB: VolPack has no colour ramp; the scene's 3-point ramp is given
+ *    to VolPack as 3 materials whose diffuse colours are the ramp
+ *    colours, weighted by the density (the same piecewise-linear blend).
  */
 #include <math.h>
 #include <stdio.h>
@@ -97,6 +121,8 @@ static const float ramp_col[3][4] = {
     { 0, 1.0f, 0.3f, 0.2f }, { 128, 1.0f, 0.9f, 0.6f }, { 255, 0.4f, 0.6f, 1.0f }
 };
 
+static double g_shift[2];
+
 static void our_params(vp_params *p, const scene_def *sd)
 {
     vp_params_default(p);
@@ -121,16 +147,13 @@ static void our_params(vp_params *p, const scene_def *sd)
     p->lights[0].dir[1] = 0.3f;
     p->lights[0].dir[2] = 1.0f;
     p->lights[0].rgb[0] = p->lights[0].rgb[1] = p->lights[0].rgb[2] = 1;
+    if (getenv("VPCOMPARE_LIGHT"))
+        sscanf(getenv("VPCOMPARE_LIGHT"), "%f %f %f", &p->lights[0].dir[0],
+               &p->lights[0].dir[1], &p->lights[0].dir[2]);
     p->depthcue = sd->depthcue;
     p->dc_front = 1.4f;
     p->dc_density = 1.5f;
     p->width = p->height = IMG;
-    /* VolPack's pixel (x, y) shows image point (x, y) where ours shows
-     * (x + 0.5, y + 0.5): shift by half a pixel to compare */
-    p->tx = getenv("VPCOMPARE_TX") ? atof(getenv("VPCOMPARE_TX")) / IMG
-                                   : -0.5 / IMG;
-    p->ty = getenv("VPCOMPARE_TY") ? atof(getenv("VPCOMPARE_TY")) / IMG
-                                   : -0.5 / IMG;
     if (sd->rgb) {
         p->color.n = 3;
         for (int i = 0; i < 3; i++) {
@@ -139,16 +162,18 @@ static void our_params(vp_params *p, const scene_def *sd)
                 p->color.rgb[i][c] = ramp_col[i][c + 1];
         }
     }
-    for (int i = 0; i < 16; i++)
-        p->view[i] = (i % 5) == 0;
+    /* sub-pixel registration shift, pixels (see main) */
+    p->tx = g_shift[0] / IMG;
+    p->ty = g_shift[1] / IMG;
     {
-        /* shift the object along object z by dz voxels (see the top) */
-        double dz = getenv("VPCOMPARE_DZ") ? atof(getenv("VPCOMPARE_DZ"))
-                                           : 0.0;
-        if (dz != 0.0) {
-            p->view[3] += 0;
-            p->view[11] += dz / NX;
-        }
+        /* shift the object by (dx, dy, dz) voxels (see the top) */
+        double dv[3] = { 0, 0, 0 };
+        if (getenv("VPCOMPARE_DXYZ"))
+            sscanf(getenv("VPCOMPARE_DXYZ"), "%lf %lf %lf", &dv[0], &dv[1],
+                   &dv[2]);
+        p->view[3] += dv[0] / NX;
+        p->view[7] += dv[1] / NX;
+        p->view[11] += dv[2] / NX;
     }
     if (getenv("VPCOMPARE_OROT")) {
         char a[4][8];
@@ -167,11 +192,16 @@ static void our_params(vp_params *p, const scene_def *sd)
 static int our_render(const unsigned char *vol, const scene_def *sd,
                       int mode, unsigned char *out, int nch)
 {
-    vp_context *ctx = vp_context_new();
+    /* one context reused across calls: a shift only changes the view,
+     * which keeps the classified volume */
+    static vp_context *ctx;
+    static const unsigned char *ctx_vol;
     vp_brick b;
     vp_params p;
     float *img = malloc((size_t)IMG * IMG * 4 * sizeof(float));
-    int rc;
+    int rc = 0;
+    if (!ctx)
+        ctx = vp_context_new();
     memset(&b, 0, sizeof b);
     b.dim[0] = b.hi[0] = b.ghi[0] = NX;
     b.dim[1] = b.hi[1] = b.ghi[1] = NY;
@@ -180,7 +210,9 @@ static int our_render(const unsigned char *vol, const scene_def *sd,
     p.mode = mode;
     if (getenv("VPCOMPARE_FLAT"))
         p.shading = 0;
-    rc = vp_volume_set(ctx, &b, VP_TYPE_UINT8, vol);
+    if (ctx_vol != vol)
+        rc = vp_volume_set(ctx, &b, VP_TYPE_UINT8, vol);
+    ctx_vol = rc ? NULL : vol;
     if (!rc)
         rc = vp_params_set(ctx, &p);
     if (!rc)
@@ -194,7 +226,6 @@ static int our_render(const unsigned char *vol, const scene_def *sd,
                 (unsigned char)(v < 0 ? 0 : v > 255 ? 255 : v + 0.5f);
         }
     free(img);
-    vp_context_free(ctx);
     return rc;
 }
 
@@ -299,19 +330,30 @@ static int volpack_render(const unsigned char *vol, const scene_def *sd,
         vpSetMaterial(vpc, VP_MATERIAL0 + m, VP_SHINYNESS, VP_BOTH_SIDES,
                       10.0, 0, 0);
     }
-    vpSetLight(vpc, VP_LIGHT0, VP_DIRECTION, 0.3, 0.3, 1.0);
+    /* our light toward (0.3, 0.3, 1) in eye space; VolPack's direction
+     * points from the light and lives in its world space, which is ours
+     * turned by Rx(180): (-lx, ly, lz) */
+    vpSetLight(vpc, VP_LIGHT0, VP_DIRECTION, -0.3, 0.3, 1.0);
     vpSetLight(vpc, VP_LIGHT0, VP_COLOR, 1.0, 1.0, 1.0);
     vpEnable(vpc, VP_LIGHT0, 1);
     if (sd->depthcue) {
         vpSetDepthCueing(vpc, 1.4, 1.5);
         vpEnable(vpc, VP_DEPTH_CUE, 1);
     }
+    /* our view V = Rn ... R1 (R1 acts first); VolPack's image equals ours
+     * for VolPack's model matrix Rx(180) V, and vpRotate(axis, d)
+     * post-multiplies the standard rotation by -d: so rotate by X -180,
+     * then undo our rotations' signs in reverse order */
     vpCurrentMatrix(vpc, VP_MODEL);
     vpIdentityMatrix(vpc);
-    for (int r = 0; r < sd->nrot; r++)
+    if (!getenv("VPCOMPARE_VPRAW"))
+        vpRotate(vpc, VP_X_AXIS, -180.0);
+    for (int q = 0; q < sd->nrot; q++) {
+        int r = getenv("VPCOMPARE_VPRAW") ? q : sd->nrot - 1 - q;
         vpRotate(vpc, sd->axis[r] == 'x' ? VP_X_AXIS :
                       sd->axis[r] == 'y' ? VP_Y_AXIS : VP_Z_AXIS,
-                 sd->deg[r]);
+                 getenv("VPCOMPARE_VPRAW") ? sd->deg[r] : -sd->deg[r]);
+    }
     vpSetImage(vpc, out, IMG, IMG, IMG * nch,
                nch == 1 ? VP_LUMINANCE : VP_RGB);
     if (getenv("VPCOMPARE_FLAT")) {
@@ -321,14 +363,6 @@ static int volpack_render(const unsigned char *vol, const scene_def *sd,
         rc = -3;
     if (!rc && vpRenderClassifiedVolume(vpc) != VP_OK)
         rc = -4;
-    /* VolPack's image row 0 is the bottom of the view (eye y = -0.5);
-     * ours is the top: flip */
-    for (int y = 0; !rc && !getenv("VPCOMPARE_NOFLIP") && y < IMG / 2; y++)
-        for (int x = 0; x < IMG * nch; x++) {
-            unsigned char t = out[y * IMG * nch + x];
-            out[y * IMG * nch + x] = out[(IMG - 1 - y) * IMG * nch + x];
-            out[(IMG - 1 - y) * IMG * nch + x] = t;
-        }
     if (rc)
         tap_diag("VolPack failed (%d): %s", rc,
                  vpGetErrorString(vpGetError(vpc)));
@@ -338,9 +372,31 @@ static int volpack_render(const unsigned char *vol, const scene_def *sd,
 }
 #endif
 
+/* three blobs at distinct (x, y, z) for working out conventions */
+static void synth(unsigned char *v)
+{
+    static const double b[3][4] = { { 32, 32, 70, 10 }, { 96, 64, 14, 14 },
+                                    { 64, 100, 42, 6 } };
+    for (int z = 0; z < NZ; z++)
+        for (int y = 0; y < NY; y++)
+            for (int x = 0; x < NX; x++) {
+                double s = 0;
+                for (int k = 0; k < 3; k++) {
+                    double dx = x - b[k][0], dy = y - b[k][1];
+                    double dz = z - b[k][2];
+                    double r = sqrt(dx * dx + dy * dy + dz * dz);
+                    if (r < b[k][3])
+                        s = 200;
+                }
+                v[((size_t)z * NY + y) * NX + x] = (unsigned char)s;
+            }
+}
+
 int main(void)
 {
     unsigned char *vol = load_brain();
+    if (vol && getenv("VPCOMPARE_SYNTH"))
+        synth(vol);
     static const scene_def scenes[] = {
         { 2, { 'y', 'x' }, { 130, -15 }, 0, 1 },   /* rendervolume */
         { 2, { 'x', 'z' }, { 60, 25 }, 0, 1 },     /* a second view */
@@ -377,9 +433,35 @@ int main(void)
         int nch = sc[s].rgb ? 3 : 1;
         size_t n = (size_t)IMG * IMG * nch;
         unsigned char *a = calloc(n, 1), *b = calloc(n, 1);
-        int ra = our_render(vol, &sc[s], VP_MODE_CLASSIFIED, a, nch);
-        int rb = volpack_render(vol, &sc[s], b, nch);
-        double q = psnr(a, b, n);
+        int rb = volpack_render(vol, &sc[s], b, nch), ra = 0;
+        double q = -1, best[2] = { 0, 0 };
+        /* register: VolPack's warp puts its image a view-dependent
+         * fraction of a pixel (up to ~1.5) away from ours; search the
+         * shift on a 1/4-pixel grid, then compare at the best one */
+        for (int pass = 0; pass < 2 && !ra; pass++) {
+            double c0 = best[0], c1 = best[1], st = pass ? 0.25 : 0.5;
+            for (int iy = -4; iy <= 4 && !ra; iy++)
+                for (int ix = -4; ix <= 4 && !ra; ix++) {
+                    double qq;
+                    if (pass && (abs(ix) > 1 || abs(iy) > 1))
+                        continue;
+                    g_shift[0] = c0 + ix * st;
+                    g_shift[1] = c1 + iy * st;
+                    ra = our_render(vol, &sc[s], VP_MODE_CLASSIFIED, a, nch);
+                    qq = psnr(a, b, n);
+                    if (qq > q) {
+                        q = qq;
+                        best[0] = g_shift[0];
+                        best[1] = g_shift[1];
+                    }
+                }
+        }
+        g_shift[0] = best[0];
+        g_shift[1] = best[1];
+        if (!ra)
+            ra = our_render(vol, &sc[s], VP_MODE_CLASSIFIED, a, nch);
+        tap_diag("%s: best registration shift (%.2f, %.2f) pixels",
+                 names[s], best[0], best[1]);
         if (dump) {
             char path[512];
             snprintf(path, sizeof path, "%s/cmp%d_ours.p%cm", dump, s,

@@ -1,0 +1,1070 @@
+/*
+ * bench_effects.c: what each effect costs ("simulate only the effects a
+ * scene calls for", issue 6).
+ *
+ * For brainsmall (128x128x84 uint8) and brainsmall upsampled 4x
+ * (512x512x336), rendered at 512x512, it climbs a ladder of scenes that
+ * each add one effect to the previous one:
+ *   1 unshaded grey          (scalar opacity ramp only)
+ *   2 unshaded colour        (+ a colour ramp over the scalar)
+ *   3 shaded diffuse         (+ Phong, ambient + diffuse, one light)
+ *   4 diffuse + specular     (+ specular 0.39, shininess 10)
+ *   5 + gradient opacity     (+ gradient magnitude opacity ramp)
+ *   6 + depth cue            (+ depth cueing 1.4, 1.5)
+ * with VolPack's rendervolume example settings where they apply.  Every
+ * scene gets a fresh context: the first frame (build of the classified
+ * volume, gradients, normals, tables) is timed on its own, then FRAMES
+ * frames at views 1 degree apart about y (all within one principal axis)
+ * after that warm-up frame; the table gives the median.  Memory: the
+ * renderer's own count of classified bytes, and the peak RSS growth of
+ * the process over the scene (VmHWM, reset through /proc/self/clear_refs
+ * before each scene; when it cannot be reset the growth of the running
+ * peak is shown and marked).
+ *
+ * Then the same run renders the unshaded grey scene and the full scene
+ * with VolPack 1.0b3 (when built with -DHAVE_VOLPACK=1): the usual way
+ * (a voxel holding normal, scalar and gradient fields, vpVolumeNormals +
+ * vpClassifyVolume + vpRenderClassifiedVolume; the classified voxel keeps
+ * the normal because the lookup shader indexes by it; a constant
+ * 1-channel table for "unshaded"), and also a hand-tuned grey variant
+ * (a voxel holding only the scalar, indexing a constant table, no
+ * normals pass) to show what a careful VolPack user can save by hand.
+ *
+ * Bytes per classified voxel, for both renderers: all bytes of the three
+ * axis copies of the classified volume (voxels, runs, row indices) over
+ * the number of non-empty voxels (opacity > min opacity), i.e. per voxel
+ * over all three copies.  VolPack's sizes come from vpGeti
+ * VP_VIEW_{X,Y,Z}_SIZE; its non-empty voxels are counted here from the
+ * same tables VolPack classifies with.
+ *
+ * Usage: bench_effects [-r FRAMES] [-R ROUNDS] [-u LIST] [-n] [-a] [-p DIR]
+ *                      [-v] [FILE.den]
+ *   -r FRAMES  measured frames per scene after the warm-up (default 5)
+ *   -R ROUNDS  repeat every scene, interleaved, ROUNDS times, each time
+ *              with a fresh context (default 1); medians over all frames
+ *   -u LIST    upsampling factors, comma separated (default 1,4)
+ *   -n         skip VolPack
+ *   -a         the hand-tuned VolPack variant at every scale (default:
+ *              only at scale 1; at 4x it costs ~20 s for one number)
+ *   -p DIR     write the last frame of every scene as DIR/NAME.png
+ *   -v         progress on stderr
+ * Prints Markdown on stdout.
+ */
+#include <errno.h>
+#include <malloc.h>
+#include <math.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "png_out.h"
+#include "vp.h"
+
+#ifdef HAVE_VOLPACK
+#include <volpack.h>
+#endif
+
+#define BRAIN_DEN "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
+#define IMG 512
+#define NRUNG 6         /* the ladder */
+#define NSCENE 7        /* + the control scene */
+#define CONTROL 6       /* grey + gradient opacity: the voxels of 5 and 6 */
+#define MAX_FRAMES 64
+#define MAX_ROUNDS 8
+#define MAX_SAMPLES (MAX_FRAMES * MAX_ROUNDS)
+#define MAX_SCALES 4
+#define VIEW_Y0 130.0   /* degrees, rendervolume's view */
+#define VIEW_X 15.0     /* degrees, applied as rotate x -15 */
+#define VIEW_STEP 1.0   /* degrees between frames, about y */
+
+typedef struct bench_opts {
+    int frames;
+    int rounds;
+    int scales[MAX_SCALES];
+    int nscales;
+    int volpack;
+    int lean_all;           /* hand-tuned VolPack at every scale */
+    int verbose;
+    const char *pngdir;
+    const char *path;
+} bench_opts;
+
+/* One measured scene (ours or VolPack's), over all rounds: the samples,
+ * then the summary that result_finish() computes from them. */
+typedef struct bench_result {
+    int ok;                 /* every round succeeded */
+    int rounds, n;          /* rounds done, frame samples kept */
+    double s_ms[MAX_SAMPLES], s_comp[MAX_SAMPLES], s_warp[MAX_SAMPLES],
+        s_shade[MAX_SAMPLES], s_first[MAX_ROUNDS];
+    double med_ms;          /* median wall ms per frame after warm-up */
+    double first_ms;        /* wall ms of the first frame, incl. builds */
+    double bpv;             /* bytes per classified voxel, all copies */
+    double classified_mb;
+    double rss_mb;          /* peak RSS growth over the scene (max) */
+    size_t nonempty;
+    /* ours only */
+    unsigned fx, fx_want;
+    unsigned built_first, built_steady; /* union over steady frames */
+    double first_classify_ms, first_shade_ms;
+    double med_composite_ms, med_warp_ms, med_shade_ms;
+} bench_result;
+
+static const char *rung_name[NSCENE] = {
+    "unshaded grey", "unshaded colour", "shaded diffuse",
+    "diffuse+specular", "+ gradient opacity", "+ depth cue",
+    "control: grey + gradient opacity"
+};
+
+static const unsigned rung_fx[NSCENE] = {
+    0,
+    VP_FX_COLOR,
+    VP_FX_COLOR | VP_FX_SHADING,
+    VP_FX_COLOR | VP_FX_SHADING | VP_FX_SPECULAR,
+    VP_FX_COLOR | VP_FX_SHADING | VP_FX_SPECULAR | VP_FX_GRADIENT_OPACITY,
+    VP_FX_COLOR | VP_FX_SHADING | VP_FX_SPECULAR | VP_FX_GRADIENT_OPACITY |
+        VP_FX_DEPTHCUE,
+    VP_FX_GRADIENT_OPACITY
+};
+
+/* colour ramp of the colour scenes: scalar, r, g, b */
+static const float color_pts[3][4] = {
+    { 0, 1.0f, 0.3f, 0.2f }, { 128, 1.0f, 0.9f, 0.6f },
+    { 255, 0.4f, 0.6f, 1.0f }
+};
+
+static int verbose;
+
+static void note(const char *fmt, const char *a, int b)
+{
+    if (verbose) {
+        fprintf(stderr, "bench_effects: ");
+        fprintf(stderr, fmt, a, b);
+        fputc('\n', stderr);
+    }
+}
+
+static double now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double median(const double *v, int n)
+{
+    double s[MAX_SAMPLES];
+    if (n <= 0)
+        return 0;
+    memcpy(s, v, (size_t)n * sizeof *s);
+    qsort(s, (size_t)n, sizeof *s, cmp_double);
+    return n % 2 ? s[n / 2] : 0.5 * (s[n / 2 - 1] + s[n / 2]);
+}
+
+/* ---- memory: /proc/self/status ---- */
+
+/* kB value of a "Name:" line of /proc/self/status, -1 if absent */
+static long status_kb(const char *name)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    size_t len = strlen(name);
+    long v = -1;
+    if (!f)
+        return -1;
+    while (fgets(line, sizeof line, f))
+        if (strncmp(line, name, len) == 0 && line[len] == ':') {
+            v = strtol(line + len + 1, NULL, 10);
+            break;
+        }
+    fclose(f);
+    return v;
+}
+
+static int hwm_resettable = 1;
+
+/* Start a memory measurement: give freed memory back, reset the peak to
+ * the current RSS where the kernel allows it; returns the baseline kB. */
+static long mem_begin(void)
+{
+    FILE *f;
+    malloc_trim(0);
+    f = fopen("/proc/self/clear_refs", "w");
+    if (!f || fputs("5", f) == EOF || fclose(f) == EOF) {
+        if (f)
+            fclose(f);
+        hwm_resettable = 0;
+    }
+    return hwm_resettable ? status_kb("VmRSS") : status_kb("VmHWM");
+}
+
+static double mem_end_mb(long base_kb)
+{
+    long hwm = status_kb("VmHWM");
+    if (hwm < 0 || base_kb < 0)
+        return -1;
+    return (hwm - base_kb) / 1024.0;
+}
+
+/* ---- the scenes ---- */
+
+static void rot_mul(double m[16], int axis, double deg)
+{
+    /* m = R(axis, deg) * m */
+    double r[16] = { 0 }, t[16];
+    double c = cos(deg * M_PI / 180.0), s = sin(deg * M_PI / 180.0);
+    int p = (axis + 1) % 3, q = (axis + 2) % 3;
+    r[axis * 4 + axis] = 1;
+    r[15] = 1;
+    r[p * 4 + p] = c;
+    r[p * 4 + q] = -s;
+    r[q * 4 + p] = s;
+    r[q * 4 + q] = c;
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++) {
+            double acc = 0;
+            for (int k = 0; k < 4; k++)
+                acc += r[i * 4 + k] * m[k * 4 + j];
+            t[i * 4 + j] = acc;
+        }
+    memcpy(m, t, sizeof t);
+}
+
+/* frame f's view: rotate y (130 - f) then rotate x -15 */
+static double frame_y_deg(int f)
+{
+    return VIEW_Y0 - VIEW_STEP * f;
+}
+
+static void set_view(vp_params *p, int f)
+{
+    double m[16] = { 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1 };
+    rot_mul(m, 1, frame_y_deg(f));
+    rot_mul(m, 0, -VIEW_X);
+    memcpy(p->view, m, sizeof m);
+}
+
+static void set_ramp(vp_ramp *r, int n, const float *xy)
+{
+    r->n = n;
+    for (int i = 0; i < n; i++) {
+        r->x[i] = xy[2 * i];
+        r->y[i] = xy[2 * i + 1];
+    }
+}
+
+/* the parameters of rung k (0-based; CONTROL: rung 0 + gradient opacity) */
+static void rung_params(vp_params *p, int k)
+{
+    static const float dens[] = { 0, 0, 24, 1, 255, 1 };
+    static const float grad[] = { 0, 0, 5, 0, 20, 1, 221, 1 };
+    vp_params_default(p);
+    p->width = p->height = IMG;
+    set_ramp(&p->opacity_scalar, 3, dens);
+    p->opacity_gradient.n = 0;
+    p->color.n = 0;
+    p->min_opacity = 0.05f;
+    p->max_ray_opacity = 0.95f;
+    p->shading = 0;
+    p->depthcue = 0;
+    p->mode = VP_MODE_CLASSIFIED;
+    set_view(p, 0);
+    if (k == CONTROL) {
+        set_ramp(&p->opacity_gradient, 4, grad);
+        return;
+    }
+    if (k >= 1) {
+        p->color.n = 3;
+        for (int i = 0; i < 3; i++) {
+            p->color.x[i] = color_pts[i][0];
+            for (int c = 0; c < 3; c++)
+                p->color.rgb[i][c] = color_pts[i][1 + c];
+        }
+    }
+    if (k >= 2) {
+        p->shading = 1;
+        p->ambient = 0.18f;
+        p->diffuse = 0.35f;
+        p->specular = 0;
+        p->shininess = 10;
+        p->nlights = 1;
+        p->lights[0].dir[0] = 0.3f;
+        p->lights[0].dir[1] = 0.3f;
+        p->lights[0].dir[2] = 1.0f;
+        p->lights[0].rgb[0] = p->lights[0].rgb[1] = p->lights[0].rgb[2] = 1;
+    }
+    if (k >= 3)
+        p->specular = 0.39f;
+    if (k >= 4)
+        set_ramp(&p->opacity_gradient, 4, grad);
+    if (k >= 5) {
+        p->depthcue = 1;
+        p->dc_front = 1.4f;
+        p->dc_density = 1.5f;
+    }
+}
+
+static void fx_names(unsigned fx, char *buf, size_t len)
+{
+    static const struct { unsigned bit; const char *name; } t[] = {
+        { VP_FX_COLOR, "colour" }, { VP_FX_SHADING, "shading" },
+        { VP_FX_SPECULAR, "specular" },
+        { VP_FX_GRADIENT_OPACITY, "gradient opacity" },
+        { VP_FX_DEPTHCUE, "depth cue" }
+    };
+    size_t used = 0;
+    buf[0] = '\0';
+    for (size_t i = 0; i < sizeof t / sizeof t[0]; i++)
+        if (fx & t[i].bit) {
+            int n = snprintf(buf + used, len - used, "%s%s",
+                             used ? ", " : "", t[i].name);
+            if (n < 0 || (size_t)n >= len - used)
+                return;
+            used += (size_t)n;
+        }
+    if (!used)
+        snprintf(buf, len, "none");
+}
+
+static void built_names(unsigned b, char *buf, size_t len)
+{
+    static const struct { unsigned bit; const char *name; } t[] = {
+        { VP_BUILT_GRADIENT, "grad" }, { VP_BUILT_NORMALS, "normals" },
+        { VP_BUILT_CLASSIFIED, "classified" }, { VP_BUILT_OCTREE, "octree" },
+        { VP_BUILT_SHADE_TABLE, "shade table" }
+    };
+    size_t used = 0;
+    buf[0] = '\0';
+    for (size_t i = 0; i < sizeof t / sizeof t[0]; i++)
+        if (b & t[i].bit) {
+            int n = snprintf(buf + used, len - used, "%s%s",
+                             used ? "+" : "", t[i].name);
+            if (n < 0 || (size_t)n >= len - used)
+                return;
+            used += (size_t)n;
+        }
+    if (!used)
+        snprintf(buf, len, "nothing");
+}
+
+static void write_png_rgba(const bench_opts *o, const char *name,
+                           const float *img)
+{
+    char path[1200], err[256];
+    static const float black[3] = { 0, 0, 0 };
+    if (!o->pngdir)
+        return;
+    snprintf(path, sizeof path, "%s/%s.png", o->pngdir, name);
+    if (png_out_write(path, IMG, IMG, img, black, 0, err, sizeof err) < 0)
+        fprintf(stderr, "bench_effects: %s\n", err);
+}
+
+/* ---- our renderer ---- */
+
+static int bench_ours(const bench_opts *o, const unsigned char *vox,
+                      const size_t dim[3], int k, float *img,
+                      bench_result *res, char *err, size_t errlen)
+{
+    vp_context *c;
+    vp_brick b;
+    vp_params p;
+    vp_stats st;
+    double t0, mb;
+    long base;
+    int rc = 0;
+
+    if (res->rounds == 0) {
+        memset(res, 0, sizeof *res);
+        res->ok = 1;
+    }
+    memset(&b, 0, sizeof b);
+    for (int i = 0; i < 3; i++)
+        b.dim[i] = b.hi[i] = b.ghi[i] = dim[i];
+    rung_params(&p, k);
+    res->fx_want = rung_fx[k];
+
+    base = mem_begin();
+    t0 = now_ms();
+    c = vp_context_new();
+    if (!c) {
+        snprintf(err, errlen, "vp_context_new: no memory");
+        return -1;
+    }
+    if (vp_volume_set(c, &b, VP_TYPE_UINT8, vox) < 0 ||
+        vp_params_set(c, &p) < 0 || vp_render(c, img) < 0) {
+        snprintf(err, errlen, "scene '%s': %s", rung_name[k], vp_error(c));
+        rc = -1;
+        goto out_free_ctx;
+    }
+    res->s_first[res->rounds] = now_ms() - t0;
+    vp_stats_get(c, &st);
+    res->fx = st.effects;
+    res->built_first = st.rebuilt;
+    res->first_classify_ms = st.classify_ms;
+    res->first_shade_ms = st.shade_ms;
+    res->bpv = st.bytes_per_voxel;
+    res->classified_mb = st.classified_bytes / (1024.0 * 1024.0);
+    res->nonempty = st.nonempty_voxels;
+
+    for (int f = 0; f < o->frames; f++) {
+        set_view(&p, f + 1);
+        t0 = now_ms();
+        if (vp_params_set(c, &p) < 0 || vp_render(c, img) < 0) {
+            snprintf(err, errlen, "scene '%s' frame %d: %s", rung_name[k],
+                     f + 1, vp_error(c));
+            rc = -1;
+            goto out_free_ctx;
+        }
+        res->s_ms[res->n] = now_ms() - t0;
+        vp_stats_get(c, &st);
+        res->s_comp[res->n] = st.composite_ms;
+        res->s_warp[res->n] = st.warp_ms;
+        res->s_shade[res->n] = st.shade_ms;
+        res->n++;
+        res->built_steady |= st.rebuilt;
+    }
+    mb = mem_end_mb(base);
+    if (mb > res->rss_mb)
+        res->rss_mb = mb;
+    res->rounds++;
+
+out_free_ctx:
+    if (rc)
+        res->ok = 0;
+    vp_context_free(c);
+    return rc;
+}
+
+/* ---- VolPack ---- */
+#ifdef HAVE_VOLPACK
+
+enum { VPK_GREY = 0, VPK_FULL, VPK_LEAN };
+
+static const char *vpk_name[3] = {
+    "unshaded grey", "full (+ depth cue)", "unshaded grey, hand-tuned"
+};
+
+/* the usual voxel: shade fields first (normal, scalar), then gradient */
+typedef struct vpk_voxel {
+    uint16_t normal;
+    uint8_t scalar;
+    uint8_t grad;
+} vpk_voxel;
+
+static int vpk_check(vpContext *vpc, int r, const char *what, char *err,
+                     size_t errlen)
+{
+    if (r == VP_OK)
+        return 0;
+    snprintf(err, errlen, "VolPack %s: %s", what,
+             vpGetErrorString(vpGetError(vpc)));
+    return -1;
+}
+
+static void vpk_view(vpContext *vpc, int f)
+{
+    /* vpRotate(Y, 130) then vpRotate(X, -15) on the model matrix is our
+     * view Rx(-15) * Ry(130) (found by experiment, test_vpcompare.c) */
+    vpCurrentMatrix(vpc, VP_MODEL);
+    vpIdentityMatrix(vpc);
+    vpRotate(vpc, VP_Y_AXIS, frame_y_deg(f));
+    vpRotate(vpc, VP_X_AXIS, -VIEW_X);
+}
+
+static void vpk_png(const bench_opts *o, const char *name,
+                    const unsigned char *pix, int nch, float *img)
+{
+    /* VolPack's row 0 is the bottom of the view; ours and PNG's the top */
+    for (int y = 0; y < IMG; y++)
+        for (int x = 0; x < IMG; x++) {
+            const unsigned char *s = pix + ((size_t)(IMG - 1 - y) * IMG + x) *
+                                     (size_t)nch;
+            float *d = img + ((size_t)y * IMG + x) * 4;
+            for (int ch = 0; ch < 3; ch++)
+                d[ch] = s[nch == 1 ? 0 : ch] / 255.0f;
+            d[3] = 1;
+        }
+    write_png_rgba(o, name, img);
+}
+
+static int bench_volpack(const bench_opts *o, const unsigned char *scal,
+                         const size_t dim[3], int kind, int scale,
+                         float *img, bench_result *res, char *err,
+                         size_t errlen)
+{
+    static float dens[256], grad[VP_GRAD_MAX + 1];
+    static float weights[256 * 3];
+    static int dx[3] = { 0, 24, 255 }, gx[4] = { 0, 5, 20, 221 };
+    static float dy[3] = { 0, 1, 1 }, gy[4] = { 0, 0, 1, 1 };
+    size_t n = dim[0] * dim[1] * dim[2];
+    int nch = kind == VPK_FULL ? 3 : 1;
+    int nmat = kind == VPK_FULL ? 3 : 1;
+    size_t tab_n = kind == VPK_LEAN ? 256 : (size_t)VP_NORM_MAX + 1;
+    vpContext *vpc = NULL;
+    vpk_voxel *vox = NULL;
+    uint16_t *lean = NULL;
+    float *ctab = NULL;
+    unsigned char *pix = NULL;
+    double t0, mb;
+    long base;
+    int rc = 0, xs, ys, zs;
+
+    if (res->rounds == 0) {
+        memset(res, 0, sizeof *res);
+        res->ok = 1;
+    }
+    if (n * sizeof(vpk_voxel) > 0x7fffffffu) {
+        snprintf(err, errlen, "VolPack: volume of %zu voxels too large for "
+                 "its int sizes", n);
+        return -1;
+    }
+    vpRamp(dens, sizeof(float), 3, dx, dy);
+    vpRamp(grad, sizeof(float), 4, gx, gy);
+
+    base = mem_begin();
+    t0 = now_ms();
+    vpc = vpCreateContext();
+    ctab = calloc(tab_n * (size_t)nmat * (size_t)nch, sizeof *ctab);
+    pix = malloc((size_t)IMG * IMG * (size_t)nch);
+    if (!vpc || !ctab || !pix) {
+        snprintf(err, errlen, "VolPack: no memory");
+        rc = -1;
+        goto out_free;
+    }
+    vpSetVolumeSize(vpc, (int)dim[0], (int)dim[1], (int)dim[2]);
+    if (kind == VPK_LEAN) {
+        /* the voxel is the scalar alone, one field for shading and
+         * classification; 2 bytes wide, because VolPack's lookup shader
+         * rejects a 1-byte colour index field at render time
+         * (VPERROR_BAD_SHADER, found by experiment) */
+        lean = malloc(n * sizeof *lean);
+        if (!lean) {
+            snprintf(err, errlen, "VolPack: no memory for %zu voxels", n);
+            rc = -1;
+            goto out_free;
+        }
+        for (size_t i = 0; i < n; i++)
+            lean[i] = scal[i];
+        rc |= vpk_check(vpc, vpSetVoxelSize(vpc, 2, 1, 1, 1), "voxel size",
+                        err, errlen);
+        rc |= vpk_check(vpc, vpSetVoxelField(vpc, 0, 2, 0, 255), "field",
+                        err, errlen);
+        vpSetRawVoxels(vpc, lean, (int)(n * sizeof *lean), 2,
+                       (int)(dim[0] * 2), (int)(dim[0] * dim[1] * 2));
+        rc |= vpk_check(vpc, vpSetClassifierTable(vpc, 0, 0, dens,
+                                                  sizeof dens),
+                        "classifier", err, errlen);
+    } else {
+        int ncls = kind == VPK_FULL ? 2 : 1;
+        int nshade = kind == VPK_FULL ? 2 : 1;
+        vox = malloc(n * sizeof *vox);
+        if (!vox) {
+            snprintf(err, errlen, "VolPack: no memory for %zu voxels", n);
+            rc = -1;
+            goto out_free;
+        }
+        rc |= vpk_check(vpc, vpSetVoxelSize(vpc, sizeof(vpk_voxel), 3,
+                                            nshade, ncls),
+                        "voxel size", err, errlen);
+        vpSetVoxelField(vpc, 0, 2, offsetof(vpk_voxel, normal), VP_NORM_MAX);
+        vpSetVoxelField(vpc, 1, 1, offsetof(vpk_voxel, scalar), 255);
+        vpSetVoxelField(vpc, 2, 1, offsetof(vpk_voxel, grad), VP_GRAD_MAX);
+        vpSetRawVoxels(vpc, vox, (int)(n * sizeof *vox), sizeof *vox,
+                       (int)(dim[0] * sizeof *vox),
+                       (int)(dim[0] * dim[1] * sizeof *vox));
+        if (!rc)
+            rc = vpk_check(vpc, vpVolumeNormals(vpc, (unsigned char *)scal,
+                                                (int)n, 1, 2, 0),
+                           "vpVolumeNormals", err, errlen);
+        rc |= vpk_check(vpc, vpSetClassifierTable(vpc, 0, 1, dens,
+                                                  sizeof dens),
+                        "classifier", err, errlen);
+        if (kind == VPK_FULL)
+            rc |= vpk_check(vpc, vpSetClassifierTable(vpc, 1, 2, grad,
+                                                      sizeof grad),
+                            "classifier", err, errlen);
+    }
+    vpSetd(vpc, VP_MIN_VOXEL_OPACITY, 0.05);
+    vpSetd(vpc, VP_MAX_RAY_OPACITY, 0.95);
+    if (!rc)
+        rc = vpk_check(vpc, vpClassifyVolume(vpc), "vpClassifyVolume", err,
+                       errlen);
+    if (rc)
+        goto out_free;
+
+    if (kind == VPK_FULL) {
+        /* the colour ramp as three materials weighted by the scalar */
+        for (int v = 0; v < 256; v++) {
+            float w[3] = { 0, 0, 0 };
+            if (v <= 128) {
+                w[1] = v / 128.0f;
+                w[0] = 1 - w[1];
+            } else {
+                w[2] = (v - 128) / 127.0f;
+                w[1] = 1 - w[2];
+            }
+            memcpy(weights + v * 3, w, sizeof w);
+        }
+        rc = vpk_check(vpc, vpSetLookupShader(vpc, 3, 3, 0, ctab,
+                                              (int)(tab_n * 9 * sizeof *ctab),
+                                              1, weights, sizeof weights),
+                       "vpSetLookupShader", err, errlen);
+        for (int m = 0; m < 3; m++) {
+            const float *cl = color_pts[m] + 1;
+            vpSetMaterial(vpc, VP_MATERIAL0 + m, VP_AMBIENT, VP_BOTH_SIDES,
+                          0.18 * cl[0], 0.18 * cl[1], 0.18 * cl[2]);
+            vpSetMaterial(vpc, VP_MATERIAL0 + m, VP_DIFFUSE, VP_BOTH_SIDES,
+                          0.35 * cl[0], 0.35 * cl[1], 0.35 * cl[2]);
+            vpSetMaterial(vpc, VP_MATERIAL0 + m, VP_SPECULAR, VP_BOTH_SIDES,
+                          0.39, 0.39, 0.39);
+            vpSetMaterial(vpc, VP_MATERIAL0 + m, VP_SHINYNESS, VP_BOTH_SIDES,
+                          10.0, 0, 0);
+        }
+        vpSetLight(vpc, VP_LIGHT0, VP_DIRECTION, 0.3, 0.3, 1.0);
+        vpSetLight(vpc, VP_LIGHT0, VP_COLOR, 1.0, 1.0, 1.0);
+        vpEnable(vpc, VP_LIGHT0, 1);
+        vpSetDepthCueing(vpc, 1.4, 1.5);
+        vpEnable(vpc, VP_DEPTH_CUE, 1);
+    } else {
+        /* unshaded: every table entry is full white (0..255 scale) */
+        for (size_t i = 0; i < tab_n; i++)
+            ctab[i] = 255.0f;
+        rc = vpk_check(vpc, vpSetLookupShader(vpc, 1, 1, 0, ctab,
+                                              (int)(tab_n * sizeof *ctab),
+                                              0, NULL, 0),
+                       "vpSetLookupShader", err, errlen);
+    }
+    vpSetImage(vpc, pix, IMG, IMG, IMG * nch,
+               nch == 1 ? VP_LUMINANCE : VP_RGB);
+    vpk_view(vpc, 0);
+    if (!rc && kind == VPK_FULL)
+        rc = vpk_check(vpc, vpShadeTable(vpc), "vpShadeTable", err, errlen);
+    if (!rc)
+        rc = vpk_check(vpc, vpRenderClassifiedVolume(vpc),
+                       "vpRenderClassifiedVolume", err, errlen);
+    if (rc)
+        goto out_free;
+    res->s_first[res->rounds] = now_ms() - t0;
+
+    for (int f = 0; f < o->frames && !rc; f++) {
+        t0 = now_ms();
+        vpk_view(vpc, f + 1);
+        /* the shade table depends on the view (specular): redo it, as a
+         * VolPack program must */
+        if (kind == VPK_FULL)
+            rc = vpk_check(vpc, vpShadeTable(vpc), "vpShadeTable", err,
+                           errlen);
+        if (!rc)
+            rc = vpk_check(vpc, vpRenderClassifiedVolume(vpc),
+                           "vpRenderClassifiedVolume", err, errlen);
+        res->s_ms[res->n++] = now_ms() - t0;
+    }
+    if (rc)
+        goto out_free;
+    mb = mem_end_mb(base);
+    if (mb > res->rss_mb)
+        res->rss_mb = mb;
+
+    if (vpGeti(vpc, VP_VIEW_X_SIZE, &xs) != VP_OK ||
+        vpGeti(vpc, VP_VIEW_Y_SIZE, &ys) != VP_OK ||
+        vpGeti(vpc, VP_VIEW_Z_SIZE, &zs) != VP_OK) {
+        rc = vpk_check(vpc, -1, "vpGeti VP_VIEW_*_SIZE", err, errlen);
+        goto out_free;
+    }
+    /* non-empty voxels, from the tables VolPack classified with */
+    res->nonempty = 0;
+    for (size_t i = 0; i < n; i++) {
+        float a = kind == VPK_LEAN ? dens[scal[i]] : dens[vox[i].scalar];
+        if (kind == VPK_FULL)
+            a *= grad[vox[i].grad];
+        res->nonempty += a > 0.05f;
+    }
+    res->classified_mb = ((double)xs + ys + zs) / (1024.0 * 1024.0);
+    res->bpv = res->nonempty ? ((double)xs + ys + zs) / res->nonempty : 0;
+    res->rounds++;
+    {
+        char name[64];
+        snprintf(name, sizeof name, "volpack_x%d_%s", scale,
+                 kind == VPK_GREY ? "grey" : kind == VPK_FULL ? "full"
+                                                              : "lean");
+        vpk_png(o, name, pix, nch, img);
+    }
+
+out_free:
+    if (rc)
+        res->ok = 0;
+    if (vpc)
+        vpDestroyContext(vpc);
+    free(vox);
+    free(lean);
+    free(ctab);
+    free(pix);
+    return rc;
+}
+#endif /* HAVE_VOLPACK */
+
+/* medians and first-frame median from the samples of all rounds */
+static void result_finish(bench_result *r)
+{
+    if (!r->ok || r->rounds == 0) {
+        r->ok = 0;
+        return;
+    }
+    r->med_ms = median(r->s_ms, r->n);
+    r->med_composite_ms = median(r->s_comp, r->n);
+    r->med_warp_ms = median(r->s_warp, r->n);
+    r->med_shade_ms = median(r->s_shade, r->n);
+    r->first_ms = median(r->s_first, r->rounds);
+}
+
+/* ---- report ---- */
+
+static void print_mb(double mb)
+{
+    if (mb < 0)
+        printf(" n/a |");
+    else
+        printf(" %.1f%s |", mb, hwm_resettable ? "" : "*");
+}
+
+static void ladder_row(const bench_result *r, int k, const bench_result *prev)
+{
+    char fx[128];
+    if (k == CONTROL)
+        printf("| c |");
+    else
+        printf("| %d |", k + 1);
+    if (!r->ok) {
+        printf(" %s | (failed) | | | | | | | |\n", rung_name[k]);
+        return;
+    }
+    fx_names(r->fx, fx, sizeof fx);
+    printf(" %s | %s%s | %.1f | %.1f | %.2f | %.1f |", rung_name[k], fx,
+           r->fx == r->fx_want ? "" : " (!)", r->med_ms, r->first_ms, r->bpv,
+           r->classified_mb);
+    print_mb(r->rss_mb);
+    if (prev && prev->ok) {
+        double d = r->med_ms - prev->med_ms;
+        printf(" %+.1f | %+.0f%% |\n", d,
+               prev->med_ms > 0 ? 100.0 * d / prev->med_ms : 0);
+    } else {
+        printf(" - | - |\n");
+    }
+}
+
+static void report_ladder(const bench_opts *o, int scale, const size_t dim[3],
+                          const bench_result *r)
+{
+    char fx[128], b1[128], b2[128];
+    const bench_result *full = &r[NRUNG - 1], *ctl = &r[CONTROL];
+    printf("### Effect ladder, brainsmall %s%dx%dx%d, %dx%d image\n\n",
+           scale == 1 ? "" : "upsampled, ", (int)dim[0], (int)dim[1],
+           (int)dim[2], IMG, IMG);
+    printf("Median of %d frames (%d round%s x %d frames, views %.0f..%.0f "
+           "degrees about y, one principal axis) after a warm-up frame; "
+           "first frame (fresh context: every build) median of %d; step = "
+           "vs the row above (c: vs 1).\n\n", o->rounds * o->frames,
+           o->rounds, o->rounds == 1 ? "" : "s", o->frames, frame_y_deg(1),
+           frame_y_deg(o->frames), o->rounds);
+    printf("| # | scene | active effects | ms/frame (median) | first-frame "
+           "ms | bytes/classified voxel | classified MB | peak RSS growth MB "
+           "| step ms | step %% |\n");
+    printf("|---|---|---|---:|---:|---:|---:|---:|---:|---:|\n");
+    for (int k = 0; k < NRUNG; k++)
+        ladder_row(&r[k], k, k > 0 ? &r[k - 1] : NULL);
+    ladder_row(ctl, CONTROL, &r[0]);
+    if (r[0].ok && full->ok && r[0].med_ms > 0)
+        printf("\nFull scene (6) vs unshaded grey (1): %.1f vs %.1f ms/frame "
+               "(%.2fx), %.2f vs %.2f bytes/voxel, %.1f vs %.1f classified "
+               "MB, first frame %.0f vs %.0f ms; non-empty voxels %zu vs "
+               "%zu.\n", full->med_ms, r[0].med_ms, full->med_ms / r[0].med_ms,
+               full->bpv, r[0].bpv, full->classified_mb, r[0].classified_mb,
+               full->first_ms, r[0].first_ms, full->nonempty, r[0].nonempty);
+    if (ctl->ok && full->ok && ctl->med_ms > 0)
+        printf("Gradient opacity removes voxels (the MRI noise around the "
+               "head), so for the same non-empty voxels compare the full "
+               "scene with the control c (grey + gradient opacity, %zu "
+               "voxels): %.1f vs %.1f ms/frame (full = %.2fx control), %.2f "
+               "vs %.2f bytes/voxel, first frame %.0f vs %.0f ms.\n",
+               ctl->nonempty, full->med_ms, ctl->med_ms,
+               full->med_ms / ctl->med_ms, full->bpv, ctl->bpv,
+               full->first_ms, ctl->first_ms);
+    for (int k = 0; k < NSCENE; k++)
+        if (r[k].ok && r[k].fx != r[k].fx_want) {
+            fx_names(r[k].fx_want, fx, sizeof fx);
+            printf("\n(!) scene '%s': the renderer reported effects 0x%x, "
+                   "expected 0x%x (%s).\n", rung_name[k], r[k].fx,
+                   r[k].fx_want, fx);
+        }
+    printf("\nWhere the time goes (ms, medians over the steady frames; "
+           "first frame from its own statistics):\n\n");
+    printf("| # | scene | composite | warp | shade tables | first: classify "
+           "| first: shade | built in first frame | rebuilt in steady frames "
+           "| non-empty voxels | ns/voxel/frame |\n");
+    printf("|---|---|---:|---:|---:|---:|---:|---|---|---:|---:|\n");
+    for (int k = 0; k < NSCENE; k++) {
+        if (!r[k].ok)
+            continue;
+        built_names(r[k].built_first, b1, sizeof b1);
+        built_names(r[k].built_steady, b2, sizeof b2);
+        if (k == CONTROL)
+            printf("| c |");
+        else
+            printf("| %d |", k + 1);
+        printf(" %s | %.1f | %.1f | %.2f | %.1f | %.2f | %s | %s | %zu | "
+               "%.1f |\n", rung_name[k], r[k].med_composite_ms,
+               r[k].med_warp_ms, r[k].med_shade_ms, r[k].first_classify_ms,
+               r[k].first_shade_ms, b1, b2, r[k].nonempty,
+               r[k].nonempty ? r[k].med_ms * 1e6 / (double)r[k].nonempty
+                             : 0.0);
+    }
+    printf("\n");
+}
+
+#ifdef HAVE_VOLPACK
+static void report_volpack(int scale, const bench_result *ours,
+                           const bench_result *vpk)
+{
+    static const int our_rung[3] = { 0, NRUNG - 1, 0 };
+    printf("### Against VolPack 1.0b3, same volume and image (x%d)\n\n",
+           scale);
+    printf("| renderer | scene | image | ms/frame (median) | first-frame ms | "
+           "bytes/classified voxel | classified MB | peak RSS growth MB | "
+           "VolPack/ours ms |\n");
+    printf("|---|---|---|---:|---:|---:|---:|---:|---:|\n");
+    for (int i = 0; i < 3; i++) {
+        const bench_result *u = &ours[our_rung[i]];
+        if (i < 2 && u->ok) {
+            printf("| ours | %s | float RGBA | %.1f | %.1f | %.2f | %.1f |",
+                   i == 0 ? rung_name[0] : "full (+ depth cue)", u->med_ms,
+                   u->first_ms, u->bpv, u->classified_mb);
+            print_mb(u->rss_mb);
+            printf(" |\n");
+        }
+        if (!vpk[i].ok) {
+            if (vpk[i].rounds > 0 || i != VPK_LEAN)
+                printf("| VolPack | %s | | (failed) | | | | | |\n",
+                       vpk_name[i]);
+            continue;
+        }
+        printf("| VolPack | %s | %s | %.1f | %.1f | %.2f | %.1f |",
+               vpk_name[i], i == 1 ? "RGB 8-bit" : "luminance 8-bit",
+               vpk[i].med_ms, vpk[i].first_ms, vpk[i].bpv,
+               vpk[i].classified_mb);
+        print_mb(vpk[i].rss_mb);
+        if (u->ok && u->med_ms > 0)
+            printf(" %.2f |\n", vpk[i].med_ms / u->med_ms);
+        else
+            printf(" |\n");
+    }
+    printf("\nVolPack rows: \"unshaded grey\" is the usual setup (voxel = "
+           "normal, scalar, gradient; vpVolumeNormals + vpClassifyVolume; "
+           "the classified voxel keeps the 2-byte normal because the lookup "
+           "shader indexes by it; constant 1-channel table); \"full\" adds "
+           "the gradient classifier, 3 materials weighted by the scalar for "
+           "the colour ramp (RGB table), Phong via vpShadeTable (redone "
+           "every frame, as the view changes), depth cue; \"hand-tuned\" "
+           "is a voxel holding only the scalar (as a 2-byte field: the lookup "
+           "shader rejects a 1-byte index) indexing a constant table, with no "
+           "vpVolumeNormals pass, which only a user who knows the scene can "
+           "set up.  VolPack's peak RSS "
+           "includes its raw voxel array (4 bytes/voxel for the usual "
+           "setup).  VolPack's non-empty voxels: %zu (grey), %zu (full).\n\n",
+           vpk[0].nonempty, vpk[1].nonempty);
+}
+#endif
+
+/* ---- main ---- */
+
+static int parse_scales(bench_opts *o, const char *s)
+{
+    char *end;
+    o->nscales = 0;
+    while (*s) {
+        long v = strtol(s, &end, 10);
+        if (end == s || v < 1 || v > 8 || o->nscales == MAX_SCALES)
+            return -1;
+        o->scales[o->nscales++] = (int)v;
+        s = *end == ',' ? end + 1 : end;
+        if (*end && *end != ',')
+            return -1;
+    }
+    return o->nscales ? 0 : -1;
+}
+
+static void usage(void)
+{
+    fprintf(stderr, "usage: bench_effects [-r FRAMES] [-R ROUNDS] "
+            "[-u LIST] [-n] [-a] [-p DIR] [-v] [FILE.den]\n");
+}
+
+int main(int argc, char **argv)
+{
+    bench_opts o;
+    vp_volfile vf;
+    char err[1024];
+    size_t lo[3] = { 0, 0, 0 };
+    unsigned char *src;
+    float *img;
+    int opt, status = 0;
+
+    memset(&o, 0, sizeof o);
+    o.frames = 5;
+    o.rounds = 1;
+    o.scales[0] = 1;
+    o.scales[1] = 4;
+    o.nscales = 2;
+    o.volpack = 1;
+    o.path = BRAIN_DEN;
+    while ((opt = getopt(argc, argv, "r:R:u:nap:vh")) != -1) {
+        switch (opt) {
+        case 'r':
+            o.frames = atoi(optarg);
+            if (o.frames < 1 || o.frames > MAX_FRAMES) {
+                fprintf(stderr, "bench_effects: error: bad value for '-r': "
+                        "'%s' (expected 1..%d)\n", optarg, MAX_FRAMES);
+                return 2;
+            }
+            break;
+        case 'R':
+            o.rounds = atoi(optarg);
+            if (o.rounds < 1 || o.rounds > MAX_ROUNDS) {
+                fprintf(stderr, "bench_effects: error: bad value for '-R': "
+                        "'%s' (expected 1..%d)\n", optarg, MAX_ROUNDS);
+                return 2;
+            }
+            break;
+        case 'a':
+            o.lean_all = 1;
+            break;
+        case 'u':
+            if (parse_scales(&o, optarg) < 0) {
+                fprintf(stderr, "bench_effects: error: bad value for '-u': "
+                        "'%s' (expected a comma list of 1..8, at most %d)\n",
+                        optarg, MAX_SCALES);
+                return 2;
+            }
+            break;
+        case 'n':
+            o.volpack = 0;
+            break;
+        case 'p':
+            o.pngdir = optarg;
+            break;
+        case 'v':
+            o.verbose = verbose = 1;
+            break;
+        default:
+            usage();
+            return 2;
+        }
+    }
+    if (optind < argc)
+        o.path = argv[optind++];
+    if (optind < argc) {
+        usage();
+        return 2;
+    }
+
+    if (vp_volfile_open(&vf, o.path, err, sizeof err) < 0) {
+        fprintf(stderr, "bench_effects: error: %s\n", err);
+        return 1;
+    }
+    if (vf.type != VP_TYPE_UINT8) {
+        fprintf(stderr, "bench_effects: error: '%s' holds %s voxels "
+                "(expected uint8)\n", o.path, vp_type_name(vf.type));
+        return 1;
+    }
+    src = malloc(vf.dim[0] * vf.dim[1] * vf.dim[2]);
+    img = malloc((size_t)IMG * IMG * 4 * sizeof *img);
+    if (!src || !img) {
+        fprintf(stderr, "bench_effects: error: no memory\n");
+        return 1;
+    }
+    if (vp_volfile_read(&vf, lo, vf.dim, src, err, sizeof err) < 0) {
+        fprintf(stderr, "bench_effects: error: %s\n", err);
+        return 1;
+    }
+
+    for (int si = 0; si < o.nscales; si++) {
+        int s = o.scales[si];
+        size_t dim[3];
+        unsigned char *vox = src;
+        static bench_result ours[NSCENE], vpk[3];
+        for (int i = 0; i < 3; i++)
+            dim[i] = vf.dim[i] * (size_t)s;
+        if (s > 1) {
+            vox = malloc(dim[0] * dim[1] * dim[2]);
+            if (!vox) {
+                fprintf(stderr, "bench_effects: error: no memory for x%d\n",
+                        s);
+                return 1;
+            }
+            if (vp_volume_resample(vox, dim, src, vf.dim, VP_TYPE_UINT8, err,
+                                   sizeof err) < 0) {
+                fprintf(stderr, "bench_effects: error: %s\n", err);
+                return 1;
+            }
+        }
+        memset(ours, 0, sizeof ours);
+        memset(vpk, 0, sizeof vpk);
+        /* rounds interleave the scenes, so that a change of the machine's
+         * load during the run spreads over all of them */
+        for (int round = 0; round < o.rounds; round++) {
+            for (int k = 0; k < NSCENE; k++) {
+                note("ours %s, x%d", rung_name[k], s);
+                if (bench_ours(&o, vox, dim, k, img, &ours[k], err,
+                               sizeof err) < 0) {
+                    fprintf(stderr, "bench_effects: error: %s\n", err);
+                    status = 1;
+                    continue;
+                }
+                if (round == o.rounds - 1) {
+                    char name[64];
+                    snprintf(name, sizeof name, "ours_x%d_%c", s,
+                             k == CONTROL ? 'c' : '1' + k);
+                    write_png_rgba(&o, name, img);
+                }
+            }
+#ifdef HAVE_VOLPACK
+            for (int kind = 0; o.volpack && kind < 3; kind++) {
+                if (kind == VPK_LEAN && s > 1 && !o.lean_all)
+                    continue;
+                note("VolPack %s, x%d", vpk_name[kind], s);
+                if (bench_volpack(&o, vox, dim, kind, s, img, &vpk[kind], err,
+                                  sizeof err) < 0) {
+                    fprintf(stderr, "bench_effects: error: %s\n", err);
+                    status = 1;
+                }
+            }
+#endif
+        }
+        for (int k = 0; k < NSCENE; k++)
+            result_finish(&ours[k]);
+        report_ladder(&o, s, dim, ours);
+#ifdef HAVE_VOLPACK
+        if (o.volpack) {
+            for (int kind = 0; kind < 3; kind++)
+                result_finish(&vpk[kind]);
+            report_volpack(s, ours, vpk);
+        }
+#endif
+        if (vox != src)
+            free(vox);
+    }
+    if (!hwm_resettable)
+        printf("(*) /proc/self/clear_refs could not reset the peak RSS: "
+               "the growth shown is that of the running peak, so a scene "
+               "smaller than an earlier one shows too little.\n\n");
+    free(img);
+    free(src);
+    return status;
+}

@@ -1,0 +1,143 @@
+/*
+ * test_vp_paths.c: the three render paths (classified RLE, min-max
+ * octree, brute force) give the same final image within 1/255 per channel
+ * on the same scene, for several views (axis-aligned, 45 degrees,
+ * negative axes, oblique), quality settings, and a transfer-function
+ * change between frames on the same context.  All paths classify each
+ * voxel with the same functions, so they should in fact agree to float
+ * rounding; 1/255 is the product requirement.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "tap.h"
+#include "vp.h"
+
+#define W 80
+#define H 64
+
+static void rot(double m[16], char axis, double deg)
+{
+    double r[16] = { 0 }, t[16];
+    double c = cos(deg * M_PI / 180.0), s = sin(deg * M_PI / 180.0);
+    int a = axis == 'x' ? 0 : axis == 'y' ? 1 : 2;
+    int p = (a + 1) % 3, q = (a + 2) % 3;
+    r[15] = 1.0;
+    r[a * 5] = 1.0;
+    r[p * 4 + p] = c;
+    r[p * 4 + q] = -s;
+    r[q * 4 + p] = s;
+    r[q * 4 + q] = c;
+    for (int i = 0; i < 4; i++)
+        for (int j = 0; j < 4; j++) {
+            t[i * 4 + j] = 0;
+            for (int k = 0; k < 4; k++)
+                t[i * 4 + j] += r[i * 4 + k] * m[k * 4 + j];
+        }
+    memcpy(m, t, sizeof t);
+}
+
+int main(void)
+{
+    size_t dim[3] = { 37, 29, 33 }, n = 37 * 29 * 33;
+    uint16_t *vol = malloc(n * sizeof *vol);
+    float *img[3];
+    vp_context *ctx[3];
+    vp_brick b;
+    static const struct { char ax[2]; double deg[2]; int spv; float sc; }
+    views[] = {
+        { { 'y', 'x' }, { 0, 0 }, 1, 1 },       /* axis aligned, +z */
+        { { 'y', 'x' }, { 180, 0 }, 1, 1 },     /* looking along +z */
+        { { 'y', 'x' }, { 45, 0 }, 1, 1 },      /* principal-axis switch */
+        { { 'x', 'y' }, { -90, 0 }, 1, 1 },     /* along -y */
+        { { 'y', 'x' }, { 130, -15 }, 2, 1 },
+        { { 'z', 'y' }, { 30, 70 }, 1, 2.5f },
+        { { 'x', 'z' }, { 45, 45 }, 4, 1.5f },
+    };
+    memset(&b, 0, sizeof b);
+    for (int d = 0; d < 3; d++)
+        b.dim[d] = b.hi[d] = b.ghi[d] = dim[d];
+    for (size_t z = 0; z < dim[2]; z++)
+        for (size_t y = 0; y < dim[1]; y++)
+            for (size_t x = 0; x < dim[0]; x++) {
+                double fx = x / 36.0 - .5, fy = y / 28.0 - .5, fz = z / 32.0 - .5;
+                double r = sqrt(fx * fx + fy * fy + fz * fz);
+                double v = 40000 * exp(-r * r * 12) +
+                           9000 * (1 + sin(fx * 20) * cos(fz * 15));
+                vol[(z * dim[1] + y) * dim[0] + x] =
+                    (uint16_t)(v > 65535 ? 65535 : v);
+            }
+    for (int m = 0; m < 3; m++) {
+        ctx[m] = vp_context_new();
+        img[m] = malloc((size_t)W * H * 4 * sizeof(float));
+        vp_volume_set(ctx[m], &b, VP_TYPE_UINT16, vol);
+    }
+    for (size_t v = 0; v < sizeof views / sizeof views[0]; v++)
+        for (int tf = 0; tf < 2; tf++) {
+            vp_params p;
+            double md = 0;
+            int rc = 0;
+            vp_params_default(&p);
+            p.width = W;
+            p.height = H;
+            p.opacity_scalar.n = 3;
+            p.opacity_scalar.x[0] = tf ? 15000 : 8000;
+            p.opacity_scalar.y[0] = 0;
+            p.opacity_scalar.x[1] = 25000; p.opacity_scalar.y[1] = 0.2f;
+            p.opacity_scalar.x[2] = 60000; p.opacity_scalar.y[2] = 0.9f;
+            p.opacity_gradient.n = 2;
+            p.opacity_gradient.x[0] = 0;    p.opacity_gradient.y[0] = 0.1f;
+            p.opacity_gradient.x[1] = 3000; p.opacity_gradient.y[1] = 1;
+            p.color.n = 2;
+            p.color.x[0] = 0;     p.color.rgb[0][0] = 1;
+            p.color.x[1] = 65535; p.color.rgb[1][2] = 1;
+            p.shading = 1;
+            p.ambient = 0.15f;
+            p.specular = 0.4f;
+            p.two_sided = tf;
+            p.depthcue = 1;
+            p.dc_front = 1.2f;
+            p.dc_density = 0.8f;
+            p.min_opacity = 0.02f;
+            p.max_ray_opacity = 0.97f;
+            p.slices_per_voxel = views[v].spv;
+            p.image_scale = views[v].sc;
+            rot(p.view, views[v].ax[0], views[v].deg[0]);
+            rot(p.view, views[v].ax[1], views[v].deg[1]);
+            for (int m = 0; m < 3 && !rc; m++) {
+                p.mode = m;
+                rc = vp_params_set(ctx[m], &p);
+                if (!rc)
+                    rc = vp_render(ctx[m], img[m]);
+                if (rc)
+                    tap_diag("mode %d: %s", m, vp_error(ctx[m]));
+            }
+            for (size_t i = 0; !rc && i < (size_t)W * H * 4; i++)
+                for (int m = 1; m < 3; m++) {
+                    double d = fabs(img[m][i] - img[0][i]);
+                    if (d > md)
+                        md = d;
+                }
+            {
+                double asum = 0;
+                for (size_t i = 3; !rc && i < (size_t)W * H * 4; i += 4)
+                    asum += img[0][i];
+                tap_ok(asum > 10.0, "view %zu tf %d: image not empty "
+                       "(alpha sum %.1f)", v, tf, asum);
+            }
+            tap_ok(!rc && md <= 1.0 / 255,
+                   "view %c%g %c%g spv %d scale %g tf %d: classified, "
+                   "octree, brute agree, max diff %.2g <= 1/255",
+                   views[v].ax[0], views[v].deg[0], views[v].ax[1],
+                   views[v].deg[1], views[v].spv, (double)views[v].sc, tf,
+                   md);
+        }
+    for (int m = 0; m < 3; m++) {
+        vp_context_free(ctx[m]);
+        free(img[m]);
+    }
+    free(vol);
+    return tap_done();
+}
