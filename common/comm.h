@@ -140,6 +140,8 @@ void commpvm_comm_free(comm *c);                /* NULL-safe */
 int commpvm_dead_tid(const comm *c);
 /* Rank (0..size-1) of a tid, COMM_MASTER for the master, or COMM_ANY. */
 int commpvm_rank_of(const comm *c, int tid);
+/* 1 if two tasks run on the same host (pvm_tidtohost), else 0. */
+int commpvm_same_host(int tid_a, int tid_b);
 /* Process id of a task (from pvm_tasks), or -1. */
 int commpvm_pid_of(int tid);
 

@@ -394,3 +394,9 @@ int commpvm_pid_of(int tid)
         return -1;
     return ti[0].ti_pid;
 }
+
+int commpvm_same_host(int tid_a, int tid_b)
+{
+    int ha = pvm_tidtohost(tid_a), hb = pvm_tidtohost(tid_b);
+    return ha > 0 && ha == hb;
+}

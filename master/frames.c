@@ -35,7 +35,6 @@ void frames_output_name(const master *m, const scene *s, int index,
 int frames_write(master *m, const char *name, const msg_image *img,
                  const scene *s, char *err, size_t errlen)
 {
-    (void)m;
     return png_out_write(name, img->width, img->height, img->rgba,
                          s->p.background, m->o.alpha, err, errlen) < 0
         ? -1 : 0;

@@ -11,6 +11,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
+#include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <signal.h>
@@ -100,20 +101,33 @@ static void recv_or_die(master *m, int src, int tag, int timeout_ms,
     }
 }
 
-static void connect_bell(master *m, int port, const unsigned char *cookie)
+static void connect_bell(master *m, const char *host, int port,
+                         const unsigned char *cookie)
 {
-    struct sockaddr_in a;
-    int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0), one = 1;
+    struct addrinfo hints, *ai = NULL, *p;
+    char ports[16];
+    int fd = -1, one = 1, rc;
 
+    memset(&hints, 0, sizeof hints);
+    hints.ai_family = AF_INET;
+    hints.ai_socktype = SOCK_STREAM;
+    snprintf(ports, sizeof ports, "%d", port);
+    rc = getaddrinfo(host, ports, &hints, &ai);
+    if (rc != 0)
+        master_die(m, "doorbell: cannot resolve pe 0's host '%s': %s", host,
+                   gai_strerror(rc));
+    for (p = ai; p && fd < 0; p = p->ai_next) {
+        fd = socket(p->ai_family, p->ai_socktype | SOCK_CLOEXEC,
+                    p->ai_protocol);
+        if (fd >= 0 && connect(fd, p->ai_addr, p->ai_addrlen) < 0) {
+            close(fd);
+            fd = -1;
+        }
+    }
+    freeaddrinfo(ai);
     if (fd < 0)
-        master_die(m, "doorbell: socket: %s", strerror(errno));
-    memset(&a, 0, sizeof a);
-    a.sin_family = AF_INET;
-    a.sin_port = htons((uint16_t)port);
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (connect(fd, (struct sockaddr *)&a, sizeof a) < 0)
-        master_die(m, "doorbell: cannot connect to pe 0 at 127.0.0.1:%d: "
-                   "%s", port, strerror(errno));
+        master_die(m, "doorbell: cannot connect to pe 0 at %s:%d: %s", host,
+                   port, strerror(errno));
     setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
     if (write(fd, cookie, MSG_COOKIE_LEN) != MSG_COOKIE_LEN)
         master_die(m, "doorbell: cannot send the cookie: %s",
@@ -197,7 +211,7 @@ void pvmrun_start(master *m)
     if (msg_unpack_bell(&port, host, sizeof host, buf, len, err,
                         sizeof err))
         master_die(m, "pe 0: %s", err);
-    connect_bell(m, port, cookie);
+    connect_bell(m, host, port, cookie);
     memset(cookie, 0, sizeof cookie);
     if (m->o.verbose)
         for (i = 0; i < m->o.npes; i++)

@@ -8,13 +8,13 @@
 # tables on stdout.  Each run gets its own private pvmd (the master
 # starts one in a fresh PVM_TMP and halts it).
 #
-#   sh scripts/bench_pvm.sh [FRAMES]        (default 12)
+#   sh scripts/bench_pvm.sh [FRAMES]        (default 20)
 #
 # BENCH_MASTER_OPTS adds master options to every run (e.g. --slave PATH).
 set -eu
 TOP=$(cd "$(dirname "$0")/.." && pwd)
 BIN=$TOP/bin
-FRAMES=${1:-12}
+FRAMES=${1:-20}
 export PVM_ROOT=${PVM_ROOT:-/usr/lib/pvm3} PVM_ALLOW_ROOT=1
 if [ ! -x "$BIN/master" ] || [ ! -x "$BIN/slave" ]; then
     echo "bench_pvm: bin/master and bin/slave are not built; skipped" >&2

@@ -34,8 +34,7 @@ color 0 0.9 0.6 0.45 100 0.95 0.75 0.6 255 1 1 1
 shading phong 0.15 0.7 0.35 20
 light 0.4 0.6 1
 max-ray-opacity 0.98
-rotate x -90
-rotate y 20
+rotate x 180
 EOS
 sh "$TOP/scripts/orbit.sh" "$N" y >"$out/orbit.txt"
 PVM_TMP=$(mktemp -d /tmp/pvmt.XXXXXX)

@@ -174,11 +174,17 @@ int main(int argc, char **argv)
     if (s.init.rank == 0) {
         msg_buf b;
         int lfd, port;
+        /* loopback when the master shares my host, else my interface */
+        int local = commpvm_same_host(self.tid, self.parent);
+        char host[256] = "127.0.0.1";
 
-        if (bell_listen(&lfd, &port, 0, err, sizeof err))
+        if (!local && gethostname(host, sizeof host) != 0)
+            slave_fail(&s, "gethostname failed");
+        host[sizeof host - 1] = '\0';
+        if (bell_listen(&lfd, &port, !local, err, sizeof err))
             slave_fail(&s, "%s", err);
         msg_buf_init(&b);
-        if (msg_pack_bell(&b, port, "127.0.0.1")
+        if (msg_pack_bell(&b, port, host)
             || comm_send(s.c, COMM_MASTER, MSG_TAG_BELL, b.p, b.len))
             slave_fail(&s, "cannot send the doorbell port: %s", s.c->err);
         msg_buf_free(&b);

@@ -102,7 +102,12 @@ int vp__tf_update(vp_context *ctx)
             : (float)v;
         color_eval(&p->color, x, &ctx->ctab[v * 3]);
     }
+    ctx->ctab_const = 1;
+    for (size_t v = 1; v < n && ctx->ctab_const; v++)
+        if (memcmp(&ctx->ctab[v * 3], ctx->ctab, 3 * sizeof(float)))
+            ctx->ctab_const = 0;
     ctx->tf_valid = 1;
+    ctx->shade_valid = 0;
     return VP_OK;
 }
 
@@ -250,4 +255,83 @@ int vp__classify(const vp_context *ctx, size_t x, size_t y, size_t z,
     if (ctx->need_grad)
         vp__gradient(ctx, x, y, z, &gq, &nc);
     return vp__classify_from(ctx, val, gq, nc, cv);
+}
+
+void vp__grad_free(vp_context *ctx)
+{
+    free(ctx->gq);
+    free(ctx->nc);
+    ctx->gq = ctx->nc = NULL;
+    ctx->grad_built = 0;
+}
+
+/* Gradient of every need-box voxel with direct indexing; the arithmetic
+ * is that of vp__gradient (same operands, same order), so the cache and
+ * the brute-force path agree bit for bit. */
+#define GRAD_LOOP(T)                                                        \
+    do {                                                                    \
+        const T *d = (const T *)ctx->voxels;                               \
+        for (size_t z = 0; z < n[2]; z++)                                   \
+            for (size_t y = 0; y < n[1]; y++) {                             \
+                size_t gy = ctx->nb_lo[1] + y, gz = ctx->nb_lo[2] + z;      \
+                size_t base = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy \
+                              - b->glo[0];                                  \
+                int ylo = gy > b->glo[1], yhi = gy + 1 < b->ghi[1];         \
+                int zlo = gz > b->glo[2], zhi = gz + 1 < b->ghi[2];         \
+                uint16_t *oq = &ctx->gq[(z * n[1] + y) * n[0]];             \
+                uint16_t *on = &ctx->nc[(z * n[1] + y) * n[0]];             \
+                for (size_t x = 0; x < n[0]; x++) {                         \
+                    size_t gx = ctx->nb_lo[0] + x, i = base + gx;           \
+                    int xlo = gx > b->glo[0], xhi = gx + 1 < b->ghi[0];     \
+                    double g[3], m, q;                                      \
+                    g[0] = (xlo && xhi) ? ((double)d[i + 1] -               \
+                                           (double)d[i - 1]) * 0.5          \
+                         : xhi ? (double)d[i + 1] - (double)d[i]            \
+                         : xlo ? (double)d[i] - (double)d[i - 1] : 0.0;     \
+                    g[1] = (ylo && yhi) ? ((double)d[i + sy] -              \
+                                           (double)d[i - sy]) * 0.5         \
+                         : yhi ? (double)d[i + sy] - (double)d[i]           \
+                         : ylo ? (double)d[i] - (double)d[i - sy] : 0.0;    \
+                    g[2] = (zlo && zhi) ? ((double)d[i + sz] -              \
+                                           (double)d[i - sz]) * 0.5         \
+                         : zhi ? (double)d[i + sz] - (double)d[i]           \
+                         : zlo ? (double)d[i] - (double)d[i - sz] : 0.0;    \
+                    m = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);      \
+                    q = m * ctx->gq_scale + 0.5;                            \
+                    oq[x] = (uint16_t)(q > VP_GLEVELS - 1 ? VP_GLEVELS - 1  \
+                                                          : q);             \
+                    on[x] = (uint16_t)(m > 0 ? vp__normal_encode(-g[0],     \
+                                                 -g[1], -g[2]) : VP_NZERO); \
+                }                                                           \
+            }                                                               \
+    } while (0)
+
+int vp__grad_build(vp_context *ctx)
+{
+    const vp_brick *b = &ctx->brick;
+    size_t n[3], nv, sy = ctx->sdim[0], sz = ctx->sdim[0] * ctx->sdim[1];
+    int rc;
+    if (ctx->grad_built || !ctx->need_grad)
+        return VP_OK;
+    if ((rc = vp__tf_update(ctx)))
+        return rc;
+    for (int d = 0; d < 3; d++)
+        n[d] = ctx->nb_hi[d] - ctx->nb_lo[d];
+    nv = n[0] * n[1] * n[2];
+    vp__grad_free(ctx);
+    ctx->gq = malloc(nv * sizeof(uint16_t));
+    ctx->nc = malloc(nv * sizeof(uint16_t));
+    if (!ctx->gq || !ctx->nc) {
+        vp__grad_free(ctx);
+        return vp__fail(ctx, VP_ERR_NOMEM,
+                        "no memory for gradients (%zu voxels)", nv);
+    }
+    switch (ctx->type) {
+    case VP_TYPE_UINT8: GRAD_LOOP(uint8_t); break;
+    case VP_TYPE_UINT16: GRAD_LOOP(uint16_t); break;
+    default: GRAD_LOOP(float); break;
+    }
+    ctx->grad_built = 1;
+    ctx->st.rebuilt |= VP_BUILT_GRADIENT | VP_BUILT_NORMALS;
+    return VP_OK;
 }

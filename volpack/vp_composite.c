@@ -90,7 +90,7 @@ void vp__brute_fill(vp_context *ctx, int k, vp_slice *s)
             o[pm[0]] = i0 + ii;
             if (!vp__classify(ctx, o[0], o[1], o[2], &cv))
                 continue;
-            vp__shade(ctx, &cv, &s->px[((jj + 1) * pw + ii + 1) * 4]);
+            vp__shade_fast(ctx, &cv, &s->px[((jj + 1) * pw + ii + 1) * 4]);
             if (x0 < 0)
                 x0 = (int)ii + 1;
             x1 = (int)ii + 2;
@@ -133,6 +133,67 @@ static inline float opc_ratio(const float *opc, float a)
     return opc[i] + f * (opc[i + 1] - opc[i]);
 }
 
+/* Composite the samples of one intermediate row: pixels [a0, a1) whose
+ * cell corners are li0 + (a - a0) (unit scale, constant weights), from
+ * the voxel rows r00/r01 (and r10/r11 weighted t when given). */
+static inline void row_unit(float *P, long n, const float *r00,
+                            const float *r01, const float *r10,
+                            const float *r11, float w00, float w10,
+                            float w01, float w11, float t, const float *opc,
+                            float maxop, const float *dca, float dcb,
+                            long *t0, long *t1, long a0, int32_t *sk)
+{
+    float t0w = 1.0f - t;
+    for (long q = 0; q < n; q++, P += 4, r00 += 4, r01 += 4) {
+        float c0, c1, c2, c3, R, tr, cr;
+        if (P[3] >= maxop)
+            goto next;
+        c3 = w00 * r00[3] + w10 * r00[7] + w01 * r01[3] + w11 * r01[7];
+        if (r10) {
+            float d3 = w00 * r10[3] + w10 * r10[7] + w01 * r11[3] +
+                       w11 * r11[7];
+            c3 = t0w * c3 + t * d3;
+        }
+        if (!(c3 > 0.0f))
+            goto next;
+        c0 = w00 * r00[0] + w10 * r00[4] + w01 * r01[0] + w11 * r01[4];
+        c1 = w00 * r00[1] + w10 * r00[5] + w01 * r01[1] + w11 * r01[5];
+        c2 = w00 * r00[2] + w10 * r00[6] + w01 * r01[2] + w11 * r01[6];
+        if (r10) {
+            c0 = t0w * c0 + t * (w00 * r10[0] + w10 * r10[4] +
+                                 w01 * r11[0] + w11 * r11[4]);
+            c1 = t0w * c1 + t * (w00 * r10[1] + w10 * r10[5] +
+                                 w01 * r11[1] + w11 * r11[5]);
+            c2 = t0w * c2 + t * (w00 * r10[2] + w10 * r10[6] +
+                                 w01 * r11[2] + w11 * r11[6]);
+        }
+        {
+            float x = c3 * VP_OCLEVELS;
+            int i = (int)x;
+            R = i >= VP_OCLEVELS ? opc[VP_OCLEVELS]
+                                 : opc[i] + (x - (float)i) * (opc[i + 1] - opc[i]);
+        }
+        tr = 1.0f - P[3];
+        cr = R * tr;
+        P[3] += cr * c3;
+        if (dca)
+            cr *= dcb * dca[q];
+        P[0] += cr * c0;
+        P[1] += cr * c1;
+        P[2] += cr * c2;
+        if (P[3] >= maxop)
+            sk[a0 + q] = (int32_t)(a0 + q + 1);
+        if (*t0 < 0)
+            *t0 = a0 + q;
+        *t1 = a0 + q + 1;
+    next:
+        if (r10) {
+            r10 += 4;
+            r11 += 4;
+        }
+    }
+}
+
 /* Composite one sample plane at perm depth kk = k + t of slice s0 (and
  * s1 = slice k+1 weighted t when t > 0) into the intermediate image. */
 static void plane_composite(vp_context *ctx, int k, double t,
@@ -151,48 +212,49 @@ static void plane_composite(vp_context *ctx, int k, double t,
     float tw = (float)t, tw0 = 1.0f - tw;
     float dcz = 1.0f;
     int dc = p->depthcue, unit = s == 1.0;
-    long b_lo, b_hi;
+    long b_lo, b_hi, oai = (long)v->oa, obi = (long)v->ob;
+    double ibf = floor(si), jbf = floor(sj);
+    long ib = (long)ibf, jb = (long)jbf;
+    float uwx = (float)(si - ibf), uwy = (float)(sj - jbf);
     vp__brick_cells(ctx, 0, &cli, &chi);
     vp__brick_cells(ctx, 1, &clj, &chj);
     if (dc)
         dcz = (float)(p->dc_front *
                       exp(-p->dc_density * (v->dep[0] + v->dep[3] * kk)));
-    b_lo = (long)floor(s * ((double)clj - sj) + v->ob) - 1;
-    b_hi = (long)ceil(s * ((double)chj - sj) + v->ob) + 1;
+    if (unit) {
+        /* fj = b - ob + jb */
+        b_lo = clj + obi - jb;
+        b_hi = chj + obi - jb;
+    } else {
+        b_lo = (long)floor(s * ((double)clj - sj) + v->ob) - 1;
+        b_hi = (long)ceil(s * ((double)chj - sj) + v->ob) + 1;
+    }
     if (b_lo < 0) b_lo = 0;
     if (b_hi > h) b_hi = h;
     for (long b = b_lo; b < b_hi; b++) {
-        double jf = unit ? (double)(b - (long)v->ob) + sj
-                         : (b - v->ob) * inv_s + sj;
-        long fj = (long)floor(jf), lj, x0, x1, a_lo, a_hi;
-        float wy = (float)(jf - (double)fj), wy0 = 1.0f - wy;
+        double jf = unit ? 0.0 : (b - v->ob) * inv_s + sj;
+        long fj = unit ? b - obi + jb : (long)floor(jf), lj, x0, x1, a_lo, a_hi;
+        float wy = unit ? uwy : (float)(jf - (double)fj), wy0 = 1.0f - wy;
         const float *r00, *r01, *r10 = NULL, *r11 = NULL;
+        long ta0 = -1, ta1 = 0;
+        float *row;
         if (fj < clj || fj >= chj)
             continue;
         lj = fj - j0 + 1;
         /* union of nonempty voxel spans of the rows read, local padded i */
-        x0 = s0->sx0[lj] < s0->sx0[lj + 1] ? s0->sx0[lj] : s0->sx0[lj + 1];
-        x1 = s0->sx1[lj] > s0->sx1[lj + 1] ? s0->sx1[lj] : s0->sx1[lj + 1];
-        if (s0->sx0[lj] >= s0->sx1[lj]) {
-            x0 = s0->sx0[lj + 1];
-            x1 = s0->sx1[lj + 1];
-        } else if (s0->sx0[lj + 1] >= s0->sx1[lj + 1]) {
-            x0 = s0->sx0[lj];
-            x1 = s0->sx1[lj];
-        }
-        if (s1) {
-            for (int q = 0; q < 2; q++) {
-                long u0 = s1->sx0[lj + q], u1 = s1->sx1[lj + q];
-                if (u0 >= u1)
-                    continue;
-                if (x0 >= x1) {
-                    x0 = u0;
-                    x1 = u1;
-                } else {
-                    if (u0 < x0) x0 = u0;
-                    if (u1 > x1) x1 = u1;
-                }
-            }
+        x0 = 1 << 30;
+        x1 = -1;
+        for (int q = 0; q < 4; q++) {
+            const vp_slice *ss = q < 2 ? s0 : s1;
+            long u0, u1;
+            if (!ss)
+                break;
+            u0 = ss->sx0[lj + (q & 1)];
+            u1 = ss->sx1[lj + (q & 1)];
+            if (u0 >= u1)
+                continue;
+            if (u0 < x0) x0 = u0;
+            if (u1 > x1) x1 = u1;
         }
         if (x0 >= x1)
             continue;
@@ -203,24 +265,36 @@ static void plane_composite(vp_context *ctx, int k, double t,
         if (x1 > chi) x1 = chi;
         if (x0 >= x1)
             continue;
-        a_lo = (long)floor(s * ((double)x0 - si) + v->oa) - 1;
-        a_hi = (long)ceil(s * ((double)x1 - si) + v->oa) + 1;
-        if (a_lo < 0) a_lo = 0;
-        if (a_hi > w) a_hi = w;
         r00 = &s0->px[(size_t)lj * pw * 4];
         r01 = r00 + pw * 4;
         if (s1) {
             r10 = &s1->px[(size_t)lj * pw * 4];
             r11 = r10 + pw * 4;
         }
-        {
-            float *row = &im[(size_t)b * w * 4];
+        row = &im[(size_t)b * w * 4];
+        if (unit) {
+            /* fi = a - oa + ib */
+            long l0 = x0 + oai - ib, l1 = x1 + oai - ib, off;
+            if (l0 < 0) l0 = 0;
+            if (l1 > w) l1 = w;
+            if (l0 >= l1)
+                continue;
+            off = (l0 - oai + ib - i0 + 1) * 4;
+            row_unit(&row[l0 * 4], l1 - l0, r00 + off, r01 + off,
+                     r10 ? r10 + off : NULL, r11 ? r11 + off : NULL,
+                     (1.0f - uwx) * wy0, uwx * wy0, (1.0f - uwx) * wy,
+                     uwx * wy, tw, ctx->opc, maxop,
+                     dc ? &ctx->dc_a[l0] : NULL,
+                     dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
+                     &ctx->skip[(size_t)b * (w + 1)]);
+        } else {
             float dcb = dc ? dcz * ctx->dc_b[b] : 1.0f;
-            int touched = 0;
-            long ta0 = 0, ta1 = 0;
+            a_lo = (long)floor(s * ((double)x0 - si) + v->oa) - 1;
+            a_hi = (long)ceil(s * ((double)x1 - si) + v->oa) + 1;
+            if (a_lo < 0) a_lo = 0;
+            if (a_hi > w) a_hi = w;
             for (long a = a_lo; a < a_hi; a++) {
-                double xf = unit ? (double)(a - (long)v->oa) + si
-                                 : (a - v->oa) * inv_s + si;
+                double xf = (a - v->oa) * inv_s + si;
                 long fi = (long)floor(xf), li;
                 float wx, wx0, c[4], R, *P = &row[a * 4];
                 if (fi < x0 || fi >= x1)
@@ -250,30 +324,25 @@ static void plane_composite(vp_context *ctx, int k, double t,
                 {
                     float tr = 1.0f - P[3];
                     float cr = R * tr;
-                    if (dc) {
-                        float f = cr * dcb * ctx->dc_a[a];
-                        P[0] += f * c[0];
-                        P[1] += f * c[1];
-                        P[2] += f * c[2];
-                    } else {
-                        P[0] += cr * c[0];
-                        P[1] += cr * c[1];
-                        P[2] += cr * c[2];
-                    }
                     P[3] += cr * c[3];
+                    if (dc)
+                        cr *= dcb * ctx->dc_a[a];
+                    P[0] += cr * c[0];
+                    P[1] += cr * c[1];
+                    P[2] += cr * c[2];
+                    if (P[3] >= maxop)
+                        ctx->skip[(size_t)b * (w + 1) + a] = (int32_t)a + 1;
                 }
-                if (!touched) {
+                if (ta0 < 0)
                     ta0 = a;
-                    touched = 1;
-                }
                 ta1 = a + 1;
             }
-            if (touched) {
-                if (ta0 < ctx->bx0) ctx->bx0 = (int)ta0;
-                if (ta1 > ctx->bx1) ctx->bx1 = (int)ta1;
-                if (b < ctx->by0) ctx->by0 = (int)b;
-                if (b + 1 > ctx->by1) ctx->by1 = (int)b + 1;
-            }
+        }
+        if (ta0 >= 0) {
+            if (ta0 < ctx->bx0) ctx->bx0 = (int)ta0;
+            if (ta1 > ctx->bx1) ctx->bx1 = (int)ta1;
+            if (b < ctx->by0) ctx->by0 = (int)b;
+            if (b + 1 > ctx->by1) ctx->by1 = (int)b + 1;
         }
     }
 }
@@ -299,6 +368,14 @@ int vp__composite(vp_context *ctx)
     ctx->bx1 = ctx->by1 = 0;
     if ((rc = slices_prepare(ctx)))
         return rc;
+    ctx->skip = vp__grow(ctx->skip, &ctx->skip_cap,
+                         (size_t)(v->w + 1) * v->h, sizeof(int32_t));
+    if (!ctx->skip)
+        return vp__fail(ctx, VP_ERR_NOMEM, "no memory for skip links");
+    for (int b = 0; b < v->h; b++)
+        for (int a = 0; a <= v->w; a++)
+            ctx->skip[(size_t)b * (v->w + 1) + a] = a;
+    ctx->skip_on = v->scale == 1.0 && spv == 1;
     vp__brick_cells(ctx, 2, &kl, &kh);
     for (long q = 0; q < kh - kl; q++) {
         long k = v->kdir > 0 ? kl + q : kh - 1 - q;

@@ -120,16 +120,19 @@ void vp_context_free(vp_context *ctx)
         return;
     vp__rle_free(ctx);
     vp__octree_free(ctx);
+    vp__grad_free(ctx);
     slice_free(&ctx->slice[0]);
     slice_free(&ctx->slice[1]);
     free(ctx->op_s);
     free(ctx->ctab);
     free(ctx->sh_diff);
     free(ctx->sh_spec);
+    free(ctx->sh_comb);
     free(ctx->dc_a);
     free(ctx->dc_b);
     free(ctx->interm);
     free(ctx->scratch);
+    free(ctx->skip);
     free(ctx);
 }
 
@@ -205,6 +208,7 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
     /* everything derived from the voxels is stale */
     vp__rle_free(ctx);
     vp__octree_free(ctx);
+    vp__grad_free(ctx);
     ctx->tf_valid = 0;
     ctx->view_valid = 0;
     ctx->shade_valid = 0;

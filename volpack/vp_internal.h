@@ -101,10 +101,7 @@ typedef struct vp_octree {
     uint8_t *bopen;         /* per block: 1 when it may be nonempty under
                                the current classification, OWNED */
     int open_valid;
-    uint16_t *gq;           /* per need-box voxel: quantised |gradient|,
-                               OWNED (NULL when not needed) */
-    uint16_t *nc;           /* per need-box voxel: normal code, OWNED */
-    int has_grad, has_norm;
+    int has_grad;           /* bgmax was computed from gradients */
 } vp_octree;
 
 struct vp_context {
@@ -138,12 +135,22 @@ struct vp_context {
     int shade_valid;
     float *sh_diff;             /* VP_NCODES*3 diffuse per normal, OWNED */
     float *sh_spec;             /* VP_NCODES*3 specular, OWNED */
+    float *sh_comb;             /* VP_NCODES*3 min(1, ambient + c*diffuse +
+                                   specular) for a constant colour c, OWNED */
+    int sh_mode;                /* 0 unshaded, 1 shaded constant colour
+                                   (sh_comb), 2 shaded colour ramp */
+    int ctab_const;             /* every colour table entry is equal */
     float ambient[3];
     float opc[VP_OCLEVELS + 2]; /* opacity correction ratio a'/a */
     double opc_spacing;         /* spacing the table was built for */
     float *dc_a, *dc_b;         /* depth-cue factor per sheared a, b */
     int dc_aw, dc_bh;
 
+    uint16_t *gq;               /* gradient cache: per need-box voxel (x
+                                   fastest) quantised |gradient|, OWNED;
+                                   NULL unless gradients are needed */
+    uint16_t *nc;               /* per need-box voxel normal code, OWNED */
+    int grad_built;
     vp_rle rle[3];              /* per principal axis */
     int rle_valid;              /* classification the rle was built for */
     vp_octree oct;
@@ -154,6 +161,14 @@ struct vp_context {
     size_t interm_cap;          /* floats */
     int iw, ih;                 /* its frame */
     int bx0, by0, bx1, by1;     /* nonempty box of the last render */
+    int32_t *skip;              /* opaque-pixel skip links, (w+1) per
+                                   intermediate row: skip[a] == a when pixel
+                                   a is not opaque, else a later index;
+                                   OWNED */
+    size_t skip_cap;
+    int skip_on;                /* unit scale, 1 slice per voxel: the fill
+                                   may leave voxels seen only by opaque
+                                   pixels unshaded */
     float *scratch;             /* per-row classify scratch, OWNED */
     size_t scratch_cap;
 
@@ -187,12 +202,44 @@ void vp__gradient(const vp_context *ctx, size_t x, size_t y, size_t z,
 int vp__classify_from(const vp_context *ctx, float val, unsigned gq,
                       unsigned nc, vp_cvox *cv);
 float vp__ramp_eval(const vp_ramp *r, float x);
+/* Build the gradient cache over the need-box (once per volume, when the
+ * parameters need gradients).  Errors: VP_ERR_NOMEM. */
+int vp__grad_build(vp_context *ctx);
+void vp__grad_free(vp_context *ctx);
+/* scalar of stored-box linear index i */
+static inline float vp__value_at(const vp_context *ctx, size_t i)
+{
+    switch (ctx->type) {
+    case VP_TYPE_UINT8: return ((const uint8_t *)ctx->voxels)[i];
+    case VP_TYPE_UINT16: return ((const uint16_t *)ctx->voxels)[i];
+    default: return ((const float *)ctx->voxels)[i];
+    }
+}
 unsigned vp__normal_encode(double nx, double ny, double nz);
 void vp__normal_decode(unsigned code, double n[3]);
 
 /* vp_shade.c */
 int vp__shade_update(vp_context *ctx);          /* per-view tables */
 void vp__shade(const vp_context *ctx, const vp_cvox *cv, float out[4]);
+/* The same, inlined for the slice fill loops. */
+static inline void vp__shade_fast(const vp_context *ctx, const vp_cvox *cv,
+                                  float *out)
+{
+    float a = cv->a;
+    const float *col;
+    if (ctx->sh_mode == 1) {
+        col = &ctx->sh_comb[(size_t)cv->n * 3];
+    } else if (ctx->sh_mode == 0) {
+        col = &ctx->ctab[(size_t)cv->c * 3];
+    } else {
+        vp__shade(ctx, cv, out);
+        return;
+    }
+    out[0] = a * col[0];
+    out[1] = a * col[1];
+    out[2] = a * col[2];
+    out[3] = a;
+}
 
 /* vp_rle.c */
 int vp__rle_build(vp_context *ctx);
@@ -206,6 +253,16 @@ int vp__octree_open(vp_context *ctx);           /* per classification */
 void vp__octree_fill(vp_context *ctx, int k, vp_slice *s);
 
 /* vp_composite.c */
+/* First pixel >= a of intermediate row b that is not opaque (w if none). */
+static inline int32_t vp__skip_find(int32_t *sk, int32_t a)
+{
+    while (sk[a] != a) {
+        int32_t n = sk[a];
+        sk[a] = sk[n];          /* path halving */
+        a = n;
+    }
+    return a;
+}
 void vp__brute_fill(vp_context *ctx, int k, vp_slice *s);
 int vp__composite(vp_context *ctx);
 

@@ -19,8 +19,6 @@ void vp__octree_free(vp_context *ctx)
     free(o->bmax);
     free(o->bgmax);
     free(o->bopen);
-    free(o->gq);
-    free(o->nc);
     memset(o, 0, sizeof *o);
 }
 
@@ -29,15 +27,17 @@ void vp__octree_free(vp_context *ctx)
 int vp__octree_build(vp_context *ctx)
 {
     vp_octree *o = &ctx->oct;
-    size_t n[3], nv, nblk;
+    size_t n[3], nblk;
+    int rc;
     if (o->built && (o->has_grad || !ctx->need_grad))
         return VP_OK;
     vp__octree_free(ctx);
+    if ((rc = vp__grad_build(ctx)))
+        return rc;
     for (int d = 0; d < 3; d++) {
         n[d] = ctx->nb_hi[d] - ctx->nb_lo[d];
         o->nb[d] = (n[d] + VP_OCT_B - 1) / VP_OCT_B;
     }
-    nv = n[0] * n[1] * n[2];
     nblk = o->nb[0] * o->nb[1] * o->nb[2];
     o->bmin = malloc(nblk * sizeof(float));
     o->bmax = malloc(nblk * sizeof(float));
@@ -49,14 +49,7 @@ int vp__octree_build(vp_context *ctx)
         o->bmin[b] = 1e38f;
         o->bmax[b] = -1e38f;
     }
-    if (ctx->need_grad) {
-        o->gq = malloc(nv * sizeof(uint16_t));
-        o->nc = malloc(nv * sizeof(uint16_t));
-        if (!o->gq || !o->nc)
-            goto out_nomem;
-        o->has_grad = o->has_norm = 1;
-        ctx->st.rebuilt |= VP_BUILT_GRADIENT | VP_BUILT_NORMALS;
-    }
+    o->has_grad = ctx->gq != NULL;
     for (size_t z = 0; z < n[2]; z++)
         for (size_t y = 0; y < n[1]; y++)
             for (size_t x = 0; x < n[0]; x++) {
@@ -67,11 +60,8 @@ int vp__octree_build(vp_context *ctx)
                 float val = vp__value(ctx, gx, gy, gz);
                 if (val < o->bmin[b]) o->bmin[b] = val;
                 if (val > o->bmax[b]) o->bmax[b] = val;
-                if (o->gq) {
-                    vp__gradient(ctx, gx, gy, gz, &o->gq[idx], &o->nc[idx]);
-                    if (o->gq[idx] > o->bgmax[b])
-                        o->bgmax[b] = o->gq[idx];
-                }
+                if (ctx->gq && ctx->gq[idx] > o->bgmax[b])
+                    o->bgmax[b] = ctx->gq[idx];
             }
     o->built = 1;
     o->open_valid = 0;
@@ -157,10 +147,11 @@ void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
                 g[pm[1]] = ctx->nb_lo[pm[1]] + j;
                 g[pm[2]] = ctx->nb_lo[pm[2]] + kk;
                 if (!vp__classify_from(ctx, vp__value(ctx, g[0], g[1], g[2]),
-                                       o->gq ? o->gq[idx] : 0,
-                                       o->nc ? o->nc[idx] : VP_NZERO, &cv))
+                                       ctx->gq ? ctx->gq[idx] : 0,
+                                       ctx->nc ? ctx->nc[idx] : VP_NZERO,
+                                       &cv))
                     continue;
-                vp__shade(ctx, &cv, &s->px[((j + 1) * pw + i + 1) * 4]);
+                vp__shade_fast(ctx, &cv, &s->px[((j + 1) * pw + i + 1) * 4]);
                 if (x0 < 0)
                     x0 = (int)i + 1;
                 x1 = (int)i + 2;

@@ -95,6 +95,24 @@ int vp__shade_update(vp_context *ctx)
         for (int c = 0; c < 3; c++)
             ctx->ambient[c] = p->ambient;
         ctx->st.rebuilt |= VP_BUILT_SHADE_TABLE;
+        ctx->sh_mode = 2;
+        if (ctx->ctab_const) {
+            /* one colour: fold it into a single table per normal */
+            const float *tc = ctx->ctab;
+            if (!ctx->sh_comb)
+                ctx->sh_comb = malloc(VP_NCODES * 3 * sizeof(float));
+            if (!ctx->sh_comb)
+                return vp__fail(ctx, VP_ERR_NOMEM,
+                                "no memory for shading tables");
+            for (size_t i = 0; i < (size_t)VP_NCODES * 3; i++) {
+                float col = ctx->ambient[i % 3] + tc[i % 3] * ctx->sh_diff[i] +
+                            ctx->sh_spec[i];
+                ctx->sh_comb[i] = col < 1.0f ? col : 1.0f;
+            }
+            ctx->sh_mode = 1;
+        }
+    } else {
+        ctx->sh_mode = 0;
     }
     /* opacity correction: ratio a'/a with a' = 1 - (1 - a)^spacing */
     {

@@ -6,6 +6,9 @@
  */
 #include <math.h>
 #include <string.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 
 #include "vp_internal.h"
 
@@ -166,9 +169,20 @@ int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
                 const float *p1 = p0 + (size_t)w * 4;
                 float w00 = (1.0f - wx) * (1.0f - wy), w10 = wx * (1.0f - wy);
                 float w01 = (1.0f - wx) * wy, w11 = wx * wy;
+#ifdef __SSE2__
+                __m128 acc = _mm_mul_ps(_mm_set1_ps(w00), _mm_loadu_ps(p0));
+                acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w10),
+                                                 _mm_loadu_ps(p0 + 4)));
+                acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w01),
+                                                 _mm_loadu_ps(p1)));
+                acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w11),
+                                                 _mm_loadu_ps(p1 + 4)));
+                _mm_storeu_ps(po, acc);
+#else
                 for (int c = 0; c < 4; c++)
                     po[c] = w00 * p0[c] + w10 * p0[4 + c] + w01 * p1[c] +
                             w11 * p1[4 + c];
+#endif
                 continue;
             }
             if (ia < -1 || ia >= w || ib < -1 || ib >= h)

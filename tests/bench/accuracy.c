@@ -337,6 +337,18 @@ int main(int argc, char **argv)
             "premultiplied RGBA in 0..1.  **P** marks the Pareto front "
             "(no other row is both faster and more accurate).\n\n",
             ref_step, repeat);
+    {
+        /* the machine may be shared: record its load next to the times */
+        FILE *la = fopen("/proc/loadavg", "r");
+        char buf[128];
+        if (la && fgets(buf, sizeof buf, la)) {
+            buf[strcspn(buf, "\n")] = '\0';
+            fprintf(md, "Load average at the start: %s (timings on a busy "
+                    "machine are noisy; compare rows, not runs).\n\n", buf);
+        }
+        if (la)
+            fclose(la);
+    }
     fprintf(tsv, "# scene\tms\trmse\tpareto\tmode\tspv\tscale\tminop\t"
             "maxray\tself_rmse\tpareto_self\n");
 

@@ -97,10 +97,13 @@ typedef struct bench_opts {
 typedef struct bench_result {
     int ok;                 /* every round succeeded */
     int rounds, n;          /* rounds done, frame samples kept */
-    double s_ms[MAX_SAMPLES], s_comp[MAX_SAMPLES], s_warp[MAX_SAMPLES],
-        s_shade[MAX_SAMPLES], s_first[MAX_ROUNDS];
-    double med_ms;          /* median wall ms per frame after warm-up */
-    double first_ms;        /* wall ms of the first frame, incl. builds */
+    double s_ms[MAX_SAMPLES], s_cpu[MAX_SAMPLES], s_comp[MAX_SAMPLES],
+        s_warp[MAX_SAMPLES], s_shade[MAX_SAMPLES], s_first[MAX_ROUNDS],
+        s_first_cpu[MAX_ROUNDS];
+    double med_ms;          /* median CPU ms per frame after warm-up */
+    double med_wall_ms;     /* the same in wall-clock time */
+    double first_ms;        /* CPU ms of the first frame, incl. builds */
+    double first_wall_ms;
     double bpv;             /* bytes per classified voxel, all copies */
     double classified_mb;
     double rss_mb;          /* peak RSS growth over the scene (max) */
@@ -150,6 +153,16 @@ static double now_ms(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
+}
+
+/* CPU time of the process (both renderers are single-threaded): on a
+ * shared 2-core machine it does not count the time other processes hold
+ * the cores, which wall-clock time does */
+static double cpu_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
 }
 
@@ -377,7 +390,7 @@ static int bench_ours(const bench_opts *o, const unsigned char *vox,
     vp_brick b;
     vp_params p;
     vp_stats st;
-    double t0, mb;
+    double t0, c0, mb;
     long base;
     int rc = 0;
 
@@ -393,6 +406,7 @@ static int bench_ours(const bench_opts *o, const unsigned char *vox,
 
     base = mem_begin();
     t0 = now_ms();
+    c0 = cpu_ms();
     c = vp_context_new();
     if (!c) {
         snprintf(err, errlen, "vp_context_new: no memory");
@@ -404,6 +418,7 @@ static int bench_ours(const bench_opts *o, const unsigned char *vox,
         rc = -1;
         goto out_free_ctx;
     }
+    res->s_first_cpu[res->rounds] = cpu_ms() - c0;
     res->s_first[res->rounds] = now_ms() - t0;
     vp_stats_get(c, &st);
     res->fx = st.effects;
@@ -417,12 +432,14 @@ static int bench_ours(const bench_opts *o, const unsigned char *vox,
     for (int f = 0; f < o->frames; f++) {
         set_view(&p, f + 1);
         t0 = now_ms();
+        c0 = cpu_ms();
         if (vp_params_set(c, &p) < 0 || vp_render(c, img) < 0) {
             snprintf(err, errlen, "scene '%s' frame %d: %s", rung_name[k],
                      f + 1, vp_error(c));
             rc = -1;
             goto out_free_ctx;
         }
+        res->s_cpu[res->n] = cpu_ms() - c0;
         res->s_ms[res->n] = now_ms() - t0;
         vp_stats_get(c, &st);
         res->s_comp[res->n] = st.composite_ms;
@@ -513,7 +530,7 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
     uint16_t *lean = NULL;
     float *ctab = NULL;
     unsigned char *pix = NULL;
-    double t0, mb;
+    double t0, c0, mb;
     long base;
     int rc = 0, xs, ys, zs;
 
@@ -531,6 +548,7 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
 
     base = mem_begin();
     t0 = now_ms();
+    c0 = cpu_ms();
     vpc = vpCreateContext();
     ctab = calloc(tab_n * (size_t)nmat * (size_t)nch, sizeof *ctab);
     pix = malloc((size_t)IMG * IMG * (size_t)nch);
@@ -545,7 +563,9 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
          * classification; 2 bytes wide, because VolPack's lookup shader
          * rejects a 1-byte colour index field at render time
          * (VPERROR_BAD_SHADER, found by experiment) */
-        lean = malloc(n * sizeof *lean);
+        /* + padding: vpClassifyVolume reads a byte past the last voxel
+         * (ASan, VolPack 1.0b3) */
+        lean = calloc(n + 8, sizeof *lean);
         if (!lean) {
             snprintf(err, errlen, "VolPack: no memory for %zu voxels", n);
             rc = -1;
@@ -565,7 +585,7 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
     } else {
         int ncls = kind == VPK_FULL ? 2 : 1;
         int nshade = kind == VPK_FULL ? 2 : 1;
-        vox = malloc(n * sizeof *vox);
+        vox = calloc(n + 8, sizeof *vox);    /* padded as above */
         if (!vox) {
             snprintf(err, errlen, "VolPack: no memory for %zu voxels", n);
             rc = -1;
@@ -652,10 +672,12 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
                        "vpRenderClassifiedVolume", err, errlen);
     if (rc)
         goto out_free;
+    res->s_first_cpu[res->rounds] = cpu_ms() - c0;
     res->s_first[res->rounds] = now_ms() - t0;
 
     for (int f = 0; f < o->frames && !rc; f++) {
         t0 = now_ms();
+        c0 = cpu_ms();
         vpk_view(vpc, f + 1);
         /* the shade table depends on the view (specular): redo it, as a
          * VolPack program must */
@@ -665,6 +687,7 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
         if (!rc)
             rc = vpk_check(vpc, vpRenderClassifiedVolume(vpc),
                            "vpRenderClassifiedVolume", err, errlen);
+        res->s_cpu[res->n] = cpu_ms() - c0;
         res->s_ms[res->n++] = now_ms() - t0;
     }
     if (rc)
@@ -718,11 +741,13 @@ static void result_finish(bench_result *r)
         r->ok = 0;
         return;
     }
-    r->med_ms = median(r->s_ms, r->n);
+    r->med_ms = median(r->s_cpu, r->n);
+    r->med_wall_ms = median(r->s_ms, r->n);
     r->med_composite_ms = median(r->s_comp, r->n);
     r->med_warp_ms = median(r->s_warp, r->n);
     r->med_shade_ms = median(r->s_shade, r->n);
-    r->first_ms = median(r->s_first, r->rounds);
+    r->first_ms = median(r->s_first_cpu, r->rounds);
+    r->first_wall_ms = median(r->s_first, r->rounds);
 }
 
 /* ---- report ---- */
@@ -770,8 +795,10 @@ static void report_ladder(const bench_opts *o, int scale, const size_t dim[3],
            (int)dim[2], IMG, IMG);
     printf("Median of %d frames (%d round%s x %d frames, views %.0f..%.0f "
            "degrees about y, one principal axis) after a warm-up frame; "
-           "first frame (fresh context: every build) median of %d; step = "
-           "vs the row above (c: vs 1).\n\n", o->rounds * o->frames,
+           "first frame (fresh context: every build) median of %d; times "
+           "are CPU time of this single-threaded process (wall time, which "
+           "counts other processes on the shared cores, is in the second "
+           "table); step = vs the row above (c: vs 1).\n\n", o->rounds * o->frames,
            o->rounds, o->rounds == 1 ? "" : "s", o->frames, frame_y_deg(1),
            frame_y_deg(o->frames), o->rounds);
     printf("| # | scene | active effects | ms/frame (median) | first-frame "
@@ -804,12 +831,14 @@ static void report_ladder(const bench_opts *o, int scale, const size_t dim[3],
                    "expected 0x%x (%s).\n", rung_name[k], r[k].fx,
                    r[k].fx_want, fx);
         }
-    printf("\nWhere the time goes (ms, medians over the steady frames; "
-           "first frame from its own statistics):\n\n");
-    printf("| # | scene | composite | warp | shade tables | first: classify "
-           "| first: shade | built in first frame | rebuilt in steady frames "
-           "| non-empty voxels | ns/voxel/frame |\n");
-    printf("|---|---|---:|---:|---:|---:|---:|---|---|---:|---:|\n");
+    printf("\nWhere the time goes (the renderer's own statistics, wall ms, "
+           "medians over the steady frames; first frame: its statistics; "
+           "ns/voxel: CPU ms/frame per non-empty voxel):\n\n");
+    printf("| # | scene | wall ms/frame | composite | warp | shade tables "
+           "| first: wall ms | first: classify | first: shade | built in "
+           "first frame | rebuilt in steady frames | non-empty voxels | "
+           "ns/voxel/frame |\n");
+    printf("|---|---|---:|---:|---:|---:|---:|---:|---:|---|---|---:|---:|\n");
     for (int k = 0; k < NSCENE; k++) {
         if (!r[k].ok)
             continue;
@@ -819,9 +848,10 @@ static void report_ladder(const bench_opts *o, int scale, const size_t dim[3],
             printf("| c |");
         else
             printf("| %d |", k + 1);
-        printf(" %s | %.1f | %.1f | %.2f | %.1f | %.2f | %s | %s | %zu | "
-               "%.1f |\n", rung_name[k], r[k].med_composite_ms,
-               r[k].med_warp_ms, r[k].med_shade_ms, r[k].first_classify_ms,
+        printf(" %s | %.1f | %.1f | %.1f | %.2f | %.1f | %.1f | %.2f | %s | "
+               "%s | %zu | %.1f |\n", rung_name[k], r[k].med_wall_ms,
+               r[k].med_composite_ms, r[k].med_warp_ms, r[k].med_shade_ms,
+               r[k].first_wall_ms, r[k].first_classify_ms,
                r[k].first_shade_ms, b1, b2, r[k].nonempty,
                r[k].nonempty ? r[k].med_ms * 1e6 / (double)r[k].nonempty
                              : 0.0);
@@ -836,6 +866,7 @@ static void report_volpack(int scale, const bench_result *ours,
     static const int our_rung[3] = { 0, NRUNG - 1, 0 };
     printf("### Against VolPack 1.0b3, same volume and image (x%d)\n\n",
            scale);
+    printf("CPU ms as above; wall ms in brackets.\n\n");
     printf("| renderer | scene | image | ms/frame (median) | first-frame ms | "
            "bytes/classified voxel | classified MB | peak RSS growth MB | "
            "VolPack/ours ms |\n");
@@ -843,9 +874,11 @@ static void report_volpack(int scale, const bench_result *ours,
     for (int i = 0; i < 3; i++) {
         const bench_result *u = &ours[our_rung[i]];
         if (i < 2 && u->ok) {
-            printf("| ours | %s | float RGBA | %.1f | %.1f | %.2f | %.1f |",
+            printf("| ours | %s | float RGBA | %.1f (%.1f) | %.1f (%.1f) | "
+                   "%.2f | %.1f |",
                    i == 0 ? rung_name[0] : "full (+ depth cue)", u->med_ms,
-                   u->first_ms, u->bpv, u->classified_mb);
+                   u->med_wall_ms, u->first_ms, u->first_wall_ms, u->bpv,
+                   u->classified_mb);
             print_mb(u->rss_mb);
             printf(" |\n");
         }
@@ -855,10 +888,11 @@ static void report_volpack(int scale, const bench_result *ours,
                        vpk_name[i]);
             continue;
         }
-        printf("| VolPack | %s | %s | %.1f | %.1f | %.2f | %.1f |",
-               vpk_name[i], i == 1 ? "RGB 8-bit" : "luminance 8-bit",
-               vpk[i].med_ms, vpk[i].first_ms, vpk[i].bpv,
-               vpk[i].classified_mb);
+        printf("| VolPack | %s | %s | %.1f (%.1f) | %.1f (%.1f) | %.2f | "
+               "%.1f |", vpk_name[i],
+               i == 1 ? "RGB 8-bit" : "luminance 8-bit", vpk[i].med_ms,
+               vpk[i].med_wall_ms, vpk[i].first_ms, vpk[i].first_wall_ms,
+               vpk[i].bpv, vpk[i].classified_mb);
         print_mb(vpk[i].rss_mb);
         if (u->ok && u->med_ms > 0)
             printf(" %.2f |\n", vpk[i].med_ms / u->med_ms);

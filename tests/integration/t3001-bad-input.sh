@@ -43,6 +43,16 @@ printf 'volume short.%s\nimage 64 64\nrender\n' "${vol##*.}" >short.txt
 expect_error "short.${vol##*.}" "$BIN/master" -n 2 short.txt
 grep -q "short.txt:3: 'render'" err.txt || fail "truncated volume error does not name the scene line"
 
+mkdir voldir
+printf 'volume voldir\nimage 64 64\nrender\n' >dirvol.txt
+expect_error "dirvol.txt:3: 'render'" "$BIN/master" -n 2 dirvol.txt
+if [ "$(id -u)" != 0 ]; then    # root reads mode-000 files anyway
+    cp "$vol" noread.${vol##*.}
+    chmod 000 noread.${vol##*.}
+    printf 'volume noread.%s\nimage 64 64\nrender\n' "${vol##*.}" >noread.txt
+    expect_error "Permission denied" "$BIN/master" -n 2 noread.txt
+fi
+
 mkdir lone
 cp "$BIN/master" lone/master
 expect_error "cannot find the slave executable '$TRASH/lone/slave'" "$TRASH/lone/master" -n 2 good.txt

@@ -63,6 +63,15 @@
  *    (1-A)*a, in double; no early termination and min_opacity is ignored
  *    unless ref_opts asks for them (the reference is the limit those
  *    accelerations approximate).
+ *
+ * Comparing with VolPack (measured with libvolpack1 1.0b3, see
+ * test_ref.c): VolPack stores image rows bottom first; its world is
+ * (i - n/2) / max(n), half a voxel off ours; its eye frame is mirrored in
+ * z (it sees low eye z first, depth = z + 0.5) and vpRotate turns the
+ * other way.  A VolPack view made of vpRotate calls (VP_CONCAT_LEFT)
+ * equals our view  R * diag(1, 1, -1) * translate(-0.5 / max(n) in x, y,
+ * z)  with R built from the same rotations by ref_rotate, rows flipped;
+ * the reference then matches VolPack to 37-40 dB on brainsmall.
  */
 #ifndef REF_H
 #define REF_H

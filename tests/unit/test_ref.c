@@ -24,6 +24,9 @@
 
 #ifdef HAVE_VOLPACK
 #include <volpack.h>
+/* volpack.h also defines VP_MAX_LIGHTS (6); keep ours from vp.h */
+#undef VP_MAX_LIGHTS
+#define VP_MAX_LIGHTS 8
 #endif
 
 /* Parameters for an unshaded, constant-colour render of a W x H image. */
@@ -664,6 +667,129 @@ static void test_volpack_depthcue(void)
     }
     free(vol);
 }
+
+/* ---- 8. the reference against VolPack on brainsmall ----
+ * Measured facts about VolPack's conventions (16^3 probes, this file's
+ * volpack_centre and one-off experiments): its image rows are stored
+ * bottom first; its world is (i - n/2) / max(n), half a voxel off ours
+ * ((i - (n-1)/2) / max(n)); its eye frame is mirrored in z against ours
+ * (it sees low eye z first, depth = z + 0.5), and its vpRotate turns the
+ * other way, so a VolPack view built from vpRotate calls equals our view
+ * R * diag(1,1,-1) * translate(-0.5/max(n)) with R from the same
+ * rotations in our convention.  With that mapping the reference and
+ * VolPack agree to 37-40 dB (unshaded, depth-cued, several views);
+ * without the row flip they reach 26 dB, without the half-voxel offset
+ * 33-36, without the mirror 29-36.  Assert 35 dB: VolPack quantises
+ * opacity to 8 bits and composites pre-classified voxels. */
+#define BRAIN "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
+#define BW 128
+
+static void test_volpack_brain(void)
+{
+    static const double views[3][2] = {{0, 0}, {90, 0}, {130, -15}};
+    static float ctab[VP_NORM_MAX + 1], otab[256], gtab[VP_GRAD_MAX + 1];
+    static unsigned char img[BW][BW];
+    const size_t dim[3] = {128, 128, 84}, n = 128 * 128 * 84;
+    unsigned char *raw = malloc(n);
+    struct vp_vox *vol = malloc(n * sizeof *vol);
+    double *out = malloc(sizeof *out * BW * BW * 4);
+    FILE *f = fopen(BRAIN, "rb");
+    vp_params p;
+    char err[256];
+    size_t i;
+    int v, x, y, k;
+
+    if (!f || fseek(f, 62, SEEK_SET) != 0 || fread(raw, 1, n, f) != n) {
+        tap_skip_one("no " BRAIN, "reference vs VolPack on brainsmall");
+        if (f)
+            fclose(f);
+        free(raw);
+        free(vol);
+        free(out);
+        return;
+    }
+    fclose(f);
+    for (i = 0; i < n; i++) {
+        vol[i].n = 0;
+        vol[i].d = raw[i];
+        vol[i].g = 0;
+    }
+    for (i = 0; i <= VP_NORM_MAX; i++)
+        ctab[i] = 255;
+    for (i = 0; i < 256; i++)       /* 0 up to 30, then to 0.1 at 255 */
+        otab[i] = i < 30 ? 0.0f : (float)(0.1 * (i - 30) / 225.0);
+    for (i = 0; i <= VP_GRAD_MAX; i++)
+        gtab[i] = 1;
+    memset(&p, 0, sizeof p);
+    p.opacity_scalar.n = 3;
+    p.opacity_scalar.x[1] = 30;
+    p.opacity_scalar.x[2] = 255;
+    p.opacity_scalar.y[2] = 0.1f;
+    p.max_ray_opacity = 1;
+    p.zoom = 1;
+    p.width = p.height = BW;
+    p.depthcue = 1;
+    p.dc_front = 1;
+    p.dc_density = 2;
+    for (v = 0; v < 3; v++) {
+        vpContext *vpc = vpCreateContext();
+        double R[16], se = 0, psnr;
+        int rc;
+        vpSetVolumeSize(vpc, 128, 128, 84);
+        vpSetVoxelSize(vpc, sizeof(struct vp_vox), 3, 2, 2);
+        vpSetVoxelField(vpc, 0, 2, 0, VP_NORM_MAX);
+        vpSetVoxelField(vpc, 1, 1, 2, 255);
+        vpSetVoxelField(vpc, 2, 1, 3, VP_GRAD_MAX);
+        vpSetRawVoxels(vpc, vol, (int)(n * sizeof *vol),
+                       sizeof(struct vp_vox), sizeof(struct vp_vox) * 128,
+                       sizeof(struct vp_vox) * 128 * 128);
+        vpSetClassifierTable(vpc, 0, 1, otab, sizeof otab);
+        vpSetClassifierTable(vpc, 1, 2, gtab, sizeof gtab);
+        vpSetLookupShader(vpc, 1, 1, 0, ctab, sizeof ctab, 0, NULL, 0);
+        vpSetd(vpc, VP_MIN_VOXEL_OPACITY, 0.0);
+        vpSetd(vpc, VP_MAX_RAY_OPACITY, 1.0);
+        vpSetDepthCueing(vpc, 1.0, 2.0);
+        vpEnable(vpc, VP_DEPTH_CUE, 1);
+        vpCurrentMatrix(vpc, VP_MODEL);
+        vpIdentityMatrix(vpc);
+        vpSeti(vpc, VP_CONCAT_MODE, VP_CONCAT_LEFT);
+        vpRotate(vpc, VP_Y_AXIS, views[v][0]);
+        vpRotate(vpc, VP_X_AXIS, views[v][1]);
+        vpSetImage(vpc, (unsigned char *)img, BW, BW, BW, VP_LUMINANCE);
+        rc = vpRenderRawVolume(vpc);
+        vpDestroyContext(vpc);
+        /* the same view in our convention (see above) */
+        ref_identity(R);
+        ref_rotate(R, 1, views[v][0]);
+        ref_rotate(R, 0, views[v][1]);
+        memcpy(p.view, R, sizeof R);
+        for (k = 0; k < 3; k++)
+            p.view[k * 4 + 2] = -R[k * 4 + 2];
+        for (k = 0; k < 3; k++)
+            p.view[k * 4 + 3] = -(p.view[k * 4] + p.view[k * 4 + 1] +
+                                  p.view[k * 4 + 2]) * 0.5 / 128;
+        if (rc != VP_OK ||
+            ref_render(out, &p, raw, VP_TYPE_UINT8, dim, 0.25, err,
+                       sizeof err) != 0) {
+            tap_ok(0, "VolPack or reference failed on brainsmall view %d",
+                   v);
+            continue;
+        }
+        for (y = 0; y < BW; y++)
+            for (x = 0; x < BW; x++) {
+                double d = img[BW - 1 - y][x] / 255.0 -
+                           out[((size_t)y * BW + x) * 4];
+                se += d * d;
+            }
+        psnr = 20 * log10(1 / sqrt(se / (BW * BW)));
+        tap_ok(psnr >= 35, "reference vs VolPack, brainsmall y %g x %g "
+               "(unshaded, depth cue 1 2): PSNR %.2f dB >= 35", views[v][0],
+               views[v][1], psnr);
+    }
+    free(raw);
+    free(vol);
+    free(out);
+}
 #endif
 
 int main(void)
@@ -676,8 +802,10 @@ int main(void)
     test_misc();
 #ifdef HAVE_VOLPACK
     test_volpack_depthcue();
+    test_volpack_brain();
 #else
     tap_skip_one("built without VolPack", "depth cue vs VolPack");
+    tap_skip_one("built without VolPack", "reference vs VolPack");
 #endif
     return tap_done();
 }
