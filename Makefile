@@ -88,6 +88,7 @@ endif
 UNIT_BINS  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
 BENCH_BINS := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 
+.SECONDARY:
 .PHONY: all deps check check-unit check-integration demo bench accuracy \
         install clean distclean tests
 all: deps-ok $(BINS)

@@ -70,6 +70,10 @@ static const opt opts[] = {
       "give up when a frame takes longer than S seconds" },
     { "--frames", OPT_INT, 0, 100000000, "0", "N", OFF(frames_hint),
       "expected frame count for the progress line (0: count the scene)" },
+    { "--rebalance", OPT_INT, 0, 10000, "0", "PCT", OFF(rebalance),
+      "when the transfer function changes, redo the k-d decomposition "
+      "(the PEs re-read their bricks) if the bricks' imbalance under it "
+      "exceeds 1 + PCT/100; 0 never" },
     { "--render-delay", OPT_INT, 0, 600000, "0", "MS", OFF(delay_ms),
       "testing: every PE sleeps MS before rendering each frame" },
     { "--quiet", OPT_FLAG, 0, 1, "off", NULL, OFF(quiet),
@@ -294,6 +298,16 @@ static void do_render(master *m, scene *s, const char *file, int lineno)
     double t0, tw;
 
     volume_key(s, key, sizeof key);
+    if (m->started && strcmp(key, m->volkey) == 0 && m->o.rebalance > 0
+        && (s->changed & SCENE_CH_TF)) {
+        int redo;
+        if (setup_rebalance(m, s, &redo, err, sizeof err))
+            master_die(m, "%s:%d: 'render': %s", file, lineno, err);
+        if (redo) {
+            pvmrun_volume(m);
+            what = MSG_FR_VIEW | MSG_FR_TF;
+        }
+    }
     if (!m->started || strcmp(key, m->volkey) != 0) {
         vp_volfile vf;
         if (setup_volfile(s, &vf, err, sizeof err))

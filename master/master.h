@@ -36,6 +36,7 @@ typedef struct master_opts {
     int quiet;              /* --quiet */
     int verbose;            /* --verbose */
     int frames_hint;        /* --frames N for the progress line */
+    int rebalance;          /* --rebalance PCT, 0 = never */
 } master_opts;
 
 /* One timing row (times: max over PEs, ms). */
@@ -61,7 +62,7 @@ typedef struct master {
     msg_volume *vol;            /* owned */
     char volkey[1100];          /* the volume last sent */
     uint64_t counts[MSG_MAX_PES];
-    double imbalance;
+    double imbalance;           /* of the decomposition when made */
     /* frames */
     int frame;                  /* frames sent so far */
     vp_params sent;             /* parameters the PEs hold */
@@ -85,6 +86,13 @@ int setup_volfile(const scene *s, vp_volfile *vf, char *err, size_t errlen);
  * m->counts, m->imbalance.  0 or -1 with err. */
 int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
                  char *err, size_t errlen);
+
+/* With --rebalance: count the non-empty voxels of the current bricks
+ * under the scene's (new) transfer function and re-split if the
+ * imbalance exceeds the threshold (*redo = 1: send the volume again).
+ * 0 or -1 with err. */
+int setup_rebalance(master *m, const scene *s, int *redo, char *err,
+                    size_t errlen);
 
 /* pvmrun.c */
 void pvmrun_check(master *m);                  /* slave executable */

@@ -269,7 +269,8 @@ void pvmrun_frame(master *m, const scene *s, unsigned what, msg_image *img)
         master_die(m, "pe 0 sent frame %d (%dx%d) for frame %d (%dx%d)",
                    img->frame, img->width, img->height, f.frame,
                    s->p.width, s->p.height);
-    img->imbalance = m->imbalance;
+    if (!(img->imbalance >= 1))     /* not measured by the PEs */
+        img->imbalance = m->imbalance;
 }
 
 /* Wait until every slave still alive has exited (or the deadline). */

@@ -55,21 +55,15 @@ int setup_volfile(const scene *s, vp_volfile *vf, char *err, size_t errlen)
     return 0;
 }
 
-int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
-                 char *err, size_t errlen)
+/* Count the non-empty voxels of vf on a k-d grid under the scene's
+ * transfer function, reading the file slab by slab.  NULL with err. */
+static kd_grid *count_grid(const scene *s, const vp_volfile *vf, char *err,
+                           size_t errlen)
 {
     size_t ts = vp_type_size(vf->type), plane, nz, z, lo[3], hi[3];
     kd_grid *g;
     void *buf;
-    int i, a, rc, P = m->o.npes;
 
-    if (m->vol == NULL) {
-        m->vol = calloc(1, sizeof *m->vol);
-        if (m->vol == NULL) {
-            snprintf(err, errlen, "out of memory");
-            return -1;
-        }
-    }
     g = kd_grid_new(vf->dim, 0);
     plane = vf->dim[0] * vf->dim[1] * ts;
     /* slabs of at most ~16 MiB (at least one plane) */
@@ -82,7 +76,7 @@ int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
         free(buf);
         snprintf(err, errlen, "out of memory for the k-d counts of '%s'",
                  vf->path);
-        return -1;
+        return NULL;
     }
     for (z = 0; z < vf->dim[2]; z += nz) {
         size_t z1 = z + nz < vf->dim[2] ? z + nz : vf->dim[2];
@@ -94,12 +88,51 @@ int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
         if (vp_volfile_read(vf, lo, hi, buf, err, errlen) < 0) {
             kd_grid_free(g);
             free(buf);
-            return -1;
+            return NULL;
         }
         kd_grid_add_slab(g, z, z1, buf, vf->type, &s->p.opacity_scalar,
                          s->p.min_opacity);
     }
     free(buf);
+    return g;
+}
+
+static void report_bricks(const master *m, const char *why)
+{
+    int i, a, P = m->vol->nbricks;
+
+    if (m->o.verbose) {
+        for (i = 0; i < P; i++) {
+            fprintf(stderr, "master: pe %d brick", i);
+            for (a = 0; a < 3; a++)
+                fprintf(stderr, " [%zu,%zu)", m->vol->lo[i][a],
+                        m->vol->hi[i][a]);
+            fprintf(stderr, " %llu non-empty voxels\n",
+                    (unsigned long long)m->counts[i]);
+        }
+    }
+    if (!m->o.quiet)
+        fprintf(stderr, "master: %s%d bricks of '%s', load imbalance %.3f "
+                "(max/mean non-empty voxels)\n", why, P, m->vol->vf.path,
+                m->imbalance);
+}
+
+int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
+                 char *err, size_t errlen)
+{
+    kd_grid *g;
+    int rc, P = m->o.npes;
+
+    if (m->vol == NULL) {
+        m->vol = calloc(1, sizeof *m->vol);
+        if (m->vol == NULL) {
+            snprintf(err, errlen, "out of memory");
+            return -1;
+        }
+    }
+    g = count_grid(s, vf, err, errlen);
+    if (g == NULL)
+        return -1;
     rc = kd_split(g, P, m->vol->lo, m->vol->hi, m->counts, &m->imbalance,
                   err, errlen);
     kd_grid_free(g);
@@ -112,19 +145,53 @@ int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
      * difference needs the voxel beyond it (measured: ghost 1 differs by
      * up to 21/255 from one process with phong shading at P = 2) */
     m->vol->ghost = 2;
-    if (m->o.verbose) {
-        for (i = 0; i < P; i++) {
-            fprintf(stderr, "master: pe %d brick", i);
-            for (a = 0; a < 3; a++)
-                fprintf(stderr, " [%zu,%zu)", m->vol->lo[i][a],
-                        m->vol->hi[i][a]);
-            fprintf(stderr, " %llu non-empty voxels\n",
-                    (unsigned long long)m->counts[i]);
+    report_bricks(m, "");
+    return 0;
+}
+
+int setup_rebalance(master *m, const scene *s, int *redo, char *err,
+                    size_t errlen)
+{
+    kd_grid *g;
+    uint64_t mx = 0, sum = 0, c;
+    double imb;
+    int i, P = m->vol->nbricks;
+
+    *redo = 0;
+    g = count_grid(s, &m->vol->vf, err, errlen);
+    if (g == NULL)
+        return -1;
+    /* the current bricks under the new transfer function */
+    for (i = 0; i < P; i++) {
+        c = kd_grid_sum(g, m->vol->lo[i], m->vol->hi[i]);
+        sum += c;
+        if (c > mx)
+            mx = c;
+    }
+    imb = sum ? (double)mx * P / (double)sum : 1.0;
+    if (imb > 1 + m->o.rebalance / 100.0) {
+        static size_t lo[MSG_MAX_PES][3], hi[MSG_MAX_PES][3];
+        static uint64_t cnt[MSG_MAX_PES];
+        double imb2;
+
+        if (kd_split(g, P, lo, hi, cnt, &imb2, err, errlen)) {
+            kd_grid_free(g);
+            return -1;
+        }
+        /* re-reading bricks costs I/O: only for a real improvement */
+        if (imb2 < 0.95 * imb) {
+            memcpy(m->vol->lo, lo, sizeof lo);
+            memcpy(m->vol->hi, hi, sizeof hi);
+            memcpy(m->counts, cnt, sizeof cnt);
+            m->imbalance = imb2;
+            *redo = 1;
+            if (!m->o.quiet)
+                fprintf(stderr, "master: frame %d: the new transfer "
+                        "function leaves the bricks %.3f out of balance; "
+                        "re-splitting\n", m->frame + 1, imb);
+            report_bricks(m, "re-split: ");
         }
     }
-    if (!m->o.quiet)
-        fprintf(stderr, "master: %d bricks of '%s', load imbalance %.3f "
-                "(max/mean non-empty voxels)\n", P, vf->path,
-                m->imbalance);
+    kd_grid_free(g);
     return 0;
 }

@@ -7,7 +7,7 @@
 # beside VolPack 1.0b3.
 #
 # usage: sh scripts/bench_effects.sh [-r FRAMES] [-q] [-p DIR]
-#   -r FRAMES  frames per round at 1x (default 9); 4x uses FRAMES/3, >= 2
+#   -r FRAMES  frames per round at 1x (default 9); 4x uses (FRAMES+1)/2, >= 2
 #   -q         quick: 1x only (a few seconds instead of about 2 minutes)
 #   -p DIR     also write every scene's last frame as PNG into DIR
 # environment: BUILD (default build/release), the make build directory.
@@ -36,7 +36,7 @@ if [ "$frames" -lt 1 ] || [ "$frames" -gt 64 ]; then
          "1..64)" >&2
     exit 2
 fi
-big=$((frames / 3))
+big=$(((frames + 1) / 2))
 [ "$big" -lt 2 ] && big=2
 
 bin=$BUILD/bench/bench_effects

@@ -10,10 +10,11 @@
 #
 #   sh scripts/bench_pvm.sh [FRAMES]        (default 20)
 #
-# BENCH_MASTER_OPTS adds master options to every run (e.g. --slave PATH).
+# BENCH_MASTER_OPTS adds master options to every run (e.g. --slave PATH);
+# BENCH_BIN names another directory holding master, slave and vprender.
 set -eu
 TOP=$(cd "$(dirname "$0")/.." && pwd)
-BIN=$TOP/bin
+BIN=${BENCH_BIN:-$TOP/bin}
 FRAMES=${1:-20}
 export PVM_ROOT=${PVM_ROOT:-/usr/lib/pvm3} PVM_ALLOW_ROOT=1
 if [ ! -x "$BIN/master" ] || [ ! -x "$BIN/slave" ]; then

@@ -266,7 +266,18 @@ void render_frame(slave *s, const void *buf, size_t len)
         mi.height = s->p.height;
         mi.tmax = mx;
         mi.t0 = *t;
-        mi.imbalance = 0;
+        {   /* this frame's load balance: the renderer's own count of
+             * non-empty voxels per brick, max over mean */
+            uint64_t mxv = 0, sum = 0;
+            int i;
+            for (i = 0; i < s->init.size; i++) {
+                sum += s->times[i].nonempty_voxels;
+                if (s->times[i].nonempty_voxels > mxv)
+                    mxv = s->times[i].nonempty_voxels;
+            }
+            mi.imbalance = sum ? (double)mxv * s->init.size / (double)sum
+                : 1.0;
+        }
         if (msg_pack_image(&s->sb, &mi, s->final))
             slave_fail(s, "out of memory for the image message");
         rc = comm_send(s->c, COMM_MASTER, MSG_TAG_IMAGE, s->sb.p,

@@ -102,6 +102,11 @@ int vp__tf_update(vp_context *ctx)
             : (float)v;
         color_eval(&p->color, x, &ctx->ctab[v * 3]);
     }
+    ctx->ctab_grey = 1;
+    for (size_t v = 0; v < n && ctx->ctab_grey; v++)
+        if (ctx->ctab[v * 3] != ctx->ctab[v * 3 + 1] ||
+            ctx->ctab[v * 3] != ctx->ctab[v * 3 + 2])
+            ctx->ctab_grey = 0;
     ctx->ctab_const = 1;
     for (size_t v = 1; v < n && ctx->ctab_const; v++)
         if (memcmp(&ctx->ctab[v * 3], ctx->ctab, 3 * sizeof(float)))

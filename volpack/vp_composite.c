@@ -141,7 +141,8 @@ static inline void row_unit(float *P, long n, const float *r00,
                             const float *r11, float w00, float w10,
                             float w01, float w11, float t, const float *opc,
                             float maxop, const float *dca, float dcb,
-                            long *t0, long *t1, long a0, int32_t *sk)
+                            long *t0, long *t1, long a0, int32_t *sk,
+                            int grey)
 {
     float t0w = 1.0f - t;
     for (long q = 0; q < n; q++, P += 4, r00 += 4, r01 += 4) {
@@ -157,15 +158,19 @@ static inline void row_unit(float *P, long n, const float *r00,
         if (!(c3 > 0.0f))
             goto next;
         c0 = w00 * r00[0] + w10 * r00[4] + w01 * r01[0] + w11 * r01[4];
-        c1 = w00 * r00[1] + w10 * r00[5] + w01 * r01[1] + w11 * r01[5];
-        c2 = w00 * r00[2] + w10 * r00[6] + w01 * r01[2] + w11 * r01[6];
-        if (r10) {
+        if (r10)
             c0 = t0w * c0 + t * (w00 * r10[0] + w10 * r10[4] +
                                  w01 * r11[0] + w11 * r11[4]);
-            c1 = t0w * c1 + t * (w00 * r10[1] + w10 * r10[5] +
-                                 w01 * r11[1] + w11 * r11[5]);
-            c2 = t0w * c2 + t * (w00 * r10[2] + w10 * r10[6] +
-                                 w01 * r11[2] + w11 * r11[6]);
+        c1 = c2 = 0.0f;
+        if (!grey) {
+            c1 = w00 * r00[1] + w10 * r00[5] + w01 * r01[1] + w11 * r01[5];
+            c2 = w00 * r00[2] + w10 * r00[6] + w01 * r01[2] + w11 * r01[6];
+            if (r10) {
+                c1 = t0w * c1 + t * (w00 * r10[1] + w10 * r10[5] +
+                                     w01 * r11[1] + w11 * r11[5]);
+                c2 = t0w * c2 + t * (w00 * r10[2] + w10 * r10[6] +
+                                     w01 * r11[2] + w11 * r11[6]);
+            }
         }
         {
             float x = c3 * VP_OCLEVELS;
@@ -179,8 +184,10 @@ static inline void row_unit(float *P, long n, const float *r00,
         if (dca)
             cr *= dcb * dca[q];
         P[0] += cr * c0;
-        P[1] += cr * c1;
-        P[2] += cr * c2;
+        if (!grey) {
+            P[1] += cr * c1;
+            P[2] += cr * c2;
+        }
         if (P[3] >= maxop)
             sk[a0 + q] = (int32_t)(a0 + q + 1);
         if (*t0 < 0)
@@ -280,13 +287,22 @@ static void plane_composite(vp_context *ctx, int k, double t,
             if (l0 >= l1)
                 continue;
             off = (l0 - oai + ib - i0 + 1) * 4;
-            row_unit(&row[l0 * 4], l1 - l0, r00 + off, r01 + off,
-                     r10 ? r10 + off : NULL, r11 ? r11 + off : NULL,
-                     (1.0f - uwx) * wy0, uwx * wy0, (1.0f - uwx) * wy,
-                     uwx * wy, tw, ctx->opc, maxop,
-                     dc ? &ctx->dc_a[l0] : NULL,
-                     dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
-                     &ctx->skip[(size_t)b * (w + 1)]);
+            if (ctx->grey)
+                row_unit(&row[l0 * 4], l1 - l0, r00 + off, r01 + off,
+                         r10 ? r10 + off : NULL, r11 ? r11 + off : NULL,
+                         (1.0f - uwx) * wy0, uwx * wy0, (1.0f - uwx) * wy,
+                         uwx * wy, tw, ctx->opc, maxop,
+                         dc ? &ctx->dc_a[l0] : NULL,
+                         dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
+                         &ctx->skip[(size_t)b * (w + 1)], 1);
+            else
+                row_unit(&row[l0 * 4], l1 - l0, r00 + off, r01 + off,
+                         r10 ? r10 + off : NULL, r11 ? r11 + off : NULL,
+                         (1.0f - uwx) * wy0, uwx * wy0, (1.0f - uwx) * wy,
+                         uwx * wy, tw, ctx->opc, maxop,
+                         dc ? &ctx->dc_a[l0] : NULL,
+                         dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
+                         &ctx->skip[(size_t)b * (w + 1)], 0);
         } else {
             float dcb = dc ? dcz * ctx->dc_b[b] : 1.0f;
             a_lo = (long)floor(s * ((double)x0 - si) + v->oa) - 1;
@@ -394,5 +410,11 @@ int vp__composite(vp_context *ctx)
     }
     if (ctx->bx0 >= ctx->bx1 || ctx->by0 >= ctx->by1)
         ctx->bx0 = ctx->by0 = ctx->bx1 = ctx->by1 = 0;
+    if (ctx->grey)
+        for (int b = ctx->by0; b < ctx->by1; b++) {
+            float *P = &ctx->interm[((size_t)b * v->w + ctx->bx0) * 4];
+            for (int a = ctx->bx0; a < ctx->bx1; a++, P += 4)
+                P[1] = P[2] = P[0];
+        }
     return VP_OK;
 }

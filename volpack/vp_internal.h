@@ -22,6 +22,7 @@
 #define VP_INTERNAL_H
 
 #include <stddef.h>
+#include <math.h>
 #include <stdint.h>
 #include "vp.h"
 
@@ -83,8 +84,11 @@ typedef struct vp_slice {
 typedef struct vp_rle {
     int built;
     size_t ni, nj, nk;      /* need-box dims in perm order */
-    size_t *row_run;        /* (nj*nk + 1) offsets into runs, OWNED */
-    size_t *row_vox;        /* (nj*nk + 1) offsets into vox, OWNED */
+    size_t *row_run;        /* nj*nk offsets into runs, OWNED */
+    size_t *row_vox;        /* nj*nk offsets into vox, OWNED */
+    uint32_t *row_nrun;     /* nj*nk run counts, OWNED (rows are stored
+                               in build order, not necessarily by index) */
+    uint32_t *row_nvox;     /* nj*nk nonempty voxel counts, OWNED */
     uint16_t *runs;         /* alternating transparent, nonempty lengths,
                                starting with transparent; OWNED */
     vp_cvox *vox;           /* nonempty voxels in run order, OWNED */
@@ -140,6 +144,10 @@ struct vp_context {
     int sh_mode;                /* 0 unshaded, 1 shaded constant colour
                                    (sh_comb), 2 shaded colour ramp */
     int ctab_const;             /* every colour table entry is equal */
+    int ctab_grey;              /* every colour table entry has r = g = b */
+    int grey;                   /* this frame all channels are equal:
+                                   only red and alpha are computed, red is
+                                   copied to green and blue at the end */
     float ambient[3];
     float opc[VP_OCLEVELS + 2]; /* opacity correction ratio a'/a */
     double opc_spacing;         /* spacing the table was built for */
@@ -236,8 +244,10 @@ static inline void vp__shade_fast(const vp_context *ctx, const vp_cvox *cv,
         return;
     }
     out[0] = a * col[0];
-    out[1] = a * col[1];
-    out[2] = a * col[2];
+    if (!ctx->grey) {
+        out[1] = a * col[1];
+        out[2] = a * col[2];
+    }
     out[3] = a;
 }
 
@@ -265,6 +275,81 @@ static inline int32_t vp__skip_find(int32_t *sk, int32_t a)
 }
 void vp__brute_fill(vp_context *ctx, int k, vp_slice *s);
 int vp__composite(vp_context *ctx);
+
+/* Is voxel i of perm row j (padded-local indices li, lj) read by a pixel
+ * that is not yet opaque?  With unit scale the voxel feeds pixels
+ * a = li - 1 + ca - 1 .. li - 1 + ca of rows lj - 1 + cb - 1 .. + cb
+ * (ca, cb: the plane's integer shifts). */
+typedef struct vp_vis_rows {
+    int32_t *r0, *r1;   /* skip links of the two pixel rows, NULL = none */
+    long ca;            /* pixel a of the cell with padded-local corner 0 */
+    long w;
+} vp_vis_rows;
+
+/* first voxel (padded local) >= li that some non-opaque pixel reads */
+static inline long vp__next_needed(const vp_vis_rows *vr, long li)
+{
+    long best = 1L << 40;
+    for (int q = 0; q < 2; q++) {
+        int32_t *sk = q ? vr->r1 : vr->r0;
+        long a = li - 1 + vr->ca, f;
+        if (!sk)
+            continue;
+        if (a < 0)
+            a = 0;
+        if (a >= vr->w)
+            continue;
+        f = vp__skip_find(sk, (int32_t)a);
+        if (f >= vr->w)
+            continue;
+        /* pixel f reads voxels f - ca and f - ca + 1 (padded local) */
+        f = f - vr->ca;
+        if (f < li)
+            f = li;
+        if (f < best)
+            best = f;
+    }
+    return best;
+}
+
+/* Is voxel li (padded local) read by a pixel that is not opaque? */
+static inline int vp__needed(const vp_vis_rows *vr, long li)
+{
+    long a = li - 1 + vr->ca;
+    for (int q = 0; q < 2; q++) {
+        const int32_t *sk = q ? vr->r1 : vr->r0;
+        if (!sk)
+            continue;
+        if (a >= 0 && a < vr->w && sk[a] == a)
+            return 1;
+        if (a + 1 >= 0 && a + 1 < vr->w && sk[a + 1] == a + 1)
+            return 1;
+    }
+    return 0;
+}
+
+/* Set up the two pixel rows that voxel row gj (global perm j) of slice k
+ * feeds; returns 0 when neither is in the frame. */
+static inline int vp__vis_rows_init(vp_context *ctx, int k, long gj,
+                                    long i0, vp_vis_rows *vr)
+{
+    const vp_view *v = &ctx->v;
+    long ib = (long)floor(v->shi * k), jb = (long)floor(v->shj * k);
+    for (int q = 0; q < 2; q++) {
+        long b = gj - 1 + q + (long)v->ob - jb;
+        int32_t *sk = b >= 0 && b < v->h
+            ? &ctx->skip[(size_t)b * (v->w + 1)] : NULL;
+        if (q)
+            vr->r1 = sk;
+        else
+            vr->r0 = sk;
+    }
+    /* the cell with global corner fi sits at pixel fi + oa - ib; the
+     * padded-local index of voxel fi is fi - i0 + 1 */
+    vr->ca = (long)v->oa - ib + i0 - 1;
+    vr->w = v->w;
+    return vr->r0 || vr->r1;
+}
 
 /* vp_brick.c: sample ownership of the context's brick, perm coords:
  * cells [cl, ch) along perm axis d (d = 0 i, 1 j), slices [kl, kh). */

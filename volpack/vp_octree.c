@@ -112,49 +112,73 @@ int vp__octree_open(vp_context *ctx)
     return VP_OK;
 }
 
-/* Classify and shade the voxels of open blocks in slice k. */
+/* Classify and shade the voxels of open blocks in slice k (and, with
+ * skip links on, only those a non-opaque pixel reads). */
 void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
 {
     const vp_octree *o = &ctx->oct;
+    const vp_brick *bk = &ctx->brick;
     const int *pm = ctx->v.perm;
-    size_t n[3], ostr[3], str[3], bstr[3];
+    size_t n[3], nstr[3], sstr[3], bstr[3], ostr[3], sobj[3];
     size_t ni = vp__nb_perm(ctx, 0), nj = vp__nb_perm(ctx, 1);
-    size_t kk = (size_t)k - ctx->nb_lo[pm[2]], pw = ni + 2;
+    size_t kk = (size_t)k - ctx->nb_lo[pm[2]], pw = ni + 2, sbase = 0;
+    long i0 = (long)vp__nb_lo_perm(ctx, 0), j0 = (long)vp__nb_lo_perm(ctx, 1);
+    int skip = ctx->skip_on;
     for (int d = 0; d < 3; d++)
         n[d] = ctx->nb_hi[d] - ctx->nb_lo[d];
     ostr[0] = 1;
     ostr[1] = n[0];
     ostr[2] = n[0] * n[1];
+    sobj[0] = 1;
+    sobj[1] = ctx->sdim[0];
+    sobj[2] = ctx->sdim[0] * ctx->sdim[1];
     bstr[0] = 1;
     bstr[1] = o->nb[0];
     bstr[2] = o->nb[0] * o->nb[1];
-    for (int q = 0; q < 3; q++)
-        str[q] = ostr[pm[q]];
+    for (int d = 0; d < 3; d++)
+        sbase += (ctx->nb_lo[d] - bk->glo[d]) * sobj[d];
+    for (int q = 0; q < 3; q++) {
+        nstr[q] = ostr[pm[q]];
+        sstr[q] = sobj[pm[q]];
+    }
     if (kk >= n[pm[2]])
         return;
     for (size_t j = 0; j < nj; j++) {
         int x0 = -1, x1 = -1;
         size_t bb = (kk / VP_OCT_B) * bstr[pm[2]] +
                     (j / VP_OCT_B) * bstr[pm[1]];
-        for (size_t i0 = 0; i0 < ni; i0 += VP_OCT_B) {
-            size_t ie = i0 + VP_OCT_B < ni ? i0 + VP_OCT_B : ni;
-            if (!o->bopen[bb + (i0 / VP_OCT_B) * bstr[pm[0]]])
+        size_t nb0 = kk * nstr[2] + j * nstr[1];
+        size_t sb0 = sbase + kk * sstr[2] + j * sstr[1];
+        float *px = &s->px[(j + 1) * pw * 4];
+        vp_vis_rows vr = { NULL, NULL, 0, 0 };
+        if (skip && !vp__vis_rows_init(ctx, k, j0 + (long)j, i0, &vr))
+            continue;
+        for (size_t ib = 0; ib < ni; ib += VP_OCT_B) {
+            size_t ie = ib + VP_OCT_B < ni ? ib + VP_OCT_B : ni, i = ib;
+            if (!o->bopen[bb + (ib / VP_OCT_B) * bstr[pm[0]]])
                 continue;
-            for (size_t i = i0; i < ie; i++) {
-                size_t g[3], idx = kk * str[2] + j * str[1] + i * str[0];
+            while (i < ie) {
                 vp_cvox cv;
-                g[pm[0]] = ctx->nb_lo[pm[0]] + i;
-                g[pm[1]] = ctx->nb_lo[pm[1]] + j;
-                g[pm[2]] = ctx->nb_lo[pm[2]] + kk;
-                if (!vp__classify_from(ctx, vp__value(ctx, g[0], g[1], g[2]),
-                                       ctx->gq ? ctx->gq[idx] : 0,
-                                       ctx->nc ? ctx->nc[idx] : VP_NZERO,
-                                       &cv))
-                    continue;
-                vp__shade_fast(ctx, &cv, &s->px[((j + 1) * pw + i + 1) * 4]);
-                if (x0 < 0)
-                    x0 = (int)i + 1;
-                x1 = (int)i + 2;
+                size_t nx;
+                if (skip && !vp__needed(&vr, (long)i + 1)) {
+                    long nd = vp__next_needed(&vr, (long)i + 1) - 1;
+                    if (nd >= (long)ie)
+                        break;
+                    if (nd > (long)i)
+                        i = (size_t)nd;
+                }
+                nx = nb0 + i * nstr[0];
+                if (vp__classify_from(ctx,
+                                      vp__value_at(ctx, sb0 + i * sstr[0]),
+                                      ctx->gq ? ctx->gq[nx] : 0,
+                                      ctx->nc ? ctx->nc[nx] : VP_NZERO,
+                                      &cv)) {
+                    vp__shade_fast(ctx, &cv, &px[(i + 1) * 4]);
+                    if (x0 < 0)
+                        x0 = (int)i + 1;
+                    x1 = (int)i + 2;
+                }
+                i++;
             }
         }
         if (x0 >= 0) {

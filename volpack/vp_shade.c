@@ -66,6 +66,13 @@ int vp__shade_update(vp_context *ctx)
     double t0 = vp__now_ms();
     if (ctx->shade_valid)
         return VP_OK;
+    /* one channel suffices when colours and lights are all grey */
+    ctx->grey = ctx->ctab_grey;
+    if (p->shading)
+        for (int l = 0; l < p->nlights; l++)
+            if (p->lights[l].rgb[0] != p->lights[l].rgb[1] ||
+                p->lights[l].rgb[0] != p->lights[l].rgb[2])
+                ctx->grey = 0;
     if (p->shading) {
         if (!ctx->sh_diff) {
             ctx->sh_diff = malloc(VP_NCODES * 3 * sizeof(float));

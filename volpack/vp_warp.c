@@ -49,8 +49,8 @@ int vp_render_interm(vp_context *ctx, vp_interm *out)
             if (ctx->rle[a].built)
                 bytes += ctx->rle[a].nvox * sizeof(vp_cvox) +
                          ctx->rle[a].nruns * sizeof(uint16_t) +
-                         2 * (ctx->rle[a].nj * ctx->rle[a].nk + 1) *
-                         sizeof(size_t);
+                         ctx->rle[a].nj * ctx->rle[a].nk *
+                         (2 * sizeof(size_t) + 2 * sizeof(uint32_t));
         st->classified_bytes = bytes;
         st->nonempty_voxels = r->nvox;
         st->bytes_per_voxel = r->nvox ? (double)bytes / (double)r->nvox : 0;

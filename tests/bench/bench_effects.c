@@ -11,11 +11,20 @@
  *   4 diffuse + specular     (+ specular 0.39, shininess 10)
  *   5 + gradient opacity     (+ gradient magnitude opacity ramp)
  *   6 + depth cue            (+ depth cueing 1.4, 1.5)
- * with VolPack's rendervolume example settings where they apply.  Every
- * scene gets a fresh context: the first frame (build of the classified
- * volume, gradients, normals, tables) is timed on its own, then FRAMES
- * frames at views 1 degree apart about y (all within one principal axis)
- * after that warm-up frame; the table gives the median.  Memory: the
+ *   c control: 1 + gradient opacity only
+ * with VolPack's rendervolume example settings where they apply.  With
+ * those settings the MRI noise around the head (values >= 24) is opaque
+ * until gradient opacity removes it, so scenes 5 and 6 have ~5x (1x) to
+ * ~17x (4x) fewer non-empty voxels than 1-4; the control c has the voxels
+ * of 5 and 6 and no other effect, to price the effects at equal voxels.
+ * Every scene gets a fresh context: the first frame (build of the
+ * classified volume, gradients, normals, tables) is timed on its own,
+ * then FRAMES frames at views 1 degree apart about y (all within one
+ * principal axis) after that warm-up frame; the table gives the median.
+ * Times are CPU time of the process (both renderers are single-threaded;
+ * wall time is shown beside it), because the machine is shared.  With
+ * ROUNDS > 1 all scenes are run again in turn, fresh each time, so that
+ * slow drifts of the machine's load spread over all scenes.  Memory: the
  * renderer's own count of classified bytes, and the peak RSS growth of
  * the process over the scene (VmHWM, reset through /proc/self/clear_refs
  * before each scene; when it cannot be reset the growth of the running
@@ -37,12 +46,14 @@
  * VP_VIEW_{X,Y,Z}_SIZE; its non-empty voxels are counted here from the
  * same tables VolPack classifies with.
  *
- * Usage: bench_effects [-r FRAMES] [-R ROUNDS] [-u LIST] [-n] [-a] [-p DIR]
- *                      [-v] [FILE.den]
+ * Usage: bench_effects [-r FRAMES] [-R ROUNDS] [-u LIST] [-s SCENES] [-n]
+ *                      [-a] [-p DIR] [-v] [FILE.den]
  *   -r FRAMES  measured frames per scene after the warm-up (default 5)
  *   -R ROUNDS  repeat every scene, interleaved, ROUNDS times, each time
  *              with a fresh context (default 1); medians over all frames
  *   -u LIST    upsampling factors, comma separated (default 1,4)
+ *   -s SCENES  only these scenes, e.g. 1,3,c (default all; for looking
+ *              into one step; skipped scenes show as "not run")
  *   -n         skip VolPack
  *   -a         the hand-tuned VolPack variant at every scale (default:
  *              only at scale 1; at 4x it costs ~20 s for one number)
@@ -50,7 +61,6 @@
  *   -v         progress on stderr
  * Prints Markdown on stdout.
  */
-#include <errno.h>
 #include <malloc.h>
 #include <math.h>
 #include <stddef.h>
@@ -87,6 +97,7 @@ typedef struct bench_opts {
     int nscales;
     int volpack;
     int lean_all;           /* hand-tuned VolPack at every scale */
+    unsigned scene_mask;    /* bit k: run scene k (CONTROL: bit 6) */
     int verbose;
     const char *pngdir;
     const char *path;
@@ -102,6 +113,7 @@ typedef struct bench_result {
         s_first_cpu[MAX_ROUNDS];
     double med_ms;          /* median CPU ms per frame after warm-up */
     double med_wall_ms;     /* the same in wall-clock time */
+    double min_ms;          /* fastest frame, CPU ms */
     double first_ms;        /* CPU ms of the first frame, incl. builds */
     double first_wall_ms;
     double bpv;             /* bytes per classified voxel, all copies */
@@ -463,10 +475,11 @@ out_free_ctx:
 /* ---- VolPack ---- */
 #ifdef HAVE_VOLPACK
 
-enum { VPK_GREY = 0, VPK_FULL, VPK_LEAN };
+enum { VPK_GREY = 0, VPK_FULL, VPK_LEAN, VPK_GREY_RGB, VPK_COUNT };
 
-static const char *vpk_name[3] = {
-    "unshaded grey", "full (+ depth cue)", "unshaded grey, hand-tuned"
+static const char *vpk_name[VPK_COUNT] = {
+    "unshaded grey", "full (+ depth cue)", "unshaded grey, hand-tuned",
+    "unshaded grey, RGB image"
 };
 
 /* the usual voxel: shade fields first (normal, scalar), then gradient */
@@ -512,10 +525,64 @@ static void vpk_png(const bench_opts *o, const char *name,
     write_png_rgba(o, name, img);
 }
 
+/* The grey scene once more on the same classified volume, into an RGB
+ * image: VolPack then needs a 3-channel shade table and composites three
+ * channels, though all three are equal.  rgb->first_* is the switch plus
+ * one frame (nothing is reclassified). */
+static int vpk_grey_rgb(const bench_opts *o, vpContext *vpc, size_t tab_n,
+                        bench_result *rgb, char *err, size_t errlen)
+{
+    float *tab3 = malloc(tab_n * 3 * sizeof *tab3);
+    unsigned char *pix3 = malloc((size_t)IMG * IMG * 3);
+    double t0, c0;
+    int rc = 0;
+    if (rgb->rounds == 0) {
+        memset(rgb, 0, sizeof *rgb);
+        rgb->ok = 1;
+    }
+    if (!tab3 || !pix3) {
+        snprintf(err, errlen, "VolPack: no memory");
+        rc = -1;
+        goto out_free;
+    }
+    t0 = now_ms();
+    c0 = cpu_ms();
+    for (size_t i = 0; i < tab_n * 3; i++)
+        tab3[i] = 255.0f;
+    rc = vpk_check(vpc, vpSetLookupShader(vpc, 3, 1, 0, tab3,
+                                          (int)(tab_n * 3 * sizeof *tab3), 0,
+                                          NULL, 0),
+                   "vpSetLookupShader (RGB)", err, errlen);
+    vpSetImage(vpc, pix3, IMG, IMG, IMG * 3, VP_RGB);
+    vpk_view(vpc, 0);
+    if (!rc)
+        rc = vpk_check(vpc, vpRenderClassifiedVolume(vpc),
+                       "vpRenderClassifiedVolume (RGB)", err, errlen);
+    rgb->s_first_cpu[rgb->rounds] = cpu_ms() - c0;
+    rgb->s_first[rgb->rounds] = now_ms() - t0;
+    for (int f = 0; f < o->frames && !rc; f++) {
+        t0 = now_ms();
+        c0 = cpu_ms();
+        vpk_view(vpc, f + 1);
+        rc = vpk_check(vpc, vpRenderClassifiedVolume(vpc),
+                       "vpRenderClassifiedVolume (RGB)", err, errlen);
+        rgb->s_cpu[rgb->n] = cpu_ms() - c0;
+        rgb->s_ms[rgb->n++] = now_ms() - t0;
+    }
+    if (!rc)
+        rgb->rounds++;
+out_free:
+    if (rc)
+        rgb->ok = 0;
+    free(tab3);
+    free(pix3);
+    return rc;
+}
+
 static int bench_volpack(const bench_opts *o, const unsigned char *scal,
                          const size_t dim[3], int kind, int scale,
-                         float *img, bench_result *res, char *err,
-                         size_t errlen)
+                         float *img, bench_result *res, bench_result *rgb,
+                         char *err, size_t errlen)
 {
     static float dens[256], grad[VP_GRAD_MAX + 1];
     static float weights[256 * 3];
@@ -696,6 +763,10 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
     if (mb > res->rss_mb)
         res->rss_mb = mb;
 
+    if (kind == VPK_GREY && rgb &&
+        (rc = vpk_grey_rgb(o, vpc, tab_n, rgb, err, errlen)) < 0)
+        goto out_free;
+
     if (vpGeti(vpc, VP_VIEW_X_SIZE, &xs) != VP_OK ||
         vpGeti(vpc, VP_VIEW_Y_SIZE, &ys) != VP_OK ||
         vpGeti(vpc, VP_VIEW_Z_SIZE, &zs) != VP_OK) {
@@ -713,6 +784,12 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
     res->classified_mb = ((double)xs + ys + zs) / (1024.0 * 1024.0);
     res->bpv = res->nonempty ? ((double)xs + ys + zs) / res->nonempty : 0;
     res->rounds++;
+    if (kind == VPK_GREY && rgb) {
+        rgb->nonempty = res->nonempty;
+        rgb->classified_mb = res->classified_mb;
+        rgb->bpv = res->bpv;
+        rgb->rss_mb = -2;   /* the same context as the grey row */
+    }
     {
         char name[64];
         snprintf(name, sizeof name, "volpack_x%d_%s", scale,
@@ -743,6 +820,10 @@ static void result_finish(bench_result *r)
     }
     r->med_ms = median(r->s_cpu, r->n);
     r->med_wall_ms = median(r->s_ms, r->n);
+    r->min_ms = r->s_cpu[0];
+    for (int i = 1; i < r->n; i++)
+        if (r->s_cpu[i] < r->min_ms)
+            r->min_ms = r->s_cpu[i];
     r->med_composite_ms = median(r->s_comp, r->n);
     r->med_warp_ms = median(r->s_warp, r->n);
     r->med_shade_ms = median(r->s_shade, r->n);
@@ -768,7 +849,8 @@ static void ladder_row(const bench_result *r, int k, const bench_result *prev)
     else
         printf("| %d |", k + 1);
     if (!r->ok) {
-        printf(" %s | (failed) | | | | | | | |\n", rung_name[k]);
+        printf(" %s | %s | | | | | | | |\n", rung_name[k],
+               r->rounds ? "(failed)" : "(not run)");
         return;
     }
     fx_names(r->fx, fx, sizeof fx);
@@ -833,12 +915,15 @@ static void report_ladder(const bench_opts *o, int scale, const size_t dim[3],
         }
     printf("\nWhere the time goes (the renderer's own statistics, wall ms, "
            "medians over the steady frames; first frame: its statistics; "
-           "ns/voxel: CPU ms/frame per non-empty voxel):\n\n");
-    printf("| # | scene | wall ms/frame | composite | warp | shade tables "
+           "ns/voxel: median CPU ms/frame per non-empty voxel; interference "
+           "from other processes only adds time, so the fastest frame is "
+           "the least disturbed estimate):\n\n");
+    printf("| # | scene | fastest CPU ms/frame | wall ms/frame | composite | warp | shade tables "
            "| first: wall ms | first: classify | first: shade | built in "
            "first frame | rebuilt in steady frames | non-empty voxels | "
            "ns/voxel/frame |\n");
-    printf("|---|---|---:|---:|---:|---:|---:|---:|---:|---|---|---:|---:|\n");
+    printf("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---:|"
+           "---:|\n");
     for (int k = 0; k < NSCENE; k++) {
         if (!r[k].ok)
             continue;
@@ -848,8 +933,9 @@ static void report_ladder(const bench_opts *o, int scale, const size_t dim[3],
             printf("| c |");
         else
             printf("| %d |", k + 1);
-        printf(" %s | %.1f | %.1f | %.1f | %.2f | %.1f | %.1f | %.2f | %s | "
-               "%s | %zu | %.1f |\n", rung_name[k], r[k].med_wall_ms,
+        printf(" %s | %.1f | %.1f | %.1f | %.1f | %.2f | %.1f | %.1f | %.2f "
+               "| %s | %s | %zu | %.1f |\n", rung_name[k], r[k].min_ms,
+               r[k].med_wall_ms,
                r[k].med_composite_ms, r[k].med_warp_ms, r[k].med_shade_ms,
                r[k].first_wall_ms, r[k].first_classify_ms,
                r[k].first_shade_ms, b1, b2, r[k].nonempty,
@@ -860,59 +946,75 @@ static void report_ladder(const bench_opts *o, int scale, const size_t dim[3],
 }
 
 #ifdef HAVE_VOLPACK
+static void vpk_row(const char *who, const char *scene, const char *image,
+                    const bench_result *r, const bench_result *ours)
+{
+    if (!r->ok) {
+        if (r->rounds > 0)
+            printf("| %s | %s | %s | (failed) | | | | | |\n", who, scene,
+                   image);
+        return;
+    }
+    printf("| %s | %s | %s | %.1f (%.1f) | %.1f (%.1f) | %.2f | %.1f |", who,
+           scene, image, r->med_ms, r->med_wall_ms, r->first_ms,
+           r->first_wall_ms, r->bpv, r->classified_mb);
+    if (r->rss_mb == -2)
+        printf(" (as above) |");
+    else
+        print_mb(r->rss_mb);
+    if (ours && ours->ok && ours->med_ms > 0)
+        printf(" %.2f |\n", r->med_ms / ours->med_ms);
+    else
+        printf(" |\n");
+}
+
 static void report_volpack(int scale, const bench_result *ours,
                            const bench_result *vpk)
 {
-    static const int our_rung[3] = { 0, NRUNG - 1, 0 };
+    const bench_result *g = &vpk[VPK_GREY], *c = &vpk[VPK_GREY_RGB];
     printf("### Against VolPack 1.0b3, same volume and image (x%d)\n\n",
            scale);
-    printf("CPU ms as above; wall ms in brackets.\n\n");
+    printf("CPU ms as above; wall ms in brackets; last column: VolPack's "
+           "median over ours for the same scene.\n\n");
     printf("| renderer | scene | image | ms/frame (median) | first-frame ms | "
            "bytes/classified voxel | classified MB | peak RSS growth MB | "
            "VolPack/ours ms |\n");
     printf("|---|---|---|---:|---:|---:|---:|---:|---:|\n");
-    for (int i = 0; i < 3; i++) {
-        const bench_result *u = &ours[our_rung[i]];
-        if (i < 2 && u->ok) {
-            printf("| ours | %s | float RGBA | %.1f (%.1f) | %.1f (%.1f) | "
-                   "%.2f | %.1f |",
-                   i == 0 ? rung_name[0] : "full (+ depth cue)", u->med_ms,
-                   u->med_wall_ms, u->first_ms, u->first_wall_ms, u->bpv,
-                   u->classified_mb);
-            print_mb(u->rss_mb);
-            printf(" |\n");
-        }
-        if (!vpk[i].ok) {
-            if (vpk[i].rounds > 0 || i != VPK_LEAN)
-                printf("| VolPack | %s | | (failed) | | | | | |\n",
-                       vpk_name[i]);
-            continue;
-        }
-        printf("| VolPack | %s | %s | %.1f (%.1f) | %.1f (%.1f) | %.2f | "
-               "%.1f |", vpk_name[i],
-               i == 1 ? "RGB 8-bit" : "luminance 8-bit", vpk[i].med_ms,
-               vpk[i].med_wall_ms, vpk[i].first_ms, vpk[i].first_wall_ms,
-               vpk[i].bpv, vpk[i].classified_mb);
-        print_mb(vpk[i].rss_mb);
-        if (u->ok && u->med_ms > 0)
-            printf(" %.2f |\n", vpk[i].med_ms / u->med_ms);
-        else
-            printf(" |\n");
-    }
+    vpk_row("ours", rung_name[0], "float RGBA", &ours[0], NULL);
+    vpk_row("VolPack", vpk_name[VPK_GREY], "luminance 8-bit", g, &ours[0]);
+    vpk_row("VolPack", vpk_name[VPK_GREY_RGB], "RGB 8-bit", c, &ours[0]);
+    vpk_row("VolPack", vpk_name[VPK_LEAN], "luminance 8-bit", &vpk[VPK_LEAN],
+            &ours[0]);
+    vpk_row("ours", "full (+ depth cue)", "float RGBA", &ours[NRUNG - 1],
+            NULL);
+    vpk_row("VolPack", vpk_name[VPK_FULL], "RGB 8-bit", &vpk[VPK_FULL],
+            &ours[NRUNG - 1]);
+    if (g->ok && c->ok && g->med_ms > 0)
+        printf("\nVolPack's work the grey scene does not need: the RGB image "
+               "costs %+.1f ms/frame (%+.0f%%) over the luminance image of "
+               "the same classified volume (a 3-channel table and three "
+               "equal channels composited); and every classified voxel "
+               "carries the 2-byte normal index (%.2f bytes per voxel over "
+               "3 copies, vs %.2f for ours in the same scene).\n",
+               c->med_ms - g->med_ms, 100.0 * (c->med_ms - g->med_ms) /
+               g->med_ms, g->bpv, ours[0].ok ? ours[0].bpv : 0.0);
     printf("\nVolPack rows: \"unshaded grey\" is the usual setup (voxel = "
            "normal, scalar, gradient; vpVolumeNormals + vpClassifyVolume; "
            "the classified voxel keeps the 2-byte normal because the lookup "
-           "shader indexes by it; constant 1-channel table); \"full\" adds "
-           "the gradient classifier, 3 materials weighted by the scalar for "
-           "the colour ramp (RGB table), Phong via vpShadeTable (redone "
-           "every frame, as the view changes), depth cue; \"hand-tuned\" "
-           "is a voxel holding only the scalar (as a 2-byte field: the lookup "
-           "shader rejects a 1-byte index) indexing a constant table, with no "
+           "shader indexes by it; constant 1-channel table); \"RGB image\" "
+           "renders the same classified volume into an RGB image with a "
+           "constant 3-channel table (first frame: the switch plus one "
+           "frame); \"hand-tuned\" (scale 1 unless -a) is a voxel holding "
+           "only the scalar (as a 2-byte field: the lookup shader rejects a "
+           "1-byte index) indexing a constant table, with no "
            "vpVolumeNormals pass, which only a user who knows the scene can "
-           "set up.  VolPack's peak RSS "
-           "includes its raw voxel array (4 bytes/voxel for the usual "
-           "setup).  VolPack's non-empty voxels: %zu (grey), %zu (full).\n\n",
-           vpk[0].nonempty, vpk[1].nonempty);
+           "set up; \"full\" adds the gradient classifier, 3 materials "
+           "weighted by the scalar for the colour ramp (RGB table), Phong "
+           "via vpShadeTable (redone every frame, as the view changes), "
+           "depth cue.  VolPack's peak RSS includes its raw voxel array (4 "
+           "bytes/voxel usual, 2 hand-tuned).  VolPack's non-empty voxels: "
+           "%zu (grey), %zu (full).\n\n", g->nonempty,
+           vpk[VPK_FULL].nonempty);
 }
 #endif
 
@@ -934,10 +1036,24 @@ static int parse_scales(bench_opts *o, const char *s)
     return o->nscales ? 0 : -1;
 }
 
+static int parse_scenes(bench_opts *o, const char *s)
+{
+    o->scene_mask = 0;
+    for (; *s; s++) {
+        if (*s >= '1' && *s <= '0' + NRUNG)
+            o->scene_mask |= 1u << (*s - '1');
+        else if (*s == 'c')
+            o->scene_mask |= 1u << CONTROL;
+        else if (*s != ',')
+            return -1;
+    }
+    return o->scene_mask ? 0 : -1;
+}
+
 static void usage(void)
 {
     fprintf(stderr, "usage: bench_effects [-r FRAMES] [-R ROUNDS] "
-            "[-u LIST] [-n] [-a] [-p DIR] [-v] [FILE.den]\n");
+            "[-u LIST] [-s SCENES] [-n] [-a] [-p DIR] [-v] [FILE.den]\n");
 }
 
 int main(int argc, char **argv)
@@ -953,12 +1069,13 @@ int main(int argc, char **argv)
     memset(&o, 0, sizeof o);
     o.frames = 5;
     o.rounds = 1;
+    o.scene_mask = (1u << NSCENE) - 1;
     o.scales[0] = 1;
     o.scales[1] = 4;
     o.nscales = 2;
     o.volpack = 1;
     o.path = BRAIN_DEN;
-    while ((opt = getopt(argc, argv, "r:R:u:nap:vh")) != -1) {
+    while ((opt = getopt(argc, argv, "r:R:u:s:nap:vh")) != -1) {
         switch (opt) {
         case 'r':
             o.frames = atoi(optarg);
@@ -978,6 +1095,14 @@ int main(int argc, char **argv)
             break;
         case 'a':
             o.lean_all = 1;
+            break;
+        case 's':
+            if (parse_scenes(&o, optarg) < 0) {
+                fprintf(stderr, "bench_effects: error: bad value for '-s': "
+                        "'%s' (expected a comma list of 1..6 and c)\n",
+                        optarg);
+                return 2;
+            }
             break;
         case 'u':
             if (parse_scales(&o, optarg) < 0) {
@@ -1023,6 +1148,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench_effects: error: no memory\n");
         return 1;
     }
+    /* touch the frame buffer now, so no scene's RSS growth counts it */
+    memset(img, 0, (size_t)IMG * IMG * 4 * sizeof *img);
     if (vp_volfile_read(&vf, lo, vf.dim, src, err, sizeof err) < 0) {
         fprintf(stderr, "bench_effects: error: %s\n", err);
         return 1;
@@ -1032,7 +1159,7 @@ int main(int argc, char **argv)
         int s = o.scales[si];
         size_t dim[3];
         unsigned char *vox = src;
-        static bench_result ours[NSCENE], vpk[3];
+        static bench_result ours[NSCENE], vpk[4];
         for (int i = 0; i < 3; i++)
             dim[i] = vf.dim[i] * (size_t)s;
         if (s > 1) {
@@ -1054,6 +1181,8 @@ int main(int argc, char **argv)
          * load during the run spreads over all of them */
         for (int round = 0; round < o.rounds; round++) {
             for (int k = 0; k < NSCENE; k++) {
+                if (!(o.scene_mask & (1u << k)))
+                    continue;
                 note("ours %s, x%d", rung_name[k], s);
                 if (bench_ours(&o, vox, dim, k, img, &ours[k], err,
                                sizeof err) < 0) {
@@ -1073,8 +1202,10 @@ int main(int argc, char **argv)
                 if (kind == VPK_LEAN && s > 1 && !o.lean_all)
                     continue;
                 note("VolPack %s, x%d", vpk_name[kind], s);
-                if (bench_volpack(&o, vox, dim, kind, s, img, &vpk[kind], err,
-                                  sizeof err) < 0) {
+                if (bench_volpack(&o, vox, dim, kind, s, img, &vpk[kind],
+                                  kind == VPK_GREY ? &vpk[VPK_GREY_RGB]
+                                                   : NULL,
+                                  err, sizeof err) < 0) {
                     fprintf(stderr, "bench_effects: error: %s\n", err);
                     status = 1;
                 }
@@ -1086,7 +1217,7 @@ int main(int argc, char **argv)
         report_ladder(&o, s, dim, ours);
 #ifdef HAVE_VOLPACK
         if (o.volpack) {
-            for (int kind = 0; kind < 3; kind++)
+            for (int kind = 0; kind < VPK_COUNT; kind++)
                 result_finish(&vpk[kind]);
             report_volpack(s, ours, vpk);
         }

@@ -87,6 +87,8 @@ static void params_of(vp_params *p, int img, int mode, int tfalt)
 
 typedef struct result {
     double render, tfchange, bpv;
+    size_t nonempty;        /* ours: voxels above min opacity */
+    double clbytes;         /* VolPack: classified bytes, 3 axes */
 } result;
 
 static result ours(const unsigned char *vol, const size_t dim[3], int img,
@@ -97,7 +99,7 @@ static result ours(const unsigned char *vol, const size_t dim[3], int img,
     vp_params p;
     vp_stats st;
     double t[32];
-    result r = { -1, -1, 0 };
+    result r = { -1, -1, 0, 0, 0 };
     memset(&b, 0, sizeof b);
     for (int d = 0; d < 3; d++)
         b.dim[d] = b.hi[d] = b.ghi[d] = dim[d];
@@ -110,6 +112,7 @@ static result ours(const unsigned char *vol, const size_t dim[3], int img,
     }
     vp_stats_get(ctx, &st);
     r.bpv = st.bytes_per_voxel;
+    r.nonempty = st.nonempty_voxels;
     for (int i = 0; i < runs; i++) {
         double t0 = now_ms();
         vp_render(ctx, out);
@@ -150,7 +153,7 @@ static result volpack(const unsigned char *vol, const size_t dim[3], int img,
     int gx[4] = { 0, 5, 20, 221 };
     float dy[3] = { 0, 1, 1 }, gy[4] = { 0, 0, 1, 1 };
     double t[32];
-    result r = { -1, -1, 0 };
+    result r = { -1, -1, 0, 0, 0 };
     vpSetVolumeSize(vpc, (int)dim[0], (int)dim[1], (int)dim[2]);
     vpSetVoxelSize(vpc, sizeof(vvox), 3, 2, 2);
     vpSetVoxelField(vpc, 0, 2, 0, VP_NORM_MAX);
@@ -192,9 +195,14 @@ static result volpack(const unsigned char *vol, const size_t dim[3], int img,
             goto out;
         vpRenderRawVolume(vpc);
     } else {
+        int sx = 0, sy = 0, sz = 0;
         if (vpClassifyVolume(vpc) != VP_OK)
             goto out;
         vpRenderClassifiedVolume(vpc);
+        vpGeti(vpc, VP_VIEW_X_SIZE, &sx);
+        vpGeti(vpc, VP_VIEW_Y_SIZE, &sy);
+        vpGeti(vpc, VP_VIEW_Z_SIZE, &sz);
+        r.clbytes = (double)sx + sy + sz;
     }
     for (int i = 0; i < runs; i++) {
         double t0 = now_ms();
@@ -229,6 +237,7 @@ int main(int argc, char **argv)
 {
     const char *scales = "1 2", *imgs = "256 512 1024";
     int runs = 5, s, img, off, off2;
+    size_t last_ne = 0;
     size_t bd[3] = { 128, 128, 84 }, n = 128 * 128 * 84;
     unsigned char *brain = malloc(n);
     FILE *f = fopen(BRAIN, "rb");
@@ -245,8 +254,9 @@ int main(int argc, char **argv)
     }
     fclose(f);
     printf("| volume | image | path | ours ms | VolPack ms | ratio | "
-           "TF change ours ms | TF change VolPack ms | ours B/voxel |\n");
-    printf("|---|---|---|---|---|---|---|---|---|\n");
+           "TF change ours ms | TF change VolPack ms | B/voxel/axis ours "
+           "| B/voxel/axis VolPack |\n");
+    printf("|---|---|---|---|---|---|---|---|---|---|\n");
     for (const char *sp = scales; sscanf(sp, "%d%n", &s, &off) == 1;
          sp += off) {
         size_t dim[3] = { bd[0] * s, bd[1] * s, bd[2] * s };
@@ -265,15 +275,25 @@ int main(int argc, char **argv)
             float *out = malloc((size_t)img * img * 4 * sizeof(float));
             for (int mode = 0; mode < 2; mode++) {
                 result o = ours(vol, dim, img, mode, runs, out);
-                result v = { -1, -1, 0 };
+                result v = { -1, -1, 0, 0, 0 };
 #ifdef HAVE_VOLPACK
                 v = volpack(vol, dim, img, mode == 1, runs);
 #endif
-                printf("| %zux%zux%zu | %d | %s | %.2f | %.2f | %.2f | %.1f "
-                       "| %.1f | %.1f |\n", dim[0], dim[1], dim[2], img,
-                       mode ? "octree" : "classified", o.render, v.render,
-                       v.render > 0 ? o.render / v.render : 0, o.tfchange,
-                       v.tfchange, o.bpv);
+                if (mode == 0)
+                    last_ne = o.nonempty;
+                if (mode == 0)
+                    printf("| %zux%zux%zu | %d | %s | %.2f | %.2f | %.2f | "
+                           "%.1f | %.1f | %.1f | %.1f |\n", dim[0], dim[1],
+                           dim[2], img, "classified", o.render, v.render,
+                           v.render > 0 ? o.render / v.render : 0,
+                           o.tfchange, v.tfchange, o.bpv,
+                           last_ne ? v.clbytes / 3.0 / (double)last_ne : 0);
+                else
+                    printf("| %zux%zux%zu | %d | %s | %.2f | %.2f | %.2f | "
+                           "%.1f | %.1f | - | - |\n", dim[0], dim[1], dim[2],
+                           img, "octree", o.render, v.render,
+                           v.render > 0 ? o.render / v.render : 0,
+                           o.tfchange, v.tfchange);
                 fflush(stdout);
             }
             free(out);

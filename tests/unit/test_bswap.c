@@ -214,6 +214,35 @@ static void run_tree(int P)
     comm_loop_free(lp);
 }
 
+/* comm_loop itself: per-sender order, tag matching, timeouts. */
+static void test_loop(void)
+{
+    comm_loop *lp = comm_loop_new(2);
+    comm *a = comm_loop_get(lp, 0), *b = comm_loop_get(lp, 1);
+    void *buf;
+    size_t len;
+    int from, tag, rc, ok = 1;
+
+    comm_send(a, 1, 5, "one", 4);
+    comm_send(a, 1, 6, "two", 4);
+    comm_send(a, 1, 5, "three", 6);
+    rc = comm_recv_timed(b, 0, 6, 100, &buf, &len, &from, &tag);
+    ok &= rc == 0 && strcmp(buf, "two") == 0 && from == 0 && tag == 6;
+    rc = comm_recv(b, COMM_ANY, 5, &buf, &len, &from);
+    ok &= rc == 0 && strcmp(buf, "one") == 0;
+    rc = comm_recv(b, 0, COMM_ANY, &buf, &len, &from);
+    ok &= rc == 0 && strcmp(buf, "three") == 0 && len == 6;
+    tap_ok(ok && a->bytes_sent == 14, "comm_loop: tag matching keeps "
+           "per-sender order, bytes counted (%llu)",
+           (unsigned long long)a->bytes_sent);
+    rc = comm_recv_timed(b, 0, 5, 50, &buf, &len, &from, &tag);
+    tap_ok(rc == COMM_ERR_TIMEOUT, "comm_loop: empty mailbox times out");
+    rc = comm_send(a, 7, 5, "x", 1);
+    tap_ok(rc == COMM_ERR_ARG && strstr(a->err, "bad destination 7"),
+           "comm_loop: bad rank rejected: %s", a->err);
+    comm_loop_free(lp);
+}
+
 int main(void)
 {
     static const int sizes[][2] = {
@@ -222,6 +251,7 @@ int main(void)
     int P, i;
     bswap_rect a = { 2, 3, 10, 8 }, b = { 5, 0, 20, 4 }, r;
 
+    test_loop();
     r = bswap_rect_and(&a, &b);
     tap_ok(r.x0 == 5 && r.y0 == 3 && r.x1 == 10 && r.y1 == 4,
            "rect intersection");
