@@ -75,16 +75,21 @@ LIBCOMMON  := $(BUILD)/libcommon.a
 LIBCOMMPVM := $(BUILD)/libcommpvm.a
 LIBREF     := $(BUILD)/libref.a
 
-BINS := bin/vprender
+# Executables link into $(BUILD)/bin; bin/NAME is a symlink to the build
+# made last, so a DEBUG=1 build and a release build never get mixed up
+# (the master spawns the slave from its own resolved directory).
+BINDIR := $(BUILD)/bin
+PROGS := vprender
 ifneq ($(MASTER_SRC),)
-BINS += bin/master
+PROGS += master
 endif
 ifneq ($(SLAVE_SRC),)
-BINS += bin/slave
+PROGS += slave
 endif
 ifneq ($(REF_SRC),)
-BINS += bin/refrender
+PROGS += refrender
 endif
+BINS := $(addprefix $(BINDIR)/,$(PROGS))
 UNIT_BINS  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
 BENCH_BINS := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 
@@ -92,6 +97,8 @@ BENCH_BINS := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 .PHONY: all deps check check-unit check-integration demo bench accuracy \
         install clean distclean tests
 all: deps-ok $(BINS)
+	@mkdir -p bin
+	@for p in $(PROGS); do ln -sfn ../$(BINDIR)/$$p bin/$$p; done
 
 # Install missing Debian packages (idempotent; prints the apt line if not
 # root).  Only runs the script when a needed header is missing.
@@ -117,23 +124,23 @@ $(LIBCOMMPVM): $(call obj,$(COMMPVM_SRC))
 $(LIBREF): $(call obj,$(REFLIB_SRC))
 	$(Q)rm -f $@ && ar rcs $@ $^
 
-bin/master: $(call obj,$(MASTER_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
-	@mkdir -p bin
+$(BINDIR)/master: $(call obj,$(MASTER_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
+	@mkdir -p $(BINDIR)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(PVM_LIBS) $(LIBS)
 
-bin/slave: $(call obj,$(SLAVE_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
-	@mkdir -p bin
+$(BINDIR)/slave: $(call obj,$(SLAVE_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
+	@mkdir -p $(BINDIR)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(PVM_LIBS) $(LIBS)
 
-bin/vprender: $(call obj,$(VPRENDER_SRC)) $(LIBCOMMON) $(LIBVP)
-	@mkdir -p bin
+$(BINDIR)/vprender: $(call obj,$(VPRENDER_SRC)) $(LIBCOMMON) $(LIBVP)
+	@mkdir -p $(BINDIR)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LIBS)
 
-bin/refrender: $(call obj,$(REF_SRC)) $(LIBREF) $(LIBCOMMON) $(LIBVP)
-	@mkdir -p bin
+$(BINDIR)/refrender: $(call obj,$(REF_SRC)) $(LIBREF) $(LIBCOMMON) $(LIBVP)
+	@mkdir -p $(BINDIR)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LIBS)
 
@@ -178,7 +185,7 @@ accuracy: all tests
 install: all
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/man/man1
 	install -m 755 $(BINS) $(DESTDIR)$(PREFIX)/bin/
-	@if [ -f bin/slave ]; then \
+	@if [ -f $(BINDIR)/slave ]; then \
 	  install -d $(DESTDIR)$(PVM_ROOT)/bin/$(PVM_ARCH); \
 	  ln -sf $(PREFIX)/bin/slave $(DESTDIR)$(PVM_ROOT)/bin/$(PVM_ARCH)/slave; fi
 	@for m in $(wildcard master/*.1); do install -m 644 $$m $(DESTDIR)$(PREFIX)/share/man/man1/; done

@@ -145,4 +145,58 @@ int commpvm_same_host(int tid_a, int tid_b);
 /* Process id of a task (from pvm_tasks), or -1. */
 int commpvm_pid_of(int tid);
 
+/* ---- several hosts (master --host/--hosts) ---- */
+
+/* PVM error codes callers tell apart (the values of pvm3.h, checked in
+ * comm_pvm.c), so code outside comm_pvm.c need not include pvm3.h. */
+enum {
+    COMMPVM_ERR_BADPARAM = -2,      /* PvmBadParam */
+    COMMPVM_ERR_NOHOST = -6,        /* PvmNoHost */
+    COMMPVM_ERR_NOFILE = -7,        /* PvmNoFile */
+    COMMPVM_ERR_DUPHOST = -28,      /* PvmDupHost */
+    COMMPVM_ERR_CANTSTART = -29,    /* PvmCantStart */
+    COMMPVM_ERR_IPLOOPBACK = -36    /* PvmIPLoopback */
+};
+
+/* 1 if a pvmd address file exists for this user ($PVM_TMP, PVM_VMID),
+ * i.e. commpvm_enroll would join a running pvmd, else 0. */
+int commpvm_pvmd_running(void);
+
+/* Like commpvm_enroll, but a pvmd started here runs under the host name
+ * pvmd_name (NULL or "": "localhost").  A virtual machine that spans
+ * hosts needs a name that resolves to a non-loopback address here:
+ * pvmd refuses pvm_addhosts with PvmIPLoopback otherwise. */
+int commpvm_enroll_as(commpvm_self *self, int start_pvmd,
+                      const char *pvmd_name, char *err, size_t errlen);
+
+/* Add hosts to the virtual machine (pvm_addhosts).  specs[i] is a host
+ * name optionally followed by PVM hostfile options ("nodeb ep=/opt/bin
+ * wd=/tmp").  codes[i] receives 0 (added), PvmDupHost (already in the
+ * machine) or another PVM error code (name it with commpvm_strerror).
+ * Returns 0, or COMM_ERR_SYS with err when the call itself failed. */
+int commpvm_add_hosts(char **names, int n, int *codes, char *err,
+                      size_t errlen);
+/* Remove hosts (by the names they were added under); errors ignored. */
+void commpvm_del_hosts(char **names, int n);
+
+/* One host of the virtual machine (pvm_config). */
+typedef struct commpvm_host {
+    int dtid;                   /* its pvmd's tid */
+    char name[256];             /* the name it was added under */
+    char arch[32];
+} commpvm_host;
+/* Fill up to max hosts; returns the number of hosts in the machine (may
+ * exceed max) or COMM_ERR_SYS with err. */
+int commpvm_config(commpvm_host *hosts, int max, char *err, size_t errlen);
+/* The name of the host a task runs on, as the machine knows it; 0, or
+ * -1 (name set to "?"). */
+int commpvm_host_of(int tid, char *name, size_t len);
+
+/* Spawn n copies of prog on one host (PvmTaskHost; host "." is the
+ * caller's).  prog is an absolute path, or a bare name that the host's
+ * pvmd looks up in its ep= path.  Same results as commpvm_spawn; err
+ * names the program, the host and the PVM error. */
+int commpvm_spawn_on(const char *prog, char **argv, const char *host,
+                     int n, int *tids, char *err, size_t errlen);
+
 #endif

@@ -77,8 +77,27 @@ static int pvmd_file_exists(void)
     return stat(path, &st) == 0;
 }
 
+_Static_assert(COMMPVM_ERR_BADPARAM == PvmBadParam
+               && COMMPVM_ERR_NOHOST == PvmNoHost
+               && COMMPVM_ERR_NOFILE == PvmNoFile
+               && COMMPVM_ERR_DUPHOST == PvmDupHost
+               && COMMPVM_ERR_CANTSTART == PvmCantStart
+               && COMMPVM_ERR_IPLOOPBACK == PvmIPLoopback,
+               "comm.h's copies of PVM error codes differ from pvm3.h");
+
+int commpvm_pvmd_running(void)
+{
+    return pvmd_file_exists();
+}
+
 int commpvm_enroll(commpvm_self *self, int start_pvmd, char *err,
                    size_t errlen)
+{
+    return commpvm_enroll_as(self, start_pvmd, NULL, err, errlen);
+}
+
+int commpvm_enroll_as(commpvm_self *self, int start_pvmd,
+                      const char *pvmd_name, char *err, size_t errlen)
 {
     int rc;
 
@@ -87,11 +106,20 @@ int commpvm_enroll(commpvm_self *self, int start_pvmd, char *err,
         setenv("PVM_ROOT", "/usr/lib/pvm3", 0);
     pvm_setopt(PvmAutoErr, 0);
     if (start_pvmd && !pvmd_file_exists()) {
-        char *argv[] = { "-nlocalhost", NULL };
+        /* one token: "-n", "name" as two fails (PVM.md 1.1) */
+        char opt[300];
+        char *argv[2];
+        if (pvmd_name == NULL || pvmd_name[0] == '\0')
+            pvmd_name = "localhost";
+        snprintf(opt, sizeof opt, "-n%s", pvmd_name);
+        argv[0] = opt;
+        argv[1] = NULL;
         rc = pvm_start_pvmd(1, argv, 1);
         if (rc < 0 && rc != PvmDupHost) {
-            snprintf(err, errlen, "cannot start a pvmd: %s (%d)",
-                     commpvm_strerror(rc), rc);
+            snprintf(err, errlen, "cannot start a pvmd as host '%s': %s "
+                     "(%d)%s", pvmd_name, commpvm_strerror(rc), rc,
+                     rc == PvmCantStart ? " (does the name resolve?)"
+                                        : "");
             return COMM_ERR_SYS;
         }
         self->started_pvmd = rc == 0;
@@ -137,21 +165,33 @@ void commpvm_catchout(void *stream)
 int commpvm_spawn(const char *prog, char **argv, int n, int *tids,
                   char *err, size_t errlen)
 {
-    int got, i;
+    return commpvm_spawn_on(prog, argv, NULL, n, tids, err, errlen);
+}
 
-    if (prog[0] != '/') {
-        snprintf(err, errlen, "cannot spawn '%s': not an absolute path "
-                 "(pvmd does not search $PATH)", prog);
+int commpvm_spawn_on(const char *prog, char **argv, const char *host,
+                     int n, int *tids, char *err, size_t errlen)
+{
+    int got, i;
+    char on[300] = "";
+
+    if (host)
+        snprintf(on, sizeof on, " on host '%s'", host);
+    /* a bare name is looked up by the host's pvmd in its ep= path */
+    if (prog[0] != '/' && (host == NULL || strchr(prog, '/') != NULL)) {
+        snprintf(err, errlen, "cannot spawn '%s'%s: not an absolute path "
+                 "(pvmd does not search $PATH)", prog, on);
         return COMM_ERR_ARG;
     }
-    if (access(prog, X_OK) != 0) {
+    if (prog[0] == '/' && access(prog, X_OK) != 0) {
         snprintf(err, errlen, "cannot spawn '%s': %s", prog,
                  strerror(errno));
         return COMM_ERR_ARG;
     }
-    got = pvm_spawn((char *)prog, argv, PvmTaskDefault, NULL, n, tids);
+    got = pvm_spawn((char *)prog, argv,
+                    host ? PvmTaskHost : PvmTaskDefault, (char *)host, n,
+                    tids);
     if (got < 0) {
-        snprintf(err, errlen, "cannot spawn '%s': %s (%d)", prog,
+        snprintf(err, errlen, "cannot spawn '%s'%s: %s (%d)", prog, on,
                  commpvm_strerror(got), got);
         return COMM_ERR_SYS;
     }
@@ -162,11 +202,78 @@ int commpvm_spawn(const char *prog, char **argv, int n, int *tids,
                 code = tids[i];
                 break;
             }
-        snprintf(err, errlen, "cannot spawn '%s': started %d of %d tasks: "
-                 "%s (%d)", prog, got, n, commpvm_strerror(code), code);
+        snprintf(err, errlen, "cannot spawn '%s'%s: started %d of %d "
+                 "tasks: %s (%d)", prog, on, got, n, commpvm_strerror(code),
+                 code);
         return got;
     }
     return got;
+}
+
+int commpvm_add_hosts(char **names, int n, int *codes, char *err,
+                      size_t errlen)
+{
+    int rc, i;
+
+    for (i = 0; i < n; i++)
+        codes[i] = 0;
+    /* rc: how many were added; codes[i]: the new pvmd's tid or an error
+     * for that host.  rc < 0: the request itself failed (codes unset) */
+    rc = pvm_addhosts(names, n, codes);
+    if (rc < 0) {
+        snprintf(err, errlen, "pvm_addhosts: %s (%d)", commpvm_strerror(rc),
+                 rc);
+        return COMM_ERR_SYS;
+    }
+    for (i = 0; i < n; i++)
+        if (codes[i] > 0)
+            codes[i] = 0;
+    return 0;
+}
+
+void commpvm_del_hosts(char **names, int n)
+{
+    int *codes = calloc((size_t)(n > 0 ? n : 1), sizeof *codes);
+    if (codes && n > 0)
+        pvm_delhosts(names, n, codes);
+    free(codes);
+}
+
+int commpvm_config(commpvm_host *hosts, int max, char *err, size_t errlen)
+{
+    struct pvmhostinfo *hi = NULL;
+    int nhost = 0, narch = 0, rc, i;
+
+    rc = pvm_config(&nhost, &narch, &hi);
+    if (rc < 0) {
+        snprintf(err, errlen, "pvm_config: %s (%d)", commpvm_strerror(rc),
+                 rc);
+        return COMM_ERR_SYS;
+    }
+    for (i = 0; i < nhost && i < max; i++) {
+        hosts[i].dtid = hi[i].hi_tid;
+        snprintf(hosts[i].name, sizeof hosts[i].name, "%s",
+                 hi[i].hi_name ? hi[i].hi_name : "?");
+        snprintf(hosts[i].arch, sizeof hosts[i].arch, "%s",
+                 hi[i].hi_arch ? hi[i].hi_arch : "?");
+    }
+    return nhost;
+}
+
+int commpvm_host_of(int tid, char *name, size_t len)
+{
+    struct pvmhostinfo *hi = NULL;
+    int nhost = 0, narch = 0, dtid = pvm_tidtohost(tid), i;
+
+    snprintf(name, len, "?");
+    if (dtid <= 0 || pvm_config(&nhost, &narch, &hi) < 0)
+        return -1;
+    for (i = 0; i < nhost; i++)
+        if (hi[i].hi_tid == dtid && hi[i].hi_name) {
+            snprintf(name, len, "%s", hi[i].hi_name);
+            return 0;
+        }
+    return -1;
 }
 
 int commpvm_notify_exit(const int *tids, int n, int tag)

@@ -30,7 +30,7 @@
 
 #include "master.h"
 
-enum opt_type { OPT_FLAG, OPT_INT, OPT_STR };
+enum opt_type { OPT_FLAG, OPT_INT, OPT_STR, OPT_LIST };
 
 typedef struct opt {
     const char *name;       /* "-n", "--timing" */
@@ -74,6 +74,17 @@ static const opt opts[] = {
       "when the transfer function changes, redo the k-d decomposition "
       "(the PEs re-read their bricks) if the bricks' imbalance under it "
       "exceeds 1 + PCT/100; 0 never" },
+    { "--hosts", OPT_STR, 0, 0, "none", "FILE", OFF(hosts_file),
+      "run the PEs on the hosts of FILE (a PVM hostfile or one host name "
+      "a line; '.' is this host), round-robin in the order listed; the "
+      "slave and the volume must be at the same paths there" },
+    { "--host", OPT_LIST, 0, 0, "none", "NAME", OFF(host_arg),
+      "run PEs on host NAME too (repeatable; after the --hosts file; NAME "
+      "may be followed by hostfile options such as 'ep=DIR')" },
+    { "--pvmd-name", OPT_STR, 0, 0, "localhost", "NAME", OFF(pvmd_name),
+      "host name a private pvmd runs under (default: localhost, or this "
+      "host's name with --hosts/--host; it must not resolve to loopback "
+      "then)" },
     { "--render-delay", OPT_INT, 0, 600000, "0", "MS", OFF(delay_ms),
       "testing: every PE sleeps MS before rendering each frame" },
     { "--quiet", OPT_FLAG, 0, 1, "off", NULL, OFF(quiet),
@@ -182,7 +193,16 @@ static void parse_options(master *m, int argc, char **argv)
         }
         if (++i >= argc)
             master_die(m, "option '%s' needs a value (%s)", a, o->arg);
-        if (o->type == OPT_STR) {
+        if (o->type == OPT_LIST) {
+            master_strlist *l = (master_strlist *)((char *)&m->o + o->off);
+            if (argv[i][0] == '\0')
+                master_die(m, "bad value for '%s': '' (expected %s)", a,
+                           o->arg);
+            if (l->n >= MASTER_MAX_HOSTS)
+                master_die(m, "too many '%s' options (at most %d)", a,
+                           MASTER_MAX_HOSTS);
+            l->v[l->n++] = argv[i];
+        } else if (o->type == OPT_STR) {
             if (argv[i][0] == '\0')
                 master_die(m, "bad value for '%s': '' (expected %s)", a,
                            o->arg);

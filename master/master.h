@@ -11,6 +11,7 @@
 #ifndef MASTER_H
 #define MASTER_H
 
+#include <netinet/in.h>
 #include <stdio.h>
 #include <stdint.h>
 
@@ -19,6 +20,14 @@
 #include "msg.h"
 #include "scene.h"
 #include "vp.h"
+
+#define MASTER_MAX_HOSTS 64
+
+/* A repeatable string option (--host). */
+typedef struct master_strlist {
+    const char *v[MASTER_MAX_HOSTS];
+    int n;
+} master_strlist;
 
 /* Option values (filled from the options table). */
 typedef struct master_opts {
@@ -37,7 +46,22 @@ typedef struct master_opts {
     int verbose;            /* --verbose */
     int frames_hint;        /* --frames N for the progress line */
     int rebalance;          /* --rebalance PCT, 0 = never */
+    const char *hosts_file; /* --hosts FILE */
+    master_strlist host_arg;/* --host NAME, repeated */
+    const char *pvmd_name;  /* --pvmd-name NAME */
 } master_opts;
+
+/* One host the PEs run on (hosts.c), in the order listed. */
+typedef struct master_host {
+    char name[256];         /* as listed; "." is the master's host */
+    char spec[1200];        /* "name options", for pvm_addhosts */
+    char where[300];        /* "file:line" or "--host 'x'" for errors */
+    char vmname[256];       /* the name the virtual machine knows */
+    struct in_addr addr;    /* resolved here (not for ".") */
+    int local;              /* "." */
+    int has_ep;             /* ep= given: spawn the slave by bare name */
+    int added;              /* added to the VM by this master */
+} master_host;
 
 /* One timing row (times: max over PEs, ms). */
 typedef struct master_row {
@@ -58,6 +82,10 @@ typedef struct master {
     int alive[MSG_MAX_PES];
     comm *c;                    /* owned */
     int bell;                   /* doorbell socket to PE 0, -1 */
+    master_host hosts[MASTER_MAX_HOSTS];   /* --hosts/--host */
+    int nhosts;                 /* 0: PVM places the PEs */
+    char pe_host[MSG_MAX_PES][64];         /* where each PE runs */
+    int nvmhosts;               /* distinct hosts the PEs run on */
     /* volume */
     msg_volume *vol;            /* owned */
     char volkey[1100];          /* the volume last sent */
@@ -93,6 +121,21 @@ int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
  * 0 or -1 with err. */
 int setup_rebalance(master *m, const scene *s, int *redo, char *err,
                     size_t errlen);
+
+/* hosts.c */
+/* Read --hosts FILE and --host NAME into m->hosts and check every entry
+ * (syntax, options, the name resolves here); 0 or -1 with err. */
+int hosts_load(master *m, char *err, size_t errlen);
+/* The name a private pvmd will run under (--pvmd-name, else this host's
+ * name with hosts, else "localhost") into name; with hosts it must
+ * resolve to a non-loopback address.  0 or -1 with err. */
+int hosts_check_pvmd_name(const master *m, char *name, size_t len,
+                          char *err, size_t errlen);
+/* First IPv4 address of name; 0 or a getaddrinfo error code. */
+int hosts_resolve(const char *name, struct in_addr *addr);
+int hosts_is_loopback(struct in_addr a);
+/* How to fix PvmIPLoopback for the master's host name. */
+void hosts_loopback_hint(const char *name, char *out, size_t len);
 
 /* pvmrun.c */
 void pvmrun_check(master *m);                  /* slave executable */

@@ -133,12 +133,30 @@ static void connect_bell(master *m, const char *host, int port,
         master_die(m, "doorbell: cannot send the cookie: %s",
                    strerror(errno));
     m->bell = fd;
+    if (m->o.verbose) {
+        struct sockaddr_in peer, me;
+        socklen_t pl = sizeof peer, ml = sizeof me;
+        char ps[INET_ADDRSTRLEN] = "?", ms[INET_ADDRSTRLEN] = "?";
+        if (getpeername(fd, (struct sockaddr *)&peer, &pl) == 0)
+            inet_ntop(AF_INET, &peer.sin_addr, ps, sizeof ps);
+        if (getsockname(fd, (struct sockaddr *)&me, &ml) == 0)
+            inet_ntop(AF_INET, &me.sin_addr, ms, sizeof ms);
+        fprintf(stderr, "master: doorbell: pe 0 on host %s, connected from "
+                "%s to %s:%d\n", m->pe_host[0][0] ? m->pe_host[0] : "?", ms,
+                ps, port);
+    }
 }
 
 void pvmrun_check(master *m)
 {
-    char prog[PATH_MAX + 16];
+    char prog[PATH_MAX + 16], err[2400], name[256];
 
+    if (hosts_load(m, err, sizeof err))
+        master_die(m, "%s", err);
+    /* a pvmd we would start must be able to add the hosts */
+    if (!commpvm_pvmd_running()
+        && hosts_check_pvmd_name(m, name, sizeof name, err, sizeof err))
+        master_die(m, "%s", err);
     slave_path(m, prog, sizeof prog);
     if (prog[0] != '/')
         master_die(m, "bad value for '--slave': '%s' (expected an absolute "
@@ -149,6 +167,190 @@ void pvmrun_check(master *m)
                    strerror(errno));
 }
 
+/* The VM name of host h: "." is the master's; a host already in the
+ * machine may be known under another name with the same address. */
+static int vm_name_of(master *m, master_host *h, const char *local,
+                      const commpvm_host *vm, int nvm)
+{
+    int i;
+
+    if (h->local) {
+        snprintf(h->vmname, sizeof h->vmname, "%s", local);
+        return 0;
+    }
+    for (i = 0; i < nvm; i++)
+        if (strcmp(vm[i].name, h->name) == 0) {
+            snprintf(h->vmname, sizeof h->vmname, "%s", vm[i].name);
+            return 0;
+        }
+    for (i = 0; i < nvm; i++) {
+        struct in_addr a;
+        if (hosts_resolve(vm[i].name, &a) == 0
+            && a.s_addr == h->addr.s_addr) {
+            snprintf(h->vmname, sizeof h->vmname, "%s", vm[i].name);
+            return 0;
+        }
+    }
+    (void)m;
+    return -1;
+}
+
+static const char *add_hint(int code)
+{
+    switch (code) {
+    case COMMPVM_ERR_NOHOST:
+        return "the name does not resolve for the master's pvmd";
+    case COMMPVM_ERR_CANTSTART:
+        return "could not start a pvmd there: check that $PVM_RSH (default "
+               "rsh; e.g. PVM_RSH=/usr/bin/ssh with keys) reaches the host "
+               "without a password, that pvmd is installed there "
+               "($PVM_ROOT/lib/pvmd), that PVM_ALLOW_ROOT=1 is set for "
+               "root, and read the pvmd log $PVM_TMP/pvml.<uid>";
+    case COMMPVM_ERR_BADPARAM:
+        return "bad host options";
+    default:
+        return "see the pvmd log $PVM_TMP/pvml.<uid>";
+    }
+}
+
+/* Add the listed hosts to the machine and name each in vmname. */
+static void add_hosts(master *m)
+{
+    commpvm_host *vm;
+    char *specs[MASTER_MAX_HOSTS], local[256], err[2400], hint[600];
+    int idx[MASTER_MAX_HOSTS], codes[MASTER_MAX_HOSTS], n = 0, nvm, i, k;
+
+    vm = calloc(MASTER_MAX_HOSTS * 4, sizeof *vm);
+    if (vm == NULL)
+        master_die(m, "out of memory");
+    commpvm_host_of(m->mytid, local, sizeof local);
+    nvm = commpvm_config(vm, MASTER_MAX_HOSTS * 4, err, sizeof err);
+    if (nvm < 0)
+        master_die(m, "%s", err);
+    for (i = 0; i < m->nhosts; i++) {
+        master_host *h = &m->hosts[i];
+        if (vm_name_of(m, h, local, vm, nvm) == 0)
+            continue;
+        for (k = 0; k < n; k++)         /* listed twice: add once */
+            if (strcmp(m->hosts[idx[k]].name, h->name) == 0)
+                break;
+        if (k == n) {
+            idx[n] = i;
+            specs[n++] = h->spec;
+        }
+    }
+    if (n > 0) {
+        struct in_addr a;
+        /* PVM.md 7: a loopback master pvmd cannot add anything */
+        if (hosts_resolve(local, &a) == 0 && hosts_is_loopback(a)) {
+            hosts_loopback_hint(local, hint, sizeof hint);
+            master_die(m, "cannot add host '%s': the master's pvmd runs as "
+                       "'%s' (%s): %s", m->hosts[idx[0]].name, local,
+                       inet_ntoa(a), hint);
+        }
+        if (commpvm_add_hosts(specs, n, codes, err, sizeof err))
+            master_die(m, "cannot add hosts to the virtual machine: %s",
+                       err);
+        for (k = 0; k < n; k++) {
+            master_host *h = &m->hosts[idx[k]];
+            int c = codes[k];
+            if (c == 0) {
+                h->added = 1;
+                continue;
+            }
+            if (c == COMMPVM_ERR_DUPHOST)
+                continue;       /* named below by address */
+            if (c == COMMPVM_ERR_IPLOOPBACK) {
+                hosts_loopback_hint(local, hint, sizeof hint);
+                master_die(m, "%s: cannot add host '%s': %s (%d): %s",
+                           h->where, h->name, commpvm_strerror(c), c, hint);
+            }
+            master_die(m, "%s: cannot add host '%s' to the virtual machine: "
+                       "%s (%d): %s", h->where, h->name, commpvm_strerror(c),
+                       c, add_hint(c));
+        }
+        nvm = commpvm_config(vm, MASTER_MAX_HOSTS * 4, err, sizeof err);
+        if (nvm < 0)
+            master_die(m, "%s", err);
+        for (i = 0; i < m->nhosts; i++)
+            if (vm_name_of(m, &m->hosts[i], local, vm, nvm) != 0)
+                master_die(m, "%s: host '%s' was not added and is not in "
+                           "the virtual machine under another name",
+                           m->hosts[i].where, m->hosts[i].name);
+    }
+    free(vm);
+}
+
+/* Spawn the PEs: with hosts, PE i runs on host i mod nhosts (one spawn
+ * per host, PvmTaskHost); else PVM places them (PvmTaskDefault). */
+static void spawn_pes(master *m, const char *prog)
+{
+    char err[2400];
+    int i, h, got;
+
+    for (i = 0; i < m->o.npes; i++)
+        m->tids[i] = 0;
+    if (m->nhosts == 0) {
+        got = commpvm_spawn(prog, NULL, m->o.npes, m->tids, err,
+                            sizeof err);
+        for (i = 0; i < m->o.npes; i++)
+            m->alive[i] = got > 0 && m->tids[i] > 0;
+        m->started = 1;
+        if (got != m->o.npes)
+            master_die(m, "%s", err);
+        return;
+    }
+    m->started = 1;
+    for (h = 0; h < m->nhosts && h < m->o.npes; h++) {
+        master_host *hp = &m->hosts[h];
+        int want = 0, tids[MSG_MAX_PES], k = 0;
+        const char *base = strrchr(prog, '/');
+        const char *p = hp->has_ep && base ? base + 1 : prog;
+
+        for (i = h; i < m->o.npes; i += m->nhosts)
+            want++;
+        got = commpvm_spawn_on(p, NULL, hp->vmname, want, tids, err,
+                               sizeof err);
+        for (i = h; i < m->o.npes; i += m->nhosts, k++) {
+            m->tids[i] = got > 0 && k < want ? tids[k] : 0;
+            m->alive[i] = m->tids[i] > 0;
+        }
+        if (got != want)
+            master_die(m, "%s%s", err,
+                       hp->has_ep ? " (looked up in the host's ep= path)"
+                                  : " (the slave must be at the same path "
+                                    "on every host, or give the host an "
+                                    "ep= option)");
+    }
+}
+
+/* Where each PE runs; print it when the PEs span hosts. */
+static void report_hosts(master *m)
+{
+    char line[4096], names[MSG_MAX_PES][64];
+    int i, k, distinct = 0;
+    size_t l;
+
+    for (i = 0; i < m->o.npes; i++) {
+        commpvm_host_of(m->tids[i], m->pe_host[i], sizeof m->pe_host[i]);
+        for (k = 0; k < distinct; k++)
+            if (strcmp(names[k], m->pe_host[i]) == 0)
+                break;
+        if (k == distinct)
+            snprintf(names[distinct++], sizeof names[0], "%s",
+                     m->pe_host[i]);
+    }
+    m->nvmhosts = distinct;
+    if (m->o.quiet || (distinct < 2 && m->nhosts == 0))
+        return;
+    l = (size_t)snprintf(line, sizeof line, "master: %d PEs on %d host%s:",
+                         m->o.npes, distinct, distinct == 1 ? "" : "s");
+    for (i = 0; i < m->o.npes && l < sizeof line; i++)
+        l += (size_t)snprintf(line + l, sizeof line - l, "%s pe %d on %s",
+                              i ? "," : "", i, m->pe_host[i]);
+    fprintf(stderr, "%s\n", line);
+}
+
 void pvmrun_start(master *m)
 {
     commpvm_self self;
@@ -156,14 +358,16 @@ void pvmrun_start(master *m)
     msg_init in;
     void *buf;
     size_t len;
-    int i, got, tag, port;
+    int i, tag, port;
     char host[256];
     unsigned char cookie[MSG_COOKIE_LEN];
 
     slave_path(m, prog, sizeof prog);
-    pvmrun_check(m);
     signal(SIGPIPE, SIG_IGN);
-    if (commpvm_enroll(&self, 1, err, sizeof err))
+    if (hosts_check_pvmd_name(m, host, sizeof host, err, sizeof err)
+        && !commpvm_pvmd_running())
+        master_die(m, "%s", err);
+    if (commpvm_enroll_as(&self, 1, host, err, sizeof err))
         master_die(m, "%s", err);
     m->mytid = self.tid;
     m->started_pvmd = self.started_pvmd;
@@ -175,12 +379,11 @@ void pvmrun_start(master *m)
     if (commpvm_route_set(!m->o.no_direct, m->o.frag_size, err,
                           sizeof err))
         master_die(m, "%s", err);
-    got = commpvm_spawn(prog, NULL, m->o.npes, m->tids, err, sizeof err);
-    for (i = 0; i < m->o.npes; i++)
-        m->alive[i] = got > 0 && i < m->o.npes && m->tids[i] > 0;
-    m->started = 1;
-    if (got != m->o.npes)
-        master_die(m, "%s", err);
+    m->started = 1;         /* from here master_die cleans up */
+    if (m->nhosts > 0)
+        add_hosts(m);
+    spawn_pes(m, prog);
+    report_hosts(m);
     commpvm_notify_exit(m->tids, m->o.npes, MSG_TAG_EXIT);
     m->c = commpvm_comm_new(COMM_MASTER, m->o.npes, m->tids, m->mytid,
                             MSG_TAG_EXIT);
@@ -215,8 +418,8 @@ void pvmrun_start(master *m)
     memset(cookie, 0, sizeof cookie);
     if (m->o.verbose)
         for (i = 0; i < m->o.npes; i++)
-            fprintf(stderr, "master: pe %d tid t%x pid %d\n", i, m->tids[i],
-                    commpvm_pid_of(m->tids[i]));
+            fprintf(stderr, "master: pe %d tid t%x pid %d host %s\n", i,
+                    m->tids[i], commpvm_pid_of(m->tids[i]), m->pe_host[i]);
     if (m->o.verbose)
         fprintf(stderr, "master: tid t%x pid %d%s, doorbell port %d\n",
                 m->mytid, (int)getpid(),
@@ -304,9 +507,18 @@ static int wait_exits(master *m, int timeout_ms)
 
 static void leave_vm(master *m)
 {
+    char *added[MASTER_MAX_HOSTS];
+    int n = 0, i;
+
     if (m->bell >= 0)
         close(m->bell);
     m->bell = -1;
+    /* someone else's machine: take back only the hosts this run added */
+    for (i = 0; i < m->nhosts; i++)
+        if (m->hosts[i].added && !m->started_pvmd)
+            added[n++] = m->hosts[i].name;
+    if (n > 0)
+        commpvm_del_hosts(added, n);
     if (m->started_pvmd)
         commpvm_halt();
     else

@@ -11,7 +11,7 @@ out=build/bench/report.md
 {
     echo "# make bench, $(date -u '+%Y-%m-%d %H:%M UTC'), $(nproc) cores"
     echo
-    for s in scripts/bench_render.sh scripts/bench_pvm.sh; do
+    for s in scripts/bench_render.sh scripts/bench_effects.sh scripts/bench_pvm.sh; do
         if [ -f "$s" ]; then
             sh "$s" || echo "($s failed with status $?)"
         else

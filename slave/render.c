@@ -101,8 +101,12 @@ void render_volume(slave *s, const void *buf, size_t len)
         slave_fail(s, "out of memory for a brick of %zu voxels", n);
     /* only my brick and its ghost border are read from the file */
     if (vp_volfile_read(&s->vol->vf, b.glo, b.ghi, s->voxels, err,
-                        sizeof err) < 0)
+                        sizeof err) < 0) {
+        if (s->remote)      /* the master read it on its host */
+            slave_fail(s, "on host %s: %s (every host needs the volume "
+                       "file at the same path)", s->host, err);
         slave_fail(s, "%s", err);
+    }
     if (vp_volume_set(s->ctx, &b, s->vol->vf.type, s->voxels) < 0)
         slave_fail(s, "volume '%s': %s", s->vol->vf.path,
                    vp_error(s->ctx));

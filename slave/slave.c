@@ -168,20 +168,26 @@ int main(int argc, char **argv)
         return 2;
     }
     commpvm_notify_exit(&self.parent, 1, MSG_TAG_EXIT);
+    s.remote = !commpvm_same_host(self.tid, self.parent);
+    if (commpvm_host_of(self.tid, s.host, sizeof s.host) != 0
+        && gethostname(s.host, sizeof s.host) != 0)
+        snprintf(s.host, sizeof s.host, "?");
+    s.host[sizeof s.host - 1] = '\0';
     setup(&s, &self);
     render_init(&s);
 
     if (s.init.rank == 0) {
         msg_buf b;
         int lfd, port;
-        /* loopback when the master shares my host, else my interface */
-        int local = commpvm_same_host(self.tid, self.parent);
+        /* loopback when the master shares my host; else every interface
+         * (the cookie guards it) and my name as the virtual machine
+         * knows it: the master's pvmd resolved that name to add this
+         * host, so the master can resolve it too */
         char host[256] = "127.0.0.1";
 
-        if (!local && gethostname(host, sizeof host) != 0)
-            slave_fail(&s, "gethostname failed");
-        host[sizeof host - 1] = '\0';
-        if (bell_listen(&lfd, &port, !local, err, sizeof err))
+        if (s.remote)
+            snprintf(host, sizeof host, "%s", s.host);
+        if (bell_listen(&lfd, &port, s.remote, err, sizeof err))
             slave_fail(&s, "%s", err);
         msg_buf_init(&b);
         if (msg_pack_bell(&b, port, host)

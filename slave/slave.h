@@ -38,6 +38,8 @@ typedef struct slave {
     msg_buf sb;             /* image message, PE 0 */
     msg_timing times[MSG_MAX_PES];
     uint64_t bcast_bytes;   /* rebroadcast bytes of this frame */
+    int remote;             /* on another host than the master */
+    char host[256];         /* my host's name in the virtual machine */
 } slave;
 
 /* slave.c: report an error to the master (MSG_TAG_ERROR, also on

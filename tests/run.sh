@@ -13,6 +13,9 @@ which=${1:-all}
 pat=${2:-}
 top=$(cd "$(dirname "$0")/.." && pwd)
 logdir=$top/build/testlogs
+# sanitizer builds: ignore libpvm's own leaks (exported so that pvmd and
+# the slaves it spawns inherit it)
+export LSAN_OPTIONS="suppressions=$top/tests/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
 mkdir -p "$logdir"
 pass=0 fail=0 skip=0
 

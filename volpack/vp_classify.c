@@ -284,7 +284,8 @@ void vp__grad_free(vp_context *ctx)
                 int ylo = gy > b->glo[1], yhi = gy + 1 < b->ghi[1];         \
                 int zlo = gz > b->glo[2], zhi = gz + 1 < b->ghi[2];         \
                 uint16_t *oq = &ctx->gq[(z * n[1] + y) * n[0]];             \
-                uint16_t *on = &ctx->nc[(z * n[1] + y) * n[0]];             \
+                uint16_t *on = ctx->nc ? &ctx->nc[(z * n[1] + y) * n[0]]    \
+                                       : NULL;                              \
                 for (size_t x = 0; x < n[0]; x++) {                         \
                     size_t gx = ctx->nb_lo[0] + x, i = base + gx;           \
                     int xlo = gx > b->glo[0], xhi = gx + 1 < b->ghi[0];     \
@@ -305,8 +306,9 @@ void vp__grad_free(vp_context *ctx)
                     q = m * ctx->gq_scale + 0.5;                            \
                     oq[x] = (uint16_t)(q > VP_GLEVELS - 1 ? VP_GLEVELS - 1  \
                                                           : q);             \
-                    on[x] = (uint16_t)(m > 0 ? vp__normal_encode(-g[0],     \
-                                                 -g[1], -g[2]) : VP_NZERO); \
+                    if (on)                                                 \
+                        on[x] = (uint16_t)(m > 0 ? vp__normal_encode(-g[0], \
+                                             -g[1], -g[2]) : VP_NZERO);     \
                 }                                                           \
             }                                                               \
     } while (0)
@@ -316,7 +318,7 @@ int vp__grad_build(vp_context *ctx)
     const vp_brick *b = &ctx->brick;
     size_t n[3], nv, sy = ctx->sdim[0], sz = ctx->sdim[0] * ctx->sdim[1];
     int rc;
-    if (ctx->grad_built || !ctx->need_grad)
+    if (!ctx->need_grad || (ctx->grad_built && (ctx->nc || !ctx->need_norm)))
         return VP_OK;
     if ((rc = vp__tf_update(ctx)))
         return rc;
@@ -324,9 +326,10 @@ int vp__grad_build(vp_context *ctx)
         n[d] = ctx->nb_hi[d] - ctx->nb_lo[d];
     nv = n[0] * n[1] * n[2];
     vp__grad_free(ctx);
+    /* normals only when shading asks for them */
     ctx->gq = malloc(nv * sizeof(uint16_t));
-    ctx->nc = malloc(nv * sizeof(uint16_t));
-    if (!ctx->gq || !ctx->nc) {
+    ctx->nc = ctx->need_norm ? malloc(nv * sizeof(uint16_t)) : NULL;
+    if (!ctx->gq || (ctx->need_norm && !ctx->nc)) {
         vp__grad_free(ctx);
         return vp__fail(ctx, VP_ERR_NOMEM,
                         "no memory for gradients (%zu voxels)", nv);
@@ -337,6 +340,7 @@ int vp__grad_build(vp_context *ctx)
     default: GRAD_LOOP(float); break;
     }
     ctx->grad_built = 1;
-    ctx->st.rebuilt |= VP_BUILT_GRADIENT | VP_BUILT_NORMALS;
+    ctx->st.rebuilt |= VP_BUILT_GRADIENT |
+                       (ctx->nc ? VP_BUILT_NORMALS : 0u);
     return VP_OK;
 }

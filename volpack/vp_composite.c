@@ -147,8 +147,24 @@ static inline void row_unit(float *P, long n, const float *r00,
     float t0w = 1.0f - t;
     for (long q = 0; q < n; q++, P += 4, r00 += 4, r01 += 4) {
         float c0, c1, c2, c3, R, tr, cr;
-        if (P[3] >= maxop)
+        if (P[3] >= maxop) {
+            /* jump over the opaque stretch with the skip links */
+            long nq = (long)vp__skip_find(sk, (int32_t)(a0 + q)) - a0 - 1;
+            if (nq > q) {
+                long d = nq - q;
+                if (nq >= n)
+                    break;
+                P += 4 * d;
+                r00 += 4 * d;
+                r01 += 4 * d;
+                if (r10) {
+                    r10 += 4 * d;
+                    r11 += 4 * d;
+                }
+                q = nq;
+            }
             goto next;
+        }
         c3 = w00 * r00[3] + w10 * r00[7] + w01 * r01[3] + w11 * r01[7];
         if (r10) {
             float d3 = w00 * r10[3] + w10 * r10[7] + w01 * r11[3] +
@@ -203,8 +219,8 @@ static inline void row_unit(float *P, long n, const float *r00,
 
 /* Composite one sample plane at perm depth kk = k + t of slice s0 (and
  * s1 = slice k+1 weighted t when t > 0) into the intermediate image. */
-static void plane_composite(vp_context *ctx, int k, double t,
-                            const vp_slice *s0, const vp_slice *s1)
+static int plane_composite(vp_context *ctx, int k, double t,
+                           const vp_slice *s0, const vp_slice *s1)
 {
     const vp_view *v = &ctx->v;
     const vp_params *p = &ctx->p;
@@ -238,39 +254,61 @@ static void plane_composite(vp_context *ctx, int k, double t,
     }
     if (b_lo < 0) b_lo = 0;
     if (b_hi > h) b_hi = h;
+    if (!unit) {
+        /* the sample position along a is the same for every row of the
+         * plane: tabulate cell corners and weights once */
+        ctx->scratch = vp__grow(ctx->scratch, &ctx->scratch_cap, (size_t)w,
+                                sizeof(float));
+        ctx->scratch_fi = vp__grow(ctx->scratch_fi, &ctx->scratch_fi_cap,
+                                   (size_t)w, sizeof(long));
+        if (!ctx->scratch || !ctx->scratch_fi) {
+            ctx->scratch_cap = ctx->scratch_fi_cap = 0;
+            return vp__fail(ctx, VP_ERR_NOMEM, "no memory for sample tables");
+        }
+        for (long a = 0; a < w; a++) {
+            double xf = (a - v->oa) * inv_s + si;
+            long fi = (long)floor(xf);
+            ctx->scratch_fi[a] = fi;
+            ctx->scratch[a] = (float)(xf - (double)fi);
+        }
+    }
     for (long b = b_lo; b < b_hi; b++) {
         double jf = unit ? 0.0 : (b - v->ob) * inv_s + sj;
         long fj = unit ? b - obi + jb : (long)floor(jf), lj, x0, x1, a_lo, a_hi;
         float wy = unit ? uwy : (float)(jf - (double)fj), wy0 = 1.0f - wy;
         const float *r00, *r01, *r10 = NULL, *r11 = NULL;
         long ta0 = -1, ta1 = 0;
+        int ncell, cell[2];
         float *row;
         if (fj < clj || fj >= chj)
             continue;
         lj = fj - j0 + 1;
-        /* union of nonempty voxel spans of the rows read, local padded i */
-        x0 = 1 << 30;
-        x1 = -1;
-        for (int q = 0; q < 4; q++) {
-            const vp_slice *ss = q < 2 ? s0 : s1;
-            long u0, u1;
-            if (!ss)
-                break;
-            u0 = ss->sx0[lj + (q & 1)];
-            u1 = ss->sx1[lj + (q & 1)];
-            if (u0 >= u1)
-                continue;
-            if (u0 < x0) x0 = u0;
-            if (u1 > x1) x1 = u1;
+        /* union of the nonempty voxel spans of the rows read (local
+         * padded i); a voxel span [x0, x1) touches cell corners
+         * [x0 - 1, x1) */
+        {
+            int *cb = cell;
+            ncell = 0;
+            for (int q = 0; q < 4; q++) {
+                const vp_slice *ss = q < 2 ? s0 : s1;
+                long u0, u1;
+                if (!ss)
+                    break;
+                u0 = ss->sx0[lj + (q & 1)] - 1;
+                u1 = ss->sx1[lj + (q & 1)];
+                if (u0 + 1 >= u1)
+                    continue;
+                if (!ncell) {
+                    cb[0] = (int)u0;
+                    cb[1] = (int)u1;
+                    ncell = 1;
+                } else {
+                    if (u0 < cb[0]) cb[0] = (int)u0;
+                    if (u1 > cb[1]) cb[1] = (int)u1;
+                }
+            }
         }
-        if (x0 >= x1)
-            continue;
-        /* cells touching those voxels, as global corners, owned only */
-        x0 = x0 - 1 + i0 - 1;
-        x1 = x1 - 1 + i0;
-        if (x0 < cli) x0 = cli;
-        if (x1 > chi) x1 = chi;
-        if (x0 >= x1)
+        if (ncell == 0)
             continue;
         r00 = &s0->px[(size_t)lj * pw * 4];
         r01 = r00 + pw * 4;
@@ -279,6 +317,14 @@ static void plane_composite(vp_context *ctx, int k, double t,
             r11 = r10 + pw * 4;
         }
         row = &im[(size_t)b * w * 4];
+        for (int iv = 0; iv < ncell; iv++) {
+        /* cells as global corners, owned only */
+        x0 = cell[2 * iv] - 1 + i0;
+        x1 = cell[2 * iv + 1] - 1 + i0;
+        if (x0 < cli) x0 = cli;
+        if (x1 > chi) x1 = chi;
+        if (x0 >= x1)
+            continue;
         if (unit) {
             /* fi = a - oa + ib */
             long l0 = x0 + oai - ib, l1 = x1 + oai - ib, off;
@@ -310,14 +356,13 @@ static void plane_composite(vp_context *ctx, int k, double t,
             if (a_lo < 0) a_lo = 0;
             if (a_hi > w) a_hi = w;
             for (long a = a_lo; a < a_hi; a++) {
-                double xf = (a - v->oa) * inv_s + si;
-                long fi = (long)floor(xf), li;
+                long fi = ctx->scratch_fi[a], li;
                 float wx, wx0, c[4], R, *P = &row[a * 4];
                 if (fi < x0 || fi >= x1)
                     continue;
                 if (P[3] >= maxop)
                     continue;
-                wx = (float)(xf - (double)fi);
+                wx = ctx->scratch[a];
                 wx0 = 1.0f - wx;
                 li = (fi - i0 + 1) * 4;
                 {
@@ -354,6 +399,7 @@ static void plane_composite(vp_context *ctx, int k, double t,
                 ta1 = a + 1;
             }
         }
+        }
         if (ta0 >= 0) {
             if (ta0 < ctx->bx0) ctx->bx0 = (int)ta0;
             if (ta1 > ctx->bx1) ctx->bx1 = (int)ta1;
@@ -361,6 +407,7 @@ static void plane_composite(vp_context *ctx, int k, double t,
             if (b + 1 > ctx->by1) ctx->by1 = (int)b + 1;
         }
     }
+    return VP_OK;
 }
 
 /* Composite the brick's slices front to back into ctx->interm. */
@@ -405,7 +452,9 @@ int vp__composite(vp_context *ctx)
         for (int m = 0; m < (between ? spv : 1); m++) {
             int mm = v->kdir > 0 ? m : (between ? spv - 1 - m : 0);
             double t = (double)mm / spv;
-            plane_composite(ctx, (int)k, t, s0, mm > 0 ? s1 : NULL);
+            if ((rc = plane_composite(ctx, (int)k, t, s0,
+                                      mm > 0 ? s1 : NULL)))
+                return rc;
         }
     }
     if (ctx->bx0 >= ctx->bx1 || ctx->by0 >= ctx->by1)

@@ -132,6 +132,7 @@ void vp_context_free(vp_context *ctx)
     free(ctx->dc_b);
     free(ctx->interm);
     free(ctx->scratch);
+    free(ctx->scratch_fi);
     free(ctx->skip);
     free(ctx);
 }

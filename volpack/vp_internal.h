@@ -91,7 +91,11 @@ typedef struct vp_rle {
     uint32_t *row_nvox;     /* nj*nk nonempty voxel counts, OWNED */
     uint16_t *runs;         /* alternating transparent, nonempty lengths,
                                starting with transparent; OWNED */
-    vp_cvox *vox;           /* nonempty voxels in run order, OWNED */
+    float *va;              /* nonempty voxels in run order: opacity,
+                               OWNED */
+    uint16_t *vn;           /* normal codes, OWNED; NULL when unshaded */
+    uint16_t *vc;           /* colour indices, OWNED; NULL when the colour
+                               is constant */
     size_t nruns, nvox;
 } vp_rle;
 
@@ -177,8 +181,11 @@ struct vp_context {
     int skip_on;                /* unit scale, 1 slice per voxel: the fill
                                    may leave voxels seen only by opaque
                                    pixels unshaded */
-    float *scratch;             /* per-row classify scratch, OWNED */
+    float *scratch;             /* per-plane sample weights along a (non-unit
+                                   image_scale), OWNED */
     size_t scratch_cap;
+    long *scratch_fi;           /* per-plane cell corners along a, OWNED */
+    size_t scratch_fi_cap;
 
     /* ---- diagnostics ---- */
     int err;

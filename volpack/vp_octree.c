@@ -29,7 +29,8 @@ int vp__octree_build(vp_context *ctx)
     vp_octree *o = &ctx->oct;
     size_t n[3], nblk;
     int rc;
-    if (o->built && (o->has_grad || !ctx->need_grad))
+    if (o->built && (o->has_grad || !ctx->need_grad) &&
+        (ctx->nc || !ctx->need_norm))
         return VP_OK;
     vp__octree_free(ctx);
     if ((rc = vp__grad_build(ctx)))

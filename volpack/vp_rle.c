@@ -3,11 +3,18 @@
  * 1994, section 4.1): after classification only voxels above the minimum
  * opacity are kept, as runs along the perm i axis, one copy per principal
  * viewing axis so that every view walks its slices in storage order.
- * Transparent runs cost nothing when a slice is shaded.
+ * Transparent runs cost nothing when a slice is shaded, and with unit
+ * image scale voxels that only opaque intermediate pixels would read are
+ * not shaded at all (the compositor's skip links).
  *
- * Layout per axis: for every (k, j) row of the need-box, an offset into
- * runs[] (lengths alternating transparent, nonempty, ..., starting with a
- * transparent one, possibly 0) and into vox[] (the nonempty voxels).
+ * Layout per axis: for every (k, j) row of the need-box, an offset and a
+ * count into runs[] (lengths alternating transparent, nonempty, ...,
+ * starting with a transparent one, possibly 0) and into the nonempty
+ * voxel arrays, which hold only what the classification uses: opacity
+ * (4 bytes), the normal code when shading (2), the colour index when the
+ * colour varies (2).  A copy is built the first time a view needs its
+ * axis after a classification change (the gradients come from the
+ * per-volume gradient cache, so this is table lookups only).
  */
 #include <math.h>
 #include <stdlib.h>
@@ -24,7 +31,9 @@ void vp__rle_free(vp_context *ctx)
         free(r->row_nrun);
         free(r->row_nvox);
         free(r->runs);
-        free(r->vox);
+        free(r->va);
+        free(r->vn);
+        free(r->vc);
         memset(r, 0, sizeof *r);
     }
     ctx->rle_valid = 0;
@@ -58,10 +67,20 @@ static int encode_axis(vp_context *ctx, int c)
     r->row_nrun = malloc(nrows * sizeof(uint32_t));
     r->row_nvox = malloc(nrows * sizeof(uint32_t));
     r->runs = vp__grow(NULL, &run_cap, nrows * 2 + 64, sizeof(uint16_t));
-    r->vox = vp__grow(NULL, &vox_cap, 4096, sizeof(vp_cvox));
+    {
+        /* only the fields the classification uses are stored */
+        size_t c1 = 0, c2 = 0;
+        r->va = vp__grow(NULL, &vox_cap, 4096, sizeof(float));
+        if (ctx->need_norm)
+            r->vn = vp__grow(NULL, &c1, 4096, sizeof(uint16_t));
+        if (!ctx->ctab_const)
+            r->vc = vp__grow(NULL, &c2, 4096, sizeof(uint16_t));
+        if ((ctx->need_norm && !r->vn) || (!ctx->ctab_const && !r->vc))
+            goto out_nomem;
+    }
     scr = malloc(prow * ni * sizeof(vp_cvox));
     if (!r->row_run || !r->row_vox || !r->row_nrun || !r->row_nvox ||
-        !r->runs || !r->vox || !scr)
+        !r->runs || !r->va || !scr)
         goto out_nomem;
     for (size_t pl = 0; pl < nplanes; pl++) {
         /* classify the plane in storage order into scr[row][i] */
@@ -98,9 +117,14 @@ static int encode_axis(vp_context *ctx, int c)
                     goto out_nomem;
             }
             if (nv + ni > vox_cap) {
-                r->vox = vp__grow(r->vox, &vox_cap, vox_cap * 2 + ni,
-                                  sizeof(vp_cvox));
-                if (!r->vox)
+                size_t want = vox_cap * 2 + ni, c0 = vox_cap, c1 = vox_cap;
+                r->va = vp__grow(r->va, &vox_cap, want, sizeof(float));
+                if (r->vn)
+                    r->vn = vp__grow(r->vn, &c0, want, sizeof(uint16_t));
+                if (r->vc)
+                    r->vc = vp__grow(r->vc, &c1, want, sizeof(uint16_t));
+                if (!r->va || (ctx->need_norm && !r->vn) ||
+                    (!ctx->ctab_const && !r->vc))
                     goto out_nomem;
             }
             for (size_t i = 0; i < ni; i++) {
@@ -110,8 +134,14 @@ static int encode_axis(vp_context *ctx, int c)
                     len = 0;
                     in_run = ne;
                 }
-                if (ne)
-                    r->vox[nv++] = src[i];
+                if (ne) {
+                    r->va[nv] = src[i].a;
+                    if (r->vn)
+                        r->vn[nv] = src[i].n;
+                    if (r->vc)
+                        r->vc[nv] = src[i].c;
+                    nv++;
+                }
                 len++;
             }
             r->runs[nrun++] = (uint16_t)len;
@@ -168,7 +198,8 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
         size_t row = kk * r->nj + j;
         const uint16_t *run = &r->runs[r->row_run[row]];
         const uint16_t *rend = run + r->row_nrun[row];
-        const vp_cvox *vx = &r->vox[r->row_vox[row]];
+        size_t vx = r->row_vox[row];
+        vp_cvox cv;
         float *px = &s->px[(j + 1) * pw * 4];
         size_t i = 0;
         int x0 = -1, x1 = -1;
@@ -199,7 +230,10 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
                         }
                         /* shade up to the next opaque stretch lazily: one
                          * voxel at a time keeps the test exact */
-                        vp__shade_fast(ctx, vx, &px[(i + 1) * 4]);
+                        cv.a = r->va[vx];
+                        cv.n = r->vn ? r->vn[vx] : (uint16_t)VP_NZERO;
+                        cv.c = r->vc ? r->vc[vx] : 0;
+                        vp__shade_fast(ctx, &cv, &px[(i + 1) * 4]);
                         if (x0 < 0)
                             x0 = (int)i + 1;
                         x1 = (int)i + 2;
@@ -209,8 +243,12 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
                 } else {
                     if (len && x0 < 0)
                         x0 = (int)i + 1;
-                    for (; i < end; i++, vx++)
-                        vp__shade_fast(ctx, vx, &px[(i + 1) * 4]);
+                    for (; i < end; i++, vx++) {
+                        cv.a = r->va[vx];
+                        cv.n = r->vn ? r->vn[vx] : (uint16_t)VP_NZERO;
+                        cv.c = r->vc ? r->vc[vx] : 0;
+                        vp__shade_fast(ctx, &cv, &px[(i + 1) * 4]);
+                    }
                     if (len)
                         x1 = (int)i + 1;
                 }

@@ -47,7 +47,9 @@ int vp_render_interm(vp_context *ctx, vp_interm *out)
         size_t bytes = 0;
         for (int a = 0; a < 3; a++)
             if (ctx->rle[a].built)
-                bytes += ctx->rle[a].nvox * sizeof(vp_cvox) +
+                bytes += ctx->rle[a].nvox * (sizeof(float) +
+                                             (ctx->rle[a].vn ? 2 : 0) +
+                                             (ctx->rle[a].vc ? 2 : 0)) +
                          ctx->rle[a].nruns * sizeof(uint16_t) +
                          ctx->rle[a].nj * ctx->rle[a].nk *
                          (2 * sizeof(size_t) + 2 * sizeof(uint32_t));
@@ -126,9 +128,10 @@ int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
     } else {
         interm_box(im, w, h, box);
     }
-    memset(out, 0, (size_t)W * H * 4 * sizeof(float));
-    if (box[0] >= box[2] || box[1] >= box[3])
+    if (box[0] >= box[2] || box[1] >= box[3]) {
+        memset(out, 0, (size_t)W * H * 4 * sizeof(float));
         goto done;
+    }
     for (int y = 0; y < H; y++) {
         float *o = &out[(size_t)y * W * 4];
         double V = y + 0.5;
@@ -158,7 +161,14 @@ int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
             }
         }
         if (xs < 0) xs = 0;
+        if (xs > W) xs = W;
         if (xe > W) xe = W;
+        if (xe < xs) xe = xs;
+        /* every pixel is written once: zeros outside [xs, xe) */
+        memset(o, 0, (size_t)xs * 4 * sizeof(float));
+        if ((int)ceil(xe) < W)
+            memset(&o[(size_t)ceil(xe) * 4], 0,
+                   (size_t)(W - (int)ceil(xe)) * 4 * sizeof(float));
         for (int x = (int)xs; x < (int)ceil(xe); x++) {
             double a = da * x + ra, b = db * x + rb;
             long ia = (long)(a + 2.0) - 2, ib = (long)(b + 2.0) - 2;
@@ -185,6 +195,7 @@ int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
 #endif
                 continue;
             }
+            po[0] = po[1] = po[2] = po[3] = 0.0f;
             if (ia < -1 || ia >= w || ib < -1 || ib >= h)
                 continue;
             for (int dy = 0; dy < 2; dy++) {

@@ -106,7 +106,8 @@ typedef struct bench_opts {
 /* One measured scene (ours or VolPack's), over all rounds: the samples,
  * then the summary that result_finish() computes from them. */
 typedef struct bench_result {
-    int ok;                 /* every round succeeded */
+    int started;            /* a round was attempted */
+    int ok;                 /* every round attempted succeeded */
     int rounds, n;          /* rounds done, frame samples kept */
     double s_ms[MAX_SAMPLES], s_cpu[MAX_SAMPLES], s_comp[MAX_SAMPLES],
         s_warp[MAX_SAMPLES], s_shade[MAX_SAMPLES], s_first[MAX_ROUNDS],
@@ -406,9 +407,9 @@ static int bench_ours(const bench_opts *o, const unsigned char *vox,
     long base;
     int rc = 0;
 
-    if (res->rounds == 0) {
+    if (!res->started) {
         memset(res, 0, sizeof *res);
-        res->ok = 1;
+        res->ok = res->started = 1;
     }
     memset(&b, 0, sizeof b);
     for (int i = 0; i < 3; i++)
@@ -501,21 +502,25 @@ static int vpk_check(vpContext *vpc, int r, const char *what, char *err,
 
 static void vpk_view(vpContext *vpc, int f)
 {
-    /* vpRotate(Y, 130) then vpRotate(X, -15) on the model matrix is our
-     * view Rx(-15) * Ry(130) (found by experiment, test_vpcompare.c) */
+    /* our view Rx(-15) Ry(deg) as VolPack's model matrix, by the
+     * convention test_vpcompare.c worked out: VolPack shows our image
+     * (rows as ours) for the model matrix Rx(180) V, and vpRotate(a, d)
+     * post-multiplies the rotation by -d; so X -180, then our rotations
+     * with their signs undone, last first */
     vpCurrentMatrix(vpc, VP_MODEL);
     vpIdentityMatrix(vpc);
-    vpRotate(vpc, VP_Y_AXIS, frame_y_deg(f));
-    vpRotate(vpc, VP_X_AXIS, -VIEW_X);
+    vpRotate(vpc, VP_X_AXIS, -180.0);
+    vpRotate(vpc, VP_X_AXIS, VIEW_X);
+    vpRotate(vpc, VP_Y_AXIS, -frame_y_deg(f));
 }
 
 static void vpk_png(const bench_opts *o, const char *name,
                     const unsigned char *pix, int nch, float *img)
 {
-    /* VolPack's row 0 is the bottom of the view; ours and PNG's the top */
+    /* with the view of vpk_view() VolPack's rows run as ours */
     for (int y = 0; y < IMG; y++)
         for (int x = 0; x < IMG; x++) {
-            const unsigned char *s = pix + ((size_t)(IMG - 1 - y) * IMG + x) *
+            const unsigned char *s = pix + ((size_t)y * IMG + x) *
                                      (size_t)nch;
             float *d = img + ((size_t)y * IMG + x) * 4;
             for (int ch = 0; ch < 3; ch++)
@@ -536,9 +541,9 @@ static int vpk_grey_rgb(const bench_opts *o, vpContext *vpc, size_t tab_n,
     unsigned char *pix3 = malloc((size_t)IMG * IMG * 3);
     double t0, c0;
     int rc = 0;
-    if (rgb->rounds == 0) {
+    if (!rgb->started) {
         memset(rgb, 0, sizeof *rgb);
-        rgb->ok = 1;
+        rgb->ok = rgb->started = 1;
     }
     if (!tab3 || !pix3) {
         snprintf(err, errlen, "VolPack: no memory");
@@ -601,9 +606,9 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
     long base;
     int rc = 0, xs, ys, zs;
 
-    if (res->rounds == 0) {
+    if (!res->started) {
         memset(res, 0, sizeof *res);
-        res->ok = 1;
+        res->ok = res->started = 1;
     }
     if (n * sizeof(vpk_voxel) > 0x7fffffffu) {
         snprintf(err, errlen, "VolPack: volume of %zu voxels too large for "
@@ -715,7 +720,9 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
             vpSetMaterial(vpc, VP_MATERIAL0 + m, VP_SHINYNESS, VP_BOTH_SIDES,
                           10.0, 0, 0);
         }
-        vpSetLight(vpc, VP_LIGHT0, VP_DIRECTION, 0.3, 0.3, 1.0);
+        /* our light toward (0.3, 0.3, 1) in eye space, turned by the
+         * Rx(180) of vpk_view() (test_vpcompare.c) */
+        vpSetLight(vpc, VP_LIGHT0, VP_DIRECTION, -0.3, 0.3, 1.0);
         vpSetLight(vpc, VP_LIGHT0, VP_COLOR, 1.0, 1.0, 1.0);
         vpEnable(vpc, VP_LIGHT0, 1);
         vpSetDepthCueing(vpc, 1.4, 1.5);
@@ -850,7 +857,7 @@ static void ladder_row(const bench_result *r, int k, const bench_result *prev)
         printf("| %d |", k + 1);
     if (!r->ok) {
         printf(" %s | %s | | | | | | | |\n", rung_name[k],
-               r->rounds ? "(failed)" : "(not run)");
+               r->started ? "(failed)" : "(not run)");
         return;
     }
     fx_names(r->fx, fx, sizeof fx);
@@ -880,9 +887,9 @@ static void report_ladder(const bench_opts *o, int scale, const size_t dim[3],
            "first frame (fresh context: every build) median of %d; times "
            "are CPU time of this single-threaded process (wall time, which "
            "counts other processes on the shared cores, is in the second "
-           "table); step = vs the row above (c: vs 1).\n\n", o->rounds * o->frames,
-           o->rounds, o->rounds == 1 ? "" : "s", o->frames, frame_y_deg(1),
-           frame_y_deg(o->frames), o->rounds);
+           "table); step = vs the row above (c: vs 1).\n\n",
+           o->rounds * o->frames, o->rounds, o->rounds == 1 ? "" : "s",
+           o->frames, frame_y_deg(1), frame_y_deg(o->frames), o->rounds);
     printf("| # | scene | active effects | ms/frame (median) | first-frame "
            "ms | bytes/classified voxel | classified MB | peak RSS growth MB "
            "| step ms | step %% |\n");
@@ -918,10 +925,10 @@ static void report_ladder(const bench_opts *o, int scale, const size_t dim[3],
            "ns/voxel: median CPU ms/frame per non-empty voxel; interference "
            "from other processes only adds time, so the fastest frame is "
            "the least disturbed estimate):\n\n");
-    printf("| # | scene | fastest CPU ms/frame | wall ms/frame | composite | warp | shade tables "
-           "| first: wall ms | first: classify | first: shade | built in "
-           "first frame | rebuilt in steady frames | non-empty voxels | "
-           "ns/voxel/frame |\n");
+    printf("| # | scene | fastest CPU ms/frame | wall ms/frame | composite "
+           "| warp | shade tables | first: wall ms | first: classify | "
+           "first: shade | built in first frame | rebuilt in steady frames "
+           "| non-empty voxels | ns/voxel/frame |\n");
     printf("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---:|"
            "---:|\n");
     for (int k = 0; k < NSCENE; k++) {
@@ -950,7 +957,7 @@ static void vpk_row(const char *who, const char *scene, const char *image,
                     const bench_result *r, const bench_result *ours)
 {
     if (!r->ok) {
-        if (r->rounds > 0)
+        if (r->started)
             printf("| %s | %s | %s | (failed) | | | | | |\n", who, scene,
                    image);
         return;

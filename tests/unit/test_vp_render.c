@@ -317,11 +317,54 @@ int main(void)
             int spv = P == 5 ? 2 : P == 7 ? 4 : 1;
             float sc = P == 6 ? 2.0f : 1.0f;
             scene_params(&p, spv, sc);
+            p.mode = P == 3 ? VP_MODE_OCTREE : P == 4 ? VP_MODE_BRUTE
+                                                      : VP_MODE_CLASSIFIED;
             rot(p.view, axes[P % 3], degs[P % 3][0]);
             rot(p.view, 'x', degs[P % 3][1]);
             md = brick_diff(vol, dim, P, &p);
-            tap_ok(md <= 1e-4, "bricks P=%d (spv %d, scale %g): max diff vs "
-                   "whole %.2g <= 1e-4", P, spv, (double)sc, md);
+            tap_ok(md <= 1e-4, "bricks P=%d (%s, spv %d, scale %g): max diff "
+                   "vs whole %.2g <= 1e-4", P, p.mode == VP_MODE_OCTREE ?
+                   "octree" : p.mode == VP_MODE_BRUTE ? "brute" : "classified",
+                   spv, (double)sc, md);
+        }
+        free(vol);
+    }
+    /* partly and wholly out of view (the warp's per-row ranges) */
+    {
+        size_t dim[3] = { 41, 36, 30 };
+        uint8_t *vol = blobs(dim);
+        static const double shifts[4][2] = { { 0.45, 0.1 }, { -0.6, 0.3 },
+                                             { 0.2, -0.05 }, { 3.0, 0.0 } };
+        for (int c = 0; c < 4; c++) {
+            vp_context *ctx = vp_context_new();
+            vp_brick b;
+            vp_params p;
+            int W = c % 2 ? 333 : 1024, H = c % 2 ? 1024 : 211, rc, bad = 0;
+            float *out = malloc((size_t)W * H * 4 * sizeof(float));
+            double asum = 0;
+            whole_brick(&b, dim);
+            scene_params(&p, 1, 1.0f);
+            p.width = W;
+            p.height = H;
+            p.tx = shifts[c][0];
+            p.ty = shifts[c][1];
+            rot(p.view, 'z', 35);
+            rot(p.view, 'y', 60);
+            rc = vp_volume_set(ctx, &b, VP_TYPE_UINT8, vol);
+            if (!rc) rc = vp_params_set(ctx, &p);
+            if (!rc) rc = vp_render(ctx, out);
+            for (size_t i = 0; !rc && i < (size_t)W * H * 4; i++) {
+                if (!isfinite(out[i]) || out[i] < 0 || out[i] > 1.0001f)
+                    bad++;
+                if (i % 4 == 3)
+                    asum += out[i];
+            }
+            tap_ok(rc == 0 && bad == 0 && (c == 3 ? asum == 0 : asum > 0),
+                   "%dx%d image shifted (%g, %g): renders, %d bad values, "
+                   "alpha sum %.1f%s", W, H, shifts[c][0], shifts[c][1],
+                   bad, asum, c == 3 ? " (out of view: 0)" : "");
+            vp_context_free(ctx);
+            free(out);
         }
         free(vol);
     }
