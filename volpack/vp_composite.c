@@ -278,7 +278,7 @@ static int plane_composite(vp_context *ctx, int k, double t,
         float wy = unit ? uwy : (float)(jf - (double)fj), wy0 = 1.0f - wy;
         const float *r00, *r01, *r10 = NULL, *r11 = NULL;
         long ta0 = -1, ta1 = 0;
-        int ncell, cell[2];
+        int ncell, cell[2] = { 0, 0 };
         float *row;
         if (fj < clj || fj >= chj)
             continue;
@@ -317,10 +317,9 @@ static int plane_composite(vp_context *ctx, int k, double t,
             r11 = r10 + pw * 4;
         }
         row = &im[(size_t)b * w * 4];
-        for (int iv = 0; iv < ncell; iv++) {
         /* cells as global corners, owned only */
-        x0 = cell[2 * iv] - 1 + i0;
-        x1 = cell[2 * iv + 1] - 1 + i0;
+        x0 = cell[0] - 1 + i0;
+        x1 = cell[1] - 1 + i0;
         if (x0 < cli) x0 = cli;
         if (x1 > chi) x1 = chi;
         if (x0 >= x1)
@@ -398,7 +397,6 @@ static int plane_composite(vp_context *ctx, int k, double t,
                     ta0 = a;
                 ta1 = a + 1;
             }
-        }
         }
         if (ta0 >= 0) {
             if (ta0 < ctx->bx0) ctx->bx0 = (int)ta0;
