@@ -20,11 +20,13 @@ mkdir -p "$logdir"
 pass=0 fail=0 skip=0
 
 run_unit() {
+    found=0
     for t in "$top/$BUILD"/tests/test_*; do
         [ -x "$t" ] || continue
         case "$t" in *.o|*.d) continue ;; esac
         name=$(basename "$t")
         [ -n "$pat" ] && case "$name" in *$pat*) ;; *) continue ;; esac
+        found=$((found + 1))
         log=$logdir/$name.log
         (cd "$top" && timeout 600 "$t") >"$log" 2>&1
         rc=$?
@@ -37,10 +39,14 @@ run_unit() {
             echo "not ok - $name: exited with status $rc (see $log)"
             tail -5 "$log" | sed 's/^/    /'
         fi
-        grep -E '^(not ok|ok .*# SKIP)' "$log" | sed "s/^/$name: /"
+        grep -E '^(not ok|ok) ' "$log" | sed "s/^/$name: /"
         echo "# $name: $p ok, $f not ok, $s skipped"
         pass=$((pass + p)) fail=$((fail + f)) skip=$((skip + s))
     done
+    if [ "$found" -eq 0 ] && [ -z "$pat" ]; then
+        echo "not ok - no unit test binaries in $top/$BUILD/tests (run make tests)"
+        fail=$((fail + 1))
+    fi
 }
 
 run_integration() {

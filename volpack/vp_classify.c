@@ -214,40 +214,10 @@ void vp__gradient(const vp_context *ctx, size_t x, size_t y, size_t z,
                            : VP_NZERO);
 }
 
-static inline float scalar_opacity(const vp_context *ctx, float val)
-{
-    if (ctx->op_s)
-        return ctx->op_s[(size_t)val];
-    return vp__ramp_eval(&ctx->p.opacity_scalar, val);
-}
-
-static inline unsigned color_index(const vp_context *ctx, float val)
-{
-    if (ctx->type != VP_TYPE_FLOAT32)
-        return (unsigned)val;
-    {
-        float r = ctx->vmax - ctx->vmin;
-        float t = r > 0 ? (val - ctx->vmin) / r : 0.0f;
-        int i = (int)(t * (VP_CLEVELS - 1) + 0.5f);
-        if (i < 0) i = 0;
-        if (i > VP_CLEVELS - 1) i = VP_CLEVELS - 1;
-        return (unsigned)i;
-    }
-}
-
 int vp__classify_from(const vp_context *ctx, float val, unsigned gq,
                       unsigned nc, vp_cvox *cv)
 {
-    float a = scalar_opacity(ctx, val);
-    if (a <= ctx->p.min_opacity)
-        return 0;
-    a *= ctx->op_g[gq];
-    if (a <= ctx->p.min_opacity)
-        return 0;
-    cv->a = a;
-    cv->n = (uint16_t)(ctx->need_norm ? nc : VP_NZERO);
-    cv->c = (uint16_t)color_index(ctx, val);
-    return 1;
+    return vp__classify_fast(ctx, val, gq, nc, cv);
 }
 
 int vp__classify(const vp_context *ctx, size_t x, size_t y, size_t z,
@@ -255,7 +225,7 @@ int vp__classify(const vp_context *ctx, size_t x, size_t y, size_t z,
 {
     float val = vp__value(ctx, x, y, z);
     uint16_t gq = 0, nc = VP_NZERO;
-    if (scalar_opacity(ctx, val) <= ctx->p.min_opacity)
+    if (vp__scalar_opacity(ctx, val) <= ctx->p.min_opacity)
         return 0;
     if (ctx->need_grad)
         vp__gradient(ctx, x, y, z, &gq, &nc);

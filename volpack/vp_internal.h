@@ -221,6 +221,45 @@ float vp__ramp_eval(const vp_ramp *r, float x);
  * parameters need gradients).  Errors: VP_ERR_NOMEM. */
 int vp__grad_build(vp_context *ctx);
 void vp__grad_free(vp_context *ctx);
+/* Scalar opacity (tables for integer types, the ramp for float). */
+static inline float vp__scalar_opacity(const vp_context *ctx, float val)
+{
+    if (ctx->op_s)
+        return ctx->op_s[(size_t)val];
+    return vp__ramp_eval(&ctx->p.opacity_scalar, val);
+}
+
+/* Colour table index of a scalar. */
+static inline unsigned vp__color_index(const vp_context *ctx, float val)
+{
+    if (ctx->type != VP_TYPE_FLOAT32)
+        return (unsigned)val;
+    {
+        float r = ctx->vmax - ctx->vmin;
+        float t = r > 0 ? (val - ctx->vmin) / r : 0.0f;
+        int i = (int)(t * (VP_CLEVELS - 1) + 0.5f);
+        if (i < 0) i = 0;
+        if (i > VP_CLEVELS - 1) i = VP_CLEVELS - 1;
+        return (unsigned)i;
+    }
+}
+
+/* vp__classify_from, inlined for the fill and encode loops. */
+static inline int vp__classify_fast(const vp_context *ctx, float val,
+                                    unsigned gq, unsigned nc, vp_cvox *cv)
+{
+    float a = vp__scalar_opacity(ctx, val);
+    if (a <= ctx->p.min_opacity)
+        return 0;
+    a *= ctx->op_g[gq];
+    if (a <= ctx->p.min_opacity)
+        return 0;
+    cv->a = a;
+    cv->n = (uint16_t)(ctx->need_norm ? nc : VP_NZERO);
+    cv->c = (uint16_t)vp__color_index(ctx, val);
+    return 1;
+}
+
 /* scalar of stored-box linear index i */
 static inline float vp__value_at(const vp_context *ctx, size_t i)
 {

@@ -169,7 +169,7 @@ void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
                         i = (size_t)nd;
                 }
                 nx = nb0 + i * nstr[0];
-                if (vp__classify_from(ctx,
+                if (vp__classify_fast(ctx,
                                       vp__value_at(ctx, sb0 + i * sstr[0]),
                                       ctx->gq ? ctx->gq[nx] : 0,
                                       ctx->nc ? ctx->nc[nx] : VP_NZERO,

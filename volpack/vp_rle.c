@@ -97,7 +97,7 @@ static int encode_axis(vp_context *ctx, int c)
                 size_t row = c == 2 ? u : x, i = c == 2 ? x : u;
                 vp_cvox *cv = &scr[row * ni + i];
                 size_t nx = nbase + x;
-                if (!vp__classify_from(ctx, vp__value_at(ctx, sbase + x),
+                if (!vp__classify_fast(ctx, vp__value_at(ctx, sbase + x),
                                        ctx->gq ? ctx->gq[nx] : 0,
                                        ctx->nc ? ctx->nc[nx] : VP_NZERO, cv))
                     cv->a = 0.0f;
