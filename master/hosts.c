@@ -35,7 +35,8 @@ static const char *const host_opts[] = {
 /* Described-only entries (&NAME) and their options. */
 typedef struct host_desc {
     char name[256];
-    char opts[1024];
+    char opts[1024];        /* its own */
+    char defaults[1024];    /* of the '*' line above it */
 } host_desc;
 
 static int valid_name(const char *n)
@@ -235,13 +236,8 @@ static int load_file(master *m, const char *path, host_desc *desc,
             } else if (*ndesc < MASTER_MAX_HOSTS) {
                 host_desc *d = &desc[*ndesc];
                 snprintf(d->name, sizeof d->name, "%s", name + 1);
-                if ((size_t)snprintf(d->opts, sizeof d->opts, "%s%s%s", opts,
-                                     opts[0] && defaults[0] ? " " : "",
-                                     defaults) >= sizeof d->opts) {
-                    snprintf(err, errlen, "%s: host options too long",
-                             where);
-                    rc = -1;
-                }
+                snprintf(d->opts, sizeof d->opts, "%s", opts);
+                snprintf(d->defaults, sizeof d->defaults, "%s", defaults);
                 (*ndesc)++;
             }
             continue;
@@ -253,7 +249,9 @@ static int load_file(master *m, const char *path, host_desc *desc,
             rc = -1;
             break;
         }
-        rc = add_entry(m, name, opts, defaults, where, err, errlen);
+        /* '.' is already in the machine: defaults do not apply */
+        rc = add_entry(m, name, opts, strcmp(name, ".") ? defaults : "",
+                       where, err, errlen);
         listed++;
     }
     if (rc == 0 && ferror(f)) {
@@ -294,11 +292,20 @@ int hosts_is_loopback(struct in_addr a)
 
 void hosts_loopback_hint(const char *name, char *out, size_t len)
 {
-    snprintf(out, len, "PVM refuses to add hosts while the master's pvmd "
-             "runs under a name with a loopback address (PvmIPLoopback); "
-             "map '%s' to this host's network address in /etc/hosts "
-             "(Debian puts '127.0.1.1 %s' there), or give --pvmd-name "
-             "NAME with a name that resolves to it", name, name);
+    if (strncmp(name, "localhost", 9) == 0)
+        snprintf(out, len, "PVM refuses to add hosts while the master's "
+                 "pvmd runs under a loopback address (PvmIPLoopback); a "
+                 "pvmd started as '%s' (by a master without --hosts/--host, "
+                 "or by 'pvm -nlocalhost') cannot grow: halt it and let "
+                 "the master start its own, or start it under a name that "
+                 "resolves to this host's network address in /etc/hosts",
+                 name);
+    else
+        snprintf(out, len, "PVM refuses to add hosts while the master's "
+                 "pvmd runs under a loopback address (PvmIPLoopback); map "
+                 "'%s' to this host's network address in /etc/hosts "
+                 "(Debian maps the host name to 127.0.1.1), or give "
+                 "--pvmd-name NAME with a name that resolves to it", name);
 }
 
 int hosts_load(master *m, char *err, size_t errlen)
@@ -311,8 +318,8 @@ int hosts_load(master *m, char *err, size_t errlen)
         && load_file(m, m->o.hosts_file, desc, &ndesc, err, errlen))
         return -1;
     for (i = 0; i < m->o.host_arg.n; i++) {
-        char buf[1200], opts[1024], where[64], *name, *rest;
-        const char *own = "";
+        char buf[1200], opts[1024], where[300], *name, *rest;
+        const char *own = "", *defs = "";
 
         snprintf(where, sizeof where, "--host '%s'", m->o.host_arg.v[i]);
         snprintf(buf, sizeof buf, "%s", m->o.host_arg.v[i]);
@@ -331,11 +338,14 @@ int hosts_load(master *m, char *err, size_t errlen)
         }
         if (collect_opts(rest, opts, sizeof opts, where, err, errlen))
             return -1;
+        /* no options given: those of a '&NAME' line, if any */
         for (k = 0; k < ndesc && !opts[0]; k++)
-            if (strcmp(desc[k].name, name) == 0)
+            if (strcmp(desc[k].name, name) == 0) {
                 own = desc[k].opts;
-        if (add_entry(m, name, opts[0] ? opts : own, "", where, err,
-                      errlen))
+                defs = desc[k].defaults;
+            }
+        if (add_entry(m, name, opts[0] ? opts : own, opts[0] ? "" : defs,
+                      where, err, errlen))
             return -1;
     }
     /* every name must resolve here: the master's pvmd looks it up */

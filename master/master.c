@@ -79,9 +79,10 @@ static const opt opts[] = {
       "a line; '.' is this host), round-robin in the order listed; the "
       "slave and the volume must be at the same paths there" },
     { "--host", OPT_LIST, 0, 0, "none", "NAME", OFF(host_arg),
-      "run PEs on host NAME too (repeatable; after the --hosts file; NAME "
-      "may be followed by hostfile options such as 'ep=DIR')" },
-    { "--pvmd-name", OPT_STR, 0, 0, "localhost", "NAME", OFF(pvmd_name),
+      "run PEs on host NAME (repeatable; the hosts go in the order given, "
+      "after those of --hosts; NAME may be followed by hostfile options "
+      "such as 'NAME ep=DIR')" },
+    { "--pvmd-name", OPT_STR, 0, 0, "", "NAME", OFF(pvmd_name),
       "host name a private pvmd runs under (default: localhost, or this "
       "host's name with --hosts/--host; it must not resolve to loopback "
       "then)" },
@@ -90,7 +91,8 @@ static const opt opts[] = {
     { "--quiet", OPT_FLAG, 0, 1, "off", NULL, OFF(quiet),
       "no progress line and no summary table" },
     { "--verbose", OPT_FLAG, 0, 1, "off", NULL, OFF(verbose),
-      "print the PEs' task ids, pids and bricks" },
+      "print the bricks, the hosts added, the PEs' task ids, pids and "
+      "hosts, and the doorbell's addresses" },
     { "--help", OPT_FLAG, 0, 1, "", NULL, (size_t)-1, "this text" },
 };
 #define NOPTS (sizeof opts / sizeof opts[0])

@@ -7,6 +7,9 @@
  *   pvmrun.c   the virtual machine: pvmd, spawn, INIT, doorbell, volume,
  *              frames, quit, and what happens when a PE dies
  *   frames.c   output names, PNG frames, timing CSV, summary, progress
+ *   hosts.c    --hosts FILE / --host NAME: the hosts the PEs run on,
+ *              checked before anything starts (names resolve, the
+ *              master's pvmd name is not loopback)
  */
 #ifndef MASTER_H
 #define MASTER_H
@@ -84,7 +87,7 @@ typedef struct master {
     int bell;                   /* doorbell socket to PE 0, -1 */
     master_host hosts[MASTER_MAX_HOSTS];   /* --hosts/--host */
     int nhosts;                 /* 0: PVM places the PEs */
-    char pe_host[MSG_MAX_PES][64];         /* where each PE runs */
+    char pe_host[MSG_MAX_PES][256];        /* where each PE runs */
     int nvmhosts;               /* distinct hosts the PEs run on */
     /* volume */
     msg_volume *vol;            /* owned */

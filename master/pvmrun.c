@@ -169,7 +169,7 @@ void pvmrun_check(master *m)
 
 /* The VM name of host h: "." is the master's; a host already in the
  * machine may be known under another name with the same address. */
-static int vm_name_of(master *m, master_host *h, const char *local,
+static int vm_name_of(master_host *h, const char *local,
                       const commpvm_host *vm, int nvm)
 {
     int i;
@@ -191,7 +191,6 @@ static int vm_name_of(master *m, master_host *h, const char *local,
             return 0;
         }
     }
-    (void)m;
     return -1;
 }
 
@@ -203,8 +202,8 @@ static const char *add_hint(int code)
     case COMMPVM_ERR_CANTSTART:
         return "could not start a pvmd there: check that $PVM_RSH (default "
                "rsh; e.g. PVM_RSH=/usr/bin/ssh with keys) reaches the host "
-               "without a password, that pvmd is installed there "
-               "($PVM_ROOT/lib/pvmd), that PVM_ALLOW_ROOT=1 is set for "
+               "without a password, that pvmd is on the PATH there, that "
+               "the login environment there sets PVM_ALLOW_ROOT=1 for "
                "root, and read the pvmd log $PVM_TMP/pvml.<uid>";
     case COMMPVM_ERR_BADPARAM:
         return "bad host options";
@@ -229,7 +228,7 @@ static void add_hosts(master *m)
         master_die(m, "%s", err);
     for (i = 0; i < m->nhosts; i++) {
         master_host *h = &m->hosts[i];
-        if (vm_name_of(m, h, local, vm, nvm) == 0)
+        if (vm_name_of(h, local, vm, nvm) == 0)
             continue;
         for (k = 0; k < n; k++)         /* listed twice: add once */
             if (strcmp(m->hosts[idx[k]].name, h->name) == 0)
@@ -248,6 +247,9 @@ static void add_hosts(master *m)
                        "'%s' (%s): %s", m->hosts[idx[0]].name, local,
                        inet_ntoa(a), hint);
         }
+        if (m->o.verbose)
+            for (k = 0; k < n; k++)
+                fprintf(stderr, "master: adding host '%s'\n", specs[k]);
         if (commpvm_add_hosts(specs, n, codes, err, sizeof err))
             master_die(m, "cannot add hosts to the virtual machine: %s",
                        err);
@@ -273,7 +275,7 @@ static void add_hosts(master *m)
         if (nvm < 0)
             master_die(m, "%s", err);
         for (i = 0; i < m->nhosts; i++)
-            if (vm_name_of(m, &m->hosts[i], local, vm, nvm) != 0)
+            if (vm_name_of(&m->hosts[i], local, vm, nvm) != 0)
                 master_die(m, "%s: host '%s' was not added and is not in "
                            "the virtual machine under another name",
                            m->hosts[i].where, m->hosts[i].name);
@@ -327,18 +329,16 @@ static void spawn_pes(master *m, const char *prog)
 /* Where each PE runs; print it when the PEs span hosts. */
 static void report_hosts(master *m)
 {
-    char line[4096], names[MSG_MAX_PES][64];
+    char line[8192];
     int i, k, distinct = 0;
     size_t l;
 
     for (i = 0; i < m->o.npes; i++) {
         commpvm_host_of(m->tids[i], m->pe_host[i], sizeof m->pe_host[i]);
-        for (k = 0; k < distinct; k++)
-            if (strcmp(names[k], m->pe_host[i]) == 0)
+        for (k = 0; k < i; k++)
+            if (strcmp(m->pe_host[k], m->pe_host[i]) == 0)
                 break;
-        if (k == distinct)
-            snprintf(names[distinct++], sizeof names[0], "%s",
-                     m->pe_host[i]);
+        distinct += k == i;
     }
     m->nvmhosts = distinct;
     if (m->o.quiet || (distinct < 2 && m->nhosts == 0))

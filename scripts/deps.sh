@@ -9,8 +9,9 @@
 set -eu
 
 # product: pvm pvm-dev libpng-dev zlib1g-dev pkg-config
-# tests and benchmarks only: libvolpack1-dev (the reference peer), gnuplot-nox
-PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config gcc make libvolpack1-dev gnuplot-nox"
+# tests and benchmarks only: libvolpack1-dev (the reference peer),
+# gnuplot-nox (make accuracy), valgrind, iproute2 (the two-host test)
+PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config gcc make libvolpack1-dev gnuplot-nox valgrind iproute2"
 
 missing=""
 for p in $PKGS; do

@@ -173,7 +173,8 @@ static result volpack(const unsigned char *vol, const size_t dim[3], int img,
     vpSetLookupShader(vpc, 1, 1, 0, shade, sizeof shade, 0, NULL, 0);
     vpSetMaterial(vpc, VP_MATERIAL0, VP_AMBIENT, VP_BOTH_SIDES, .18, .18, .18);
     vpSetMaterial(vpc, VP_MATERIAL0, VP_DIFFUSE, VP_BOTH_SIDES, .35, .35, .35);
-    vpSetMaterial(vpc, VP_MATERIAL0, VP_SPECULAR, VP_BOTH_SIDES, .39, .39, .39);
+    vpSetMaterial(vpc, VP_MATERIAL0, VP_SPECULAR, VP_BOTH_SIDES,
+                  .39, .39, .39);
     vpSetMaterial(vpc, VP_MATERIAL0, VP_SHINYNESS, VP_BOTH_SIDES, 10, 0, 0);
     vpSetLight(vpc, VP_LIGHT0, VP_DIRECTION, -.3, .3, 1);
     vpSetLight(vpc, VP_LIGHT0, VP_COLOR, 1, 1, 1);

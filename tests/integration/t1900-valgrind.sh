@@ -5,9 +5,9 @@
 # (the same library code the slaves run).
 . "$(dirname "$0")/../lib.sh"
 command -v valgrind >/dev/null 2>&1 || skip_all "valgrind not installed"
-case "$(readlink -f "$BIN/vprender")" in
-    */debug/*) skip_all "sanitizer build: valgrind does not run under ASan" ;;
-esac
+if ldd "$BIN/vprender" 2>/dev/null | grep -q libasan; then
+    skip_all "sanitizer build: valgrind does not run under ASan"
+fi
 "$BIN/vprender" --mkvol ml 20 ml.nrrd || fail "mkvol"
 cat >s.scene <<'S'
 volume ml.nrrd

@@ -184,9 +184,11 @@ static uint8_t *blobs(const size_t dim[3])
             for (size_t x = 0; x < dim[0]; x++) {
                 double fx = x / (double)dim[0], fy = y / (double)dim[1];
                 double fz = z / (double)dim[2], s = 0;
-                s += 200 * exp(-((fx - .4) * (fx - .4) + (fy - .5) * (fy - .5) +
+                s += 200 * exp(-((fx - .4) * (fx - .4) +
+                                 (fy - .5) * (fy - .5) +
                                  (fz - .5) * (fz - .5)) * 20);
-                s += 120 * exp(-((fx - .7) * (fx - .7) + (fy - .3) * (fy - .3) +
+                s += 120 * exp(-((fx - .7) * (fx - .7) +
+                                 (fy - .3) * (fy - .3) +
                                  (fz - .6) * (fz - .6)) * 40);
                 s += 30 * sin(fx * 17) * sin(fy * 11) * sin(fz * 13);
                 v[(z * dim[1] + y) * dim[0] + x] =
@@ -315,7 +317,7 @@ int main(void)
             vp_params p;
             double md;
             int spv = P == 5 ? 2 : P == 7 ? 4 : 1;
-            float sc = P == 6 ? 2.0f : 1.0f;
+            float sc = P == 6 ? 2.0f : P == 8 ? 0.5f : 1.0f;
             scene_params(&p, spv, sc);
             p.mode = P == 3 ? VP_MODE_OCTREE : P == 4 ? VP_MODE_BRUTE
                                                       : VP_MODE_CLASSIFIED;

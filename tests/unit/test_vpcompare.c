@@ -118,7 +118,9 @@ static void rot_mul(double m[16], char axis, double deg)
 
 static const float ramp_col[3][4] = {
     /* scalar, r, g, b */
-    { 0, 1.0f, 0.3f, 0.2f }, { 128, 1.0f, 0.9f, 0.6f }, { 255, 0.4f, 0.6f, 1.0f }
+    { 0, 1.0f, 0.3f, 0.2f },
+    { 128, 1.0f, 0.9f, 0.6f },
+    { 255, 0.4f, 0.6f, 1.0f }
 };
 
 static double g_shift[2];
@@ -422,7 +424,8 @@ int main(void)
         }
     }
     if (!vol) {
-        tap_skip_one("brainsmall.den not found at " BRAIN, "VolPack agreement");
+        tap_skip_one("brainsmall.den not found at " BRAIN,
+                     "VolPack agreement");
         return tap_done();
     }
 #ifndef HAVE_VOLPACK
