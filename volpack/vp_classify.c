@@ -112,7 +112,7 @@ int vp__tf_update(vp_context *ctx)
         if (memcmp(&ctx->ctab[v * 3], ctx->ctab, 3 * sizeof(float)))
             ctx->ctab_const = 0;
     ctx->tf_valid = 1;
-    ctx->shade_valid = 0;
+    ctx->comb_valid = 0;
     return VP_OK;
 }
 

@@ -11,7 +11,12 @@
  * spacing (a' = 1 - (1 - a)^spacing, colour scaled alike), applies depth
  * cueing and composites it front to back ("over", float, premultiplied).
  * Transparent rows and spans are skipped; so are pixels that reached
- * max_ray_opacity (early ray termination).
+ * max_ray_opacity (early ray termination): opaque pixels are linked to
+ * the next non-opaque one (skip links with path halving, as in Lacroute's
+ * opaque-pixel skipping), and at unit image scale the fills do not shade
+ * voxels that only opaque pixels would read.  When every colour and light
+ * is grey, slices and the intermediate image hold (luminance, alpha)
+ * pairs and are expanded to RGBA at the end.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -52,8 +57,6 @@ static int slices_prepare(vp_context *ctx)
         s->k = -1;
         s->any = 0;
     }
-    if (want > ctx->slice_cap)
-        ctx->slice_cap = want;
     return VP_OK;
 }
 
@@ -64,8 +67,9 @@ static void slice_clear(vp_context *ctx, vp_slice *s)
     if (s->any)
         for (size_t j = 0; j < ph; j++) {
             if (s->sx0[j] < s->sx1[j])
-                memset(&s->px[(j * pw + (size_t)s->sx0[j]) * 4], 0,
-                       (size_t)(s->sx1[j] - s->sx0[j]) * 4 * sizeof(float));
+                memset(&s->px[(j * pw + (size_t)s->sx0[j]) * ctx->vst], 0,
+                       (size_t)(s->sx1[j] - s->sx0[j]) * ctx->vst *
+                       sizeof(float));
             s->sx0[j] = 1;
             s->sx1[j] = 0;
         }
@@ -90,7 +94,8 @@ void vp__brute_fill(vp_context *ctx, int k, vp_slice *s)
             o[pm[0]] = i0 + ii;
             if (!vp__classify(ctx, o[0], o[1], o[2], &cv))
                 continue;
-            vp__shade_fast(ctx, &cv, &s->px[((jj + 1) * pw + ii + 1) * 4]);
+            vp__shade_fast(ctx, &cv,
+                           &s->px[((jj + 1) * pw + ii + 1) * ctx->vst]);
             if (x0 < 0)
                 x0 = (int)ii + 1;
             x1 = (int)ii + 2;
@@ -141,8 +146,7 @@ static inline void row_unit(float *P, long n, const float *r00,
                             const float *r11, float w00, float w10,
                             float w01, float w11, float t, const float *opc,
                             float maxop, const float *dca, float dcb,
-                            long *t0, long *t1, long a0, int32_t *sk,
-                            int grey)
+                            long *t0, long *t1, long a0, int32_t *sk)
 {
     float t0w = 1.0f - t;
     for (long q = 0; q < n; q++, P += 4, r00 += 4, r01 += 4) {
@@ -177,22 +181,20 @@ static inline void row_unit(float *P, long n, const float *r00,
         if (r10)
             c0 = t0w * c0 + t * (w00 * r10[0] + w10 * r10[4] +
                                  w01 * r11[0] + w11 * r11[4]);
-        c1 = c2 = 0.0f;
-        if (!grey) {
-            c1 = w00 * r00[1] + w10 * r00[5] + w01 * r01[1] + w11 * r01[5];
-            c2 = w00 * r00[2] + w10 * r00[6] + w01 * r01[2] + w11 * r01[6];
-            if (r10) {
-                c1 = t0w * c1 + t * (w00 * r10[1] + w10 * r10[5] +
-                                     w01 * r11[1] + w11 * r11[5]);
-                c2 = t0w * c2 + t * (w00 * r10[2] + w10 * r10[6] +
-                                     w01 * r11[2] + w11 * r11[6]);
-            }
+        c1 = w00 * r00[1] + w10 * r00[5] + w01 * r01[1] + w11 * r01[5];
+        c2 = w00 * r00[2] + w10 * r00[6] + w01 * r01[2] + w11 * r01[6];
+        if (r10) {
+            c1 = t0w * c1 + t * (w00 * r10[1] + w10 * r10[5] +
+                                 w01 * r11[1] + w11 * r11[5]);
+            c2 = t0w * c2 + t * (w00 * r10[2] + w10 * r10[6] +
+                                 w01 * r11[2] + w11 * r11[6]);
         }
         {
             float x = c3 * VP_OCLEVELS;
             int i = (int)x;
-            R = i >= VP_OCLEVELS ? opc[VP_OCLEVELS]
-                                 : opc[i] + (x - (float)i) * (opc[i + 1] - opc[i]);
+            R = i >= VP_OCLEVELS
+                ? opc[VP_OCLEVELS]
+                : opc[i] + (x - (float)i) * (opc[i + 1] - opc[i]);
         }
         tr = 1.0f - P[3];
         cr = R * tr;
@@ -200,12 +202,10 @@ static inline void row_unit(float *P, long n, const float *r00,
         if (dca)
             cr *= dcb * dca[q];
         P[0] += cr * c0;
-        if (!grey) {
-            P[1] += cr * c1;
-            P[2] += cr * c2;
-        }
+        P[1] += cr * c1;
+        P[2] += cr * c2;
         if (P[3] >= maxop)
-            sk[a0 + q] = (int32_t)(a0 + q + 1);
+            sk[a0 + q] = vp__skip_find(sk, (int32_t)(a0 + q + 1));
         if (*t0 < 0)
             *t0 = a0 + q;
         *t1 = a0 + q + 1;
@@ -213,6 +213,70 @@ static inline void row_unit(float *P, long n, const float *r00,
         if (r10) {
             r10 += 4;
             r11 += 4;
+        }
+    }
+}
+
+/* row_unit for grey frames: slices and pixels are (luminance, alpha). */
+static inline void row_unit_g(float *P, long n, const float *r00,
+                              const float *r01, const float *r10,
+                              const float *r11, float w00, float w10,
+                              float w01, float w11, float t,
+                              const float *opc, float maxop,
+                              const float *dca, float dcb, long *t0,
+                              long *t1, long a0, int32_t *sk)
+{
+    float t0w = 1.0f - t;
+    for (long q = 0; q < n; q++, P += 2, r00 += 2, r01 += 2) {
+        float c0, c1, R, cr;
+        if (P[1] >= maxop) {
+            long nq = (long)vp__skip_find(sk, (int32_t)(a0 + q)) - a0 - 1;
+            if (nq > q) {
+                long d = nq - q;
+                if (nq >= n)
+                    break;
+                P += 2 * d;
+                r00 += 2 * d;
+                r01 += 2 * d;
+                if (r10) {
+                    r10 += 2 * d;
+                    r11 += 2 * d;
+                }
+                q = nq;
+            }
+            goto next;
+        }
+        c1 = w00 * r00[1] + w10 * r00[3] + w01 * r01[1] + w11 * r01[3];
+        if (r10)
+            c1 = t0w * c1 + t * (w00 * r10[1] + w10 * r10[3] +
+                                 w01 * r11[1] + w11 * r11[3]);
+        if (!(c1 > 0.0f))
+            goto next;
+        c0 = w00 * r00[0] + w10 * r00[2] + w01 * r01[0] + w11 * r01[2];
+        if (r10)
+            c0 = t0w * c0 + t * (w00 * r10[0] + w10 * r10[2] +
+                                 w01 * r11[0] + w11 * r11[2]);
+        {
+            float x = c1 * VP_OCLEVELS;
+            int i = (int)x;
+            R = i >= VP_OCLEVELS
+                ? opc[VP_OCLEVELS]
+                : opc[i] + (x - (float)i) * (opc[i + 1] - opc[i]);
+        }
+        cr = R * (1.0f - P[1]);
+        P[1] += cr * c1;
+        if (dca)
+            cr *= dcb * dca[q];
+        P[0] += cr * c0;
+        if (P[1] >= maxop)
+            sk[a0 + q] = vp__skip_find(sk, (int32_t)(a0 + q + 1));
+        if (*t0 < 0)
+            *t0 = a0 + q;
+        *t1 = a0 + q + 1;
+    next:
+        if (r10) {
+            r10 += 2;
+            r11 += 2;
         }
     }
 }
@@ -234,7 +298,7 @@ static int plane_composite(vp_context *ctx, int k, double t,
     float maxop = p->max_ray_opacity;
     float tw = (float)t, tw0 = 1.0f - tw;
     float dcz = 1.0f;
-    int dc = p->depthcue, unit = s == 1.0;
+    int dc = p->depthcue, unit = s == 1.0, vs = ctx->vst;
     long b_lo, b_hi, oai = (long)v->oa, obi = (long)v->ob;
     double ibf = floor(si), jbf = floor(sj);
     long ib = (long)ibf, jb = (long)jbf;
@@ -274,7 +338,8 @@ static int plane_composite(vp_context *ctx, int k, double t,
     }
     for (long b = b_lo; b < b_hi; b++) {
         double jf = unit ? 0.0 : (b - v->ob) * inv_s + sj;
-        long fj = unit ? b - obi + jb : (long)floor(jf), lj, x0, x1, a_lo, a_hi;
+        long fj = unit ? b - obi + jb : (long)floor(jf);
+        long lj, x0, x1, a_lo, a_hi;
         float wy = unit ? uwy : (float)(jf - (double)fj), wy0 = 1.0f - wy;
         const float *r00, *r01, *r10 = NULL, *r11 = NULL;
         long ta0 = -1, ta1 = 0;
@@ -310,13 +375,13 @@ static int plane_composite(vp_context *ctx, int k, double t,
         }
         if (ncell == 0)
             continue;
-        r00 = &s0->px[(size_t)lj * pw * 4];
-        r01 = r00 + pw * 4;
+        r00 = &s0->px[(size_t)lj * pw * vs];
+        r01 = r00 + pw * vs;
         if (s1) {
-            r10 = &s1->px[(size_t)lj * pw * 4];
-            r11 = r10 + pw * 4;
+            r10 = &s1->px[(size_t)lj * pw * vs];
+            r11 = r10 + pw * vs;
         }
-        row = &im[(size_t)b * w * 4];
+        row = &im[(size_t)b * w * vs];
         /* cells as global corners, owned only */
         x0 = cell[0] - 1 + i0;
         x1 = cell[1] - 1 + i0;
@@ -331,15 +396,15 @@ static int plane_composite(vp_context *ctx, int k, double t,
             if (l1 > w) l1 = w;
             if (l0 >= l1)
                 continue;
-            off = (l0 - oai + ib - i0 + 1) * 4;
+            off = (l0 - oai + ib - i0 + 1) * vs;
             if (ctx->grey)
-                row_unit(&row[l0 * 4], l1 - l0, r00 + off, r01 + off,
-                         r10 ? r10 + off : NULL, r11 ? r11 + off : NULL,
-                         (1.0f - uwx) * wy0, uwx * wy0, (1.0f - uwx) * wy,
-                         uwx * wy, tw, ctx->opc, maxop,
-                         dc ? &ctx->dc_a[l0] : NULL,
-                         dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
-                         &ctx->skip[(size_t)b * (w + 1)], 1);
+                row_unit_g(&row[l0 * 2], l1 - l0, r00 + off, r01 + off,
+                           r10 ? r10 + off : NULL, r11 ? r11 + off : NULL,
+                           (1.0f - uwx) * wy0, uwx * wy0, (1.0f - uwx) * wy,
+                           uwx * wy, tw, ctx->opc, maxop,
+                           dc ? &ctx->dc_a[l0] : NULL,
+                           dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
+                           &ctx->skip[(size_t)b * (w + 1)]);
             else
                 row_unit(&row[l0 * 4], l1 - l0, r00 + off, r01 + off,
                          r10 ? r10 + off : NULL, r11 ? r11 + off : NULL,
@@ -347,7 +412,7 @@ static int plane_composite(vp_context *ctx, int k, double t,
                          uwx * wy, tw, ctx->opc, maxop,
                          dc ? &ctx->dc_a[l0] : NULL,
                          dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
-                         &ctx->skip[(size_t)b * (w + 1)], 0);
+                         &ctx->skip[(size_t)b * (w + 1)]);
         } else {
             float dcb = dc ? dcz * ctx->dc_b[b] : 1.0f;
             a_lo = (long)floor(s * ((double)x0 - si) + v->oa) - 1;
@@ -356,42 +421,43 @@ static int plane_composite(vp_context *ctx, int k, double t,
             if (a_hi > w) a_hi = w;
             for (long a = a_lo; a < a_hi; a++) {
                 long fi = ctx->scratch_fi[a], li;
-                float wx, wx0, c[4], R, *P = &row[a * 4];
+                /* vs floats per voxel and pixel, alpha last */
+                float wx, wx0, c[4], R, *P = &row[a * vs];
                 if (fi < x0 || fi >= x1)
                     continue;
-                if (P[3] >= maxop)
+                if (P[vs - 1] >= maxop)
                     continue;
                 wx = ctx->scratch[a];
                 wx0 = 1.0f - wx;
-                li = (fi - i0 + 1) * 4;
+                li = (fi - i0 + 1) * vs;
                 {
                     float w00 = wx0 * wy0, w10 = wx * wy0;
                     float w01 = wx0 * wy, w11 = wx * wy;
-                    for (int q = 0; q < 4; q++)
-                        c[q] = w00 * r00[li + q] + w10 * r00[li + 4 + q] +
-                               w01 * r01[li + q] + w11 * r01[li + 4 + q];
+                    for (int q = 0; q < vs; q++)
+                        c[q] = w00 * r00[li + q] + w10 * r00[li + vs + q] +
+                               w01 * r01[li + q] + w11 * r01[li + vs + q];
                     if (s1)
-                        for (int q = 0; q < 4; q++)
+                        for (int q = 0; q < vs; q++)
                             c[q] = tw0 * c[q] +
                                    tw * (w00 * r10[li + q] +
-                                         w10 * r10[li + 4 + q] +
+                                         w10 * r10[li + vs + q] +
                                          w01 * r11[li + q] +
-                                         w11 * r11[li + 4 + q]);
+                                         w11 * r11[li + vs + q]);
                 }
-                if (!(c[3] > 0.0f))
+                if (!(c[vs - 1] > 0.0f))
                     continue;
-                R = opc_ratio(ctx->opc, c[3]);
+                R = opc_ratio(ctx->opc, c[vs - 1]);
                 {
-                    float tr = 1.0f - P[3];
+                    float tr = 1.0f - P[vs - 1];
                     float cr = R * tr;
-                    P[3] += cr * c[3];
+                    P[vs - 1] += cr * c[vs - 1];
                     if (dc)
                         cr *= dcb * ctx->dc_a[a];
-                    P[0] += cr * c[0];
-                    P[1] += cr * c[1];
-                    P[2] += cr * c[2];
-                    if (P[3] >= maxop)
-                        ctx->skip[(size_t)b * (w + 1) + a] = (int32_t)a + 1;
+                    for (int q = 0; q < vs - 1; q++)
+                        P[q] += cr * c[q];
+                    if (P[vs - 1] >= maxop)
+                        ctx->skip[(size_t)b * (w + 1) + a] = vp__skip_find(
+                            &ctx->skip[(size_t)b * (w + 1)], (int32_t)a + 1);
                 }
                 if (ta0 < 0)
                     ta0 = a;
@@ -437,6 +503,7 @@ int vp__composite(vp_context *ctx)
         for (int a = 0; a <= v->w; a++)
             ctx->skip[(size_t)b * (v->w + 1) + a] = a;
     ctx->skip_on = v->scale == 1.0 && spv == 1;
+    ctx->vst = ctx->grey ? 2 : 4;
     vp__brick_cells(ctx, 2, &kl, &kh);
     for (long q = 0; q < kh - kl; q++) {
         long k = v->kdir > 0 ? kl + q : kh - 1 - q;
@@ -457,11 +524,14 @@ int vp__composite(vp_context *ctx)
     }
     if (ctx->bx0 >= ctx->bx1 || ctx->by0 >= ctx->by1)
         ctx->bx0 = ctx->by0 = ctx->bx1 = ctx->by1 = 0;
-    if (ctx->grey)
-        for (int b = ctx->by0; b < ctx->by1; b++) {
-            float *P = &ctx->interm[((size_t)b * v->w + ctx->bx0) * 4];
-            for (int a = ctx->bx0; a < ctx->bx1; a++, P += 4)
-                P[1] = P[2] = P[0];
+    if (ctx->grey) {
+        /* (luminance, alpha) pairs to RGBA, in place from the end */
+        float *im = ctx->interm;
+        for (size_t i = (size_t)v->w * (size_t)v->h; i-- > 0;) {
+            float l = im[2 * i], al = im[2 * i + 1];
+            im[4 * i] = im[4 * i + 1] = im[4 * i + 2] = l;
+            im[4 * i + 3] = al;
         }
+    }
     return VP_OK;
 }

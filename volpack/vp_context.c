@@ -128,6 +128,7 @@ void vp_context_free(vp_context *ctx)
     free(ctx->sh_diff);
     free(ctx->sh_spec);
     free(ctx->sh_comb);
+    free(ctx->sh_comb1);
     free(ctx->dc_a);
     free(ctx->dc_b);
     free(ctx->interm);
@@ -409,7 +410,7 @@ int vp_params_set(vp_context *ctx, const vp_params *p)
             ctx->rle_valid = 0;
             ctx->oct.open_valid = 0;
         }
-        if (light || view || shade_on || tf)
+        if (light || view || shade_on)
             ctx->shade_valid = 0;
         if (view)
             ctx->view_valid = 0;

@@ -101,6 +101,11 @@ typedef struct vp_rle {
 
 /* Min-max blocks over the unclassified volume (vp_octree.c). */
 #define VP_OCT_B 8          /* leaf block edge, voxels */
+typedef struct vp_bvox {    /* one voxel of the blocked copy */
+    float v;                /* scalar */
+    uint16_t gq;            /* quantised |gradient| (0 when not needed) */
+    uint16_t nc;            /* normal code (VP_NZERO when not needed) */
+} vp_bvox;
 typedef struct vp_octree {
     int built;              /* gradient/normal per voxel and block ranges */
     size_t nb[3];           /* blocks per object axis over the need-box */
@@ -110,6 +115,10 @@ typedef struct vp_octree {
                                the current classification, OWNED */
     int open_valid;
     int has_grad;           /* bgmax was computed from gradients */
+    vp_bvox *bv;            /* the need-box in block-major order (VP_OCT_B^3
+                               voxels per block, x fastest inside), so that
+                               slices along any axis stay cache friendly;
+                               OWNED */
 } vp_octree;
 
 struct vp_context {
@@ -145,13 +154,19 @@ struct vp_context {
     float *sh_spec;             /* VP_NCODES*3 specular, OWNED */
     float *sh_comb;             /* VP_NCODES*3 min(1, ambient + c*diffuse +
                                    specular) for a constant colour c, OWNED */
+    float *sh_comb1;            /* VP_NCODES: sh_comb's red channel, for
+                                   grey frames (a smaller table), OWNED */
     int sh_mode;                /* 0 unshaded, 1 shaded constant colour
                                    (sh_comb), 2 shaded colour ramp */
+    int comb_valid;             /* sh_comb, sh_mode, grey match ctab */
     int ctab_const;             /* every colour table entry is equal */
     int ctab_grey;              /* every colour table entry has r = g = b */
     int grey;                   /* this frame all channels are equal:
-                                   only red and alpha are computed, red is
-                                   copied to green and blue at the end */
+                                   slices and the intermediate image hold
+                                   (luminance, alpha) pairs, expanded to
+                                   RGBA at the end of compositing */
+    int vst;                    /* floats per slice voxel / intermediate
+                                   pixel while compositing: 2 grey, 4 */
     float ambient[3];
     float opc[VP_OCLEVELS + 2]; /* opacity correction ratio a'/a */
     double opc_spacing;         /* spacing the table was built for */
@@ -167,7 +182,6 @@ struct vp_context {
     int rle_valid;              /* classification the rle was built for */
     vp_octree oct;
     vp_slice slice[2];          /* ring of shaded slices */
-    size_t slice_cap;           /* floats allocated per slice */
 
     float *interm;              /* intermediate image, OWNED */
     size_t interm_cap;          /* floats */
@@ -281,6 +295,20 @@ static inline void vp__shade_fast(const vp_context *ctx, const vp_cvox *cv,
 {
     float a = cv->a;
     const float *col;
+    if (ctx->grey) {
+        /* (luminance, alpha) */
+        if (ctx->sh_mode == 1) {
+            out[0] = a * ctx->sh_comb1[cv->n];
+        } else if (ctx->sh_mode == 0) {
+            out[0] = a * ctx->ctab[(size_t)cv->c * 3];
+        } else {
+            float t[4];
+            vp__shade(ctx, cv, t);
+            out[0] = t[0];
+        }
+        out[1] = a;
+        return;
+    }
     if (ctx->sh_mode == 1) {
         col = &ctx->sh_comb[(size_t)cv->n * 3];
     } else if (ctx->sh_mode == 0) {
@@ -290,10 +318,8 @@ static inline void vp__shade_fast(const vp_context *ctx, const vp_cvox *cv,
         return;
     }
     out[0] = a * col[0];
-    if (!ctx->grey) {
-        out[1] = a * col[1];
-        out[2] = a * col[2];
-    }
+    out[1] = a * col[1];
+    out[2] = a * col[2];
     out[3] = a;
 }
 

@@ -6,6 +6,9 @@
  * normal code.  A transfer-function change only re-tests the blocks
  * (cheap); rendering classifies the voxels of open blocks on the fly.
  * That makes this path fast when the classification changes every frame.
+ * The blocks form one level of min-max tree (leaf size VP_OCT_B); the
+ * voxels (value, gradient level, normal code; 8 bytes) are kept in a
+ * block-major copy so that slices across the storage order stay in cache.
  */
 #include <stdlib.h>
 #include <string.h>
@@ -19,6 +22,7 @@ void vp__octree_free(vp_context *ctx)
     free(o->bmax);
     free(o->bgmax);
     free(o->bopen);
+    free(o->bv);
     memset(o, 0, sizeof *o);
 }
 
@@ -44,7 +48,8 @@ int vp__octree_build(vp_context *ctx)
     o->bmax = malloc(nblk * sizeof(float));
     o->bgmax = calloc(nblk, sizeof(uint16_t));
     o->bopen = calloc(nblk, 1);
-    if (!o->bmin || !o->bmax || !o->bgmax || !o->bopen)
+    o->bv = malloc(nblk * VP_OCT_B * VP_OCT_B * VP_OCT_B * sizeof(vp_bvox));
+    if (!o->bmin || !o->bmax || !o->bgmax || !o->bopen || !o->bv)
         goto out_nomem;
     for (size_t b = 0; b < nblk; b++) {
         o->bmin[b] = 1e38f;
@@ -63,6 +68,15 @@ int vp__octree_build(vp_context *ctx)
                 if (val > o->bmax[b]) o->bmax[b] = val;
                 if (ctx->gq && ctx->gq[idx] > o->bgmax[b])
                     o->bgmax[b] = ctx->gq[idx];
+                {
+                    vp_bvox *bv = &o->bv[b * (VP_OCT_B * VP_OCT_B * VP_OCT_B) +
+                                         ((z % VP_OCT_B) * VP_OCT_B +
+                                          y % VP_OCT_B) * VP_OCT_B +
+                                         x % VP_OCT_B];
+                    bv->v = val;
+                    bv->gq = ctx->gq ? ctx->gq[idx] : 0;
+                    bv->nc = ctx->nc ? ctx->nc[idx] : (uint16_t)VP_NZERO;
+                }
             }
     o->built = 1;
     o->open_valid = 0;
@@ -114,53 +128,44 @@ int vp__octree_open(vp_context *ctx)
 }
 
 /* Classify and shade the voxels of open blocks in slice k (and, with
- * skip links on, only those a non-opaque pixel reads). */
+ * skip links on, only those a non-opaque pixel reads), from the blocked
+ * copy. */
 void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
 {
     const vp_octree *o = &ctx->oct;
-    const vp_brick *bk = &ctx->brick;
     const int *pm = ctx->v.perm;
-    size_t n[3], nstr[3], sstr[3], bstr[3], ostr[3], sobj[3];
+    size_t bstr[3], ist[3];
     size_t ni = vp__nb_perm(ctx, 0), nj = vp__nb_perm(ctx, 1);
-    size_t kk = (size_t)k - ctx->nb_lo[pm[2]], pw = ni + 2, sbase = 0;
+    size_t kk = (size_t)k - ctx->nb_lo[pm[2]], pw = ni + 2;
     long i0 = (long)vp__nb_lo_perm(ctx, 0), j0 = (long)vp__nb_lo_perm(ctx, 1);
     int skip = ctx->skip_on;
-    for (int d = 0; d < 3; d++)
-        n[d] = ctx->nb_hi[d] - ctx->nb_lo[d];
-    ostr[0] = 1;
-    ostr[1] = n[0];
-    ostr[2] = n[0] * n[1];
-    sobj[0] = 1;
-    sobj[1] = ctx->sdim[0];
-    sobj[2] = ctx->sdim[0] * ctx->sdim[1];
+    const size_t B = VP_OCT_B, B3 = VP_OCT_B * VP_OCT_B * VP_OCT_B;
+    size_t inb[3] = { 1, VP_OCT_B, VP_OCT_B * VP_OCT_B };
     bstr[0] = 1;
     bstr[1] = o->nb[0];
     bstr[2] = o->nb[0] * o->nb[1];
-    for (int d = 0; d < 3; d++)
-        sbase += (ctx->nb_lo[d] - bk->glo[d]) * sobj[d];
-    for (int q = 0; q < 3; q++) {
-        nstr[q] = ostr[pm[q]];
-        sstr[q] = sobj[pm[q]];
-    }
-    if (kk >= n[pm[2]])
+    for (int q = 0; q < 3; q++)
+        ist[q] = inb[pm[q]];    /* in-block stride of perm axis q */
+    if (kk >= ctx->nb_hi[pm[2]] - ctx->nb_lo[pm[2]])
         return;
     for (size_t j = 0; j < nj; j++) {
         int x0 = -1, x1 = -1;
-        size_t bb = (kk / VP_OCT_B) * bstr[pm[2]] +
-                    (j / VP_OCT_B) * bstr[pm[1]];
-        size_t nb0 = kk * nstr[2] + j * nstr[1];
-        size_t sb0 = sbase + kk * sstr[2] + j * sstr[1];
-        float *px = &s->px[(j + 1) * pw * 4];
+        size_t bb = (kk / B) * bstr[pm[2]] + (j / B) * bstr[pm[1]];
+        size_t off_jk = (kk % B) * ist[2] + (j % B) * ist[1];
+        float *px = &s->px[(j + 1) * pw * (size_t)ctx->vst];
         vp_vis_rows vr = { NULL, NULL, 0, 0 };
         if (skip && !vp__vis_rows_init(ctx, k, j0 + (long)j, i0, &vr))
             continue;
-        for (size_t ib = 0; ib < ni; ib += VP_OCT_B) {
-            size_t ie = ib + VP_OCT_B < ni ? ib + VP_OCT_B : ni, i = ib;
-            if (!o->bopen[bb + (ib / VP_OCT_B) * bstr[pm[0]]])
+        for (size_t ib = 0; ib < ni; ib += B) {
+            size_t ie = ib + B < ni ? ib + B : ni, i = ib;
+            size_t blk = bb + (ib / B) * bstr[pm[0]];
+            const vp_bvox *base;
+            if (!o->bopen[blk])
                 continue;
+            base = &o->bv[blk * B3 + off_jk];
             while (i < ie) {
                 vp_cvox cv;
-                size_t nx;
+                const vp_bvox *bv;
                 if (skip && !vp__needed(&vr, (long)i + 1)) {
                     long nd = vp__next_needed(&vr, (long)i + 1) - 1;
                     if (nd >= (long)ie)
@@ -168,13 +173,9 @@ void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
                     if (nd > (long)i)
                         i = (size_t)nd;
                 }
-                nx = nb0 + i * nstr[0];
-                if (vp__classify_fast(ctx,
-                                      vp__value_at(ctx, sb0 + i * sstr[0]),
-                                      ctx->gq ? ctx->gq[nx] : 0,
-                                      ctx->nc ? ctx->nc[nx] : VP_NZERO,
-                                      &cv)) {
-                    vp__shade_fast(ctx, &cv, &px[(i + 1) * 4]);
+                bv = &base[(i - ib) * ist[0]];
+                if (vp__classify_fast(ctx, bv->v, bv->gq, bv->nc, &cv)) {
+                    vp__shade_fast(ctx, &cv, &px[(i + 1) * ctx->vst]);
                     if (x0 < 0)
                         x0 = (int)i + 1;
                     x1 = (int)i + 2;

@@ -200,7 +200,7 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
         const uint16_t *rend = run + r->row_nrun[row];
         size_t vx = r->row_vox[row];
         vp_cvox cv;
-        float *px = &s->px[(j + 1) * pw * 4];
+        float *px = &s->px[(j + 1) * pw * (size_t)ctx->vst];
         size_t i = 0;
         int x0 = -1, x1 = -1;
         vp_vis_rows vr = { NULL, NULL, 0, 0 };
@@ -233,7 +233,7 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
                         cv.a = r->va[vx];
                         cv.n = r->vn ? r->vn[vx] : (uint16_t)VP_NZERO;
                         cv.c = r->vc ? r->vc[vx] : 0;
-                        vp__shade_fast(ctx, &cv, &px[(i + 1) * 4]);
+                        vp__shade_fast(ctx, &cv, &px[(i + 1) * ctx->vst]);
                         if (x0 < 0)
                             x0 = (int)i + 1;
                         x1 = (int)i + 2;
@@ -247,7 +247,7 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
                         cv.a = r->va[vx];
                         cv.n = r->vn ? r->vn[vx] : (uint16_t)VP_NZERO;
                         cv.c = r->vc ? r->vc[vx] : 0;
-                        vp__shade_fast(ctx, &cv, &px[(i + 1) * 4]);
+                        vp__shade_fast(ctx, &cv, &px[(i + 1) * ctx->vst]);
                     }
                     if (len)
                         x1 = (int)i + 1;

@@ -64,16 +64,9 @@ int vp__shade_update(vp_context *ctx)
     const vp_params *p = &ctx->p;
     vp_view *v = &ctx->v;
     double t0 = vp__now_ms();
-    if (ctx->shade_valid)
+    if (ctx->shade_valid && ctx->comb_valid)
         return VP_OK;
-    /* one channel suffices when colours and lights are all grey */
-    ctx->grey = ctx->ctab_grey;
-    if (p->shading)
-        for (int l = 0; l < p->nlights; l++)
-            if (p->lights[l].rgb[0] != p->lights[l].rgb[1] ||
-                p->lights[l].rgb[0] != p->lights[l].rgb[2])
-                ctx->grey = 0;
-    if (p->shading) {
+    if (!ctx->shade_valid && p->shading) {
         if (!ctx->sh_diff) {
             ctx->sh_diff = malloc(VP_NCODES * 3 * sizeof(float));
             ctx->sh_spec = malloc(VP_NCODES * 3 * sizeof(float));
@@ -83,7 +76,8 @@ int vp__shade_update(vp_context *ctx)
         }
         for (unsigned code = 0; code < VP_NCODES; code++) {
             double no[3], ne[3];
-            float *dif = &ctx->sh_diff[code * 3], *spe = &ctx->sh_spec[code * 3];
+            float *dif = &ctx->sh_diff[code * 3];
+            float *spe = &ctx->sh_spec[code * 3];
             vp__normal_decode(code, no);
             if (code == VP_NZERO) {
                 memset(dif, 0, 3 * sizeof(float));
@@ -102,13 +96,25 @@ int vp__shade_update(vp_context *ctx)
         for (int c = 0; c < 3; c++)
             ctx->ambient[c] = p->ambient;
         ctx->st.rebuilt |= VP_BUILT_SHADE_TABLE;
-        ctx->sh_mode = 2;
-        if (ctx->ctab_const) {
-            /* one colour: fold it into a single table per normal */
+    }
+    if (!ctx->comb_valid || !ctx->shade_valid) {
+        /* what depends on the colour table as well: one channel suffices
+         * when colours and lights are all grey; a constant colour is
+         * folded into a single table per normal */
+        ctx->grey = ctx->ctab_grey;
+        if (p->shading)
+            for (int l = 0; l < p->nlights; l++)
+                if (p->lights[l].rgb[0] != p->lights[l].rgb[1] ||
+                    p->lights[l].rgb[0] != p->lights[l].rgb[2])
+                    ctx->grey = 0;
+        ctx->sh_mode = p->shading ? 2 : 0;
+        if (p->shading && ctx->ctab_const) {
             const float *tc = ctx->ctab;
             if (!ctx->sh_comb)
                 ctx->sh_comb = malloc(VP_NCODES * 3 * sizeof(float));
-            if (!ctx->sh_comb)
+            if (!ctx->sh_comb1)
+                ctx->sh_comb1 = malloc(VP_NCODES * sizeof(float));
+            if (!ctx->sh_comb || !ctx->sh_comb1)
                 return vp__fail(ctx, VP_ERR_NOMEM,
                                 "no memory for shading tables");
             for (size_t i = 0; i < (size_t)VP_NCODES * 3; i++) {
@@ -116,11 +122,14 @@ int vp__shade_update(vp_context *ctx)
                             ctx->sh_spec[i];
                 ctx->sh_comb[i] = col < 1.0f ? col : 1.0f;
             }
+            for (size_t i = 0; i < (size_t)VP_NCODES; i++)
+                ctx->sh_comb1[i] = ctx->sh_comb[i * 3];
             ctx->sh_mode = 1;
         }
-    } else {
-        ctx->sh_mode = 0;
+        ctx->comb_valid = 1;
     }
+    if (ctx->shade_valid)
+        goto done;
     /* opacity correction: ratio a'/a with a' = 1 - (1 - a)^spacing */
     {
         double sp = v->spacing / p->slices_per_voxel;
@@ -151,6 +160,7 @@ int vp__shade_update(vp_context *ctx)
         ctx->dc_bh = v->h;
     }
     ctx->shade_valid = 1;
+done:
     ctx->st.shade_ms += vp__now_ms() - t0;
     return VP_OK;
 }
