@@ -5,7 +5,7 @@
  * without PVM, for tests (the P = 1 reference of the parallel pipeline),
  * and a few tools: making test volumes and comparing images.
  *
- *   vprender [options] SCENE|-
+ *   vprender [options] SCENE|-      frame commands from SCENE, then stdin
  *   vprender --mkvol KIND N OUT.nrrd        sphere|ml|phantom|ramp, N^3
  *   vprender --resample IN FACTOR OUT.nrrd  trilinear up/down-sampling
  *   vprender --compare A.png B.png          max abs difference, PSNR
@@ -424,14 +424,23 @@ int main(int argc, char **argv)
                 "collect_ms,write_ms,total_ms,composite_bytes,collect_bytes,"
                 "classify_ms,vp_composite_ms,warp_ms\n");
     }
-    if (!strcmp(scene_path, "-")) {
-        run_stream(&r, s, stdin, "-");
-    } else {
-        FILE *f = fopen(scene_path, "r");
-        if (!f)
-            die("cannot open scene '%s': %s", scene_path, strerror(errno));
-        run_stream(&r, s, f, scene_path);
-        fclose(f);
+    {   /* frame commands: the scene file, then standard input (as the
+         * master does), so batch scripts can pipe frames in */
+        int quit = 0;
+        if (strcmp(scene_path, "-") != 0) {
+            FILE *f = fopen(scene_path, "r");
+            if (!f)
+                die("cannot open scene '%s': %s", scene_path,
+                    strerror(errno));
+            quit = run_stream(&r, s, f, scene_path);
+            fclose(f);
+            scene_set_dir(s, NULL);
+        }
+        if (!quit && isatty(0) && !r.quiet)
+            fprintf(stderr, "%s: reading frame commands from the terminal "
+                    "(end with 'quit' or Ctrl-D)\n", prog);
+        if (!quit)
+            run_stream(&r, s, stdin, "-");
     }
     if (!r.quiet && !r.stats && isatty(2) && r.frame)
         fputc('\n', stderr);
