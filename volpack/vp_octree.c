@@ -156,22 +156,24 @@ void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
         vp_vis_rows vr = { NULL, NULL, 0, 0 };
         if (skip && !vp__vis_rows_init(ctx, k, j0 + (long)j, i0, &vr))
             continue;
+        long nn = -1;       /* voxels [., nn) only feed opaque pixels */
         for (size_t ib = 0; ib < ni; ib += B) {
             size_t ie = ib + B < ni ? ib + B : ni, i = ib;
             size_t blk = bb + (ib / B) * bstr[pm[0]];
             const vp_bvox *base;
-            if (!o->bopen[blk])
+            if (!o->bopen[blk] || (long)ie <= nn)
                 continue;
             base = &o->bv[blk * B3 + off_jk];
             while (i < ie) {
                 vp_cvox cv;
                 const vp_bvox *bv;
+                if ((long)i < nn) {
+                    i = (long)ie < nn ? ie : (size_t)nn;
+                    continue;
+                }
                 if (skip && !vp__needed(&vr, (long)i + 1)) {
-                    long nd = vp__next_needed(&vr, (long)i + 1) - 1;
-                    if (nd >= (long)ie)
-                        break;
-                    if (nd > (long)i)
-                        i = (size_t)nd;
+                    nn = vp__next_needed(&vr, (long)i + 1) - 1;
+                    continue;
                 }
                 bv = &base[(i - ib) * ist[0]];
                 if (vp__classify_fast(ctx, bv->v, bv->gq, bv->nc, &cv)) {

@@ -203,6 +203,8 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
         float *px = &s->px[(j + 1) * pw * (size_t)ctx->vst];
         size_t i = 0;
         int x0 = -1, x1 = -1;
+        long nn = -1;       /* voxels [i, nn) are read by opaque pixels only
+                               (links only grow while the slice is filled) */
         vp_vis_rows vr = { NULL, NULL, 0, 0 };
         if (r->row_nvox[row] == 0)
             continue;
@@ -216,17 +218,16 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
                 size_t len = *run++, end = i + len;
                 if (skip) {
                     while (i < end) {
+                        if ((long)i < nn) {
+                            /* known unneeded up to nn, maybe past runs */
+                            size_t to = (long)end < nn ? end : (size_t)nn;
+                            vx += to - i;
+                            i = to;
+                            continue;
+                        }
                         if (!vp__needed(&vr, (long)i + 1)) {
-                            long nd = vp__next_needed(&vr, (long)i + 1) - 1;
-                            if (nd >= (long)end) {
-                                vx += end - i;
-                                i = end;
-                                break;
-                            }
-                            if (nd > (long)i) {
-                                vx += (size_t)nd - i;
-                                i = (size_t)nd;
-                            }
+                            nn = vp__next_needed(&vr, (long)i + 1) - 1;
+                            continue;
                         }
                         /* shade up to the next opaque stretch lazily: one
                          * voxel at a time keeps the test exact */
