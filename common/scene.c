@@ -96,47 +96,6 @@ static int is(const char *a, const char *b)
 
 /* ---- matrices (row-major 4x4) ---- */
 
-static void mat_identity(double m[16])
-{
-    int i;
-    for (i = 0; i < 16; i++)
-        m[i] = (i % 5 == 0) ? 1.0 : 0.0;
-}
-
-/* m = a * m */
-static void mat_premul(double m[16], const double a[16])
-{
-    double r[16];
-    int i, j, k;
-    for (i = 0; i < 4; i++)
-        for (j = 0; j < 4; j++) {
-            double sum = 0;
-            for (k = 0; k < 4; k++)
-                sum += a[4 * i + k] * m[4 * k + j];
-            r[4 * i + j] = sum;
-        }
-    memcpy(m, r, sizeof r);
-}
-
-static void mat_rotation(double m[16], int axis, double deg)
-{
-    double t = deg * (M_PI / 180.0), c = cos(t), s = sin(t);
-    int a = (axis + 1) % 3, b = (axis + 2) % 3;
-    /* exact values at multiples of 90 degrees keep axis-aligned views
-     * exactly axis-aligned */
-    if (fmod(deg, 90.0) == 0.0) {
-        long q = ((long)(deg / 90.0) % 4 + 4) % 4;
-        static const double cs[4][2] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}};
-        c = cs[q][0];
-        s = cs[q][1];
-    }
-    mat_identity(m);
-    m[4 * a + a] = c;
-    m[4 * a + b] = -s;
-    m[4 * b + a] = s;
-    m[4 * b + b] = c;
-}
-
 /* ---- commands ---- */
 
 static int parse_ramp(struct line_ctx *c, int first, vp_ramp *r,
@@ -479,7 +438,7 @@ static int cmd_view(struct line_ctx *c)
         return -1;
     if (!is(c->tok[1], "reset"))
         return fail(c, "unknown argument '%s' (expected 'reset')", c->tok[1]);
-    mat_identity(p->view);
+    vp_view_identity(p->view);
     p->zoom = 1;
     p->tx = p->ty = 0;
     c->s->changed |= SCENE_CH_VIEW;
@@ -488,7 +447,7 @@ static int cmd_view(struct line_ctx *c)
 
 static int cmd_rotate(struct line_ctx *c)
 {
-    double deg, r[16];
+    double deg;
     int axis;
     if (nargs(c, 2, 2, "x|y|z DEGREES") < 0)
         return -1;
@@ -503,8 +462,7 @@ static int cmd_rotate(struct line_ctx *c)
     if (num(c, 2, -1e6, 1e6, "DEGREES", &deg) < 0)
         return -1;
     /* rotations compose in the order given: the first applies first */
-    mat_rotation(r, axis, deg);
-    mat_premul(c->s->p.view, r);
+    vp_view_rotate(c->s->p.view, axis, deg);
     c->s->changed |= SCENE_CH_VIEW;
     return 0;
 }

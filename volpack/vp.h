@@ -283,6 +283,15 @@ void vp_stats_get(const vp_context *ctx, vp_stats *st);
 int vp_count_nonempty(vp_context *ctx, const size_t lo[3], const size_t hi[3],
                       size_t *count);
 
+/* ---- view matrices (vp_matrix.c) ---- */
+/* m = identity. */
+void vp_view_identity(double m[16]);
+/* m = R(axis, deg) * m: rotate about world axis 0 (x), 1 (y) or 2 (z) by
+ * deg degrees (right-handed), acting after the rotations already in m, so
+ * successive calls compose in the order given.  Multiples of 90 degrees
+ * are exact. */
+void vp_view_rotate(double m[16], int axis, double deg);
+
 /* ---- test volumes and writers (vp_gen.c) ---- */
 enum vp_gen_kind {
     VP_GEN_NONE = 0,

@@ -242,28 +242,6 @@ static double mem_end_mb(long base_kb)
 
 /* ---- the scenes ---- */
 
-static void rot_mul(double m[16], int axis, double deg)
-{
-    /* m = R(axis, deg) * m */
-    double r[16] = { 0 }, t[16];
-    double c = cos(deg * M_PI / 180.0), s = sin(deg * M_PI / 180.0);
-    int p = (axis + 1) % 3, q = (axis + 2) % 3;
-    r[axis * 4 + axis] = 1;
-    r[15] = 1;
-    r[p * 4 + p] = c;
-    r[p * 4 + q] = -s;
-    r[q * 4 + p] = s;
-    r[q * 4 + q] = c;
-    for (int i = 0; i < 4; i++)
-        for (int j = 0; j < 4; j++) {
-            double acc = 0;
-            for (int k = 0; k < 4; k++)
-                acc += r[i * 4 + k] * m[k * 4 + j];
-            t[i * 4 + j] = acc;
-        }
-    memcpy(m, t, sizeof t);
-}
-
 /* frame f's view: rotate y (130 - f) then rotate x -15 */
 static double frame_y_deg(int f)
 {
@@ -273,8 +251,8 @@ static double frame_y_deg(int f)
 static void set_view(vp_params *p, int f)
 {
     double m[16] = { 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1 };
-    rot_mul(m, 1, frame_y_deg(f));
-    rot_mul(m, 0, -VIEW_X);
+    vp_view_rotate(m, 1, frame_y_deg(f));
+    vp_view_rotate(m, 0, -VIEW_X);
     memcpy(p->view, m, sizeof m);
 }
 

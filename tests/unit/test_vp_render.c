@@ -20,26 +20,8 @@
 #include "tap.h"
 #include "vp.h"
 
-static void rot(double m[16], char axis, double deg)
-{
-    double r[16] = { 0 }, t[16];
-    double c = cos(deg * M_PI / 180.0), s = sin(deg * M_PI / 180.0);
-    int a = axis == 'x' ? 0 : axis == 'y' ? 1 : 2;
-    int p = (a + 1) % 3, q = (a + 2) % 3;
-    r[15] = 1.0;
-    r[a * 5] = 1.0;
-    r[p * 4 + p] = c;
-    r[p * 4 + q] = -s;
-    r[q * 4 + p] = s;
-    r[q * 4 + q] = c;
-    for (int i = 0; i < 4; i++)
-        for (int j = 0; j < 4; j++) {
-            t[i * 4 + j] = 0;
-            for (int k = 0; k < 4; k++)
-                t[i * 4 + j] += r[i * 4 + k] * m[k * 4 + j];
-        }
-    memcpy(m, t, sizeof t);
-}
+/* rotate about axis 'x', 'y' or 'z' (m = R * m) */
+#define rot(m, axis, deg) vp_view_rotate((m), (axis) - 'x', (deg))
 
 static void whole_brick(vp_brick *b, const size_t dim[3])
 {
