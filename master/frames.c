@@ -50,7 +50,8 @@ void frames_timing_open(master *m)
                    strerror(errno));
     fprintf(m->timing, "frame,pes,setup_ms,render_ms,composite_ms,"
             "collect_ms,write_ms,total_ms,composite_bytes,collect_bytes,"
-            "imbalance,classify_ms,shade_ms,warp_ms,nonempty_voxels\n");
+            "imbalance,classify_ms,shade_ms,warp_ms,nonempty_voxels,"
+            "bytes_per_voxel,effects,rebuilt\n");
     fflush(m->timing);
 }
 
@@ -68,7 +69,7 @@ void frames_record(master *m, const msg_image *img, double write_ms,
         m->rows_cap = cap;
     }
     r = &m->rows[m->nrows++];
-    r->frame = img->frame;
+    r->frame = img->frame - 1;  /* the index in the frame file names */
     r->setup = img->tmax.setup_ms;
     r->render = img->tmax.render_ms;
     r->composite = img->tmax.composite_ms;
@@ -78,13 +79,21 @@ void frames_record(master *m, const msg_image *img, double write_ms,
     r->composite_bytes = img->tmax.composite_bytes;
     r->collect_bytes = img->tmax.collect_bytes;
     if (m->timing) {
+        char fx[128], built[128];
+        vp_effects_names(img->tmax.effects, fx, sizeof fx);
+        vp_built_names(img->tmax.rebuilt, built, sizeof built);
         fprintf(m->timing, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%llu,%llu,"
-                "%.4f,%.3f,%.3f,%.3f,%llu\n", r->frame, m->o.npes, r->setup,
+                "%.4f,%.3f,%.3f,%.3f,%llu,%.3f,%s,%s\n", r->frame, m->o.npes,
+                r->setup,
                 r->render, r->composite, r->collect, r->write, r->total,
                 (unsigned long long)r->composite_bytes,
                 (unsigned long long)r->collect_bytes, img->imbalance,
                 img->tmax.classify_ms, img->tmax.shade_ms, img->t0.warp_ms,
-                (unsigned long long)img->tmax.nonempty_voxels);
+                (unsigned long long)img->tmax.nonempty_voxels,
+                img->tmax.nonempty_voxels
+                    ? (double)img->tmax.classified_bytes
+                          / (double)img->tmax.nonempty_voxels : 0.0,
+                fx, built);
         if (fflush(m->timing) != 0)
             master_die(m, "cannot write '%s': %s", m->o.timing,
                        strerror(errno));

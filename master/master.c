@@ -356,11 +356,14 @@ static void do_render(master *m, scene *s, const char *file, int lineno)
         master_die(m, "frame %d: %s", m->frame, err);
     tw = master_now_ms() - tw;
     frames_record(m, &img, tw, master_now_ms() - t0);
-    if (m->o.stats)
+    if (m->o.stats) {
+        char fx[128], built[128];
+        vp_effects_names(img.tmax.effects, fx, sizeof fx);
+        vp_built_names(img.tmax.rebuilt, built, sizeof built);
         fprintf(stderr, "master: frame %d: %s: render %.2f composite %.2f "
                 "collect %.2f ms (max over PEs); classify %.2f shade %.2f "
                 "ms; classified %llu bytes, %.2f bytes/voxel, %llu "
-                "non-empty voxels; effects 0x%x rebuilt 0x%x\n", m->frame,
+                "non-empty voxels; effects %s; rebuilt %s\n", m->frame,
                 name, img.tmax.render_ms, img.tmax.composite_ms,
                 img.tmax.collect_ms, img.tmax.classify_ms,
                 img.tmax.shade_ms,
@@ -368,8 +371,8 @@ static void do_render(master *m, scene *s, const char *file, int lineno)
                 img.tmax.nonempty_voxels
                     ? (double)img.tmax.classified_bytes
                           / (double)img.tmax.nonempty_voxels : 0.0,
-                (unsigned long long)img.tmax.nonempty_voxels,
-                img.tmax.effects, img.tmax.rebuilt);
+                (unsigned long long)img.tmax.nonempty_voxels, fx, built);
+    }
     frames_progress(m);
 }
 
@@ -422,6 +425,13 @@ int main(int argc, char **argv)
     catch_signals();
     parse_options(m, argc, argv);
     check_pattern(m);
+    if (geteuid() == 0 && getenv("PVM_ALLOW_ROOT") == NULL) {
+        /* libpvm would print a banner and exit(1) in the first call */
+        fprintf(stderr, "master: error: running as root needs "
+                "PVM_ALLOW_ROOT=1 in the environment (PVM refuses root "
+                "otherwise): export PVM_ALLOW_ROOT=1\n");
+        return 1;
+    }
     pvmrun_check(m);
     if (m->scene_path && strcmp(m->scene_path, "-") == 0)
         m->scene_path = NULL;

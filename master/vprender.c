@@ -248,7 +248,7 @@ static void frame_name(const struct run *r, const scene *s, char *out,
 
 static void render_frame(struct run *r, scene *s)
 {
-    char err[2400], name[1100];
+    char err[2400], name[1100], fx[128], built[128];
     double t0, t1, times[1000], wt;
     size_t need = (size_t)s->p.width * s->p.height * 4;
     int i;
@@ -280,19 +280,22 @@ static void render_frame(struct run *r, scene *s)
         die("%s", err);
     t1 = now_ms();
     wt = t1 - t0;
+    vp_effects_names(st.effects, fx, sizeof fx);
+    vp_built_names(st.rebuilt, built, sizeof built);
     if (r->timing)
-        fprintf(r->timing, "%d,1,0,%.3f,0,0,%.3f,%.3f,0,0,%.3f,%.3f,%.3f\n",
-                r->frame, times[r->repeat / 2], wt, times[r->repeat / 2] + wt,
-                st.classify_ms, st.composite_ms, st.warp_ms);
+        fprintf(r->timing, "%d,1,0,%.3f,0,0,%.3f,%.3f,0,0,%.3f,%.3f,%.3f,"
+                "%zu,%.3f,%s,%s\n", r->frame, times[r->repeat / 2], wt,
+                times[r->repeat / 2] + wt, st.classify_ms, st.composite_ms,
+                st.warp_ms, st.nonempty_voxels, st.bytes_per_voxel, fx,
+                built);
     if (r->stats)
         fprintf(stderr, "frame %d: %s render %.3f ms (median of %d) "
                 "classify %.3f shade %.3f composite %.3f warp %.3f ms; "
                 "classified %zu bytes, %.2f bytes/voxel, %zu non-empty "
-                "voxels; effects 0x%x rebuilt 0x%x\n", r->frame, name,
+                "voxels; effects %s; rebuilt %s\n", r->frame, name,
                 times[r->repeat / 2], r->repeat, st.classify_ms, st.shade_ms,
                 st.composite_ms, st.warp_ms, st.classified_bytes,
-                st.bytes_per_voxel, st.nonempty_voxels, st.effects,
-                st.rebuilt);
+                st.bytes_per_voxel, st.nonempty_voxels, fx, built);
     else if (!r->quiet && isatty(2))
         fprintf(stderr, "\rframe %d: %s (%.1f ms)   ", r->frame, name,
                 times[r->repeat / 2]);
@@ -422,7 +425,8 @@ int main(int argc, char **argv)
             die("cannot write '%s': %s", timing_path, strerror(errno));
         fprintf(r.timing, "frame,pes,setup_ms,render_ms,composite_ms,"
                 "collect_ms,write_ms,total_ms,composite_bytes,collect_bytes,"
-                "classify_ms,vp_composite_ms,warp_ms\n");
+                "classify_ms,vp_composite_ms,warp_ms,nonempty_voxels,"
+                "bytes_per_voxel,effects,rebuilt\n");
     }
     {   /* frame commands: the scene file, then standard input (as the
          * master does), so batch scripts can pipe frames in */

@@ -278,6 +278,11 @@ enum {
 };
 void vp_stats_get(const vp_context *ctx, vp_stats *st);
 
+/* Names of the set bits, joined by '+' ("shading+specular"), or "none";
+ * no commas, so they fit a CSV column (vp_names.c). */
+void vp_effects_names(unsigned effects, char *buf, size_t len);
+void vp_built_names(unsigned rebuilt, char *buf, size_t len);
+
 /* Count voxels whose classified opacity exceeds min_opacity in the box
  * [lo, hi) of the stored voxels (for k-d load balancing). */
 int vp_count_nonempty(vp_context *ctx, const size_t lo[3], const size_t hi[3],

@@ -29,7 +29,7 @@ for P in 1 2; do
     head -1 t$P.csv | grep -q '^frame,pes,setup_ms,render_ms,composite_ms,collect_ms,write_ms,total_ms,composite_bytes,collect_bytes' ||
         fail "bad timing header: $(head -1 t$P.csv)"
     [ "$(wc -l <t$P.csv)" -eq 2 ] || fail "expected 1 timing row"
-    awk -F, -v P=$P 'NR == 2 && ($1 != 1 || $2 != P || $4 <= 0 || $8 <= 0) { exit 1 }' t$P.csv ||
+    awk -F, -v P=$P 'NR == 2 && ($1 != 0 || $2 != P || $4 <= 0 || $8 <= 0) { exit 1 }' t$P.csv ||
         fail "bad timing row: $(sed -n 2p t$P.csv)"
     grep -q '^| PEs | setup | render | composite | collect | write | total' out$P.txt ||
         fail "no summary table on stdout"
