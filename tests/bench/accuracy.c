@@ -20,7 +20,18 @@
  * Writes OUTDIR/report.md (a Markdown table per scene, Pareto-optimal
  * rows marked), OUTDIR/tradeoff.tsv (scene, ms, rmse, pareto flag, knobs)
  * for gnuplot, and PNGs of each reference and of our default-knob image.
+ * For the parallel runs of scripts/accuracy.sh (bin/master, P = 1..8) it
+ * also writes OUTDIR/pvm_SCENE.scene: the scene's settings with an
+ * absolute 'volume' line (generated volumes go to OUTDIR/vol_SCENE.nrrd).
+ *
+ *   accuracy --png-error REF.png TEST.png
+ *
+ * prints "rmse R maxabs M psnr P maxdiff D" for two PNGs of one size:
+ * over the R, G and B channels (alpha ignored) of the 8-bit values as
+ * read, in 0..1 units (PSNR against peak 1), and D the largest channel
+ * difference in 1/255 units.
  */
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -278,6 +289,80 @@ static void write_png(const char *dir, const char *name, const char *what,
         fprintf(stderr, "accuracy: warning: %s\n", err);
 }
 
+/* `accuracy --png-error A B`: error of B against A over 8-bit RGB. */
+static int png_error_main(const char *a, const char *b)
+{
+    unsigned char *pa = NULL, *pb = NULL;
+    int wa, ha, wb, hb, maxd = 0, rc = 1;
+    char err[1200];
+    double se = 0, rmse;
+    size_t i, n;
+
+    if (png_in_read(a, &wa, &ha, &pa, err, sizeof err) < 0 ||
+        png_in_read(b, &wb, &hb, &pb, err, sizeof err) < 0) {
+        fprintf(stderr, "accuracy: error: %s\n", err);
+        goto out;
+    }
+    if (wa != wb || ha != hb) {
+        fprintf(stderr, "accuracy: error: '%s' is %dx%d but '%s' is %dx%d "
+                "(expected the same size)\n", a, wa, ha, b, wb, hb);
+        goto out;
+    }
+    n = (size_t)wa * (size_t)ha;
+    for (i = 0; i < n * 4; i++) {
+        int d;
+        if (i % 4 == 3)
+            continue;
+        d = abs((int)pa[i] - (int)pb[i]);
+        if (d > maxd)
+            maxd = d;
+        se += (double)d * d;
+    }
+    rmse = sqrt(se / ((double)n * 3)) / 255.0;
+    printf("rmse %.6f maxabs %.6f psnr %.2f maxdiff %d\n", rmse,
+           maxd / 255.0, rmse > 0 ? -20 * log10(rmse) : INFINITY, maxd);
+    rc = 0;
+out:
+    free(pa);
+    free(pb);
+    return rc;
+}
+
+/* OUTDIR/pvm_NAME.scene for bin/master: the settings and an absolute
+ * volume path (generated volumes are written next to it as NRRD). */
+static void write_pvm_scene(const char *dir, const struct acc_scene *sc,
+                            const void *vox, int type, const size_t dim[3])
+{
+    char path[1200], vol[PATH_MAX + 64], absdir[PATH_MAX], err[PATH_MAX + 256];
+    FILE *f;
+    int l;
+
+    if (!realpath(dir, absdir)) {
+        fprintf(stderr, "accuracy: warning: cannot resolve '%s'\n", dir);
+        return;
+    }
+    if (strncmp(sc->name, "brain", 5) == 0) {
+        snprintf(vol, sizeof vol, "%s", BRAIN);
+    } else {
+        snprintf(vol, sizeof vol, "%s/vol_%s.nrrd", absdir, sc->name);
+        if (vp_nrrd_write(vol, vox, type, dim, 0, err, sizeof err) < 0) {
+            fprintf(stderr, "accuracy: warning: %s\n", err);
+            return;
+        }
+    }
+    snprintf(path, sizeof path, "%s/pvm_%s.scene", dir, sc->name);
+    if (!(f = fopen(path, "w"))) {
+        fprintf(stderr, "accuracy: warning: cannot write '%s'\n", path);
+        return;
+    }
+    fprintf(f, "# %s: %s (written by tests/bench/accuracy.c)\nvolume %s\n",
+            sc->name, sc->desc, vol);
+    for (l = 0; sc->lines[l]; l++)
+        fprintf(f, "%s\n", sc->lines[l]);
+    if (fclose(f) != 0)
+        fprintf(stderr, "accuracy: warning: cannot write '%s'\n", path);
+}
+
 int main(int argc, char **argv)
 {
     const char *dir = NULL;
@@ -287,6 +372,8 @@ int main(int argc, char **argv)
     FILE *md, *tsv;
     char path[1200];
 
+    if (argc == 4 && strcmp(argv[1], "--png-error") == 0)
+        return png_error_main(argv[2], argv[3]);
     for (i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) {
             repeat = atoi(argv[++i]);
@@ -308,13 +395,14 @@ int main(int argc, char **argv)
             dir = argv[i];
         } else {
             fprintf(stderr, "usage: accuracy OUTDIR [--repeat N] "
-                    "[--ref-step S] [--quick]\n");
+                    "[--ref-step S] [--quick]\n"
+                    "       accuracy --png-error REF.png TEST.png\n");
             return 1;
         }
     }
     if (!dir) {
         fprintf(stderr, "usage: accuracy OUTDIR [--repeat N] [--ref-step S] "
-                "[--quick]\n");
+                "[--quick]\n       accuracy --png-error REF.png TEST.png\n");
         return 1;
     }
     snprintf(path, sizeof path, "%s/report.md", dir);
@@ -409,6 +497,7 @@ int main(int argc, char **argv)
         for (k = 0; k < (int)np * 4; k++)
             tmp[k] = (float)ref[k];
         write_png(dir, sc->name, "ref", &s->p, tmp);
+        write_pvm_scene(dir, sc, vox, type, dim);
         maxd = (double)(dim[0] > dim[1] ? dim[0] : dim[1]);
         if ((double)dim[2] > maxd)
             maxd = (double)dim[2];
