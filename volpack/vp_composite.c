@@ -16,13 +16,19 @@
  * opaque-pixel skipping), and at unit image scale the fills do not shade
  * voxels that only opaque pixels would read.  When every colour and light
  * is grey, slices and the intermediate image hold (luminance, alpha)
- * pairs and are expanded to RGBA at the end.
+ * pairs and are expanded to RGBA at the end (vp_render skips that and
+ * warps the pairs); the pair loop for one slice per voxel is SSE2, four
+ * pixels at a time.  The ring slices are left zeroed after a frame, so
+ * the next frame clears only what it shades.
  */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "vp_internal.h"
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 
 /* Size the ring slices for the need-box and clear the spans. */
 static int slices_prepare(vp_context *ctx)
@@ -35,7 +41,7 @@ static int slices_prepare(vp_context *ctx)
             free(s->px);
             s->px = calloc(want, sizeof(float));
             s->px_cap = s->px ? want : 0;
-        } else {
+        } else if (!ctx->slices_clean) {
             memset(s->px, 0, want * sizeof(float));
         }
         if (ph > s->rows_cap || !s->sx0) {
@@ -57,6 +63,7 @@ static int slices_prepare(vp_context *ctx)
         s->k = -1;
         s->any = 0;
     }
+    ctx->slices_clean = 0;
     return VP_OK;
 }
 
@@ -281,6 +288,110 @@ static inline void row_unit_g(float *P, long n, const float *r00,
     }
 }
 
+#ifdef __SSE2__
+/* row_unit_g for one slice per voxel (no second slice), four pixels at a
+ * time with SSE2; the same operations in the same order as the scalar
+ * loop, so the result is identical.  Pixels [a0, a0 + n). */
+static void row_unit_g1(float *P, long n, const float *r00,
+                        const float *r01, float w00, float w10, float w01,
+                        float w11, const float *opc, float maxop,
+                        const float *dca, float dcb, long *t0, long *t1,
+                        long a0, int32_t *sk)
+{
+    const __m128 vw00 = _mm_set1_ps(w00), vw10 = _mm_set1_ps(w10);
+    const __m128 vw01 = _mm_set1_ps(w01), vw11 = _mm_set1_ps(w11);
+    const __m128 vmax = _mm_set1_ps(maxop), zero = _mm_setzero_ps();
+    const __m128 one = _mm_set1_ps(1.0f), lev = _mm_set1_ps(VP_OCLEVELS);
+    const __m128 vdcb = _mm_set1_ps(dcb);
+    long q = 0;
+    while (q + 4 <= n) {
+        float *pp = P + 2 * q;
+        const float *s0 = r00 + 2 * q, *s1 = r01 + 2 * q;
+        __m128 p01, p23, pl, pa, a0v, b0v, a1v, b1v, c1, c0, act, x, fx, R;
+        __m128 cr, na, nl;
+        __m128i iv;
+        int m, ii[4];
+        if (pp[1] >= maxop) {
+            /* jump over the opaque stretch with the skip links */
+            long nq = (long)vp__skip_find(sk, (int32_t)(a0 + q)) - a0;
+            if (nq >= n)
+                return;
+            q = nq > q ? nq : q + 1;
+            continue;
+        }
+        p01 = _mm_loadu_ps(pp);
+        p23 = _mm_loadu_ps(pp + 4);
+        pa = _mm_shuffle_ps(p01, p23, _MM_SHUFFLE(3, 1, 3, 1));
+        {
+            __m128 u0 = _mm_loadu_ps(s0), u1 = _mm_loadu_ps(s0 + 4);
+            __m128 v0 = _mm_loadu_ps(s0 + 2), v1 = _mm_loadu_ps(s0 + 6);
+            __m128 e0 = _mm_loadu_ps(s1), e1 = _mm_loadu_ps(s1 + 4);
+            __m128 f0 = _mm_loadu_ps(s1 + 2), f1 = _mm_loadu_ps(s1 + 6);
+            a0v = _mm_shuffle_ps(u0, u1, _MM_SHUFFLE(3, 1, 3, 1));
+            b0v = _mm_shuffle_ps(v0, v1, _MM_SHUFFLE(3, 1, 3, 1));
+            a1v = _mm_shuffle_ps(e0, e1, _MM_SHUFFLE(3, 1, 3, 1));
+            b1v = _mm_shuffle_ps(f0, f1, _MM_SHUFFLE(3, 1, 3, 1));
+            c1 = _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(vw00, a0v),
+                                                  _mm_mul_ps(vw10, b0v)),
+                                       _mm_mul_ps(vw01, a1v)),
+                            _mm_mul_ps(vw11, b1v));
+            act = _mm_and_ps(_mm_cmpgt_ps(c1, zero), _mm_cmplt_ps(pa, vmax));
+            m = _mm_movemask_ps(act);
+            if (!m) {
+                q += 4;
+                continue;
+            }
+            a0v = _mm_shuffle_ps(u0, u1, _MM_SHUFFLE(2, 0, 2, 0));
+            b0v = _mm_shuffle_ps(v0, v1, _MM_SHUFFLE(2, 0, 2, 0));
+            a1v = _mm_shuffle_ps(e0, e1, _MM_SHUFFLE(2, 0, 2, 0));
+            b1v = _mm_shuffle_ps(f0, f1, _MM_SHUFFLE(2, 0, 2, 0));
+            c0 = _mm_add_ps(_mm_add_ps(_mm_add_ps(_mm_mul_ps(vw00, a0v),
+                                                  _mm_mul_ps(vw10, b0v)),
+                                       _mm_mul_ps(vw01, a1v)),
+                            _mm_mul_ps(vw11, b1v));
+        }
+        pl = _mm_shuffle_ps(p01, p23, _MM_SHUFFLE(2, 0, 2, 0));
+        /* opacity correction, linear in the table (c1 <= 1: x <= levels,
+         * and opc[levels + 1] == opc[levels]) */
+        x = _mm_min_ps(_mm_mul_ps(c1, lev), lev);
+        iv = _mm_cvttps_epi32(x);
+        fx = _mm_sub_ps(x, _mm_cvtepi32_ps(iv));
+        _mm_storeu_si128((__m128i *)ii, iv);
+        {
+            __m128 lo = _mm_set_ps(opc[ii[3]], opc[ii[2]], opc[ii[1]],
+                                   opc[ii[0]]);
+            __m128 hi = _mm_set_ps(opc[ii[3] + 1], opc[ii[2] + 1],
+                                   opc[ii[1] + 1], opc[ii[0] + 1]);
+            R = _mm_add_ps(lo, _mm_mul_ps(fx, _mm_sub_ps(hi, lo)));
+        }
+        cr = _mm_mul_ps(R, _mm_sub_ps(one, pa));
+        na = _mm_add_ps(pa, _mm_mul_ps(cr, c1));
+        if (dca)
+            cr = _mm_mul_ps(cr, _mm_mul_ps(vdcb, _mm_loadu_ps(dca + q)));
+        nl = _mm_add_ps(pl, _mm_mul_ps(cr, c0));
+        na = _mm_or_ps(_mm_and_ps(act, na), _mm_andnot_ps(act, pa));
+        nl = _mm_or_ps(_mm_and_ps(act, nl), _mm_andnot_ps(act, pl));
+        _mm_storeu_ps(pp, _mm_unpacklo_ps(nl, na));
+        _mm_storeu_ps(pp + 4, _mm_unpackhi_ps(nl, na));
+        if (*t0 < 0)
+            *t0 = a0 + q + __builtin_ctz((unsigned)m);
+        *t1 = a0 + q + 32 - __builtin_clz((unsigned)m);
+        {
+            int mo = _mm_movemask_ps(_mm_and_ps(act, _mm_cmpge_ps(na, vmax)));
+            for (int l = 0; mo; l++, mo >>= 1)
+                if (mo & 1)
+                    sk[a0 + q + l] = vp__skip_find(sk,
+                                                   (int32_t)(a0 + q + l + 1));
+        }
+        q += 4;
+    }
+    if (q < n)
+        row_unit_g(P + 2 * q, n - q, r00 + 2 * q, r01 + 2 * q, NULL, NULL,
+                   w00, w10, w01, w11, 0.0f, opc, maxop,
+                   dca ? dca + q : NULL, dcb, t0, t1, a0 + q, sk);
+}
+#endif
+
 /* Composite one sample plane at perm depth kk = k + t of slice s0 (and
  * s1 = slice k+1 weighted t when t > 0) into the intermediate image. */
 static int plane_composite(vp_context *ctx, int k, double t,
@@ -397,6 +508,16 @@ static int plane_composite(vp_context *ctx, int k, double t,
             if (l0 >= l1)
                 continue;
             off = (l0 - oai + ib - i0 + 1) * vs;
+#ifdef __SSE2__
+            if (ctx->grey && !r10)
+                row_unit_g1(&row[l0 * 2], l1 - l0, r00 + off, r01 + off,
+                            (1.0f - uwx) * wy0, uwx * wy0, (1.0f - uwx) * wy,
+                            uwx * wy, ctx->opc, maxop,
+                            dc ? &ctx->dc_a[l0] : NULL,
+                            dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
+                            &ctx->skip[(size_t)b * (w + 1)]);
+            else
+#endif
             if (ctx->grey)
                 row_unit_g(&row[l0 * 2], l1 - l0, r00 + off, r01 + off,
                            r10 ? r10 + off : NULL, r11 ? r11 + off : NULL,
@@ -487,7 +608,9 @@ int vp__composite(vp_context *ctx)
         return vp__fail(ctx, VP_ERR_NOMEM,
                         "no memory for the %dx%d intermediate image", v->w,
                         v->h);
-    memset(ctx->interm, 0, n * sizeof(float));
+    /* a grey frame uses half of it until it is expanded */
+    ctx->vst = ctx->grey ? 2 : 4;
+    memset(ctx->interm, 0, n / 4 * (size_t)ctx->vst * sizeof(float));
     ctx->iw = v->w;
     ctx->ih = v->h;
     ctx->bx0 = v->w;
@@ -503,7 +626,6 @@ int vp__composite(vp_context *ctx)
         for (int a = 0; a <= v->w; a++)
             ctx->skip[(size_t)b * (v->w + 1) + a] = a;
     ctx->skip_on = v->scale == 1.0 && spv == 1;
-    ctx->vst = ctx->grey ? 2 : 4;
     vp__brick_cells(ctx, 2, &kl, &kh);
     for (long q = 0; q < kh - kl; q++) {
         long k = v->kdir > 0 ? kl + q : kh - 1 - q;
@@ -522,9 +644,15 @@ int vp__composite(vp_context *ctx)
                 return rc;
         }
     }
+    /* leave the ring slices zero, so the next frame need not clear them
+     * whole (every fill writes inside its rows' spans only) */
+    slice_clear(ctx, &ctx->slice[0]);
+    slice_clear(ctx, &ctx->slice[1]);
+    ctx->slices_clean = 1;
     if (ctx->bx0 >= ctx->bx1 || ctx->by0 >= ctx->by1)
         ctx->bx0 = ctx->by0 = ctx->bx1 = ctx->by1 = 0;
-    if (ctx->grey) {
+    ctx->interm_vs = ctx->vst;
+    if (ctx->grey && !ctx->keep_grey) {
         /* (luminance, alpha) pairs to RGBA, in place from the end */
         float *im = ctx->interm;
         for (size_t i = (size_t)v->w * (size_t)v->h; i-- > 0;) {
@@ -532,6 +660,7 @@ int vp__composite(vp_context *ctx)
             im[4 * i] = im[4 * i + 1] = im[4 * i + 2] = l;
             im[4 * i + 3] = al;
         }
+        ctx->interm_vs = 4;
     }
     return VP_OK;
 }

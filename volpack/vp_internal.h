@@ -182,10 +182,15 @@ struct vp_context {
     int rle_valid;              /* classification the rle was built for */
     vp_octree oct;
     vp_slice slice[2];          /* ring of shaded slices */
+    int slices_clean;           /* the ring slices hold only zeros */
 
     float *interm;              /* intermediate image, OWNED */
     size_t interm_cap;          /* floats */
     int iw, ih;                 /* its frame */
+    int interm_vs;              /* floats per pixel it holds now: 4, or 2
+                                   when a grey frame was left unexpanded */
+    int keep_grey;              /* set by vp_render around compositing:
+                                   leave a grey frame unexpanded */
     int bx0, by0, bx1, by1;     /* nonempty box of the last render */
     int32_t *skip;              /* opaque-pixel skip links, (w+1) per
                                    intermediate row: skip[a] == a when pixel
@@ -402,11 +407,22 @@ static inline int vp__needed(const vp_vis_rows *vr, long li)
 
 /* Set up the two pixel rows that voxel row gj (global perm j) of slice k
  * feeds; returns 0 when neither is in the frame. */
+static inline int vp__vis_rows_at(vp_context *ctx, long ib, long jb,
+                                  long gj, long i0, vp_vis_rows *vr);
 static inline int vp__vis_rows_init(vp_context *ctx, int k, long gj,
                                     long i0, vp_vis_rows *vr)
 {
     const vp_view *v = &ctx->v;
-    long ib = (long)floor(v->shi * k), jb = (long)floor(v->shj * k);
+    return vp__vis_rows_at(ctx, (long)floor(v->shi * k),
+                           (long)floor(v->shj * k), gj, i0, vr);
+}
+
+/* The same with the slice's integer shifts ib = floor(shi k), jb =
+ * floor(shj k) worked out once per slice by the caller. */
+static inline int vp__vis_rows_at(vp_context *ctx, long ib, long jb,
+                                  long gj, long i0, vp_vis_rows *vr)
+{
+    const vp_view *v = &ctx->v;
     for (int q = 0; q < 2; q++) {
         long b = gj - 1 + q + (long)v->ob - jb;
         int32_t *sk = b >= 0 && b < v->h

@@ -4,8 +4,10 @@
  * opacity are kept, as runs along the perm i axis, one copy per principal
  * viewing axis so that every view walks its slices in storage order.
  * Transparent runs cost nothing when a slice is shaded, and with unit
- * image scale voxels that only opaque intermediate pixels would read are
- * not shaded at all (the compositor's skip links).
+ * image scale a run is shaded only from its first voxel that some
+ * non-opaque intermediate pixel reads (found with the compositor's skip
+ * links), runs read only by opaque pixels not at all.  Axis 0's rows are
+ * copied into slice order once built, so a slice streams through memory.
  *
  * Layout per axis: for every (k, j) row of the need-box, an offset and a
  * count into runs[] (lengths alternating transparent, nonempty, ...,
@@ -37,6 +39,48 @@ void vp__rle_free(vp_context *ctx)
         memset(r, 0, sizeof *r);
     }
     ctx->rle_valid = 0;
+}
+
+/* Store the rows of r in (k, j) order, so that a slice's rows, read one
+ * after the other while it is shaded, are contiguous in memory (the
+ * build order of axis 0 interleaves the slices).  Returns -1 when out of
+ * memory (r unchanged). */
+static int row_order(vp_rle *r)
+{
+    size_t nrows = r->nj * r->nk, nrun = 0, nv = 0;
+    uint16_t *runs = malloc((r->nruns + 1) * sizeof(uint16_t));
+    float *va = malloc((r->nvox + 1) * sizeof(float));
+    uint16_t *vn = r->vn ? malloc((r->nvox + 1) * sizeof(uint16_t)) : NULL;
+    uint16_t *vc = r->vc ? malloc((r->nvox + 1) * sizeof(uint16_t)) : NULL;
+    if (!runs || !va || (r->vn && !vn) || (r->vc && !vc)) {
+        free(runs);
+        free(va);
+        free(vn);
+        free(vc);
+        return -1;
+    }
+    for (size_t row = 0; row < nrows; row++) {
+        size_t n = r->row_nrun[row], m = r->row_nvox[row];
+        memcpy(&runs[nrun], &r->runs[r->row_run[row]], n * sizeof *runs);
+        memcpy(&va[nv], &r->va[r->row_vox[row]], m * sizeof *va);
+        if (vn)
+            memcpy(&vn[nv], &r->vn[r->row_vox[row]], m * sizeof *vn);
+        if (vc)
+            memcpy(&vc[nv], &r->vc[r->row_vox[row]], m * sizeof *vc);
+        r->row_run[row] = nrun;
+        r->row_vox[row] = nv;
+        nrun += n;
+        nv += m;
+    }
+    free(r->runs);
+    free(r->va);
+    free(r->vn);
+    free(r->vc);
+    r->runs = runs;
+    r->va = va;
+    r->vn = vn;
+    r->vc = vc;
+    return 0;
 }
 
 /* Encode principal axis c.  The need-box is classified plane by plane in
@@ -152,8 +196,11 @@ static int encode_axis(vp_context *ctx, int c)
         }
     }
     free(scr);
+    scr = NULL;
     r->nruns = nrun;
     r->nvox = nv;
+    if (c == 0 && row_order(r))
+        goto out_nomem;
     r->built = 1;
     return VP_OK;
 out_nomem:
@@ -184,14 +231,69 @@ int vp__rle_build(vp_context *ctx)
     return VP_OK;
 }
 
+/* Shade n consecutive nonempty voxels (classified arrays from index vx)
+ * into px (vst floats per voxel), with the per-frame shading mode
+ * decided once per span instead of once per voxel. */
+static void shade_span(const vp_context *ctx, const vp_rle *r, size_t vx,
+                       size_t n, float *restrict px)
+{
+    const float *restrict va = r->va + vx;
+    const uint16_t *restrict vn = r->vn ? r->vn + vx : NULL;
+    const uint16_t *restrict vc = r->vc ? r->vc + vx : NULL;
+    if (ctx->grey && ctx->sh_mode == 1) {
+        const float *restrict t = ctx->sh_comb1;
+        if (vn)
+            for (size_t q = 0; q < n; q++) {
+                px[2 * q] = va[q] * t[vn[q]];
+                px[2 * q + 1] = va[q];
+            }
+        else
+            for (size_t q = 0; q < n; q++) {
+                px[2 * q] = va[q] * t[VP_NZERO];
+                px[2 * q + 1] = va[q];
+            }
+        return;
+    }
+    if (ctx->grey && ctx->sh_mode == 0) {
+        const float *restrict t = ctx->ctab;
+        for (size_t q = 0; q < n; q++) {
+            px[2 * q] = va[q] * t[vc ? (size_t)vc[q] * 3 : 0];
+            px[2 * q + 1] = va[q];
+        }
+        return;
+    }
+    if (!ctx->grey && ctx->sh_mode == 1) {
+        const float *restrict t = ctx->sh_comb;
+        for (size_t q = 0; q < n; q++) {
+            const float *col = &t[(size_t)(vn ? vn[q] : VP_NZERO) * 3];
+            float a = va[q];
+            px[4 * q] = a * col[0];
+            px[4 * q + 1] = a * col[1];
+            px[4 * q + 2] = a * col[2];
+            px[4 * q + 3] = a;
+        }
+        return;
+    }
+    for (size_t q = 0; q < n; q++) {
+        vp_cvox cv;
+        cv.a = va[q];
+        cv.n = vn ? vn[q] : (uint16_t)VP_NZERO;
+        cv.c = vc ? vc[q] : 0;
+        vp__shade_fast(ctx, &cv, &px[q * (size_t)ctx->vst]);
+    }
+}
+
 /* Shade slice k (global perm k) from the current axis' runs.  With skip
- * links on, voxels that only opaque pixels read are left unshaded. */
+ * links on, voxels that only opaque pixels read are left unshaded (a
+ * voxel shaded needlessly would change nothing: the compositor never
+ * reads it for an opaque pixel). */
 void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
 {
     const vp_rle *r = &ctx->rle[ctx->v.axis];
     size_t kk = (size_t)k - vp__nb_lo_perm(ctx, 2), pw = r->ni + 2;
     long i0 = (long)vp__nb_lo_perm(ctx, 0), j0 = (long)vp__nb_lo_perm(ctx, 1);
-    int skip = ctx->skip_on;
+    int skip = ctx->skip_on, vs = ctx->vst;
+    long ibk = (long)floor(ctx->v.shi * k), jbk = (long)floor(ctx->v.shj * k);
     if (k < (int)vp__nb_lo_perm(ctx, 2) || kk >= r->nk)
         return;
     for (size_t j = 0; j < r->nj; j++) {
@@ -199,8 +301,7 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
         const uint16_t *run = &r->runs[r->row_run[row]];
         const uint16_t *rend = run + r->row_nrun[row];
         size_t vx = r->row_vox[row];
-        vp_cvox cv;
-        float *px = &s->px[(j + 1) * pw * (size_t)ctx->vst];
+        float *px = &s->px[(j + 1) * pw * (size_t)vs];
         size_t i = 0;
         int x0 = -1, x1 = -1;
         long nn = -1;       /* voxels [i, nn) are read by opaque pixels only
@@ -208,7 +309,7 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
         vp_vis_rows vr = { NULL, NULL, 0, 0 };
         if (r->row_nvox[row] == 0)
             continue;
-        if (skip && !vp__vis_rows_init(ctx, k, j0 + (long)j, i0, &vr))
+        if (skip && !vp__vis_rows_at(ctx, ibk, jbk, j0 + (long)j, i0, &vr))
             continue;
         while (run < rend) {
             i += *run++;
@@ -216,42 +317,36 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
                 break;
             {
                 size_t len = *run++, end = i + len;
-                if (skip) {
-                    while (i < end) {
-                        if ((long)i < nn) {
-                            /* known unneeded up to nn, maybe past runs */
-                            size_t to = (long)end < nn ? end : (size_t)nn;
-                            vx += to - i;
-                            i = to;
-                            continue;
-                        }
-                        if (!vp__needed(&vr, (long)i + 1)) {
-                            nn = vp__next_needed(&vr, (long)i + 1) - 1;
-                            continue;
-                        }
-                        /* shade up to the next opaque stretch lazily: one
-                         * voxel at a time keeps the test exact */
-                        cv.a = r->va[vx];
-                        cv.n = r->vn ? r->vn[vx] : (uint16_t)VP_NZERO;
-                        cv.c = r->vc ? r->vc[vx] : 0;
-                        vp__shade_fast(ctx, &cv, &px[(i + 1) * ctx->vst]);
+                if (skip && len) {
+                    /* the first voxel of the run some non-opaque pixel
+                     * reads (skip links jump over opaque stretches); the
+                     * rest of the run is shaded whole, which is cheaper
+                     * than testing every voxel */
+                    size_t f = i;
+                    if ((long)i < nn) {
+                        f = (long)end < nn ? end : (size_t)nn;
+                    } else if (!vp__needed(&vr, (long)i + 1)) {
+                        nn = vp__next_needed(&vr, (long)i + 1) - 1;
+                        f = (long)end < nn ? end : (size_t)nn;
+                    }
+                    if (f < end) {
+                        shade_span(ctx, r, vx + (f - i), end - f,
+                                   &px[(f + 1) * vs]);
+                        if (x0 < 0)
+                            x0 = (int)f + 1;
+                        x1 = (int)end + 1;
+                    }
+                    vx += len;
+                    i = end;
+                } else {
+                    if (len) {
                         if (x0 < 0)
                             x0 = (int)i + 1;
-                        x1 = (int)i + 2;
-                        i++;
-                        vx++;
+                        shade_span(ctx, r, vx, len, &px[(i + 1) * vs]);
+                        x1 = (int)end + 1;
                     }
-                } else {
-                    if (len && x0 < 0)
-                        x0 = (int)i + 1;
-                    for (; i < end; i++, vx++) {
-                        cv.a = r->va[vx];
-                        cv.n = r->vn ? r->vn[vx] : (uint16_t)VP_NZERO;
-                        cv.c = r->vc ? r->vc[vx] : 0;
-                        vp__shade_fast(ctx, &cv, &px[(i + 1) * ctx->vst]);
-                    }
-                    if (len)
-                        x1 = (int)i + 1;
+                    vx += len;
+                    i = end;
                 }
             }
         }

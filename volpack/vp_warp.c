@@ -101,44 +101,31 @@ static void interm_box(const float *im, int w, int h, int box[4])
     box[3] = y1;
 }
 
-/* Bilinear warp: each final pixel centre is mapped back to sheared space
- * and the intermediate image is sampled there (transparent outside).
- * Only final pixels whose footprint meets the nonempty box of the
- * intermediate image are computed; the rest are cleared. */
-int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
+/* Fixed point for the warp's sample positions: 32 fraction bits, and an
+ * offset keeping every position of a row positive, so that the integer
+ * part is a shift and the weights come from the low bits (exact to
+ * 2^-32 pixel over a row, better than float). */
+#define WARP_FRAC 4294967296.0
+#define WARP_OFF 1048576L
+
+/* Warp rows [0, H) of the final image from an intermediate image of vs
+ * floats per pixel (4: RGBA; 2: grey (luminance, alpha), written out as
+ * RGBA) whose nonempty box is box. */
+static void warp_rows(const vp_view *v, const float *im, int w, int h,
+                      int vs, const int box[4], int W, int H,
+                      float *restrict out)
 {
-    const vp_view *v = &ctx->v;
-    int W = ctx->p.width, H = ctx->p.height, rc, box[4];
-    double t0 = vp__now_ms();
-    if (!ctx->have_params || !ctx->have_volume)
-        return vp__fail(ctx, VP_ERR_STATE,
-                        "vp_warp: call vp_volume_set and vp_params_set "
-                        "first");
-    if ((rc = vp__view_update(ctx)))
-        return rc;
-    if (w != v->w || h != v->h || !im || !out)
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "vp_warp: intermediate image %dx%d (expected %dx%d "
-                        "for this view)", w, h, v->w, v->h);
-    if (im == ctx->interm && ctx->iw == w && ctx->ih == h) {
-        box[0] = ctx->bx0;
-        box[1] = ctx->by0;
-        box[2] = ctx->bx1;
-        box[3] = ctx->by1;
-    } else {
-        interm_box(im, w, h, box);
-    }
-    if (box[0] >= box[2] || box[1] >= box[3]) {
-        memset(out, 0, (size_t)W * H * 4 * sizeof(float));
-        goto done;
-    }
+    double da = v->wa[0][0], db = v->wa[1][0];
+    int64_t dA = (int64_t)llround(da * WARP_FRAC);
+    int64_t dB = (int64_t)llround(db * WARP_FRAC);
     for (int y = 0; y < H; y++) {
         float *o = &out[(size_t)y * W * 4];
         double V = y + 0.5;
         double ra = v->wa[0][1] * V + v->wa[0][2] + v->wa[0][0] * 0.5;
         double rb = v->wa[1][1] * V + v->wa[1][2] + v->wa[1][0] * 0.5;
-        double da = v->wa[0][0], db = v->wa[1][0];
         double xs = 0, xe = W;
+        int xa, xb;
+        uint64_t A, B;
         /* x range where (a, b) lies inside the box grown by one pixel:
          * a in (box0 - 1, box2), b in (box1 - 1, box3) */
         for (int q = 0; q < 2; q++) {
@@ -164,34 +151,70 @@ int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
         if (xs > W) xs = W;
         if (xe > W) xe = W;
         if (xe < xs) xe = xs;
-        /* every pixel is written once: zeros outside [xs, xe) */
-        memset(o, 0, (size_t)xs * 4 * sizeof(float));
-        if ((int)ceil(xe) < W)
-            memset(&o[(size_t)ceil(xe) * 4], 0,
-                   (size_t)(W - (int)ceil(xe)) * 4 * sizeof(float));
-        for (int x = (int)xs; x < (int)ceil(xe); x++) {
-            double a = da * x + ra, b = db * x + rb;
-            long ia = (long)(a + 2.0) - 2, ib = (long)(b + 2.0) - 2;
-            float wx = (float)(a - (double)ia), wy = (float)(b - (double)ib);
+        xa = (int)xs;
+        xb = (int)ceil(xe);
+        if (xb > W)
+            xb = W;
+        if (xa > xb)
+            xa = xb;
+        /* every pixel is written once: zeros outside [xa, xb) */
+        memset(o, 0, (size_t)xa * 4 * sizeof(float));
+        memset(&o[(size_t)xb * 4], 0, (size_t)(W - xb) * 4 * sizeof(float));
+        if (xa >= xb)
+            continue;
+        A = (uint64_t)(int64_t)((da * xa + ra + (double)WARP_OFF) *
+                                WARP_FRAC);
+        B = (uint64_t)(int64_t)((db * xa + rb + (double)WARP_OFF) *
+                                WARP_FRAC);
+        for (int x = xa; x < xb; x++, A += (uint64_t)dA, B += (uint64_t)dB) {
+            long ia = (long)(A >> 32) - WARP_OFF;
+            long ib = (long)(B >> 32) - WARP_OFF;
+            float wx = (float)((uint32_t)A >> 8) * (1.0f / 16777216.0f);
+            float wy = (float)((uint32_t)B >> 8) * (1.0f / 16777216.0f);
             float *po = &o[x * 4];
-            if (ia >= 0 && ia + 1 < w && ib >= 0 && ib + 1 < h) {
-                const float *p0 = &im[((size_t)ib * w + (size_t)ia) * 4];
-                const float *p1 = p0 + (size_t)w * 4;
-                float w00 = (1.0f - wx) * (1.0f - wy), w10 = wx * (1.0f - wy);
-                float w01 = (1.0f - wx) * wy, w11 = wx * wy;
+            if ((unsigned long)ia < (unsigned long)(w - 1) &&
+                (unsigned long)ib < (unsigned long)(h - 1)) {
+                const float *p0 = &im[((size_t)ib * w + (size_t)ia) * vs];
+                const float *p1 = p0 + (size_t)w * vs;
+                float wx0 = 1.0f - wx, wy0 = 1.0f - wy;
 #ifdef __SSE2__
-                __m128 acc = _mm_mul_ps(_mm_set1_ps(w00), _mm_loadu_ps(p0));
-                acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w10),
-                                                 _mm_loadu_ps(p0 + 4)));
-                acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w01),
-                                                 _mm_loadu_ps(p1)));
-                acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w11),
-                                                 _mm_loadu_ps(p1 + 4)));
-                _mm_storeu_ps(po, acc);
+                if (vs == 2) {
+                    /* [L0 A0 L1 A1] of both rows, blended along b, then
+                     * the two pixels along a */
+                    __m128 r = _mm_add_ps(
+                        _mm_mul_ps(_mm_set1_ps(wy0), _mm_loadu_ps(p0)),
+                        _mm_mul_ps(_mm_set1_ps(wy), _mm_loadu_ps(p1)));
+                    __m128 hx = _mm_add_ps(
+                        _mm_mul_ps(_mm_set1_ps(wx0), r),
+                        _mm_mul_ps(_mm_set1_ps(wx),
+                                   _mm_movehl_ps(r, r)));
+                    _mm_storeu_ps(po, _mm_shuffle_ps(hx, hx,
+                                                     _MM_SHUFFLE(1, 0, 0, 0)));
+                } else {
+                    float w00 = wx0 * wy0, w10 = wx * wy0;
+                    float w01 = wx0 * wy, w11 = wx * wy;
+                    __m128 acc = _mm_mul_ps(_mm_set1_ps(w00),
+                                            _mm_loadu_ps(p0));
+                    acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w10),
+                                                     _mm_loadu_ps(p0 + 4)));
+                    acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w01),
+                                                     _mm_loadu_ps(p1)));
+                    acc = _mm_add_ps(acc, _mm_mul_ps(_mm_set1_ps(w11),
+                                                     _mm_loadu_ps(p1 + 4)));
+                    _mm_storeu_ps(po, acc);
+                }
 #else
-                for (int c = 0; c < 4; c++)
-                    po[c] = w00 * p0[c] + w10 * p0[4 + c] + w01 * p1[c] +
-                            w11 * p1[4 + c];
+                if (vs == 2) {
+                    float l = wy0 * (wx0 * p0[0] + wx * p0[2]) +
+                              wy * (wx0 * p1[0] + wx * p1[2]);
+                    po[3] = wy0 * (wx0 * p0[1] + wx * p0[3]) +
+                            wy * (wx0 * p1[1] + wx * p1[3]);
+                    po[0] = po[1] = po[2] = l;
+                } else {
+                    for (int c = 0; c < 4; c++)
+                        po[c] = wy0 * (wx0 * p0[c] + wx * p0[4 + c]) +
+                                wy * (wx0 * p1[c] + wx * p1[4 + c]);
+                }
 #endif
                 continue;
             }
@@ -209,22 +232,71 @@ int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
                     const float *p;
                     if (xx < 0 || xx >= w)
                         continue;
-                    p = &im[((size_t)yy * w + (size_t)xx) * 4];
-                    for (int c = 0; c < 4; c++)
-                        po[c] += ww * p[c];
+                    p = &im[((size_t)yy * w + (size_t)xx) * vs];
+                    if (vs == 2) {
+                        po[0] += ww * p[0];
+                        po[3] += ww * p[1];
+                    } else {
+                        for (int c = 0; c < 4; c++)
+                            po[c] += ww * p[c];
+                    }
                 }
             }
+            if (vs == 2)
+                po[1] = po[2] = po[0];
         }
     }
+}
+
+/* Bilinear warp: each final pixel centre is mapped back to sheared space
+ * and the intermediate image is sampled there (transparent outside).
+ * Only final pixels whose footprint meets the nonempty box of the
+ * intermediate image are computed; the rest are cleared.  The context's
+ * own intermediate image may still be in grey (luminance, alpha) form
+ * when vp_render left it so. */
+int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
+{
+    const vp_view *v = &ctx->v;
+    int W = ctx->p.width, H = ctx->p.height, rc, box[4], vs = 4;
+    double t0 = vp__now_ms();
+    if (!ctx->have_params || !ctx->have_volume)
+        return vp__fail(ctx, VP_ERR_STATE,
+                        "vp_warp: call vp_volume_set and vp_params_set "
+                        "first");
+    if ((rc = vp__view_update(ctx)))
+        return rc;
+    if (w != v->w || h != v->h || !im || !out)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "vp_warp: intermediate image %dx%d (expected %dx%d "
+                        "for this view)", w, h, v->w, v->h);
+    if (im == ctx->interm && ctx->iw == w && ctx->ih == h) {
+        box[0] = ctx->bx0;
+        box[1] = ctx->by0;
+        box[2] = ctx->bx1;
+        box[3] = ctx->by1;
+        vs = ctx->interm_vs;
+    } else {
+        interm_box(im, w, h, box);
+    }
+    if (box[0] >= box[2] || box[1] >= box[3]) {
+        memset(out, 0, (size_t)W * H * 4 * sizeof(float));
+        goto done;
+    }
+    warp_rows(v, im, w, h, vs, box, W, H, out);
 done:
     ctx->st.warp_ms = vp__now_ms() - t0;
     return VP_OK;
 }
 
+/* Render straight to the final image; a grey frame's intermediate image
+ * is warped from its (luminance, alpha) form, without expanding it. */
 int vp_render(vp_context *ctx, float *out)
 {
     vp_interm im;
-    int rc = vp_render_interm(ctx, &im);
+    int rc;
+    ctx->keep_grey = 1;
+    rc = vp_render_interm(ctx, &im);
+    ctx->keep_grey = 0;
     if (rc)
         return rc;
     return vp_warp(ctx, im.rgba, im.w, im.h, out);
