@@ -90,7 +90,8 @@ static int write_rows(const char *path, int w, int h, int channels,
         goto out_fail;
     }
     png_init_io(png, f);
-    png_set_compression_level(png, 3);
+    png_set_compression_level(png, 1);
+    png_set_filter(png, 0, PNG_FILTER_SUB);
     ctype = channels == 4   ? PNG_COLOR_TYPE_RGBA
             : channels == 3 ? PNG_COLOR_TYPE_RGB
                             : PNG_COLOR_TYPE_GRAY;
