@@ -15,6 +15,7 @@
 #include <time.h>
 
 #include "vp.h"
+#include "vptest.h"
 #ifdef HAVE_VOLPACK
 #include <volpack.h>
 #endif
@@ -40,49 +41,13 @@ static double median(double *v, int n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-static void view_of(double m[16])
-{
-    /* rotate y 130 then x -15 (object rotated about y, then about x) */
-    double cy = cos(130 * M_PI / 180), sy = sin(130 * M_PI / 180);
-    double cx = cos(-15 * M_PI / 180), sx = sin(-15 * M_PI / 180);
-    double ry[9] = { cy, 0, sy, 0, 1, 0, -sy, 0, cy };
-    double rx[9] = { 1, 0, 0, 0, cx, -sx, 0, sx, cx };
-    memset(m, 0, 16 * sizeof *m);
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++)
-            for (int k = 0; k < 3; k++)
-                m[i * 4 + j] += rx[i * 3 + k] * ry[k * 3 + j];
-    m[15] = 1;
-}
-
 static void params_of(vp_params *p, int img, int mode, int tfalt)
 {
-    vp_params_default(p);
-    p->opacity_scalar.n = 3;
-    p->opacity_scalar.x[0] = 0;   p->opacity_scalar.y[0] = 0;
-    p->opacity_scalar.x[1] = tfalt ? 40.0f : 24.0f;
-    p->opacity_scalar.y[1] = 1;
-    p->opacity_scalar.x[2] = 255; p->opacity_scalar.y[2] = 1;
-    p->opacity_gradient.n = 4;
-    p->opacity_gradient.x[0] = 0;   p->opacity_gradient.y[0] = 0;
-    p->opacity_gradient.x[1] = 5;   p->opacity_gradient.y[1] = 0;
-    p->opacity_gradient.x[2] = 20;  p->opacity_gradient.y[2] = 1;
-    p->opacity_gradient.x[3] = 221; p->opacity_gradient.y[3] = 1;
-    p->min_opacity = 0.05f;
-    p->max_ray_opacity = 0.95f;
-    p->shading = 1;
-    p->ambient = 0.18f;
-    p->diffuse = 0.35f;
-    p->specular = 0.39f;
-    p->shininess = 10;
-    p->lights[0].dir[0] = 0.3f;
-    p->lights[0].dir[1] = 0.3f;
-    p->depthcue = 1;
-    p->dc_front = 1.4f;
-    p->dc_density = 1.5f;
+    vptest_rendervolume(p);
+    if (tfalt)      /* the transfer-function change: a second ramp */
+        p->opacity_scalar.x[1] = 40.0f;
     p->width = p->height = img;
     p->mode = mode;
-    view_of(p->view);
 }
 
 typedef struct result {

@@ -57,6 +57,7 @@
 
 #include "tap.h"
 #include "vp.h"
+#include "vptest.h"
 
 /* rotate about axis 'x', 'y' or 'z' (m = R * m) */
 #define rot_mul(m, axis, deg) vp_view_rotate((m), (axis) - 'x', (deg))
@@ -108,28 +109,8 @@ static double g_shift[2];
 
 static void our_params(vp_params *p, const scene_def *sd)
 {
-    vp_params_default(p);
-    p->opacity_scalar.n = 3;
-    p->opacity_scalar.x[0] = 0;  p->opacity_scalar.y[0] = 0;
-    p->opacity_scalar.x[1] = 24; p->opacity_scalar.y[1] = 1;
-    p->opacity_scalar.x[2] = 255; p->opacity_scalar.y[2] = 1;
-    p->opacity_gradient.n = 4;
-    p->opacity_gradient.x[0] = 0;   p->opacity_gradient.y[0] = 0;
-    p->opacity_gradient.x[1] = 5;   p->opacity_gradient.y[1] = 0;
-    p->opacity_gradient.x[2] = 20;  p->opacity_gradient.y[2] = 1;
-    p->opacity_gradient.x[3] = 221; p->opacity_gradient.y[3] = 1;
-    p->min_opacity = 0.05f;
-    p->max_ray_opacity = 0.95f;
-    p->shading = 1;
-    p->ambient = 0.18f;
-    p->diffuse = 0.35f;
-    p->specular = 0.39f;
-    p->shininess = 10.0f;
-    p->nlights = 1;
-    p->lights[0].dir[0] = 0.3f;
-    p->lights[0].dir[1] = 0.3f;
-    p->lights[0].dir[2] = 1.0f;
-    p->lights[0].rgb[0] = p->lights[0].rgb[1] = p->lights[0].rgb[2] = 1;
+    vptest_rendervolume(p);
+    vp_view_identity(p->view);     /* the scene's rotations follow */
     if (getenv("VPCOMPARE_LIGHT"))
         sscanf(getenv("VPCOMPARE_LIGHT"), "%f %f %f", &p->lights[0].dir[0],
                &p->lights[0].dir[1], &p->lights[0].dir[2]);
