@@ -84,15 +84,27 @@ typedef struct vp_slice {
 typedef struct vp_rle {
     int built;
     size_t ni, nj, nk;      /* need-box dims in perm order */
-    size_t *row_run;        /* nj*nk offsets into runs, OWNED */
-    size_t *row_vox;        /* nj*nk offsets into vox, OWNED */
-    uint32_t *row_nrun;     /* nj*nk run counts, OWNED (rows are stored
-                               in build order, not necessarily by index) */
-    uint32_t *row_nvox;     /* nj*nk nonempty voxel counts, OWNED */
+    size_t *row_run;        /* while building only (NULL after): */
+    size_t *row_vox;        /* nj*nk+1 offsets into runs and the voxel
+                               arrays; rows end up in (k, j) order, row
+                               r in [row_run[r], row_run[r+1]) */
+    size_t *sl_run;         /* nk offsets of each slice's first run and */
+    size_t *sl_vox;         /* first voxel, OWNED */
+    uint32_t *rr_run;       /* nk*(nj+1): row j of slice k has runs */
+    uint32_t *rr_vox;       /* sl_run[k] + [rr_run[k*(nj+1)+j], ...+1)
+                               and voxels the same way, OWNED (8 bytes a
+                               row instead of 16) */
+    uint32_t *row_nrun;     /* per-row run and nonempty voxel counts, */
+    uint32_t *row_nvox;     /* only while building (NULL after) */
     uint16_t *runs;         /* alternating transparent, nonempty lengths,
                                starting with transparent; OWNED */
     float *va;              /* nonempty voxels in run order: opacity,
-                               OWNED */
+                               OWNED; NULL when vq holds them */
+    uint16_t *vq;           /* opacity as an index into pal (lossless:
+                               used when the volume has at most 65536
+                               distinct opacities), OWNED, or NULL */
+    float *pal;             /* the distinct opacities, OWNED, or NULL */
+    size_t npal;
     uint16_t *vn;           /* normal codes, OWNED; NULL when unshaded */
     uint16_t *vc;           /* colour indices, OWNED; NULL when the colour
                                is constant */

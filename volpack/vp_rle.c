@@ -30,15 +30,105 @@ void vp__rle_free(vp_context *ctx)
         vp_rle *r = &ctx->rle[a];
         free(r->row_run);
         free(r->row_vox);
+        free(r->sl_run);
+        free(r->sl_vox);
+        free(r->rr_run);
+        free(r->rr_vox);
         free(r->row_nrun);
         free(r->row_nvox);
         free(r->runs);
         free(r->va);
+        free(r->vq);
+        free(r->pal);
         free(r->vn);
         free(r->vc);
         memset(r, 0, sizeof *r);
     }
     ctx->rle_valid = 0;
+}
+
+/* Replace the float opacities of r by 16-bit indices into a table of
+ * its distinct opacities when there are at most 65536 of them (always
+ * for 8-bit data without a gradient ramp; usually with one).  Lossless:
+ * the table holds the exact floats.  Leaves r unchanged when there are
+ * more distinct values or no memory (the float array stays valid). */
+#define PAL_SLOTS 131072u   /* open-addressing hash, load <= 1/2 */
+#ifndef VP_PAL_MAX
+#define VP_PAL_MAX 65536 /* (tests may build with fewer, to run the
+                             float fallback) */
+#endif
+static void palette_code(vp_rle *r)
+{
+    uint32_t *key = malloc(PAL_SLOTS * sizeof *key);
+    uint16_t *idx = malloc(PAL_SLOTS * sizeof *idx);
+    uint8_t *used = calloc(PAL_SLOTS, 1);
+    float *pal = malloc(VP_PAL_MAX * sizeof *pal);
+    uint16_t *vq = malloc((r->nvox + 1) * sizeof *vq);
+    size_t npal = 0, v;
+    if (!key || !idx || !used || !pal || !vq)
+        goto fail;
+    for (v = 0; v < r->nvox; v++) {
+        uint32_t u, h;
+        memcpy(&u, &r->va[v], sizeof u);
+        h = (u * 2654435761u) >> 15;    /* top 17 bits */
+        while (used[h] && key[h] != u)
+            h = (h + 1) & (PAL_SLOTS - 1);
+        if (!used[h]) {
+            if (npal == VP_PAL_MAX)
+                goto fail;
+            used[h] = 1;
+            key[h] = u;
+            idx[h] = (uint16_t)npal;
+            pal[npal++] = r->va[v];
+        }
+        vq[v] = idx[h];
+    }
+    free(key);
+    free(idx);
+    free(used);
+    free(r->va);
+    r->va = NULL;
+    r->vq = vq;
+    r->pal = pal;
+    r->npal = npal;
+    return;
+fail:
+    free(key);
+    free(idx);
+    free(used);
+    free(pal);
+    free(vq);
+}
+
+/* Replace the absolute row offsets of r (in (k, j) order, with the
+ * end sentinel) by per-slice bases and 32-bit offsets within the slice
+ * (a slice has at most 4096 rows of 4097 runs).  Returns -1 when out of
+ * memory (r unchanged). */
+static int compact_rows(vp_rle *r)
+{
+    size_t nj = r->nj, nk = r->nk;
+    r->sl_run = malloc((nk + 1) * sizeof(size_t));
+    r->sl_vox = malloc((nk + 1) * sizeof(size_t));
+    r->rr_run = malloc((nk * (nj + 1) + 1) * sizeof(uint32_t));
+    r->rr_vox = malloc((nk * (nj + 1) + 1) * sizeof(uint32_t));
+    if (!r->sl_run || !r->sl_vox || !r->rr_run || !r->rr_vox)
+        return -1;      /* vp__rle_free releases them */
+    for (size_t k = 0; k < nk; k++) {
+        size_t b0 = r->row_run[k * nj], b1 = r->row_vox[k * nj];
+        r->sl_run[k] = b0;
+        r->sl_vox[k] = b1;
+        for (size_t j = 0; j <= nj; j++) {
+            r->rr_run[k * (nj + 1) + j] =
+                (uint32_t)(r->row_run[k * nj + j] - b0);
+            r->rr_vox[k * (nj + 1) + j] =
+                (uint32_t)(r->row_vox[k * nj + j] - b1);
+        }
+    }
+    free(r->row_run);
+    free(r->row_vox);
+    r->row_run = NULL;
+    r->row_vox = NULL;
+    return 0;
 }
 
 /* Store the rows of r in (k, j) order, so that a slice's rows, read one
@@ -72,6 +162,8 @@ static int row_order(vp_rle *r)
         nrun += n;
         nv += m;
     }
+    r->row_run[nrows] = nrun;
+    r->row_vox[nrows] = nv;
     free(r->runs);
     free(r->va);
     free(r->vn);
@@ -106,8 +198,8 @@ static int encode_axis(vp_context *ctx, int c)
     r->nj = nj;
     r->nk = nk;
     nrows = nj * nk;
-    r->row_run = malloc(nrows * sizeof(size_t));
-    r->row_vox = malloc(nrows * sizeof(size_t));
+    r->row_run = malloc((nrows + 1) * sizeof(size_t));
+    r->row_vox = malloc((nrows + 1) * sizeof(size_t));
     r->row_nrun = malloc(nrows * sizeof(uint32_t));
     r->row_nvox = malloc(nrows * sizeof(uint32_t));
     r->runs = vp__grow(NULL, &run_cap, nrows * 2 + 64, sizeof(uint16_t));
@@ -199,8 +291,30 @@ static int encode_axis(vp_context *ctx, int c)
     scr = NULL;
     r->nruns = nrun;
     r->nvox = nv;
-    if (c == 0 && row_order(r))
+    {
+        /* rows in (k, j) order make row_run/row_vox prefix arrays (row
+         * lengths are differences), so the per-row counts can go; axes
+         * 1 and 2 are built in that order, axis 0 is reordered */
+        int ordered = c != 0 && (nrows == 0 || (r->row_run[0] == 0 &&
+                                                r->row_vox[0] == 0));
+        for (size_t row = 0; ordered && row + 1 < nrows; row++)
+            ordered = r->row_run[row] + r->row_nrun[row] ==
+                          r->row_run[row + 1] &&
+                      r->row_vox[row] + r->row_nvox[row] ==
+                          r->row_vox[row + 1];
+        if (ordered) {
+            r->row_run[nrows] = nrun;
+            r->row_vox[nrows] = nv;
+        } else if (row_order(r))
+            goto out_nomem;
+    }
+    free(r->row_nrun);
+    free(r->row_nvox);
+    r->row_nrun = NULL;
+    r->row_nvox = NULL;
+    if (compact_rows(r))
         goto out_nomem;
+    palette_code(r);
     r->built = 1;
     return VP_OK;
 out_nomem:
@@ -233,32 +347,41 @@ int vp__rle_build(vp_context *ctx)
 
 /* Shade n consecutive nonempty voxels (classified arrays from index vx)
  * into px (vst floats per voxel), with the per-frame shading mode
- * decided once per span instead of once per voxel. */
-static void shade_span(const vp_context *ctx, const vp_rle *r, size_t vx,
-                       size_t n, float *restrict px)
+ * decided once per span instead of once per voxel.  coded (a constant
+ * at each call, so that each case compiles to its own loops): the
+ * opacities are palette indices (r->vq, r->pal), else floats (r->va). */
+#define SPAN_A(q) (coded ? pal[vq[q]] : va[q])
+static inline __attribute__((always_inline)) void
+shade_span_g(const vp_context *ctx, const vp_rle *r, size_t vx, size_t n,
+             float *restrict px, const int coded)
 {
-    const float *restrict va = r->va + vx;
+    const float *restrict va = coded ? NULL : r->va + vx;
+    const uint16_t *restrict vq = coded ? r->vq + vx : NULL;
+    const float *restrict pal = r->pal;
     const uint16_t *restrict vn = r->vn ? r->vn + vx : NULL;
     const uint16_t *restrict vc = r->vc ? r->vc + vx : NULL;
     if (ctx->grey && ctx->sh_mode == 1) {
         const float *restrict t = ctx->sh_comb1;
         if (vn)
             for (size_t q = 0; q < n; q++) {
-                px[2 * q] = va[q] * t[vn[q]];
-                px[2 * q + 1] = va[q];
+                float a = SPAN_A(q);
+                px[2 * q] = a * t[vn[q]];
+                px[2 * q + 1] = a;
             }
         else
             for (size_t q = 0; q < n; q++) {
-                px[2 * q] = va[q] * t[VP_NZERO];
-                px[2 * q + 1] = va[q];
+                float a = SPAN_A(q);
+                px[2 * q] = a * t[VP_NZERO];
+                px[2 * q + 1] = a;
             }
         return;
     }
     if (ctx->grey && ctx->sh_mode == 0) {
         const float *restrict t = ctx->ctab;
         for (size_t q = 0; q < n; q++) {
-            px[2 * q] = va[q] * t[vc ? (size_t)vc[q] * 3 : 0];
-            px[2 * q + 1] = va[q];
+            float a = SPAN_A(q);
+            px[2 * q] = a * t[vc ? (size_t)vc[q] * 3 : 0];
+            px[2 * q + 1] = a;
         }
         return;
     }
@@ -266,7 +389,7 @@ static void shade_span(const vp_context *ctx, const vp_rle *r, size_t vx,
         const float *restrict t = ctx->sh_comb;
         for (size_t q = 0; q < n; q++) {
             const float *col = &t[(size_t)(vn ? vn[q] : VP_NZERO) * 3];
-            float a = va[q];
+            float a = SPAN_A(q);
             px[4 * q] = a * col[0];
             px[4 * q + 1] = a * col[1];
             px[4 * q + 2] = a * col[2];
@@ -276,11 +399,21 @@ static void shade_span(const vp_context *ctx, const vp_rle *r, size_t vx,
     }
     for (size_t q = 0; q < n; q++) {
         vp_cvox cv;
-        cv.a = va[q];
+        cv.a = SPAN_A(q);
         cv.n = vn ? vn[q] : (uint16_t)VP_NZERO;
         cv.c = vc ? vc[q] : 0;
         vp__shade_fast(ctx, &cv, &px[q * (size_t)ctx->vst]);
     }
+}
+#undef SPAN_A
+
+static void shade_span(const vp_context *ctx, const vp_rle *r, size_t vx,
+                       size_t n, float *restrict px)
+{
+    if (r->vq)
+        shade_span_g(ctx, r, vx, n, px, 1);
+    else
+        shade_span_g(ctx, r, vx, n, px, 0);
 }
 
 /* Shade slice k (global perm k) from the current axis' runs.  With skip
@@ -297,17 +430,17 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
     if (k < (int)vp__nb_lo_perm(ctx, 2) || kk >= r->nk)
         return;
     for (size_t j = 0; j < r->nj; j++) {
-        size_t row = kk * r->nj + j;
-        const uint16_t *run = &r->runs[r->row_run[row]];
-        const uint16_t *rend = run + r->row_nrun[row];
-        size_t vx = r->row_vox[row];
+        size_t rq = kk * (r->nj + 1) + j;
+        const uint16_t *run = &r->runs[r->sl_run[kk] + r->rr_run[rq]];
+        const uint16_t *rend = &r->runs[r->sl_run[kk] + r->rr_run[rq + 1]];
+        size_t vx = r->sl_vox[kk] + r->rr_vox[rq];
         float *px = &s->px[(j + 1) * pw * (size_t)vs];
         size_t i = 0;
         int x0 = -1, x1 = -1;
         long nn = -1;       /* voxels [i, nn) are read by opaque pixels only
                                (links only grow while the slice is filled) */
         vp_vis_rows vr = { NULL, NULL, 0, 0 };
-        if (r->row_nvox[row] == 0)
+        if (r->rr_vox[rq + 1] == r->rr_vox[rq])
             continue;
         if (skip && !vp__vis_rows_at(ctx, ibk, jbk, j0 + (long)j, i0, &vr))
             continue;

@@ -47,12 +47,14 @@ int vp_render_interm(vp_context *ctx, vp_interm *out)
         size_t bytes = 0;
         for (int a = 0; a < 3; a++)
             if (ctx->rle[a].built)
-                bytes += ctx->rle[a].nvox * (sizeof(float) +
+                bytes += ctx->rle[a].npal * sizeof(float) +
+                         ctx->rle[a].nvox * ((ctx->rle[a].vq ? 2 : 4) +
                                              (ctx->rle[a].vn ? 2 : 0) +
                                              (ctx->rle[a].vc ? 2 : 0)) +
                          ctx->rle[a].nruns * sizeof(uint16_t) +
-                         ctx->rle[a].nj * ctx->rle[a].nk *
-                         (2 * sizeof(size_t) + 2 * sizeof(uint32_t));
+                         ctx->rle[a].nk * (2 * sizeof(size_t) +
+                                           (ctx->rle[a].nj + 1) * 2 *
+                                               sizeof(uint32_t));
         st->classified_bytes = bytes;
         st->nonempty_voxels = r->nvox;
         st->bytes_per_voxel = r->nvox ? (double)bytes / (double)r->nvox : 0;
