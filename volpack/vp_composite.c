@@ -655,10 +655,17 @@ int vp__composite(vp_context *ctx)
     if (ctx->grey && !ctx->keep_grey) {
         /* (luminance, alpha) pairs to RGBA, in place from the end */
         float *im = ctx->interm;
-        for (size_t i = (size_t)v->w * (size_t)v->h; i-- > 0;) {
+        /* pixel 0 apart: gcc 12 vectorises this loop with a load of the
+         * pair before pixel i (unused, but below the buffer at i = 0,
+         * which memcheck reports) */
+        for (size_t i = (size_t)v->w * (size_t)v->h; i-- > 1;) {
             float l = im[2 * i], al = im[2 * i + 1];
             im[4 * i] = im[4 * i + 1] = im[4 * i + 2] = l;
             im[4 * i + 3] = al;
+        }
+        if (v->w > 0 && v->h > 0) {
+            im[3] = im[1];
+            im[1] = im[2] = im[0];
         }
         ctx->interm_vs = 4;
     }
