@@ -29,11 +29,14 @@ cat >"$out/scene.txt" <<EOS
 volume $vol
 image 384 384
 background 0.05 0.05 0.1
-opacity scalar 0 0 40 0 90 0.25 160 0.9 255 1
+opacity scalar 0 0 30 0 70 0.6 255 1
+opacity gradient 0 0 5 0 20 1 221 1
 color 0 0.9 0.6 0.45 100 0.95 0.75 0.6 255 1 1 1
 shading phong 0.15 0.7 0.35 20
 light 0.4 0.6 1
+min-opacity 0.02
 max-ray-opacity 0.98
+quality 2 1.5
 rotate x 180
 EOS
 sh "$TOP/scripts/orbit.sh" "$N" y >"$out/orbit.txt"
