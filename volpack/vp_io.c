@@ -1086,6 +1086,27 @@ typedef struct gz_in {
     unsigned char *skip;        /* GZ_SKIPBUF discard area; owned */
 } gz_in;
 
+/* Refill the compressed-input buffer when it is empty and the file has
+ * more; returns 0 or VP_ERR_IO. */
+static int gz_refill(gz_in *g, char *err, size_t errlen)
+{
+    size_t got = 0;
+    int r;
+
+    if (g->zs.avail_in != 0 || g->file_end)
+        return 0;
+    r = pread_full(g->fd, g->ibuf, GZ_INBUF, g->foff, &got);
+    if (r < 0)
+        return io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
+                       g->path, strerror(errno));
+    if (r == 1)
+        g->file_end = 1;
+    g->foff += got;
+    g->zs.next_in = g->ibuf;
+    g->zs.avail_in = (uInt)got;
+    return 0;
+}
+
 /* Deliver the next n inflated bytes into dst, or discard them when dst
  * is NULL. */
 static int gz_take(gz_in *g, unsigned char *dst, uint64_t n, uint64_t total,
@@ -1096,19 +1117,8 @@ static int gz_take(gz_in *g, unsigned char *dst, uint64_t n, uint64_t total,
         uInt before;
         int ret;
 
-        if (g->zs.avail_in == 0 && !g->file_end) {
-            size_t got = 0;
-            int r = pread_full(g->fd, g->ibuf, GZ_INBUF, g->foff, &got);
-            if (r < 0)
-                return io_fail(err, errlen, VP_ERR_IO,
-                               "cannot read '%s': %s", g->path,
-                               strerror(errno));
-            if (r == 1)
-                g->file_end = 1;
-            g->foff += got;
-            g->zs.next_in = g->ibuf;
-            g->zs.avail_in = (uInt)got;
-        }
+        if ((ret = gz_refill(g, err, errlen)) != 0)
+            return ret;
         if (g->zs.avail_in == 0 && g->file_end)
             return io_fail(err, errlen, VP_ERR_IO,
                            "'%s': gzip data ends after %llu inflated bytes "
@@ -1156,19 +1166,8 @@ static int gz_finish(gz_in *g, uint64_t total, char *err, size_t errlen)
     while (!g->ended) {
         int ret;
 
-        if (g->zs.avail_in == 0 && !g->file_end) {
-            size_t got = 0;
-            int r = pread_full(g->fd, g->ibuf, GZ_INBUF, g->foff, &got);
-            if (r < 0)
-                return io_fail(err, errlen, VP_ERR_IO,
-                               "cannot read '%s': %s", g->path,
-                               strerror(errno));
-            if (r == 1)
-                g->file_end = 1;
-            g->foff += got;
-            g->zs.next_in = g->ibuf;
-            g->zs.avail_in = (uInt)got;
-        }
+        if ((ret = gz_refill(g, err, errlen)) != 0)
+            return ret;
         g->zs.next_out = g->skip;
         g->zs.avail_out = (uInt)GZ_SKIPBUF;
         ret = inflate(&g->zs, Z_NO_FLUSH);
