@@ -11,9 +11,10 @@
  * spacing (a' = 1 - (1 - a)^spacing, colour scaled alike), applies depth
  * cueing and composites it front to back ("over", float, premultiplied).
  * Transparent rows and spans are skipped; so are pixels that reached
- * max_ray_opacity (early ray termination): opaque pixels are linked to
- * the next non-opaque one (skip links with path halving, as in Lacroute's
- * opaque-pixel skipping), and at unit image scale the fills do not shade
+ * max_ray_opacity (early ray termination): a bitmap of opaque pixels
+ * (ctx->opq, 1 bit a pixel) finds the next non-opaque one with a count of
+ * trailing zeros (Lacroute's opaque-pixel skipping, without the pointer
+ * chasing of skip links), and at unit image scale the fills do not shade
  * voxels that only opaque pixels would read.  When every colour and light
  * is grey, slices and the intermediate image hold (luminance, alpha)
  * pairs and are expanded to RGBA at the end (vp_render skips that and
@@ -153,14 +154,14 @@ static inline void row_unit(float *P, long n, const float *r00,
                             const float *r11, float w00, float w10,
                             float w01, float w11, float t, const float *opc,
                             float maxop, const float *dca, float dcb,
-                            long *t0, long *t1, long a0, int32_t *sk)
+                            long *t0, long *t1, long a0, uint64_t *ob)
 {
     float t0w = 1.0f - t;
     for (long q = 0; q < n; q++, P += 4, r00 += 4, r01 += 4) {
         float c0, c1, c2, c3, R, tr, cr;
         if (P[3] >= maxop) {
-            /* jump over the opaque stretch with the skip links */
-            long nq = (long)vp__skip_find(sk, (int32_t)(a0 + q)) - a0 - 1;
+            /* jump over the opaque stretch (opaque-pixel bitmap) */
+            long nq = vp__opq_next(ob, a0 + q, a0 + n) - a0 - 1;
             if (nq > q) {
                 long d = nq - q;
                 if (nq >= n)
@@ -212,7 +213,7 @@ static inline void row_unit(float *P, long n, const float *r00,
         P[1] += cr * c1;
         P[2] += cr * c2;
         if (P[3] >= maxop)
-            sk[a0 + q] = vp__skip_find(sk, (int32_t)(a0 + q + 1));
+            vp__opq_set(ob, a0 + q);
         if (*t0 < 0)
             *t0 = a0 + q;
         *t1 = a0 + q + 1;
@@ -231,13 +232,13 @@ static inline void row_unit_g(float *P, long n, const float *r00,
                               float w01, float w11, float t,
                               const float *opc, float maxop,
                               const float *dca, float dcb, long *t0,
-                              long *t1, long a0, int32_t *sk)
+                              long *t1, long a0, uint64_t *ob)
 {
     float t0w = 1.0f - t;
     for (long q = 0; q < n; q++, P += 2, r00 += 2, r01 += 2) {
         float c0, c1, R, cr;
         if (P[1] >= maxop) {
-            long nq = (long)vp__skip_find(sk, (int32_t)(a0 + q)) - a0 - 1;
+            long nq = vp__opq_next(ob, a0 + q, a0 + n) - a0 - 1;
             if (nq > q) {
                 long d = nq - q;
                 if (nq >= n)
@@ -276,7 +277,7 @@ static inline void row_unit_g(float *P, long n, const float *r00,
             cr *= dcb * dca[q];
         P[0] += cr * c0;
         if (P[1] >= maxop)
-            sk[a0 + q] = vp__skip_find(sk, (int32_t)(a0 + q + 1));
+            vp__opq_set(ob, a0 + q);
         if (*t0 < 0)
             *t0 = a0 + q;
         *t1 = a0 + q + 1;
@@ -296,7 +297,7 @@ static void row_unit_g1(float *P, long n, const float *r00,
                         const float *r01, float w00, float w10, float w01,
                         float w11, const float *opc, float maxop,
                         const float *dca, float dcb, long *t0, long *t1,
-                        long a0, int32_t *sk)
+                        long a0, uint64_t *ob)
 {
     const __m128 vw00 = _mm_set1_ps(w00), vw10 = _mm_set1_ps(w10);
     const __m128 vw01 = _mm_set1_ps(w01), vw11 = _mm_set1_ps(w11);
@@ -312,8 +313,8 @@ static void row_unit_g1(float *P, long n, const float *r00,
         __m128i iv;
         int m, ii[4];
         if (pp[1] >= maxop) {
-            /* jump over the opaque stretch with the skip links */
-            long nq = (long)vp__skip_find(sk, (int32_t)(a0 + q)) - a0;
+            /* jump over the opaque stretch (opaque-pixel bitmap) */
+            long nq = vp__opq_next(ob, a0 + q, a0 + n) - a0;
             if (nq >= n)
                 return;
             q = nq > q ? nq : q + 1;
@@ -380,15 +381,14 @@ static void row_unit_g1(float *P, long n, const float *r00,
             int mo = _mm_movemask_ps(_mm_and_ps(act, _mm_cmpge_ps(na, vmax)));
             for (int l = 0; mo; l++, mo >>= 1)
                 if (mo & 1)
-                    sk[a0 + q + l] = vp__skip_find(sk,
-                                                   (int32_t)(a0 + q + l + 1));
+                    vp__opq_set(ob, a0 + q + l);
         }
         q += 4;
     }
     if (q < n)
         row_unit_g(P + 2 * q, n - q, r00 + 2 * q, r01 + 2 * q, NULL, NULL,
                    w00, w10, w01, w11, 0.0f, opc, maxop,
-                   dca ? dca + q : NULL, dcb, t0, t1, a0 + q, sk);
+                   dca ? dca + q : NULL, dcb, t0, t1, a0 + q, ob);
 }
 #endif
 
@@ -515,7 +515,7 @@ static int plane_composite(vp_context *ctx, int k, double t,
                             uwx * wy, ctx->opc, maxop,
                             dc ? &ctx->dc_a[l0] : NULL,
                             dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
-                            &ctx->skip[(size_t)b * (w + 1)]);
+                            &ctx->opq[(size_t)b * ctx->opq_wpr]);
             else
 #endif
             if (ctx->grey)
@@ -525,7 +525,7 @@ static int plane_composite(vp_context *ctx, int k, double t,
                            uwx * wy, tw, ctx->opc, maxop,
                            dc ? &ctx->dc_a[l0] : NULL,
                            dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
-                           &ctx->skip[(size_t)b * (w + 1)]);
+                           &ctx->opq[(size_t)b * ctx->opq_wpr]);
             else
                 row_unit(&row[l0 * 4], l1 - l0, r00 + off, r01 + off,
                          r10 ? r10 + off : NULL, r11 ? r11 + off : NULL,
@@ -533,7 +533,7 @@ static int plane_composite(vp_context *ctx, int k, double t,
                          uwx * wy, tw, ctx->opc, maxop,
                          dc ? &ctx->dc_a[l0] : NULL,
                          dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
-                         &ctx->skip[(size_t)b * (w + 1)]);
+                         &ctx->opq[(size_t)b * ctx->opq_wpr]);
         } else {
             float dcb = dc ? dcz * ctx->dc_b[b] : 1.0f;
             a_lo = (long)floor(s * ((double)x0 - si) + v->oa) - 1;
@@ -577,8 +577,7 @@ static int plane_composite(vp_context *ctx, int k, double t,
                     for (int q = 0; q < vs - 1; q++)
                         P[q] += cr * c[q];
                     if (P[vs - 1] >= maxop)
-                        ctx->skip[(size_t)b * (w + 1) + a] = vp__skip_find(
-                            &ctx->skip[(size_t)b * (w + 1)], (int32_t)a + 1);
+                        vp__opq_set(&ctx->opq[(size_t)b * ctx->opq_wpr], a);
                 }
                 if (ta0 < 0)
                     ta0 = a;
@@ -618,13 +617,12 @@ int vp__composite(vp_context *ctx)
     ctx->bx1 = ctx->by1 = 0;
     if ((rc = slices_prepare(ctx)))
         return rc;
-    ctx->skip = vp__grow(ctx->skip, &ctx->skip_cap,
-                         (size_t)(v->w + 1) * v->h, sizeof(int32_t));
-    if (!ctx->skip)
-        return vp__fail(ctx, VP_ERR_NOMEM, "no memory for skip links");
-    for (int b = 0; b < v->h; b++)
-        for (int a = 0; a <= v->w; a++)
-            ctx->skip[(size_t)b * (v->w + 1) + a] = a;
+    ctx->opq_wpr = (size_t)v->w / 64 + 1;
+    ctx->opq = vp__grow(ctx->opq, &ctx->opq_cap, ctx->opq_wpr * (size_t)v->h,
+                        sizeof(uint64_t));
+    if (!ctx->opq)
+        return vp__fail(ctx, VP_ERR_NOMEM, "no memory for opaque pixels");
+    memset(ctx->opq, 0, ctx->opq_wpr * (size_t)v->h * sizeof(uint64_t));
     ctx->skip_on = v->scale == 1.0 && spv == 1;
     vp__brick_cells(ctx, 2, &kl, &kh);
     for (long q = 0; q < kh - kl; q++) {

@@ -134,7 +134,7 @@ void vp_context_free(vp_context *ctx)
     free(ctx->interm);
     free(ctx->scratch);
     free(ctx->scratch_fi);
-    free(ctx->skip);
+    free(ctx->opq);
     free(ctx);
 }
 

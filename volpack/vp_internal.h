@@ -204,11 +204,12 @@ struct vp_context {
     int keep_grey;              /* set by vp_render around compositing:
                                    leave a grey frame unexpanded */
     int bx0, by0, bx1, by1;     /* nonempty box of the last render */
-    int32_t *skip;              /* opaque-pixel skip links, (w+1) per
-                                   intermediate row: skip[a] == a when pixel
-                                   a is not opaque, else a later index;
-                                   OWNED */
-    size_t skip_cap;
+    uint64_t *opq;              /* opaque-pixel bitmap: opq_wpr words per
+                                   intermediate row, bit a set when pixel a
+                                   reached max_ray_opacity; bits at and past
+                                   w stay 0; OWNED */
+    size_t opq_cap;
+    size_t opq_wpr;             /* words per row: w / 64 + 1 */
     int skip_on;                /* unit scale, 1 slice per voxel: the fill
                                    may leave voxels seen only by opaque
                                    pixels unshaded */
@@ -352,16 +353,37 @@ int vp__octree_open(vp_context *ctx);           /* per classification */
 void vp__octree_fill(vp_context *ctx, int k, vp_slice *s);
 
 /* vp_composite.c */
-/* First pixel >= a of intermediate row b that is not opaque (w if none). */
-static inline int32_t vp__skip_find(int32_t *sk, int32_t a)
+/* Opaque pixels of an intermediate row (ctx->opq).  First pixel >= a
+ * that is not opaque, or lim (<= w) if there is none before lim.  A
+ * bitmap (1 bit a pixel, the whole image a few dozen KiB) keeps this in
+ * cache and costs one count-trailing-zeros per 64 pixels. */
+static inline long vp__opq_next(const uint64_t *row, long a, long lim)
 {
-    while (sk[a] != a) {
-        int32_t n = sk[a];
-        sk[a] = sk[n];          /* path halving */
-        a = n;
+    size_t wi;
+    uint64_t m;
+    if (a >= lim)
+        return lim;
+    wi = (size_t)a >> 6;
+    m = ~row[wi] & (~(uint64_t)0 << (a & 63));
+    while (!m) {
+        if ((long)(++wi << 6) >= lim)
+            return lim;
+        m = ~row[wi];
     }
-    return a;
+    a = (long)(wi << 6) + __builtin_ctzll(m);
+    return a < lim ? a : lim;
 }
+
+static inline void vp__opq_set(uint64_t *row, long a)
+{
+    row[a >> 6] |= (uint64_t)1 << (a & 63);
+}
+
+static inline int vp__opq_get(const uint64_t *row, long a)
+{
+    return (int)(row[a >> 6] >> (a & 63)) & 1;
+}
+
 void vp__brute_fill(vp_context *ctx, int k, vp_slice *s);
 int vp__composite(vp_context *ctx);
 
@@ -370,7 +392,8 @@ int vp__composite(vp_context *ctx);
  * a = li - 1 + ca - 1 .. li - 1 + ca of rows lj - 1 + cb - 1 .. + cb
  * (ca, cb: the plane's integer shifts). */
 typedef struct vp_vis_rows {
-    int32_t *r0, *r1;   /* skip links of the two pixel rows, NULL = none */
+    const uint64_t *r0, *r1; /* opaque bits of the two pixel rows, NULL =
+                                outside the frame */
     long ca;            /* pixel a of the cell with padded-local corner 0 */
     long w;
 } vp_vis_rows;
@@ -380,15 +403,15 @@ static inline long vp__next_needed(const vp_vis_rows *vr, long li)
 {
     long best = 1L << 40;
     for (int q = 0; q < 2; q++) {
-        int32_t *sk = q ? vr->r1 : vr->r0;
+        const uint64_t *ob = q ? vr->r1 : vr->r0;
         long a = li - 1 + vr->ca, f;
-        if (!sk)
+        if (!ob)
             continue;
         if (a < 0)
             a = 0;
         if (a >= vr->w)
             continue;
-        f = vp__skip_find(sk, (int32_t)a);
+        f = vp__opq_next(ob, a, vr->w);
         if (f >= vr->w)
             continue;
         /* pixel f reads voxels f - ca and f - ca + 1 (padded local) */
@@ -406,12 +429,12 @@ static inline int vp__needed(const vp_vis_rows *vr, long li)
 {
     long a = li - 1 + vr->ca;
     for (int q = 0; q < 2; q++) {
-        const int32_t *sk = q ? vr->r1 : vr->r0;
-        if (!sk)
+        const uint64_t *ob = q ? vr->r1 : vr->r0;
+        if (!ob)
             continue;
-        if (a >= 0 && a < vr->w && sk[a] == a)
+        if (a >= 0 && a < vr->w && !vp__opq_get(ob, a))
             return 1;
-        if (a + 1 >= 0 && a + 1 < vr->w && sk[a + 1] == a + 1)
+        if (a + 1 >= 0 && a + 1 < vr->w && !vp__opq_get(ob, a + 1))
             return 1;
     }
     return 0;
@@ -437,12 +460,12 @@ static inline int vp__vis_rows_at(vp_context *ctx, long ib, long jb,
     const vp_view *v = &ctx->v;
     for (int q = 0; q < 2; q++) {
         long b = gj - 1 + q + (long)v->ob - jb;
-        int32_t *sk = b >= 0 && b < v->h
-            ? &ctx->skip[(size_t)b * (v->w + 1)] : NULL;
+        const uint64_t *ob = b >= 0 && b < v->h
+            ? &ctx->opq[(size_t)b * ctx->opq_wpr] : NULL;
         if (q)
-            vr->r1 = sk;
+            vr->r1 = ob;
         else
-            vr->r0 = sk;
+            vr->r0 = ob;
     }
     /* the cell with global corner fi sits at pixel fi + oa - ib; the
      * padded-local index of voxel fi is fi - i0 + 1 */

@@ -128,7 +128,7 @@ int vp__octree_open(vp_context *ctx)
 }
 
 /* Classify and shade the voxels of open blocks in slice k (and, with
- * skip links on, only those a non-opaque pixel reads), from the blocked
+ * opaque-pixel skipping on, only those a non-opaque pixel reads), from the blocked
  * copy. */
 void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
 {

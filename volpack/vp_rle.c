@@ -5,8 +5,8 @@
  * viewing axis so that every view walks its slices in storage order.
  * Transparent runs cost nothing when a slice is shaded, and with unit
  * image scale a run is shaded only from its first voxel that some
- * non-opaque intermediate pixel reads (found with the compositor's skip
- * links), runs read only by opaque pixels not at all.  Axis 0's rows are
+ * non-opaque intermediate pixel reads (found with the compositor's opaque-
+ * pixel bitmap), runs read only by opaque pixels not at all.  Axis 0's rows are
  * copied into slice order once built, so a slice streams through memory.
  *
  * Layout per axis: for every (k, j) row of the need-box, an offset and a
@@ -452,9 +452,9 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
                 size_t len = *run++, end = i + len;
                 if (skip && len) {
                     /* the first voxel of the run some non-opaque pixel
-                     * reads (skip links jump over opaque stretches); the
-                     * rest of the run is shaded whole, which is cheaper
-                     * than testing every voxel */
+                     * reads (the opaque bitmap jumps over opaque
+                     * stretches); the rest of the run is shaded whole,
+                     * which is cheaper than testing every voxel */
                     size_t f = i;
                     if ((long)i < nn) {
                         f = (long)end < nn ? end : (size_t)nn;
