@@ -312,7 +312,7 @@ static void row_unit_g1(float *P, long n, const float *r00,
         __m128 cr, na, nl;
         __m128i iv;
         int m, ii[4];
-        if (pp[1] >= maxop) {
+        if (vp__opq_get(ob, a0 + q)) {
             /* jump over the opaque stretch (opaque-pixel bitmap) */
             long nq = vp__opq_next(ob, a0 + q, a0 + n) - a0;
             if (nq >= n)

@@ -398,46 +398,36 @@ typedef struct vp_vis_rows {
     long w;
 } vp_vis_rows;
 
-/* first voxel (padded local) >= li that some non-opaque pixel reads */
-static inline long vp__next_needed(const vp_vis_rows *vr, long li)
+/* The first voxel (padded local) >= li read by a non-opaque pixel of
+ * either row, in one scan of the opaque bitmaps.  Voxel l is read by pixels l - 1 + ca and l + ca of both
+ * rows, so with z the first pixel >= li - 1 + ca that is not opaque in
+ * both rows (rows outside the frame count as opaque), it is
+ * max(li, z - ca); 1 << 40 when there is none. */
+static inline long vp__first_needed(const vp_vis_rows *vr, long li)
 {
-    long best = 1L << 40;
-    for (int q = 0; q < 2; q++) {
-        const uint64_t *ob = q ? vr->r1 : vr->r0;
-        long a = li - 1 + vr->ca, f;
-        if (!ob)
-            continue;
-        if (a < 0)
-            a = 0;
-        if (a >= vr->w)
-            continue;
-        f = vp__opq_next(ob, a, vr->w);
-        if (f >= vr->w)
-            continue;
-        /* pixel f reads voxels f - ca and f - ca + 1 (padded local) */
-        f = f - vr->ca;
-        if (f < li)
-            f = li;
-        if (f < best)
-            best = f;
+    static const uint64_t all[1] = { ~(uint64_t)0 };
+    const uint64_t *r0 = vr->r0, *r1 = vr->r1;
+    long a = li - 1 + vr->ca, w = vr->w, z;
+    size_t wi;
+    uint64_t m;
+    if (a < 0)
+        a = 0;
+    if (a >= w || (!r0 && !r1))
+        return 1L << 40;
+    wi = (size_t)a >> 6;
+    /* a missing row is all opaque: index word 0 of an all-ones word */
+    m = ~((r0 ? r0[wi] : all[0]) & (r1 ? r1[wi] : all[0])) &
+        (~(uint64_t)0 << (a & 63));
+    while (!m) {
+        if ((long)(++wi << 6) >= w)
+            return 1L << 40;
+        m = ~((r0 ? r0[wi] : all[0]) & (r1 ? r1[wi] : all[0]));
     }
-    return best;
-}
-
-/* Is voxel li (padded local) read by a pixel that is not opaque? */
-static inline int vp__needed(const vp_vis_rows *vr, long li)
-{
-    long a = li - 1 + vr->ca;
-    for (int q = 0; q < 2; q++) {
-        const uint64_t *ob = q ? vr->r1 : vr->r0;
-        if (!ob)
-            continue;
-        if (a >= 0 && a < vr->w && !vp__opq_get(ob, a))
-            return 1;
-        if (a + 1 >= 0 && a + 1 < vr->w && !vp__opq_get(ob, a + 1))
-            return 1;
-    }
-    return 0;
+    z = (long)(wi << 6) + __builtin_ctzll(m);
+    if (z >= w)
+        return 1L << 40;
+    z -= vr->ca;
+    return z > li ? z : li;
 }
 
 /* Set up the two pixel rows that voxel row gj (global perm j) of slice k

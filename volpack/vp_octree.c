@@ -171,9 +171,11 @@ void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
                     i = (long)ie < nn ? ie : (size_t)nn;
                     continue;
                 }
-                if (skip && !vp__needed(&vr, (long)i + 1)) {
-                    nn = vp__next_needed(&vr, (long)i + 1) - 1;
-                    continue;
+                if (skip) {
+                    /* first voxel >= i a non-opaque pixel reads */
+                    nn = vp__first_needed(&vr, (long)i + 1) - 1;
+                    if ((long)i < nn)
+                        continue;
                 }
                 bv = &base[(i - ib) * ist[0]];
                 if (vp__classify_fast(ctx, bv->v, bv->gq, bv->nc, &cv)) {

@@ -437,8 +437,9 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
         float *px = &s->px[(j + 1) * pw * (size_t)vs];
         size_t i = 0;
         int x0 = -1, x1 = -1;
-        long nn = -1;       /* voxels [i, nn) are read by opaque pixels only
-                               (links only grow while the slice is filled) */
+        long nn = -1;       /* first voxel >= i that a non-opaque pixel
+                               reads (padded local); opacities do not change
+                               while the slice is filled */
         vp_vis_rows vr = { NULL, NULL, 0, 0 };
         if (r->rr_vox[rq + 1] == r->rr_vox[rq])
             continue;
@@ -451,17 +452,13 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
             {
                 size_t len = *run++, end = i + len;
                 if (skip && len) {
-                    /* the first voxel of the run some non-opaque pixel
-                     * reads (the opaque bitmap jumps over opaque
-                     * stretches); the rest of the run is shaded whole,
+                    /* shade from the run's first voxel some non-opaque
+                     * pixel reads; the rest of the run is shaded whole,
                      * which is cheaper than testing every voxel */
-                    size_t f = i;
-                    if ((long)i < nn) {
-                        f = (long)end < nn ? end : (size_t)nn;
-                    } else if (!vp__needed(&vr, (long)i + 1)) {
-                        nn = vp__next_needed(&vr, (long)i + 1) - 1;
-                        f = (long)end < nn ? end : (size_t)nn;
-                    }
+                    size_t f;
+                    if (nn < (long)i + 1)
+                        nn = vp__first_needed(&vr, (long)i + 1);
+                    f = (long)end + 1 <= nn ? end : (size_t)nn - 1;
                     if (f < end) {
                         shade_span(ctx, r, vx + (f - i), end - f,
                                    &px[(f + 1) * vs]);
