@@ -4,7 +4,14 @@
  * several image sizes, classified and octree paths, plus the cost of a
  * transfer-function change (reclassify + render) and the bytes per
  * nonempty voxel of the classified volume.  Median ms of several runs,
- * single-threaded.  Prints a Markdown table on stdout.
+ * single-threaded; the two renderers render in turn, frame by frame, so
+ * that both see the same machine load, and the ratio is the median of the
+ * per-frame ratios; a TF change is timed after one untimed change (the
+ * process's first reclassification pays page faults for fresh memory).
+ * Prints a Markdown table on stdout.  The scene is
+ * VolPack's rendervolume example (a luminance image); "classified RGB"
+ * is the same with a coloured light (1, 0.8, 0.6) and an RGB image, so
+ * that neither renderer can composite one channel.
  *
  *   bench_vp [-s "1 2 4"] [-i "256 512 1024"] [-r RUNS]
  */
@@ -41,9 +48,15 @@ static double median(double *v, int n)
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-static void params_of(vp_params *p, int img, int mode, int tfalt)
+/* the coloured light of the RGB rows */
+static const float rgb_light[3] = { 1.0f, 0.8f, 0.6f };
+
+static void params_of(vp_params *p, int img, int mode, int tfalt, int rgb)
 {
     vptest_rendervolume(p);
+    if (rgb)
+        for (int c = 0; c < 3; c++)
+            p->lights[0].rgb[c] = rgb_light[c];
     if (tfalt)      /* the transfer-function change: a second ramp */
         p->opacity_scalar.x[1] = 40.0f;
     p->width = p->height = img;
@@ -52,97 +65,124 @@ static void params_of(vp_params *p, int img, int mode, int tfalt)
 
 typedef struct result {
     double render, tfchange, bpv;
+    double ratio, tfratio;  /* medians of the per-pair ratios */
     size_t nonempty;        /* ours: voxels above min opacity */
-    double clbytes;         /* VolPack: classified bytes, 3 axes */
 } result;
 
-static result ours(const unsigned char *vol, const size_t dim[3], int img,
-                   int mode, int runs, float *out)
-{
-    vp_context *ctx = vp_context_new();
-    vp_brick b;
+/* Ours, one context; frames are timed one at a time so that they can be
+ * interleaved with VolPack's (both see the same machine load). */
+typedef struct side_ours {
+    vp_context *ctx;
     vp_params p;
+    int img, mode, rgb;
+    float *out;
+} side_ours;
+
+static int ours_setup(side_ours *o, const unsigned char *vol,
+                      const size_t dim[3], int img, int mode, int rgb,
+                      float *out, result *r)
+{
+    vp_brick b;
     vp_stats st;
-    double t[32];
-    result r = { -1, -1, 0, 0, 0 };
+    o->ctx = vp_context_new();
+    o->img = img;
+    o->mode = mode;
+    o->rgb = rgb;
+    o->out = out;
     memset(&b, 0, sizeof b);
     for (int d = 0; d < 3; d++)
         b.dim[d] = b.hi[d] = b.ghi[d] = dim[d];
-    params_of(&p, img, mode, 0);
-    if (vp_volume_set(ctx, &b, VP_TYPE_UINT8, vol) || vp_params_set(ctx, &p)
-        || vp_render(ctx, out)) {
-        fprintf(stderr, "bench_vp: %s\n", vp_error(ctx));
-        vp_context_free(ctx);
-        return r;
+    params_of(&o->p, img, mode, 0, rgb);
+    if (!o->ctx || vp_volume_set(o->ctx, &b, VP_TYPE_UINT8, vol) ||
+        vp_params_set(o->ctx, &o->p) || vp_render(o->ctx, out)) {
+        fprintf(stderr, "bench_vp: %s\n", o->ctx ? vp_error(o->ctx) : "");
+        vp_context_free(o->ctx);
+        o->ctx = NULL;
+        return -1;
     }
-    vp_stats_get(ctx, &st);
-    r.bpv = st.bytes_per_voxel;
-    r.nonempty = st.nonempty_voxels;
-    for (int i = 0; i < runs; i++) {
-        double t0 = now_ms();
-        vp_render(ctx, out);
-        t[i] = now_ms() - t0;
-    }
-    r.render = median(t, runs);
-    vp_stats_get(ctx, &st);
-    if (getenv("BENCH_STATS"))
-        fprintf(stderr, "ours %s %d: classify %.2f shade %.2f composite "
-                "%.2f warp %.2f ms, nonempty %zu\n",
-                mode ? "octree" : "classified", img, st.classify_ms,
-                st.shade_ms, st.composite_ms, st.warp_ms,
-                st.nonempty_voxels);
-    for (int i = 0; i < runs; i++) {
-        double t0 = now_ms();
-        params_of(&p, img, mode, (i + 1) % 2);
-        vp_params_set(ctx, &p);
-        vp_render(ctx, out);
-        t[i] = now_ms() - t0;
-    }
-    r.tfchange = median(t, runs);
-    vp_context_free(ctx);
-    return r;
+    vp_stats_get(o->ctx, &st);
+    r->bpv = st.bytes_per_voxel;
+    r->nonempty = st.nonempty_voxels;
+    return 0;
+}
+
+static double ours_frame(side_ours *o)
+{
+    double t0 = now_ms();
+    vp_render(o->ctx, o->out);
+    return now_ms() - t0;
+}
+
+/* a transfer-function change to ramp `which` (0 or 1) and a frame */
+static double ours_tf(side_ours *o, int which)
+{
+    double t0 = now_ms();
+    params_of(&o->p, o->img, o->mode, which, o->rgb);
+    vp_params_set(o->ctx, &o->p);
+    vp_render(o->ctx, o->out);
+    return now_ms() - t0;
 }
 
 #ifdef HAVE_VOLPACK
 typedef struct { short n; unsigned char d, g; } vvox;
 
-static result volpack(const unsigned char *vol, const size_t dim[3], int img,
-                      int octree, int runs)
+typedef struct side_vp {
+    vpContext *vpc;
+    vvox *vox;
+    unsigned char *out;
+    int octree;
+    double clbytes;         /* classified bytes, 3 axes */
+} side_vp;
+
+static float vp_dens[2][256], vp_grad[VP_GRAD_MAX + 1];
+static float vp_shade[3 * (VP_NORM_MAX + 1)];
+
+static int volpack_setup(side_vp *w, const unsigned char *vol,
+                         const size_t dim[3], int img, int octree, int rgb)
 {
-    vpContext *vpc = vpCreateContext();
     size_t n = dim[0] * dim[1] * dim[2];
-    vvox *vox = malloc(n * sizeof *vox);
-    unsigned char *out = malloc((size_t)img * img);
-    static float dens[2][256], grad[VP_GRAD_MAX + 1], shade[VP_NORM_MAX + 1];
+    int nc = rgb ? 3 : 1;
     int dx0[3] = { 0, 24, 255 }, dx1[3] = { 0, 40, 255 };
     int gx[4] = { 0, 5, 20, 221 };
     float dy[3] = { 0, 1, 1 }, gy[4] = { 0, 0, 1, 1 };
-    double t[32];
-    result r = { -1, -1, 0, 0, 0 };
+    vpContext *vpc = vpCreateContext();
+    memset(w, 0, sizeof *w);
+    w->vpc = vpc;
+    w->octree = octree;
+    w->vox = malloc(n * sizeof *w->vox);
+    w->out = malloc((size_t)img * img * nc);
+    if (!w->vox || !w->out)
+        return -1;
     vpSetVolumeSize(vpc, (int)dim[0], (int)dim[1], (int)dim[2]);
     vpSetVoxelSize(vpc, sizeof(vvox), 3, 2, 2);
     vpSetVoxelField(vpc, 0, 2, 0, VP_NORM_MAX);
     vpSetVoxelField(vpc, 1, 1, 2, 255);
     vpSetVoxelField(vpc, 2, 1, 3, VP_GRAD_MAX);
-    vpSetRawVoxels(vpc, vox, (int)(n * sizeof *vox), sizeof(vvox),
+    vpSetRawVoxels(vpc, w->vox, (int)(n * sizeof *w->vox), sizeof(vvox),
                    (int)(dim[0] * sizeof(vvox)),
                    (int)(dim[0] * dim[1] * sizeof(vvox)));
     vpVolumeNormals(vpc, (unsigned char *)vol, (int)n, 1, 2, 0);
-    vpRamp(dens[0], sizeof(float), 3, dx0, dy);
-    vpRamp(dens[1], sizeof(float), 3, dx1, dy);
-    vpRamp(grad, sizeof(float), 4, gx, gy);
-    vpSetClassifierTable(vpc, 0, 1, dens[0], sizeof dens[0]);
-    vpSetClassifierTable(vpc, 1, 2, grad, sizeof grad);
+    vpRamp(vp_dens[0], sizeof(float), 3, dx0, dy);
+    vpRamp(vp_dens[1], sizeof(float), 3, dx1, dy);
+    vpRamp(vp_grad, sizeof(float), 4, gx, gy);
+    vpSetClassifierTable(vpc, 0, 1, vp_dens[0], sizeof vp_dens[0]);
+    vpSetClassifierTable(vpc, 1, 2, vp_grad, sizeof vp_grad);
     vpSetd(vpc, VP_MIN_VOXEL_OPACITY, 0.05);
     vpSetd(vpc, VP_MAX_RAY_OPACITY, 0.95);
-    vpSetLookupShader(vpc, 1, 1, 0, shade, sizeof shade, 0, NULL, 0);
+    vpSetLookupShader(vpc, nc, 1, 0, vp_shade,
+                      (int)(nc * (VP_NORM_MAX + 1) * sizeof(float)), 0, NULL,
+                      0);
     vpSetMaterial(vpc, VP_MATERIAL0, VP_AMBIENT, VP_BOTH_SIDES, .18, .18, .18);
     vpSetMaterial(vpc, VP_MATERIAL0, VP_DIFFUSE, VP_BOTH_SIDES, .35, .35, .35);
     vpSetMaterial(vpc, VP_MATERIAL0, VP_SPECULAR, VP_BOTH_SIDES,
                   .39, .39, .39);
     vpSetMaterial(vpc, VP_MATERIAL0, VP_SHINYNESS, VP_BOTH_SIDES, 10, 0, 0);
     vpSetLight(vpc, VP_LIGHT0, VP_DIRECTION, -.3, .3, 1);
-    vpSetLight(vpc, VP_LIGHT0, VP_COLOR, 1, 1, 1);
+    if (rgb)
+        vpSetLight(vpc, VP_LIGHT0, VP_COLOR, rgb_light[0], rgb_light[1],
+                   rgb_light[2]);
+    else
+        vpSetLight(vpc, VP_LIGHT0, VP_COLOR, 1, 1, 1);
     vpEnable(vpc, VP_LIGHT0, 1);
     vpSetDepthCueing(vpc, 1.4, 1.5);
     vpEnable(vpc, VP_DEPTH_CUE, 1);
@@ -152,52 +192,135 @@ static result volpack(const unsigned char *vol, const size_t dim[3], int img,
     vpRotate(vpc, VP_X_AXIS, -180);
     vpRotate(vpc, VP_X_AXIS, 15);
     vpRotate(vpc, VP_Y_AXIS, -130);
-    vpSetImage(vpc, out, img, img, img, VP_LUMINANCE);
+    vpSetImage(vpc, w->out, img, img, img * nc, rgb ? VP_RGB : VP_LUMINANCE);
     vpShadeTable(vpc);
     if (octree) {
         vpMinMaxOctreeThreshold(vpc, 0, 4);
         vpMinMaxOctreeThreshold(vpc, 1, 4);
         if (vpCreateMinMaxOctree(vpc, 0, 4) != VP_OK)
-            goto out;
+            return -1;
         vpRenderRawVolume(vpc);
     } else {
         int sx = 0, sy = 0, sz = 0;
         if (vpClassifyVolume(vpc) != VP_OK)
-            goto out;
+            return -1;
         vpRenderClassifiedVolume(vpc);
         vpGeti(vpc, VP_VIEW_X_SIZE, &sx);
         vpGeti(vpc, VP_VIEW_Y_SIZE, &sy);
         vpGeti(vpc, VP_VIEW_Z_SIZE, &sz);
-        r.clbytes = (double)sx + sy + sz;
+        w->clbytes = (double)sx + sy + sz;
     }
-    for (int i = 0; i < runs; i++) {
-        double t0 = now_ms();
-        if (octree)
-            vpRenderRawVolume(vpc);
-        else
-            vpRenderClassifiedVolume(vpc);
-        t[i] = now_ms() - t0;
+    return 0;
+}
+
+static double volpack_frame(side_vp *w)
+{
+    double t0 = now_ms();
+    if (w->octree)
+        vpRenderRawVolume(w->vpc);
+    else
+        vpRenderClassifiedVolume(w->vpc);
+    return now_ms() - t0;
+}
+
+static double volpack_tf(side_vp *w, int which)
+{
+    double t0 = now_ms();
+    vpSetClassifierTable(w->vpc, 0, 1, vp_dens[which], sizeof vp_dens[0]);
+    if (w->octree) {
+        vpRenderRawVolume(w->vpc);
+    } else {
+        vpClassifyVolume(w->vpc);
+        vpRenderClassifiedVolume(w->vpc);
     }
-    r.render = median(t, runs);
-    for (int i = 0; i < runs; i++) {
-        double t0 = now_ms();
-        vpSetClassifierTable(vpc, 0, 1, dens[(i + 1) % 2], sizeof dens[0]);
-        if (octree) {
-            vpRenderRawVolume(vpc);
-        } else {
-            vpClassifyVolume(vpc);
-            vpRenderClassifiedVolume(vpc);
-        }
-        t[i] = now_ms() - t0;
-    }
-    r.tfchange = median(t, runs);
-out:
-    vpDestroyContext(vpc);
-    free(vox);
-    free(out);
-    return r;
+    return now_ms() - t0;
+}
+
+static void volpack_free(side_vp *w)
+{
+    if (w->vpc)
+        vpDestroyContext(w->vpc);
+    free(w->vox);
+    free(w->out);
 }
 #endif
+
+/* One configuration: ours and VolPack frame by frame in turn (the order
+ * alternating), medians of the times and of the per-pair ratios; then
+ * the same for transfer-function changes (tf), after one untimed change
+ * each (the first reclassification of a process pays page faults for
+ * fresh memory). */
+static result measure(const unsigned char *vol, const size_t dim[3],
+                      int img, int mode, int rgb, int runs, int tf,
+                      float *out, double *clbytes, double *vrender,
+                      double *vtf)
+{
+    result r = { -1, -1, 0, 0, 0, 0 };
+    side_ours o;
+    double to[32], tv[32], q[32];
+    int have_v = 0;
+#ifdef HAVE_VOLPACK
+    side_vp w;
+    have_v = volpack_setup(&w, vol, dim, img, mode == 1, rgb) == 0;
+    *clbytes = have_v ? w.clbytes : 0;
+#else
+    *clbytes = 0;
+#endif
+    *vrender = *vtf = -1;
+    if (ours_setup(&o, vol, dim, img, mode, rgb, out, &r))
+        goto done;
+    for (int i = 0; i < runs; i++) {
+        int first_ours = i % 2 == 0;
+        tv[i] = 0;
+        if (first_ours)
+            to[i] = ours_frame(&o);
+#ifdef HAVE_VOLPACK
+        if (have_v)
+            tv[i] = volpack_frame(&w);
+#endif
+        if (!first_ours)
+            to[i] = ours_frame(&o);
+        q[i] = tv[i] > 0 ? to[i] / tv[i] : 0;
+    }
+    r.render = median(to, runs);
+    r.ratio = median(q, runs);
+    if (have_v)
+        *vrender = median(tv, runs);
+    if (getenv("BENCH_STATS")) {
+        vp_stats st;
+        vp_stats_get(o.ctx, &st);
+        fprintf(stderr, "ours %s %d: classify %.2f shade %.2f composite "
+                "%.2f warp %.2f ms, nonempty %zu\n",
+                mode ? "octree" : "classified", img, st.classify_ms,
+                st.shade_ms, st.composite_ms, st.warp_ms,
+                st.nonempty_voxels);
+    }
+    for (int i = -1; tf && i < runs; i++) {
+        int which = (i + 3) % 2;
+        double a = ours_tf(&o, which), b = 0;
+#ifdef HAVE_VOLPACK
+        if (have_v)
+            b = volpack_tf(&w, which);
+#endif
+        if (i < 0)
+            continue;
+        to[i] = a;
+        tv[i] = b;
+        q[i] = b > 0 ? a / b : 0;
+    }
+    if (tf) {
+        r.tfchange = median(to, runs);
+        r.tfratio = median(q, runs);
+        if (have_v)
+            *vtf = median(tv, runs);
+    }
+    vp_context_free(o.ctx);
+done:
+#ifdef HAVE_VOLPACK
+    volpack_free(&w);
+#endif
+    return r;
+}
 
 int main(int argc, char **argv)
 {
@@ -220,9 +343,9 @@ int main(int argc, char **argv)
     }
     fclose(f);
     printf("| volume | image | path | ours ms | VolPack ms | ratio | "
-           "TF change ours ms | TF change VolPack ms | B/voxel/axis ours "
-           "| B/voxel/axis VolPack |\n");
-    printf("|---|---|---|---|---|---|---|---|---|---|\n");
+           "TF change ours ms | TF change VolPack ms | TF ratio | "
+           "B/voxel/axis ours | B/voxel/axis VolPack |\n");
+    printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (const char *sp = scales; sscanf(sp, "%d%n", &s, &off) == 1;
          sp += off) {
         size_t dim[3] = { bd[0] * s, bd[1] * s, bd[2] * s };
@@ -239,27 +362,31 @@ int main(int argc, char **argv)
         for (const char *ip = imgs; sscanf(ip, "%d%n", &img, &off2) == 1;
              ip += off2) {
             float *out = malloc((size_t)img * img * 4 * sizeof(float));
-            for (int mode = 0; mode < 2; mode++) {
-                result o = ours(vol, dim, img, mode, runs, out);
-                result v = { -1, -1, 0, 0, 0 };
-#ifdef HAVE_VOLPACK
-                v = volpack(vol, dim, img, mode == 1, runs);
-#endif
-                if (mode == 0)
+            /* rows: classified, octree, classified RGB (no TF change) */
+            for (int row = 0; row < 3; row++) {
+                int mode = row == 1, rgb = row == 2;
+                double clb, vr, vt;
+                result o = measure(vol, dim, img, mode, rgb, runs, !rgb, out,
+                                   &clb, &vr, &vt);
+                char tfo[32] = "-", tfv[32] = "-", tfq[32] = "-";
+                if (!rgb) {
+                    snprintf(tfo, sizeof tfo, "%.1f", o.tfchange);
+                    snprintf(tfv, sizeof tfv, "%.1f", vt);
+                    snprintf(tfq, sizeof tfq, "%.2f", o.tfratio);
+                }
+                if (row == 0)
                     last_ne = o.nonempty;
                 if (mode == 0)
                     printf("| %zux%zux%zu | %d | %s | %.2f | %.2f | %.2f | "
-                           "%.1f | %.1f | %.1f | %.1f |\n", dim[0], dim[1],
-                           dim[2], img, "classified", o.render, v.render,
-                           v.render > 0 ? o.render / v.render : 0,
-                           o.tfchange, v.tfchange, o.bpv,
-                           last_ne ? v.clbytes / 3.0 / (double)last_ne : 0);
+                           "%s | %s | %s | %.1f | %.1f |\n", dim[0], dim[1],
+                           dim[2], img, rgb ? "classified RGB" : "classified",
+                           o.render, vr, o.ratio, tfo, tfv, tfq, o.bpv,
+                           last_ne ? clb / 3.0 / (double)last_ne : 0);
                 else
                     printf("| %zux%zux%zu | %d | %s | %.2f | %.2f | %.2f | "
-                           "%.1f | %.1f | - | - |\n", dim[0], dim[1], dim[2],
-                           img, "octree", o.render, v.render,
-                           v.render > 0 ? o.render / v.render : 0,
-                           o.tfchange, v.tfchange);
+                           "%s | %s | %s | - | - |\n", dim[0], dim[1],
+                           dim[2], img, "octree", o.render, vr, o.ratio, tfo,
+                           tfv, tfq);
                 fflush(stdout);
             }
             free(out);
