@@ -220,23 +220,56 @@ static int encode_axis(vp_context *ctx, int c)
         goto out_nomem;
     for (size_t pl = 0; pl < nplanes; pl++) {
         /* classify the plane in storage order into scr[row][i] */
-        for (size_t u = 0; u < (c == 1 ? nb[2] : nb[1]); u++) {
-            size_t gx0 = ctx->nb_lo[0];
-            size_t gy = ctx->nb_lo[1] + (c == 1 ? pl : u);
-            size_t gz = ctx->nb_lo[2] + (c == 1 ? u : pl);
-            size_t sbase = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy +
-                           (gx0 - b->glo[0]);
-            size_t nbase = ((gz - ctx->nb_lo[2]) * nb[1] +
-                            (gy - ctx->nb_lo[1])) * nb[0];
-            for (size_t x = 0; x < nb[0]; x++) {
-                /* (row, i) of voxel (x, u) in this plane */
-                size_t row = c == 2 ? u : x, i = c == 2 ? x : u;
-                vp_cvox *cv = &scr[row * ni + i];
-                size_t nx = nbase + x;
-                if (!vp__classify_fast(ctx, vp__value_at(ctx, sbase + x),
-                                       ctx->gq ? ctx->gq[nx] : 0,
-                                       ctx->nc ? ctx->nc[nx] : VP_NZERO, cv))
-                    cv->a = 0.0f;
+        size_t nu = c == 1 ? nb[2] : nb[1];
+        size_t gx0 = ctx->nb_lo[0];
+        if (c == 0) {
+            /* the scratch is the plane transposed (row = x): walk it in
+             * tiles of UT lines of u, so that each x writes UT
+             * consecutive scratch voxels instead of one 8-byte store per
+             * scratch row, each a cache line and a page apart */
+            enum { UT = 16 };
+            size_t sb[UT], nbs[UT];
+            for (size_t u0 = 0; u0 < nu; u0 += UT) {
+                size_t nt = u0 + UT < nu ? UT : nu - u0;
+                for (size_t t = 0; t < nt; t++) {
+                    size_t gy = ctx->nb_lo[1] + u0 + t;
+                    size_t gz = ctx->nb_lo[2] + pl;
+                    sb[t] = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy +
+                            (gx0 - b->glo[0]);
+                    nbs[t] = ((gz - ctx->nb_lo[2]) * nb[1] +
+                              (gy - ctx->nb_lo[1])) * nb[0];
+                }
+                for (size_t x = 0; x < nb[0]; x++) {
+                    vp_cvox *cv = &scr[x * ni + u0];
+                    for (size_t t = 0; t < nt; t++) {
+                        size_t nx = nbs[t] + x;
+                        if (!vp__classify_fast(
+                                ctx, vp__value_at(ctx, sb[t] + x),
+                                ctx->gq ? ctx->gq[nx] : 0,
+                                ctx->nc ? ctx->nc[nx] : VP_NZERO, &cv[t]))
+                            cv[t].a = 0.0f;
+                    }
+                }
+            }
+        } else {
+            for (size_t u = 0; u < nu; u++) {
+                size_t gy = ctx->nb_lo[1] + (c == 1 ? pl : u);
+                size_t gz = ctx->nb_lo[2] + (c == 1 ? u : pl);
+                size_t sbase = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy +
+                               (gx0 - b->glo[0]);
+                size_t nbase = ((gz - ctx->nb_lo[2]) * nb[1] +
+                                (gy - ctx->nb_lo[1])) * nb[0];
+                for (size_t x = 0; x < nb[0]; x++) {
+                    /* (row, i) of voxel (x, u) in this plane */
+                    size_t row = c == 2 ? u : x, i = c == 2 ? x : u;
+                    vp_cvox *cv = &scr[row * ni + i];
+                    size_t nx = nbase + x;
+                    if (!vp__classify_fast(ctx, vp__value_at(ctx, sbase + x),
+                                           ctx->gq ? ctx->gq[nx] : 0,
+                                           ctx->nc ? ctx->nc[nx] : VP_NZERO,
+                                           cv))
+                        cv->a = 0.0f;
+                }
             }
         }
         /* encode the plane's rows */
