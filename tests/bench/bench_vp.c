@@ -4,9 +4,9 @@
  * several image sizes, classified and octree paths, plus the cost of a
  * transfer-function change (reclassify + render) and the bytes per
  * nonempty voxel of the classified volume.  Median ms of several runs,
- * single-threaded; the two renderers render in turn, frame by frame, so
- * that both see the same machine load, and the ratio is the median of the
- * per-frame ratios; a TF change is timed after one untimed change (the
+ * single-threaded; the two renderers take turns (two frames each, the
+ * second timed, so each is timed warm), so that both see the same
+ * machine load, and the ratio is the median of the per-turn ratios; a TF change is timed after one untimed change (the
  * process's first reclassification pays page faults for fresh memory).
  * Prints a Markdown table on stdout.  The scene is
  * VolPack's rendervolume example (a luminance image); "classified RGB"
@@ -245,8 +245,8 @@ static void volpack_free(side_vp *w)
 }
 #endif
 
-/* One configuration: ours and VolPack frame by frame in turn (the order
- * alternating), medians of the times and of the per-pair ratios; then
+/* One configuration: ours and VolPack in turn (the order alternating),
+ * medians of the times and of the per-turn ratios; then
  * the same for transfer-function changes (tf), after one untimed change
  * each (the first reclassification of a process pays page faults for
  * fresh memory). */
@@ -270,16 +270,25 @@ static result measure(const unsigned char *vol, const size_t dim[3],
     if (ours_setup(&o, vol, dim, img, mode, rgb, out, &r))
         goto done;
     for (int i = 0; i < runs; i++) {
+        /* each side renders an untimed frame first, so that it is timed
+         * with its own data in cache, not the other renderer's (as when a
+         * renderer renders frame after frame) */
         int first_ours = i % 2 == 0;
         tv[i] = 0;
-        if (first_ours)
+        if (first_ours) {
+            ours_frame(&o);
             to[i] = ours_frame(&o);
+        }
 #ifdef HAVE_VOLPACK
-        if (have_v)
+        if (have_v) {
+            volpack_frame(&w);
             tv[i] = volpack_frame(&w);
+        }
 #endif
-        if (!first_ours)
+        if (!first_ours) {
+            ours_frame(&o);
             to[i] = ours_frame(&o);
+        }
         q[i] = tv[i] > 0 ? to[i] / tv[i] : 0;
     }
     r.render = median(to, runs);
