@@ -290,6 +290,61 @@ static inline void row_unit_g(float *P, long n, const float *r00,
 }
 
 #ifdef __SSE2__
+/* row_unit for one slice per voxel (no second slice), colour frames: one
+ * pixel (r, g, b, a) per SSE2 register; the same operations in the same
+ * order as the scalar loop (depth cue on the colour lanes only), so the
+ * result is identical.  Pixels [a0, a0 + n). */
+static void row_unit_c1(float *P, long n, const float *r00,
+                        const float *r01, float w00, float w10, float w01,
+                        float w11, const float *opc, float maxop,
+                        const float *dca, float dcb, long *t0, long *t1,
+                        long a0, uint64_t *ob)
+{
+    const __m128 vw00 = _mm_set1_ps(w00), vw10 = _mm_set1_ps(w10);
+    const __m128 vw01 = _mm_set1_ps(w01), vw11 = _mm_set1_ps(w11);
+    for (long q = 0; q < n; q++) {
+        const float *s0, *s1;
+        float *pp, c3, R, cr, dcf = 1.0f;
+        __m128 c, m, pv;
+        if (vp__opq_get(ob, a0 + q)) {
+            /* jump over the opaque stretch (opaque-pixel bitmap) */
+            q = vp__opq_next(ob, a0 + q, a0 + n) - a0;
+            if (q >= n)
+                return;
+        }
+        s0 = r00 + 4 * q;
+        s1 = r01 + 4 * q;
+        c = _mm_add_ps(_mm_add_ps(_mm_add_ps(
+                _mm_mul_ps(vw00, _mm_loadu_ps(s0)),
+                _mm_mul_ps(vw10, _mm_loadu_ps(s0 + 4))),
+                _mm_mul_ps(vw01, _mm_loadu_ps(s1))),
+                _mm_mul_ps(vw11, _mm_loadu_ps(s1 + 4)));
+        c3 = _mm_cvtss_f32(_mm_shuffle_ps(c, c, _MM_SHUFFLE(3, 3, 3, 3)));
+        if (!(c3 > 0.0f))
+            continue;
+        {
+            float x = c3 * VP_OCLEVELS;
+            int i = (int)x;
+            R = i >= VP_OCLEVELS
+                ? opc[VP_OCLEVELS]
+                : opc[i] + (x - (float)i) * (opc[i + 1] - opc[i]);
+        }
+        pp = P + 4 * q;
+        cr = R * (1.0f - pp[3]);
+        if (dca)
+            dcf = dcb * dca[q];
+        /* colour lanes cr * dcf, alpha lane cr */
+        m = _mm_set_ps(cr, cr * dcf, cr * dcf, cr * dcf);
+        pv = _mm_add_ps(_mm_loadu_ps(pp), _mm_mul_ps(m, c));
+        _mm_storeu_ps(pp, pv);
+        if (pp[3] >= maxop)
+            vp__opq_set(ob, a0 + q);
+        if (*t0 < 0)
+            *t0 = a0 + q;
+        *t1 = a0 + q + 1;
+    }
+}
+
 /* row_unit_g for one slice per voxel (no second slice), four pixels at a
  * time with SSE2; the same operations in the same order as the scalar
  * loop, so the result is identical.  Pixels [a0, a0 + n). */
@@ -312,7 +367,12 @@ static void row_unit_g1(float *P, long n, const float *r00,
         __m128 cr, na, nl;
         __m128i iv;
         int m, ii[4];
-        if (vp__opq_get(ob, a0 + q)) {
+        long a4 = a0 + q;
+        int sh4 = (int)(a4 & 63);
+        uint64_t b4 = ob[a4 >> 6] >> sh4;
+        if (sh4 > 60)
+            b4 |= ob[(a4 >> 6) + 1] << (64 - sh4);
+        if ((b4 & 15) == 15) {
             /* jump over the opaque stretch (opaque-pixel bitmap) */
             long nq = vp__opq_next(ob, a0 + q, a0 + n) - a0;
             if (nq >= n)
@@ -378,10 +438,16 @@ static void row_unit_g1(float *P, long n, const float *r00,
             *t0 = a0 + q + __builtin_ctz((unsigned)m);
         *t1 = a0 + q + 32 - __builtin_clz((unsigned)m);
         {
-            int mo = _mm_movemask_ps(_mm_and_ps(act, _mm_cmpge_ps(na, vmax)));
-            for (int l = 0; mo; l++, mo >>= 1)
-                if (mo & 1)
-                    vp__opq_set(ob, a0 + q + l);
+            /* the lanes that became opaque, into the bitmap without a
+             * branch per lane (the four bits may straddle two words;
+             * a0 + q + 3 < w keeps the second one inside the row) */
+            uint64_t mo = (uint64_t)_mm_movemask_ps(
+                _mm_and_ps(act, _mm_cmpge_ps(na, vmax)));
+            long a = a0 + q;
+            int sh = (int)(a & 63);
+            ob[a >> 6] |= mo << sh;
+            if (sh > 60)
+                ob[(a >> 6) + 1] |= mo >> (64 - sh);
         }
         q += 4;
     }
@@ -527,6 +593,16 @@ static int plane_composite(vp_context *ctx, int k, double t,
                            dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
                            &ctx->opq[(size_t)b * ctx->opq_wpr]);
             else
+#ifdef __SSE2__
+            if (!r10)
+                row_unit_c1(&row[l0 * 4], l1 - l0, r00 + off, r01 + off,
+                            (1.0f - uwx) * wy0, uwx * wy0, (1.0f - uwx) * wy,
+                            uwx * wy, ctx->opc, maxop,
+                            dc ? &ctx->dc_a[l0] : NULL,
+                            dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1, l0,
+                            &ctx->opq[(size_t)b * ctx->opq_wpr]);
+            else
+#endif
                 row_unit(&row[l0 * 4], l1 - l0, r00 + off, r01 + off,
                          r10 ? r10 + off : NULL, r11 ? r11 + off : NULL,
                          (1.0f - uwx) * wy0, uwx * wy0, (1.0f - uwx) * wy,

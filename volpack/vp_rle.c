@@ -453,7 +453,25 @@ static void shade_span(const vp_context *ctx, const vp_rle *r, size_t vx,
  * links on, voxels that only opaque pixels read are left unshaded (a
  * voxel shaded needlessly would change nothing: the compositor never
  * reads it for an opaque pixel). */
-void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
+/* Grey, shaded with a constant colour, palette-coded opacities (the
+ * common case, VolPack's rendervolume scene): the span loop inlined. */
+static inline __attribute__((always_inline)) void
+span_grey_comb(const vp_context *ctx, const vp_rle *r, size_t vx, size_t n,
+               float *restrict px)
+{
+    const uint16_t *restrict vq = r->vq + vx, *restrict vn = r->vn + vx;
+    const float *restrict pal = r->pal, *restrict t = ctx->sh_comb1;
+    for (size_t q = 0; q < n; q++) {
+        float a = pal[vq[q]];
+        px[2 * q] = a * t[vn[q]];
+        px[2 * q + 1] = a;
+    }
+}
+
+/* vp__rle_fill's body; hot (a constant at each call) selects the inlined
+ * span loop of span_grey_comb, else shade_span. */
+static inline __attribute__((always_inline)) void
+rle_fill_body(vp_context *ctx, int k, vp_slice *s, const int hot)
 {
     const vp_rle *r = &ctx->rle[ctx->v.axis];
     size_t kk = (size_t)k - vp__nb_lo_perm(ctx, 2), pw = r->ni + 2;
@@ -493,8 +511,12 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
                         nn = vp__first_needed(&vr, (long)i + 1);
                     f = (long)end + 1 <= nn ? end : (size_t)nn - 1;
                     if (f < end) {
-                        shade_span(ctx, r, vx + (f - i), end - f,
-                                   &px[(f + 1) * vs]);
+                        if (hot)
+                            span_grey_comb(ctx, r, vx + (f - i), end - f,
+                                           &px[(f + 1) * 2]);
+                        else
+                            shade_span(ctx, r, vx + (f - i), end - f,
+                                       &px[(f + 1) * vs]);
                         if (x0 < 0)
                             x0 = (int)f + 1;
                         x1 = (int)end + 1;
@@ -505,7 +527,11 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
                     if (len) {
                         if (x0 < 0)
                             x0 = (int)i + 1;
-                        shade_span(ctx, r, vx, len, &px[(i + 1) * vs]);
+                        if (hot)
+                            span_grey_comb(ctx, r, vx, len,
+                                           &px[(i + 1) * 2]);
+                        else
+                            shade_span(ctx, r, vx, len, &px[(i + 1) * vs]);
                         x1 = (int)end + 1;
                     }
                     vx += len;
@@ -519,4 +545,13 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
             s->any = 1;
         }
     }
+}
+
+void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
+{
+    const vp_rle *r = &ctx->rle[ctx->v.axis];
+    if (ctx->grey && ctx->sh_mode == 1 && r->vq && r->vn)
+        rle_fill_body(ctx, k, s, 1);
+    else
+        rle_fill_body(ctx, k, s, 0);
 }
