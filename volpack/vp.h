@@ -240,9 +240,22 @@ int vp_render(vp_context *ctx, float *out);
  * axes, i.e. the two halves of a k-d split node; for the leaves of a
  * deeper k-d tree, order by traversing the tree and putting, at every
  * node, the child with the smaller key in front (a single sort of the
- * leaves by key can be wrong when leaves differ in size). */
+ * leaves by key can be wrong when leaves differ in size), or use
+ * vp_brick_order below, which needs no tree. */
 double vp_brick_order_key(vp_context *ctx, const size_t lo[3],
                           const size_t hi[3]);
+
+/* Exact visibility order of n bricks [lo[q], hi[q]) for the current view,
+ * with no tree needed: order[0..n) receives the brick indices front to
+ * back.  The bricks must form a k-d (guillotine) partition of some box,
+ * as the leaves of any k-d split do: the order is rebuilt by finding a
+ * plane that cuts through no brick, putting the side the rays enter
+ * first in front, and recursing.  Errors: VP_ERR_BAD_VALUE when no such
+ * plane exists (bricks overlap, or a non-guillotine arrangement), with
+ * the two bricks named in vp_error(); VP_ERR_NOMEM; VP_ERR_STATE without
+ * a volume and parameters. */
+int vp_brick_order(vp_context *ctx, int n, const size_t (*lo)[3],
+                   const size_t (*hi)[3], int *order);
 
 /* "over" for premultiplied RGBA float images: front = front over back
  * on the box [x0,x1)x[y0,y1) of two w-wide images. */

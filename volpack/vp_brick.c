@@ -13,6 +13,8 @@
  * (its need-box) are therefore [lo, hi+1) clipped to the volume, and their
  * gradients need one more voxel on each side: a ghost border of VP_GHOST.
  */
+#include <stdlib.h>
+
 #include "vp_internal.h"
 
 void vp__needbox(vp_context *ctx)
@@ -67,4 +69,83 @@ double vp_brick_order_key(vp_context *ctx, const size_t lo[3],
     for (int k = 0; k < 3; k++)
         key += d[k] * ((double)lo[k] + (double)hi[k]) * 0.5;
     return key;
+}
+
+/* Order idx[0..n) front to back along ray direction rd (object space):
+ * a cut plane x_d = c with every brick on one side splits the set; the
+ * side the rays enter first goes in front.  tmp holds n ints.  Returns
+ * 0, or -1 when a subset has no cut (its first two bricks in *bad). */
+static int order_rec(const double rd[3], const size_t (*lo)[3],
+                     const size_t (*hi)[3], int *idx, int n, int *tmp,
+                     int bad[2])
+{
+    if (n <= 1)
+        return 0;
+    for (int d = 0; d < 3; d++)
+        for (int q = 0; q < n; q++) {
+            size_t c = lo[idx[q]][d];
+            int nlow = 0, ok = 1, m = 0;
+            for (int r = 0; r < n && ok; r++) {
+                const int b = idx[r];
+                if (hi[b][d] <= c)
+                    nlow++;
+                else if (lo[b][d] < c)
+                    ok = 0;         /* the plane cuts brick b */
+            }
+            if (!ok || nlow == 0)
+                continue;
+            /* low side first when the rays run toward +d */
+            for (int side = 0; side < 2; side++) {
+                int want_low = (side == 0) == (rd[d] >= 0);
+                for (int r = 0; r < n; r++)
+                    if ((hi[idx[r]][d] <= c) == want_low)
+                        tmp[m++] = idx[r];
+            }
+            for (int r = 0; r < n; r++)
+                idx[r] = tmp[r];
+            {
+                int first = rd[d] >= 0 ? nlow : n - nlow;
+                if (order_rec(rd, lo, hi, idx, first, tmp, bad))
+                    return -1;
+                return order_rec(rd, lo, hi, idx + first, n - first, tmp,
+                                 bad);
+            }
+        }
+    bad[0] = idx[0];
+    bad[1] = idx[1];
+    return -1;
+}
+
+int vp_brick_order(vp_context *ctx, int n, const size_t (*lo)[3],
+                   const size_t (*hi)[3], int *order)
+{
+    const vp_view *v = &ctx->v;
+    double rd[3];
+    int *tmp, bad[2] = { 0, 0 }, rc;
+    if (n < 0)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE, "brick count %d < 0", n);
+    if (vp__view_update(ctx))
+        return ctx->err;
+    for (int q = 0; q < n; q++) {
+        order[q] = q;
+        for (int d = 0; d < 3; d++)
+            if (lo[q][d] >= hi[q][d])
+                return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                                "brick %d is empty along axis %d "
+                                "([%zu, %zu))", q, d, lo[q][d], hi[q][d]);
+    }
+    rd[v->perm[0]] = v->shi * v->kdir;
+    rd[v->perm[1]] = v->shj * v->kdir;
+    rd[v->perm[2]] = v->kdir;
+    tmp = malloc((size_t)(n > 0 ? n : 1) * sizeof *tmp);
+    if (!tmp)
+        return vp__fail(ctx, VP_ERR_NOMEM, "no memory to order %d bricks", n);
+    rc = order_rec(rd, lo, hi, order, n, tmp, bad);
+    free(tmp);
+    if (rc)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "bricks %d and %d: no plane splits the set of "
+                        "bricks holding them into two (overlapping bricks, "
+                        "or not a k-d partition)", bad[0], bad[1]);
+    return VP_OK;
 }

@@ -206,8 +206,11 @@ static void scene_params(vp_params *p, int spv, float scale)
     p->width = p->height = 96;
 }
 
+/* flat: order the leaves, listed in a scrambled order, with
+ * vp_brick_order (no tree); else traverse the k-d tree with
+ * vp_brick_order_key at each node */
 static double brick_diff(const uint8_t *vol, const size_t dim[3], int P,
-                         const vp_params *p)
+                         const vp_params *p, int flat)
 {
     vp_context *whole = vp_context_new(), *bc[16];
     vp_brick b;
@@ -225,7 +228,30 @@ static double brick_diff(const uint8_t *vol, const size_t dim[3], int P,
     }
     nnodes = nleaves = 0;
     kd(lo0, dim, P);
-    order(whole, &nodes[0], ord, &no);
+    if (flat) {
+        size_t slo[16][3], shi[16][3];
+        int perm[16], rc;
+        /* a scrambled listing: q -> 7q + 3 mod n (a permutation unless 7
+         * divides n), else reversed */
+        for (int q = 0; q < nleaves; q++)
+            perm[q] = nleaves % 7 ? (q * 7 + 3) % nleaves : nleaves - 1 - q;
+        for (int q = 0; q < nleaves; q++) {
+            memcpy(slo[q], leaf_lo[perm[q]], sizeof slo[q]);
+            memcpy(shi[q], leaf_hi[perm[q]], sizeof shi[q]);
+        }
+        rc = vp_brick_order(whole, nleaves, (const size_t (*)[3])slo,
+                            (const size_t (*)[3])shi, ord);
+        if (rc) {
+            tap_diag("vp_brick_order: %s", vp_error(whole));
+            vp_context_free(whole);
+            return 1e9;
+        }
+        for (int q = 0; q < nleaves; q++)
+            ord[q] = perm[ord[q]];
+        no = nleaves;
+    } else {
+        order(whole, &nodes[0], ord, &no);
+    }
     acc = calloc((size_t)wi.w * wi.h * 4, sizeof(float));
     for (int q = 0; q < no; q++) {
         int L = ord[q];
@@ -305,13 +331,50 @@ int main(void)
                                                       : VP_MODE_CLASSIFIED;
             rot(p.view, axes[P % 3], degs[P % 3][0]);
             rot(p.view, 'x', degs[P % 3][1]);
-            md = brick_diff(vol, dim, P, &p);
-            tap_ok(md <= 1e-4, "bricks P=%d (%s, spv %d, scale %g): max diff "
-                   "vs whole %.2g <= 1e-4", P, p.mode == VP_MODE_OCTREE ?
-                   "octree" : p.mode == VP_MODE_BRUTE ? "brute" : "classified",
-                   spv, (double)sc, md);
+            for (int flat = 0; flat < 2; flat++) {
+                md = brick_diff(vol, dim, P, &p, flat);
+                tap_ok(md <= 1e-4, "bricks P=%d (%s, spv %d, scale %g, %s): "
+                       "max diff vs whole %.2g <= 1e-4", P,
+                       p.mode == VP_MODE_OCTREE ? "octree"
+                       : p.mode == VP_MODE_BRUTE ? "brute" : "classified",
+                       spv, (double)sc, flat ? "vp_brick_order on the "
+                       "leaves" : "k-d tree order", md);
+            }
         }
         free(vol);
+    }
+    /* vp_brick_order refuses what is not a k-d partition, naming bricks */
+    {
+        size_t dim[3] = { 3, 3, 1 };
+        uint8_t vol[9] = { 0 };
+        vp_context *ctx = vp_context_new();
+        vp_brick b;
+        vp_params p;
+        int ord[5], rc;
+        /* two overlapping bricks */
+        static const size_t olo[2][3] = { { 0, 0, 0 }, { 1, 1, 0 } };
+        static const size_t ohi[2][3] = { { 2, 2, 1 }, { 3, 3, 1 } };
+        /* a pinwheel: four bricks round a centre one, no plane cuts
+         * through all five */
+        static const size_t plo[5][3] = { { 0, 0, 0 }, { 2, 0, 0 },
+                                          { 1, 2, 0 }, { 0, 1, 0 },
+                                          { 1, 1, 0 } };
+        static const size_t phi[5][3] = { { 2, 1, 1 }, { 3, 2, 1 },
+                                          { 3, 3, 1 }, { 1, 3, 1 },
+                                          { 2, 2, 1 } };
+        whole_brick(&b, dim);
+        scene_params(&p, 1, 1.0f);
+        vp_volume_set(ctx, &b, VP_TYPE_UINT8, vol);
+        vp_params_set(ctx, &p);
+        rc = vp_brick_order(ctx, 2, olo, ohi, ord);
+        tap_ok(rc == VP_ERR_BAD_VALUE && strstr(vp_error(ctx), "bricks 0 and 1"),
+               "vp_brick_order: overlapping bricks refused (%s)",
+               vp_error(ctx));
+        rc = vp_brick_order(ctx, 5, plo, phi, ord);
+        tap_ok(rc == VP_ERR_BAD_VALUE && strstr(vp_error(ctx), "not a k-d partition"),
+               "vp_brick_order: a pinwheel (not a k-d partition) refused "
+               "(%s)", vp_error(ctx));
+        vp_context_free(ctx);
     }
     /* partly and wholly out of view (the warp's per-row ranges) */
     {
