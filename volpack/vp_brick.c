@@ -58,6 +58,7 @@ void vp__brick_cells(const vp_context *ctx, int d, long *cl, long *ch)
 double vp_brick_order_key(vp_context *ctx, const size_t lo[3],
                           const size_t hi[3])
 {
+    vp__begin(ctx);
     const vp_view *v = &ctx->v;
     double d[3], key = 0.0;
     if (vp__view_update(ctx))
@@ -119,6 +120,7 @@ static int order_rec(const double rd[3], const size_t (*lo)[3],
 int vp_brick_order(vp_context *ctx, int n, const size_t (*lo)[3],
                    const size_t (*hi)[3], int *order)
 {
+    vp__begin(ctx);
     const vp_view *v = &ctx->v;
     double rd[3];
     int *tmp, bad[2] = { 0, 0 }, rc;

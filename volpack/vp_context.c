@@ -14,9 +14,14 @@
 #include "vp_internal.h"
 
 /* Record the first error of a call sequence; returns code. */
+/* Record an error.  The first error of a call wins: a failure deep in
+ * the pipeline names the cause, and whatever the callers add on the way
+ * out does not overwrite it (each public call starts with vp__begin). */
 int vp__fail(vp_context *ctx, int code, const char *fmt, ...)
 {
     va_list ap;
+    if (ctx->err)
+        return code;
     ctx->err = code;
     va_start(ap, fmt);
     vsnprintf(ctx->msg, sizeof ctx->msg, fmt, ap);
@@ -153,6 +158,7 @@ int vp_errcode(const vp_context *ctx)
 int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
                   const void *voxels)
 {
+    vp__begin(ctx);
     static const char ax[3] = { 'x', 'y', 'z' };
     size_t n = 1;
     if (!b || !voxels)
@@ -388,6 +394,7 @@ static unsigned effects_of(const vp_params *p)
 
 int vp_params_set(vp_context *ctx, const vp_params *p)
 {
+    vp__begin(ctx);
     const vp_params *o = &ctx->p;
     int rc;
     if (!p)
@@ -438,6 +445,7 @@ void vp_stats_get(const vp_context *ctx, vp_stats *st)
 int vp_count_nonempty(vp_context *ctx, const size_t lo[3], const size_t hi[3],
                       size_t *count)
 {
+    vp__begin(ctx);
     const vp_brick *b = &ctx->brick;
     size_t l[3], h[3], n = 0;
     int rc;

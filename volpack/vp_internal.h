@@ -228,6 +228,12 @@ struct vp_context {
 /* vp_context.c */
 int vp__fail(vp_context *ctx, int code, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
+/* Start of a public call on ctx: forget the previous call's error. */
+static inline void vp__begin(vp_context *ctx)
+{
+    ctx->err = 0;
+    ctx->msg[0] = '\0';
+}
 double vp__now_ms(void);
 void *vp__grow(void *ptr, size_t *cap, size_t want, size_t elem);
 size_t vp__tsize(int type);

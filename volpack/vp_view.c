@@ -153,6 +153,7 @@ int vp__view_update(vp_context *ctx)
 
 int vp_interm_size(vp_context *ctx, int *w, int *h)
 {
+    vp__begin(ctx);
     int rc = vp__view_update(ctx);
     if (rc)
         return rc;

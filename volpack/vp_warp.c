@@ -15,6 +15,7 @@
 /* Build what the current mode needs, shade, and composite. */
 int vp_render_interm(vp_context *ctx, vp_interm *out)
 {
+    vp__begin(ctx);
     int rc;
     double t0;
     vp_stats *st = &ctx->st;
@@ -258,6 +259,7 @@ static void warp_rows(const vp_view *v, const float *im, int w, int h,
  * when vp_render left it so. */
 int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
 {
+    vp__begin(ctx);
     const vp_view *v = &ctx->v;
     int W = ctx->p.width, H = ctx->p.height, rc, box[4], vs = 4;
     double t0 = vp__now_ms();
@@ -294,6 +296,7 @@ done:
  * is warped from its (luminance, alpha) form, without expanding it. */
 int vp_render(vp_context *ctx, float *out)
 {
+    vp__begin(ctx);
     vp_interm im;
     int rc;
     ctx->keep_grey = 1;

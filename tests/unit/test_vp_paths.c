@@ -128,6 +128,38 @@ int main(void)
             }
     }
     free(volf);
+    /* errors: a refused parameter set names the field and keeps the
+     * previous parameters (the next frame is unchanged); the next call
+     * that succeeds clears the message */
+    {
+        vp_params p, bad;
+        int rc;
+        double md = 0;
+        vp_params_default(&p);
+        p.opacity_scalar.n = 2;
+        p.opacity_scalar.x[0] = 5000;
+        p.opacity_scalar.y[0] = 0;
+        p.opacity_scalar.x[1] = 50000;
+        p.opacity_scalar.y[1] = 0.5f;
+        p.width = W;
+        p.height = H;
+        bad = p;
+        bad.opacity_scalar.x[1] = 4000;     /* out of order */
+        rc = vp_volume_set(ctx[0], &b, VP_TYPE_UINT16, vol) ||
+             vp_params_set(ctx[0], &p) || vp_render(ctx[0], img[0]);
+        tap_ok(!rc && !*vp_error(ctx[0]), "good scene renders, no error");
+        rc = vp_params_set(ctx[0], &bad);
+        tap_ok(rc == VP_ERR_BAD_VALUE &&
+               strstr(vp_error(ctx[0]), "'opacity_scalar' point 1") &&
+               strstr(vp_error(ctx[0]), "increasing"),
+               "ramp out of order refused: %s", vp_error(ctx[0]));
+        rc = vp_render(ctx[0], img[1]);
+        for (size_t i = 0; i < (size_t)W * H * 4; i++)
+            md = fmax(md, fabs(img[1][i] - img[0][i]));
+        tap_ok(!rc && md == 0 && !*vp_error(ctx[0]),
+               "the next frame renders with the previous parameters "
+               "(max diff %g) and clears the error", md);
+    }
     for (int m = 0; m < 3; m++) {
         vp_context_free(ctx[m]);
         free(img[m]);
