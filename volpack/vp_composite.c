@@ -104,6 +104,7 @@ void vp__brute_fill(vp_context *ctx, int k, vp_slice *s)
                 continue;
             vp__shade_fast(ctx, &cv,
                            &s->px[((jj + 1) * pw + ii + 1) * ctx->vst]);
+            ctx->st.nonempty_voxels++;
             if (x0 < 0)
                 x0 = (int)ii + 1;
             x1 = (int)ii + 2;

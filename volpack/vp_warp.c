@@ -26,6 +26,8 @@ int vp_render_interm(vp_context *ctx, vp_interm *out)
     st->classify_ms = st->shade_ms = st->composite_ms = st->warp_ms = 0;
     st->rebuilt = 0;
     st->effects = ctx->fx;
+    if (ctx->p.mode != VP_MODE_CLASSIFIED)
+        st->nonempty_voxels = 0;    /* the brute fill counts its own */
     if ((rc = vp__view_update(ctx)) || (rc = vp__tf_update(ctx)))
         return rc;
     t0 = vp__now_ms();

@@ -159,6 +159,20 @@ int main(void)
         tap_ok(!rc && md == 0 && !*vp_error(ctx[0]),
                "the next frame renders with the previous parameters "
                "(max diff %g) and clears the error", md);
+        {
+            /* the brute path counts the same non-empty voxels */
+            vp_stats s0, s2;
+            vp_params q = p;
+            q.mode = VP_MODE_BRUTE;
+            vp_stats_get(ctx[0], &s0);
+            rc = vp_volume_set(ctx[2], &b, VP_TYPE_UINT16, vol) ||
+                 vp_params_set(ctx[2], &q) || vp_render(ctx[2], img[2]);
+            vp_stats_get(ctx[2], &s2);
+            tap_ok(!rc && s0.nonempty_voxels > 0 &&
+                   s2.nonempty_voxels == s0.nonempty_voxels,
+                   "non-empty voxels: brute %zu, classified %zu",
+                   s2.nonempty_voxels, s0.nonempty_voxels);
+        }
     }
     for (int m = 0; m < 3; m++) {
         vp_context_free(ctx[m]);
