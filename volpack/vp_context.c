@@ -124,6 +124,7 @@ void vp_context_free(vp_context *ctx)
     if (!ctx)
         return;
     vp__rle_free(ctx);
+    vp__pool_destroy(&ctx->pool);
     vp__octree_free(ctx);
     vp__grad_free(ctx);
     slice_free(&ctx->slice[0]);

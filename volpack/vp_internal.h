@@ -111,6 +111,16 @@ typedef struct vp_rle {
     size_t nruns, nvox;
 } vp_rle;
 
+/* Freed blocks kept for reuse by the classified volume (vp_rle.c): a
+ * transfer-function change rebuilds arrays of about the same sizes, and
+ * fresh memory from the system costs a page fault per 4 KiB (a third of
+ * a small volume's reclassification on these machines). */
+#define VP_POOL 64
+typedef struct vp_pool {
+    void *blk[VP_POOL];     /* block headers, NULL = empty slot */
+    size_t sz[VP_POOL];     /* usable bytes of each */
+} vp_pool;
+
 /* Min-max blocks over the unclassified volume (vp_octree.c). */
 #define VP_OCT_B 8          /* leaf block edge, voxels */
 typedef struct vp_bvox {    /* one voxel of the blocked copy */
@@ -191,6 +201,9 @@ struct vp_context {
     uint16_t *nc;               /* per need-box voxel normal code, OWNED */
     int grad_built;
     vp_rle rle[3];              /* per principal axis */
+    vp_pool pool;               /* their freed arrays, for the next build */
+    size_t rle_hint[3][2];      /* per axis: voxels and runs of the last
+                                   build (initial array sizes) */
     int rle_valid;              /* classification the rle was built for */
     vp_octree oct;
     vp_slice slice[2];          /* ring of shaded slices */
@@ -349,7 +362,10 @@ static inline void vp__shade_fast(const vp_context *ctx, const vp_cvox *cv,
 
 /* vp_rle.c */
 int vp__rle_build(vp_context *ctx);
+/* Release the classified volume (its arrays go to ctx->pool). */
 void vp__rle_free(vp_context *ctx);
+/* Free the pool itself (context free). */
+void vp__pool_destroy(vp_pool *pl);
 void vp__rle_fill(vp_context *ctx, int k, vp_slice *s);
 
 /* vp_octree.c */

@@ -24,24 +24,138 @@
 
 #include "vp_internal.h"
 
+/* ---- the block pool (see vp_pool) ---- */
+#define POOL_HDR 16     /* header holding the usable size; keeps 16-byte
+                           alignment */
+
+/* A block of at least bytes: the smallest pooled one that is not more
+ * than twice too big, else fresh memory. */
+static void *pool_alloc(vp_pool *pl, size_t bytes)
+{
+    int best = -1;
+    char *b;
+    for (int i = 0; i < VP_POOL; i++)
+        if (pl->blk[i] && pl->sz[i] >= bytes &&
+            pl->sz[i] <= 2 * bytes + 65536 &&
+            (best < 0 || pl->sz[i] < pl->sz[best]))
+            best = i;
+    if (best >= 0) {
+        b = pl->blk[best];
+        pl->blk[best] = NULL;
+        return b + POOL_HDR;
+    }
+    if (bytes > (size_t)-1 - POOL_HDR)
+        return NULL;
+    b = malloc(bytes + POOL_HDR);
+    if (!b)
+        return NULL;
+    memcpy(b, &bytes, sizeof bytes);
+    return b + POOL_HDR;
+}
+
+static size_t pool_size(const void *p)
+{
+    size_t sz;
+    memcpy(&sz, (const char *)p - POOL_HDR, sizeof sz);
+    return sz;
+}
+
+/* Give a block back (NULL-safe); when the pool is full the smallest
+ * block goes back to the system. */
+static void pool_free(vp_pool *pl, void *p)
+{
+    int slot = -1;
+    char *b;
+    if (!p)
+        return;
+    b = (char *)p - POOL_HDR;
+    for (int i = 0; i < VP_POOL; i++) {
+        if (!pl->blk[i]) {
+            slot = i;
+            break;
+        }
+        if (slot < 0 || pl->sz[i] < pl->sz[slot])
+            slot = i;
+    }
+    if (pl->blk[slot]) {
+        if (pl->sz[slot] >= pool_size(p)) {
+            free(b);
+            return;
+        }
+        free(pl->blk[slot]);
+    }
+    pl->blk[slot] = b;
+    pl->sz[slot] = pool_size(p);
+}
+
+static void *pool_zalloc(vp_pool *pl, size_t bytes)
+{
+    void *p = pool_alloc(pl, bytes);
+    if (p)
+        memset(p, 0, bytes);
+    return p;
+}
+
+/* vp__grow for pooled blocks: *cap (elements) >= want on success; the
+ * old block is copied and given back; NULL (old block given back) on no
+ * memory. */
+static void *pool_grow(vp_pool *pl, void *p, size_t *cap, size_t want,
+                       size_t elem)
+{
+    void *np;
+    if (p && want <= *cap)
+        return p;
+    if (want == 0)
+        want = 1;
+    if (want > ((size_t)-1 - POOL_HDR) / elem) {
+        pool_free(pl, p);
+        *cap = 0;
+        return NULL;
+    }
+    np = pool_alloc(pl, want * elem);
+    if (!np) {
+        pool_free(pl, p);
+        *cap = 0;
+        return NULL;
+    }
+    if (p)
+        memcpy(np, p, *cap * elem);
+    pool_free(pl, p);
+    *cap = pool_size(np) / elem;
+    return np;
+}
+
+void vp__pool_destroy(vp_pool *pl)
+{
+    for (int i = 0; i < VP_POOL; i++) {
+        free(pl->blk[i]);
+        pl->blk[i] = NULL;
+    }
+}
+
 void vp__rle_free(vp_context *ctx)
 {
+    vp_pool *pl = &ctx->pool;
     for (int a = 0; a < 3; a++) {
         vp_rle *r = &ctx->rle[a];
-        free(r->row_run);
-        free(r->row_vox);
-        free(r->sl_run);
-        free(r->sl_vox);
-        free(r->rr_run);
-        free(r->rr_vox);
-        free(r->row_nrun);
-        free(r->row_nvox);
-        free(r->runs);
-        free(r->va);
-        free(r->vq);
-        free(r->pal);
-        free(r->vn);
-        free(r->vc);
+        if (r->built) {
+            ctx->rle_hint[a][0] = r->nvox;
+            ctx->rle_hint[a][1] = r->nruns;
+        }
+        pool_free(pl, r->row_run);
+        pool_free(pl, r->row_vox);
+        pool_free(pl, r->sl_run);
+        pool_free(pl, r->sl_vox);
+        pool_free(pl, r->rr_run);
+        pool_free(pl, r->rr_vox);
+        pool_free(pl, r->row_nrun);
+        pool_free(pl, r->row_nvox);
+        pool_free(pl, r->runs);
+        pool_free(pl, r->va);
+        pool_free(pl, r->vq);
+        pool_free(pl, r->pal);
+        pool_free(pl, r->vn);
+        pool_free(pl, r->vc);
         memset(r, 0, sizeof *r);
     }
     ctx->rle_valid = 0;
@@ -57,13 +171,13 @@ void vp__rle_free(vp_context *ctx)
 #define VP_PAL_MAX 65536 /* (tests may build with fewer, to run the
                              float fallback) */
 #endif
-static void palette_code(vp_rle *r)
+static void palette_code(vp_pool *pl, vp_rle *r)
 {
-    uint32_t *key = malloc(PAL_SLOTS * sizeof *key);
-    uint16_t *idx = malloc(PAL_SLOTS * sizeof *idx);
-    uint8_t *used = calloc(PAL_SLOTS, 1);
-    float *pal = malloc(VP_PAL_MAX * sizeof *pal);
-    uint16_t *vq = malloc((r->nvox + 1) * sizeof *vq);
+    uint32_t *key = pool_alloc(pl, PAL_SLOTS * sizeof *key);
+    uint16_t *idx = pool_alloc(pl, PAL_SLOTS * sizeof *idx);
+    uint8_t *used = pool_zalloc(pl, PAL_SLOTS);
+    float *pal = pool_alloc(pl, VP_PAL_MAX * sizeof *pal);
+    uint16_t *vq = pool_alloc(pl, (r->nvox + 1) * sizeof *vq);
     size_t npal = 0, v;
     if (!key || !idx || !used || !pal || !vq)
         goto fail;
@@ -83,34 +197,34 @@ static void palette_code(vp_rle *r)
         }
         vq[v] = idx[h];
     }
-    free(key);
-    free(idx);
-    free(used);
-    free(r->va);
+    pool_free(pl, key);
+    pool_free(pl, idx);
+    pool_free(pl, used);
+    pool_free(pl, r->va);
     r->va = NULL;
     r->vq = vq;
     r->pal = pal;
     r->npal = npal;
     return;
 fail:
-    free(key);
-    free(idx);
-    free(used);
-    free(pal);
-    free(vq);
+    pool_free(pl, key);
+    pool_free(pl, idx);
+    pool_free(pl, used);
+    pool_free(pl, pal);
+    pool_free(pl, vq);
 }
 
 /* Replace the absolute row offsets of r (in (k, j) order, with the
  * end sentinel) by per-slice bases and 32-bit offsets within the slice
  * (a slice has at most 4096 rows of 4097 runs).  Returns -1 when out of
  * memory (r unchanged). */
-static int compact_rows(vp_rle *r)
+static int compact_rows(vp_pool *pl, vp_rle *r)
 {
     size_t nj = r->nj, nk = r->nk;
-    r->sl_run = malloc((nk + 1) * sizeof(size_t));
-    r->sl_vox = malloc((nk + 1) * sizeof(size_t));
-    r->rr_run = malloc((nk * (nj + 1) + 1) * sizeof(uint32_t));
-    r->rr_vox = malloc((nk * (nj + 1) + 1) * sizeof(uint32_t));
+    r->sl_run = pool_alloc(pl, (nk + 1) * sizeof(size_t));
+    r->sl_vox = pool_alloc(pl, (nk + 1) * sizeof(size_t));
+    r->rr_run = pool_alloc(pl, (nk * (nj + 1) + 1) * sizeof(uint32_t));
+    r->rr_vox = pool_alloc(pl, (nk * (nj + 1) + 1) * sizeof(uint32_t));
     if (!r->sl_run || !r->sl_vox || !r->rr_run || !r->rr_vox)
         return -1;      /* vp__rle_free releases them */
     for (size_t k = 0; k < nk; k++) {
@@ -124,8 +238,8 @@ static int compact_rows(vp_rle *r)
                 (uint32_t)(r->row_vox[k * nj + j] - b1);
         }
     }
-    free(r->row_run);
-    free(r->row_vox);
+    pool_free(pl, r->row_run);
+    pool_free(pl, r->row_vox);
     r->row_run = NULL;
     r->row_vox = NULL;
     return 0;
@@ -135,18 +249,18 @@ static int compact_rows(vp_rle *r)
  * after the other while it is shaded, are contiguous in memory (the
  * build order of axis 0 interleaves the slices).  Returns -1 when out of
  * memory (r unchanged). */
-static int row_order(vp_rle *r)
+static int row_order(vp_pool *pl, vp_rle *r)
 {
     size_t nrows = r->nj * r->nk, nrun = 0, nv = 0;
-    uint16_t *runs = malloc((r->nruns + 1) * sizeof(uint16_t));
-    float *va = malloc((r->nvox + 1) * sizeof(float));
-    uint16_t *vn = r->vn ? malloc((r->nvox + 1) * sizeof(uint16_t)) : NULL;
-    uint16_t *vc = r->vc ? malloc((r->nvox + 1) * sizeof(uint16_t)) : NULL;
+    uint16_t *runs = pool_alloc(pl, (r->nruns + 1) * sizeof(uint16_t));
+    float *va = pool_alloc(pl, (r->nvox + 1) * sizeof(float));
+    uint16_t *vn = r->vn ? pool_alloc(pl, (r->nvox + 1) * sizeof(uint16_t)) : NULL;
+    uint16_t *vc = r->vc ? pool_alloc(pl, (r->nvox + 1) * sizeof(uint16_t)) : NULL;
     if (!runs || !va || (r->vn && !vn) || (r->vc && !vc)) {
-        free(runs);
-        free(va);
-        free(vn);
-        free(vc);
+        pool_free(pl, runs);
+        pool_free(pl, va);
+        pool_free(pl, vn);
+        pool_free(pl, vc);
         return -1;
     }
     for (size_t row = 0; row < nrows; row++) {
@@ -164,10 +278,10 @@ static int row_order(vp_rle *r)
     }
     r->row_run[nrows] = nrun;
     r->row_vox[nrows] = nv;
-    free(r->runs);
-    free(r->va);
-    free(r->vn);
-    free(r->vc);
+    pool_free(pl, r->runs);
+    pool_free(pl, r->va);
+    pool_free(pl, r->vn);
+    pool_free(pl, r->vc);
     r->runs = runs;
     r->va = va;
     r->vn = vn;
@@ -182,6 +296,7 @@ static int row_order(vp_rle *r)
 static int encode_axis(vp_context *ctx, int c)
 {
     vp_rle *r = &ctx->rle[c];
+    vp_pool *po = &ctx->pool;
     const vp_brick *b = &ctx->brick;
     int pm[3] = { (c + 1) % 3, (c + 2) % 3, c };
     size_t nb[3] = { ctx->nb_hi[0] - ctx->nb_lo[0],
@@ -189,7 +304,13 @@ static int encode_axis(vp_context *ctx, int c)
                      ctx->nb_hi[2] - ctx->nb_lo[2] };
     size_t sy = ctx->sdim[0], sz = ctx->sdim[0] * ctx->sdim[1];
     size_t ni = nb[pm[0]], nj = nb[pm[1]], nk = nb[pm[2]];
-    size_t run_cap = 0, vox_cap = 0, nrun = 0, nv = 0, nrows;
+    size_t run_cap = 0, nrun = 0, nv = 0, nrows;
+    /* capacities (elements) of va, vn, vc; vox_cap = the least of those
+     * in use */
+    size_t va_cap = 0, vn_cap = 0, vc_cap = 0, vox_cap = 0;
+    /* first sizes: the last build of this axis (a TF change rebuilds
+     * about the same), plus an eighth */
+    size_t hv = ctx->rle_hint[c][0], hr = ctx->rle_hint[c][1];
     /* plane loop: z planes for c = 2 and 0, y planes for c = 1 */
     size_t nplanes = c == 1 ? nb[1] : nb[2];
     size_t prow = c == 0 ? nb[0] : nb[pm[1]];   /* scratch rows per plane */
@@ -198,23 +319,31 @@ static int encode_axis(vp_context *ctx, int c)
     r->nj = nj;
     r->nk = nk;
     nrows = nj * nk;
-    r->row_run = malloc((nrows + 1) * sizeof(size_t));
-    r->row_vox = malloc((nrows + 1) * sizeof(size_t));
-    r->row_nrun = malloc(nrows * sizeof(uint32_t));
-    r->row_nvox = malloc(nrows * sizeof(uint32_t));
-    r->runs = vp__grow(NULL, &run_cap, nrows * 2 + 64, sizeof(uint16_t));
+    r->row_run = pool_alloc(po, (nrows + 1) * sizeof(size_t));
+    r->row_vox = pool_alloc(po, (nrows + 1) * sizeof(size_t));
+    r->row_nrun = pool_alloc(po, nrows * sizeof(uint32_t));
+    r->row_nvox = pool_alloc(po, nrows * sizeof(uint32_t));
+    r->runs = pool_grow(po, NULL, &run_cap,
+                        (nrows * 2 + 64 > hr + hr / 8 ? nrows * 2 + 64
+                                                      : hr + hr / 8),
+                        sizeof(uint16_t));
     {
         /* only the fields the classification uses are stored */
-        size_t c1 = 0, c2 = 0;
-        r->va = vp__grow(NULL, &vox_cap, 4096, sizeof(float));
-        if (ctx->need_norm)
-            r->vn = vp__grow(NULL, &c1, 4096, sizeof(uint16_t));
-        if (!ctx->ctab_const)
-            r->vc = vp__grow(NULL, &c2, 4096, sizeof(uint16_t));
+        size_t want = hv + hv / 8 > 4096 ? hv + hv / 8 : 4096;
+        r->va = pool_grow(po, NULL, &va_cap, want, sizeof(float));
+        vox_cap = va_cap;
+        if (ctx->need_norm) {
+            r->vn = pool_grow(po, NULL, &vn_cap, want, sizeof(uint16_t));
+            vox_cap = vn_cap < vox_cap ? vn_cap : vox_cap;
+        }
+        if (!ctx->ctab_const) {
+            r->vc = pool_grow(po, NULL, &vc_cap, want, sizeof(uint16_t));
+            vox_cap = vc_cap < vox_cap ? vc_cap : vox_cap;
+        }
         if ((ctx->need_norm && !r->vn) || (!ctx->ctab_const && !r->vc))
             goto out_nomem;
     }
-    scr = malloc(prow * ni * sizeof(vp_cvox));
+    scr = pool_alloc(po, prow * ni * sizeof(vp_cvox));
     if (!r->row_run || !r->row_vox || !r->row_nrun || !r->row_nvox ||
         !r->runs || !r->va || !scr)
         goto out_nomem;
@@ -280,18 +409,25 @@ static int encode_axis(vp_context *ctx, int c)
             size_t row = k * nj + j, len = 0, r0 = nrun, v0 = nv;
             int in_run = 0;
             if (nrun + ni + 2 > run_cap) {
-                r->runs = vp__grow(r->runs, &run_cap,
+                r->runs = pool_grow(po, r->runs, &run_cap,
                                    run_cap * 2 + ni + 2, sizeof(uint16_t));
                 if (!r->runs)
                     goto out_nomem;
             }
             if (nv + ni > vox_cap) {
-                size_t want = vox_cap * 2 + ni, c0 = vox_cap, c1 = vox_cap;
-                r->va = vp__grow(r->va, &vox_cap, want, sizeof(float));
-                if (r->vn)
-                    r->vn = vp__grow(r->vn, &c0, want, sizeof(uint16_t));
-                if (r->vc)
-                    r->vc = vp__grow(r->vc, &c1, want, sizeof(uint16_t));
+                size_t want = vox_cap * 2 + ni;
+                r->va = pool_grow(po, r->va, &va_cap, want, sizeof(float));
+                vox_cap = va_cap;
+                if (r->vn) {
+                    r->vn = pool_grow(po, r->vn, &vn_cap, want,
+                                      sizeof(uint16_t));
+                    vox_cap = vn_cap < vox_cap ? vn_cap : vox_cap;
+                }
+                if (r->vc) {
+                    r->vc = pool_grow(po, r->vc, &vc_cap, want,
+                                      sizeof(uint16_t));
+                    vox_cap = vc_cap < vox_cap ? vc_cap : vox_cap;
+                }
                 if (!r->va || (ctx->need_norm && !r->vn) ||
                     (!ctx->ctab_const && !r->vc))
                     goto out_nomem;
@@ -320,7 +456,7 @@ static int encode_axis(vp_context *ctx, int c)
             r->row_nvox[row] = (uint32_t)(nv - v0);
         }
     }
-    free(scr);
+    pool_free(po, scr);
     scr = NULL;
     r->nruns = nrun;
     r->nvox = nv;
@@ -338,20 +474,20 @@ static int encode_axis(vp_context *ctx, int c)
         if (ordered) {
             r->row_run[nrows] = nrun;
             r->row_vox[nrows] = nv;
-        } else if (row_order(r))
+        } else if (row_order(po, r))
             goto out_nomem;
     }
-    free(r->row_nrun);
-    free(r->row_nvox);
+    pool_free(po, r->row_nrun);
+    pool_free(po, r->row_nvox);
     r->row_nrun = NULL;
     r->row_nvox = NULL;
-    if (compact_rows(r))
+    if (compact_rows(po, r))
         goto out_nomem;
-    palette_code(r);
+    palette_code(po, r);
     r->built = 1;
     return VP_OK;
 out_nomem:
-    free(scr);
+    pool_free(po, scr);
     return vp__fail(ctx, VP_ERR_NOMEM,
                     "no memory for the classified volume (axis %d)", c);
 }

@@ -6,9 +6,11 @@
  * nonempty voxel of the classified volume.  Median ms of several runs,
  * single-threaded; the two renderers take turns (two frames each, the
  * second timed, so each is timed warm), so that both see the same
- * machine load, and the ratio is the median of the per-turn ratios; a TF change is timed after one untimed change (the
- * process's first reclassification pays page faults for fresh memory).
- * Prints a Markdown table on stdout.  The scene is
+ * machine load, and the ratio is the median of the per-turn ratios.  A
+ * TF change is timed after one untimed change, and a warm-up
+ * configuration runs first (the process's first reclassifications pay
+ * page faults for fresh memory).  Prints a Markdown table on stdout.
+ * The scene is
  * VolPack's rendervolume example (a luminance image); "classified RGB"
  * is the same with a coloured light (1, 0.8, 0.6) and an RGB image, so
  * that neither renderer can composite one channel.
@@ -351,6 +353,15 @@ int main(int argc, char **argv)
         return 1;
     }
     fclose(f);
+    {
+        /* warm-up, not printed: the process's first reclassifications
+         * (ours and VolPack's) pay page faults for fresh memory */
+        double c1, c2, c3;
+        float *w = malloc((size_t)256 * 256 * 4 * sizeof(float));
+        if (w)
+            measure(brain, bd, 256, 0, 0, 2, 1, w, &c1, &c2, &c3);
+        free(w);
+    }
     printf("| volume | image | path | ours ms | VolPack ms | ratio | "
            "TF change ours ms | TF change VolPack ms | TF ratio | "
            "B/voxel/axis ours | B/voxel/axis VolPack |\n");
