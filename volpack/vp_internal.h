@@ -325,8 +325,30 @@ void vp__normal_decode(unsigned code, double n[3]);
 
 /* vp_shade.c */
 int vp__shade_update(vp_context *ctx);          /* per-view tables */
-void vp__shade(const vp_context *ctx, const vp_cvox *cv, float out[4]);
-/* The same, inlined for the slice fill loops. */
+/* Shaded colour of a classified voxel: premultiplied
+ * a * min(1, ambient + tf_colour * diffuse[n] + specular[n]) per channel
+ * when shading, else a * tf_colour. */
+static inline void vp__shade(const vp_context *ctx, const vp_cvox *cv,
+                             float *out)
+{
+    float a = cv->a;
+    const float *tc = &ctx->ctab[(size_t)cv->c * 3];
+    if (ctx->p.shading) {
+        const float *d = &ctx->sh_diff[(size_t)cv->n * 3];
+        const float *s = &ctx->sh_spec[(size_t)cv->n * 3];
+        for (int c = 0; c < 3; c++) {
+            float col = ctx->ambient[c] + tc[c] * d[c] + s[c];
+            out[c] = a * (col < 1.0f ? col : 1.0f);
+        }
+    } else {
+        out[0] = a * tc[0];
+        out[1] = a * tc[1];
+        out[2] = a * tc[2];
+    }
+    out[3] = a;
+}
+/* The same, inlined for the slice fill loops, with the frame's shortcuts
+ * (grey pairs, one combined table for a constant colour). */
 static inline void vp__shade_fast(const vp_context *ctx, const vp_cvox *cv,
                                   float *out)
 {

@@ -566,6 +566,18 @@ shade_span_g(const vp_context *ctx, const vp_rle *r, size_t vx, size_t n,
         }
         return;
     }
+    if (!ctx->grey && ctx->sh_mode == 2 && vn && vc) {
+        /* shaded colour ramp: vp__shade without vp__shade_fast's
+         * per-voxel choice of shortcut */
+        for (size_t q = 0; q < n; q++) {
+            vp_cvox cv;
+            cv.a = SPAN_A(q);
+            cv.n = vn[q];
+            cv.c = vc[q];
+            vp__shade(ctx, &cv, &px[4 * q]);
+        }
+        return;
+    }
     for (size_t q = 0; q < n; q++) {
         vp_cvox cv;
         cv.a = SPAN_A(q);

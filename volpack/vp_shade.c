@@ -164,23 +164,3 @@ done:
     ctx->st.shade_ms += vp__now_ms() - t0;
     return VP_OK;
 }
-
-/* Shaded, premultiplied colour of a classified voxel. */
-void vp__shade(const vp_context *ctx, const vp_cvox *cv, float out[4])
-{
-    float a = cv->a;
-    const float *tc = &ctx->ctab[(size_t)cv->c * 3];
-    if (ctx->p.shading) {
-        const float *d = &ctx->sh_diff[(size_t)cv->n * 3];
-        const float *s = &ctx->sh_spec[(size_t)cv->n * 3];
-        for (int c = 0; c < 3; c++) {
-            float col = ctx->ambient[c] + tc[c] * d[c] + s[c];
-            out[c] = a * (col < 1.0f ? col : 1.0f);
-        }
-    } else {
-        out[0] = a * tc[0];
-        out[1] = a * tc[1];
-        out[2] = a * tc[2];
-    }
-    out[3] = a;
-}
