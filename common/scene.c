@@ -415,7 +415,7 @@ static int cmd_quality(struct line_ctx *c)
 static int cmd_mode(struct line_ctx *c)
 {
     const char *m;
-    if (nargs(c, 1, 1, "classified, octree or brute") < 0)
+    if (nargs(c, 1, 1, "classified, octree, brute or post") < 0)
         return -1;
     m = c->tok[1];
     if (is(m, "classified"))
@@ -424,9 +424,11 @@ static int cmd_mode(struct line_ctx *c)
         c->s->p.mode = VP_MODE_OCTREE;
     else if (is(m, "brute"))
         c->s->p.mode = VP_MODE_BRUTE;
+    else if (is(m, "post"))
+        c->s->p.mode = VP_MODE_POST;
     else
-        return fail(c, "unknown mode '%s' (expected classified, octree or "
-                       "brute)", m);
+        return fail(c, "unknown mode '%s' (expected classified, octree, "
+                       "brute or post)", m);
     c->s->changed |= SCENE_CH_QUALITY;
     return 0;
 }
@@ -690,7 +692,7 @@ void scene_describe(const scene *s, char *buf, size_t len)
     const vp_params *p = &s->p;
     char *b = buf;
     int k, i;
-    static const char *modes[] = {"classified", "octree", "brute"};
+    static const char *modes[] = {"classified", "octree", "brute", "post"};
     if (len == 0)
         return;
     buf[0] = '\0';
@@ -745,7 +747,7 @@ void scene_describe(const scene *s, char *buf, size_t len)
     else
         PUT("depthcue off\n");
     PUT("quality %d %g\n", p->slices_per_voxel, (double)p->image_scale);
-    PUT("mode %s\n", p->mode >= 0 && p->mode < 3 ? modes[p->mode] : "?");
+    PUT("mode %s\n", p->mode >= 0 && p->mode < 4 ? modes[p->mode] : "?");
     PUT("# view matrix (world -> eye), zoom %g, translate %g %g\n", p->zoom,
         p->tx, p->ty);
     for (i = 0; i < 3; i++)

@@ -128,6 +128,10 @@ enum vp_mode {
     VP_MODE_CLASSIFIED = 0,     /* RLE classified volume, 3 axis copies */
     VP_MODE_OCTREE,             /* min-max octree, classify on the fly */
     VP_MODE_BRUTE,              /* every voxel, simplest correct path */
+    VP_MODE_POST,               /* post-classified: interpolate the scalar
+                                   and its gradient, then classify and
+                                   shade every sample (sharper, slower;
+                                   no empty-space skipping) */
     VP_MODE_COUNT
 };
 

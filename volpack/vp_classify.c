@@ -200,6 +200,13 @@ static double diff_axis(const vp_context *ctx, int d, size_t x, size_t y,
     }
 }
 
+void vp__gradient_vec(const vp_context *ctx, size_t x, size_t y, size_t z,
+                      double g[3])
+{
+    for (int d = 0; d < 3; d++)
+        g[d] = diff_axis(ctx, d, x, y, z);
+}
+
 void vp__gradient(const vp_context *ctx, size_t x, size_t y, size_t z,
                   uint16_t *gq, uint16_t *nc)
 {

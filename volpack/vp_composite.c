@@ -117,6 +117,51 @@ void vp__brute_fill(vp_context *ctx, int k, vp_slice *s)
     }
 }
 
+/* Post-classified path: every voxel of slice k of the need-box with its
+ * scalar and central-difference gradient (object axes), unclassified;
+ * the compositor interpolates them and classifies each sample.  Rows are
+ * full: whether a sample is empty is known only after interpolation. */
+void vp__post_fill(vp_context *ctx, int k, vp_slice *s)
+{
+    const int *pm = ctx->v.perm;
+    size_t ni = vp__nb_perm(ctx, 0), nj = vp__nb_perm(ctx, 1);
+    size_t i0 = vp__nb_lo_perm(ctx, 0), j0 = vp__nb_lo_perm(ctx, 1);
+    size_t pw = ni + 2, o[3];
+    o[pm[2]] = (size_t)k;
+    for (size_t jj = 0; jj < nj; jj++) {
+        o[pm[1]] = j0 + jj;
+        for (size_t ii = 0; ii < ni; ii++) {
+            float *px = &s->px[((jj + 1) * pw + ii + 1) * 4];
+            double g[3] = { 0, 0, 0 };
+            o[pm[0]] = i0 + ii;
+            px[0] = vp__value(ctx, o[0], o[1], o[2]);
+            if (ctx->need_grad)
+                vp__gradient_vec(ctx, o[0], o[1], o[2], g);
+            px[1] = (float)g[0];
+            px[2] = (float)g[1];
+            px[3] = (float)g[2];
+        }
+        /* the pad voxels repeat the edge ones (clamp to edge, as the
+         * reference samples): cells half outside the volume then see the
+         * edge value instead of an interpolation toward 0 */
+        {
+            float *r = &s->px[(jj + 1) * pw * 4];
+            memcpy(r, r + 4, 4 * sizeof(float));
+            memcpy(r + (ni + 1) * 4, r + ni * 4, 4 * sizeof(float));
+        }
+        s->sx0[jj + 1] = 0;
+        s->sx1[jj + 1] = (int)ni + 2;
+    }
+    if (nj > 0) {
+        memcpy(s->px, &s->px[pw * 4], pw * 4 * sizeof(float));
+        memcpy(&s->px[(nj + 1) * pw * 4], &s->px[nj * pw * 4],
+               pw * 4 * sizeof(float));
+        s->sx0[0] = s->sx0[nj + 1] = 0;
+        s->sx1[0] = s->sx1[nj + 1] = (int)ni + 2;
+    }
+    s->any = nj > 0 && ni > 0;
+}
+
 /* Get the shaded slice k into the ring, keeping slice keep if held. */
 static vp_slice *slice_get(vp_context *ctx, int k, int keep)
 {
@@ -130,6 +175,7 @@ static vp_slice *slice_get(vp_context *ctx, int k, int keep)
     switch (ctx->p.mode) {
     case VP_MODE_CLASSIFIED: vp__rle_fill(ctx, k, s); break;
     case VP_MODE_OCTREE: vp__octree_fill(ctx, k, s); break;
+    case VP_MODE_POST: vp__post_fill(ctx, k, s); break;
     default: vp__brute_fill(ctx, k, s); break;
     }
     s->k = k;
@@ -459,6 +505,85 @@ static void row_unit_g1(float *P, long n, const float *r00,
 }
 #endif
 
+/* Post-classified samples of pixel row b: pixels whose cells have global
+ * corners [x0, x1) and whose sample lies in the volume's box [-0.5,
+ * dim - 0.5] (the reference's); the slice voxels hold (scalar,
+ * gradient), clamped to the edge beyond the volume; each sample
+ * interpolates them (bilinear in the slice, linear between slices with
+ * weight t), then is classified (ramps at the interpolated scalar and
+ * gradient magnitude), shaded (the normal code of the interpolated
+ * gradient into the per-view tables) and composited.  Works at any
+ * image scale: the cell of pixel a is floor(xa[a] + si). */
+static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
+                      const float *r00, const float *r01, const float *r10,
+                      const float *r11, double si, float wy, float t,
+                      float dcb, long *ta0, long *ta1)
+{
+    const vp_view *v = &ctx->v;
+    const vp_params *p = &ctx->p;
+    long w = v->w, i0 = (long)vp__nb_lo_perm(ctx, 0), a_lo, a_hi;
+    double s = v->scale, di = (double)ctx->brick.dim[v->perm[0]];
+    float wy0 = 1.0f - wy, t0w = 1.0f - t, minop = p->min_opacity;
+    float maxop = p->max_ray_opacity;
+    uint64_t *ob = &ctx->opq[(size_t)b * ctx->opq_wpr];
+    a_lo = (long)floor(s * ((double)x0 - si) + v->oa) - 1;
+    a_hi = (long)ceil(s * ((double)x1 - si) + v->oa) + 1;
+    if (a_lo < 0) a_lo = 0;
+    if (a_hi > w) a_hi = w;
+    for (long a = a_lo; a < a_hi; a++) {
+        double xf = (a - v->oa) / s + si;
+        long fi = (long)floor(xf), li;
+        float wx, wx0, c[4], m, al, col[4], R, cr, *P = &row[a * 4];
+        vp_cvox cv;
+        if (fi < x0 || fi >= x1 || vp__opq_get(ob, a) || xf < -0.5 ||
+            xf > di - 0.5)
+            continue;
+        wx = (float)(xf - (double)fi);
+        wx0 = 1.0f - wx;
+        li = (fi - i0 + 1) * 4;
+        for (int q = 0; q < 4; q++) {
+            c[q] = wx0 * wy0 * r00[li + q] + wx * wy0 * r00[li + 4 + q] +
+                   wx0 * wy * r01[li + q] + wx * wy * r01[li + 4 + q];
+            if (r10)
+                c[q] = t0w * c[q] +
+                       t * (wx0 * wy0 * r10[li + q] +
+                            wx * wy0 * r10[li + 4 + q] +
+                            wx0 * wy * r11[li + q] + wx * wy * r11[li + 4 + q]);
+        }
+        al = vp__ramp_eval(&p->opacity_scalar, c[0]);
+        if (al <= minop)
+            continue;
+        m = sqrtf(c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
+        if (ctx->need_grad) {
+            double q = m * ctx->gq_scale + 0.5;
+            al *= ctx->op_g[q > VP_GLEVELS - 1 ? VP_GLEVELS - 1 : (int)q];
+            if (al <= minop)
+                continue;
+        }
+        cv.a = al;
+        cv.n = (uint16_t)(ctx->need_norm && m > 0
+                          ? vp__normal_encode(-c[1], -c[2], -c[3])
+                          : VP_NZERO);
+        cv.c = (uint16_t)vp__color_index(ctx, c[0] < 0 ? 0 : c[0]);
+        if (ctx->ctab_n && cv.c >= ctx->ctab_n)
+            cv.c = (uint16_t)(ctx->ctab_n - 1);
+        vp__shade(ctx, &cv, col);
+        R = opc_ratio(ctx->opc, al);
+        cr = R * (1.0f - P[3]);
+        P[3] += cr * al;
+        if (p->depthcue)
+            cr *= dcb * ctx->dc_a[a];
+        P[0] += cr * col[0];
+        P[1] += cr * col[1];
+        P[2] += cr * col[2];
+        if (P[3] >= maxop)
+            vp__opq_set(ob, a);
+        if (*ta0 < 0)
+            *ta0 = a;
+        *ta1 = a + 1;
+    }
+}
+
 /* Composite one sample plane at perm depth kk = k + t of slice s0 (and
  * s1 = slice k+1 weighted t when t > 0) into the intermediate image. */
 static int plane_composite(vp_context *ctx, int k, double t,
@@ -567,7 +692,16 @@ static int plane_composite(vp_context *ctx, int k, double t,
         if (x1 > chi) x1 = chi;
         if (x0 >= x1)
             continue;
-        if (unit) {
+        if (ctx->p.mode == VP_MODE_POST) {
+            /* post-classified samples only inside the volume's cell box:
+             * a cell reaching the zero pad would interpolate the scalar
+             * toward 0 and draw false surfaces at the faces */
+            double jpos = (b - v->ob) * inv_s + sj;
+            double dj = (double)ctx->brick.dim[v->perm[1]];
+            if (jpos >= -0.5 && jpos <= dj - 0.5)
+                post_span(ctx, row, b, x0, x1, r00, r01, r10, r11, si, wy,
+                          tw, dc ? dcz * ctx->dc_b[b] : 1.0f, &ta0, &ta1);
+        } else if (unit) {
             /* fi = a - oa + ib */
             long l0 = x0 + oai - ib, l1 = x1 + oai - ib, off;
             if (l0 < 0) l0 = 0;
@@ -685,7 +819,8 @@ int vp__composite(vp_context *ctx)
                         "no memory for the %dx%d intermediate image", v->w,
                         v->h);
     /* a grey frame uses half of it until it is expanded */
-    ctx->vst = ctx->grey ? 2 : 4;
+    /* post-classified slices hold 4 values a voxel whatever the colour */
+    ctx->vst = ctx->grey && ctx->p.mode != VP_MODE_POST ? 2 : 4;
     memset(ctx->interm, 0, n / 4 * (size_t)ctx->vst * sizeof(float));
     ctx->iw = v->w;
     ctx->ih = v->h;
@@ -727,7 +862,7 @@ int vp__composite(vp_context *ctx)
     if (ctx->bx0 >= ctx->bx1 || ctx->by0 >= ctx->by1)
         ctx->bx0 = ctx->by0 = ctx->bx1 = ctx->by1 = 0;
     ctx->interm_vs = ctx->vst;
-    if (ctx->grey && !ctx->keep_grey) {
+    if (ctx->vst == 2 && !ctx->keep_grey) {
         /* (luminance, alpha) pairs to RGBA, in place from the end */
         float *im = ctx->interm;
         /* pixel 0 apart: gcc 12 vectorises this loop with a load of the

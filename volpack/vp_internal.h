@@ -264,6 +264,9 @@ int vp__classify(const vp_context *ctx, size_t x, size_t y, size_t z,
 /* gradient at object (x, y, z): quantised magnitude and normal code */
 void vp__gradient(const vp_context *ctx, size_t x, size_t y, size_t z,
                   uint16_t *gq, uint16_t *nc);
+/* the central-difference gradient vector (data units per voxel) */
+void vp__gradient_vec(const vp_context *ctx, size_t x, size_t y, size_t z,
+                      double g[3]);
 /* classification from value, gradient level, normal code */
 int vp__classify_from(const vp_context *ctx, float val, unsigned gq,
                       unsigned nc, vp_cvox *cv);
@@ -429,6 +432,8 @@ static inline int vp__opq_get(const uint64_t *row, long a)
 }
 
 void vp__brute_fill(vp_context *ctx, int k, vp_slice *s);
+/* Post-classified path: slice voxels hold (scalar, gradient x, y, z). */
+void vp__post_fill(vp_context *ctx, int k, vp_slice *s);
 int vp__composite(vp_context *ctx);
 
 /* Is voxel i of perm row j (padded-local indices li, lj) read by a pixel

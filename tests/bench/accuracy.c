@@ -108,7 +108,7 @@ struct acc_row {
 };
 
 static const char *mode_name[VP_MODE_COUNT] = {"classified", "octree",
-                                               "brute"};
+                                               "brute", "post"};
 
 static double now_ms(void)
 {

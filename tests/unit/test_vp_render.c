@@ -6,7 +6,7 @@
  *     white: each pixel must be 1 - exp(-sigma * chord) (c = 1), for an
  *     oblique view; the mean error must shrink as the volume resolution
  *     doubles (32^3, 64^3, 128^3) and be small at 128^3.
- *  2. Bricks: the volume split into 2..8 k-d bricks (ghost VP_GHOST),
+ *  2. Bricks: the volume split into 2..9 k-d bricks (ghost VP_GHOST),
  *     each rendered into the global intermediate frame, composited with
  *     vp_over in k-d visibility order (vp_brick_order_key at each node),
  *     equals the whole-volume intermediate image within 1e-4.
@@ -321,14 +321,14 @@ int main(void)
         static const char axes[3] = { 'y', 'x', 'z' };
         static const double degs[3][2] = { { 30, 20 }, { 120, -35 },
                                            { 45, 0 } };
-        for (int P = 2; P <= 8; P++) {
+        for (int P = 2; P <= 9; P++) {
             vp_params p;
             double md;
-            int spv = P == 5 ? 2 : P == 7 ? 4 : 1;
-            float sc = P == 6 ? 2.0f : P == 8 ? 0.5f : 1.0f;
+            int spv = P == 5 || P == 9 ? 2 : P == 7 ? 4 : 1;
+            float sc = P == 6 || P == 9 ? 2.0f : P == 8 ? 0.5f : 1.0f;
             scene_params(&p, spv, sc);
             p.mode = P == 3 ? VP_MODE_OCTREE : P == 4 ? VP_MODE_BRUTE
-                                                      : VP_MODE_CLASSIFIED;
+                     : P == 9 ? VP_MODE_POST : VP_MODE_CLASSIFIED;
             rot(p.view, axes[P % 3], degs[P % 3][0]);
             rot(p.view, 'x', degs[P % 3][1]);
             for (int flat = 0; flat < 2; flat++) {
@@ -336,7 +336,8 @@ int main(void)
                 tap_ok(md <= 1e-4, "bricks P=%d (%s, spv %d, scale %g, %s): "
                        "max diff vs whole %.2g <= 1e-4", P,
                        p.mode == VP_MODE_OCTREE ? "octree"
-                       : p.mode == VP_MODE_BRUTE ? "brute" : "classified",
+                       : p.mode == VP_MODE_BRUTE ? "brute"
+                       : p.mode == VP_MODE_POST ? "post" : "classified",
                        spv, (double)sc, flat ? "vp_brick_order on the "
                        "leaves" : "k-d tree order", md);
             }
