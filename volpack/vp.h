@@ -276,8 +276,8 @@ typedef struct vp_stats {
     double bytes_per_voxel;     /* classified bytes / non-empty voxel */
     size_t nonempty_voxels;     /* voxels above min_opacity in the brick
                                    (classified and brute paths; 0 on the
-                                   octree path, which never classifies the
-                                   whole brick: use vp_count_nonempty) */
+                                   octree and post paths, which never
+                                   classify voxels: use vp_count_nonempty) */
     unsigned rebuilt;           /* VP_BUILT_* bits built this frame */
     unsigned effects;           /* VP_FX_* bits active this frame */
 } vp_stats;
