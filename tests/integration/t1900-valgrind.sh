@@ -1,6 +1,6 @@
 #!/bin/sh
 # t1900-valgrind: valgrind (memcheck, full leak check) finds nothing on a
-# small render through all three paths, the quality knobs, shading,
+# small render through all four paths, the quality knobs, shading,
 # colour, gradient opacity and depth cue, in the single-process renderer
 # (the same library code the slaves run).
 . "$(dirname "$0")/../lib.sh"
@@ -27,6 +27,9 @@ render b.png
 mode brute
 quality 2 2
 render c.png
+mode post
+rotate x -40
+render d.png
 S
 valgrind --error-exitcode=9 --leak-check=full --errors-for-leak-kinds=definite,indirect \
     -q "$BIN/vprender" --quiet s.scene 2>vg.log
@@ -34,5 +37,5 @@ rc=$?
 cat vg.log
 [ $rc -eq 0 ] || fail "valgrind exit $rc"
 [ -s vg.log ] && fail "valgrind printed diagnostics"
-for f in a b c; do [ -s $f.png ] || fail "no frame $f.png"; done
+for f in a b c d; do [ -s $f.png ] || fail "no frame $f.png"; done
 echo "valgrind: clean"
