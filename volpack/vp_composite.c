@@ -564,7 +564,10 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
         cv.n = (uint16_t)(ctx->need_norm && m > 0
                           ? vp__normal_encode(-c[1], -c[2], -c[3])
                           : VP_NZERO);
-        cv.c = (uint16_t)vp__color_index(ctx, c[0] < 0 ? 0 : c[0]);
+        /* the colour table holds one entry per integer value: nearest */
+        cv.c = (uint16_t)vp__color_index(
+            ctx, ctx->type == VP_TYPE_FLOAT32 ? c[0]
+                 : c[0] < 0 ? 0.0f : c[0] + 0.5f);
         if (ctx->ctab_n && cv.c >= ctx->ctab_n)
             cv.c = (uint16_t)(ctx->ctab_n - 1);
         vp__shade(ctx, &cv, col);
