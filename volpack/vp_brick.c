@@ -51,6 +51,14 @@ void vp__brick_cells(const vp_context *ctx, int d, long *cl, long *ch)
         *cl = -1;
 }
 
+/* The front-to-back ray direction in object space, per unit perm k. */
+static void ray_dir(const vp_view *v, double d[3])
+{
+    d[v->perm[0]] = v->shi * v->kdir;
+    d[v->perm[1]] = v->shj * v->kdir;
+    d[v->perm[2]] = v->kdir;
+}
+
 /* Depth of the box centre along the front-to-back ray direction.  For two
  * boxes that share their extents on two axes (the halves of a k-d split)
  * the one in front has the smaller key; if no ray meets both, the keys may
@@ -63,10 +71,7 @@ double vp_brick_order_key(vp_context *ctx, const size_t lo[3],
     double d[3], key = 0.0;
     if (vp__view_update(ctx))
         return 0.0;
-    /* ray direction in object space, per unit k front to back */
-    d[v->perm[0]] = v->shi * v->kdir;
-    d[v->perm[1]] = v->shj * v->kdir;
-    d[v->perm[2]] = v->kdir;
+    ray_dir(v, d);
     for (int k = 0; k < 3; k++)
         key += d[k] * ((double)lo[k] + (double)hi[k]) * 0.5;
     return key;
@@ -136,9 +141,7 @@ int vp_brick_order(vp_context *ctx, int n, const size_t (*lo)[3],
                                 "brick %d is empty along axis %d "
                                 "([%zu, %zu))", q, d, lo[q][d], hi[q][d]);
     }
-    rd[v->perm[0]] = v->shi * v->kdir;
-    rd[v->perm[1]] = v->shj * v->kdir;
-    rd[v->perm[2]] = v->kdir;
+    ray_dir(v, rd);
     tmp = malloc((size_t)(n > 0 ? n : 1) * sizeof *tmp);
     if (!tmp)
         return vp__fail(ctx, VP_ERR_NOMEM, "no memory to order %d bricks", n);

@@ -244,13 +244,7 @@ static inline void row_unit(float *P, long n, const float *r00,
             c2 = t0w * c2 + t * (w00 * r10[2] + w10 * r10[6] +
                                  w01 * r11[2] + w11 * r11[6]);
         }
-        {
-            float x = c3 * VP_OCLEVELS;
-            int i = (int)x;
-            R = i >= VP_OCLEVELS
-                ? opc[VP_OCLEVELS]
-                : opc[i] + (x - (float)i) * (opc[i + 1] - opc[i]);
-        }
+        R = opc_ratio(opc, c3);
         tr = 1.0f - P[3];
         cr = R * tr;
         P[3] += cr * c3;
@@ -311,13 +305,7 @@ static inline void row_unit_g(float *P, long n, const float *r00,
         if (r10)
             c0 = t0w * c0 + t * (w00 * r10[0] + w10 * r10[2] +
                                  w01 * r11[0] + w11 * r11[2]);
-        {
-            float x = c1 * VP_OCLEVELS;
-            int i = (int)x;
-            R = i >= VP_OCLEVELS
-                ? opc[VP_OCLEVELS]
-                : opc[i] + (x - (float)i) * (opc[i + 1] - opc[i]);
-        }
+        R = opc_ratio(opc, c1);
         cr = R * (1.0f - P[1]);
         P[1] += cr * c1;
         if (dca)
@@ -369,13 +357,7 @@ static void row_unit_c1(float *P, long n, const float *r00,
         c3 = _mm_cvtss_f32(_mm_shuffle_ps(c, c, _MM_SHUFFLE(3, 3, 3, 3)));
         if (!(c3 > 0.0f))
             continue;
-        {
-            float x = c3 * VP_OCLEVELS;
-            int i = (int)x;
-            R = i >= VP_OCLEVELS
-                ? opc[VP_OCLEVELS]
-                : opc[i] + (x - (float)i) * (opc[i + 1] - opc[i]);
-        }
+        R = opc_ratio(opc, c3);
         pp = P + 4 * q;
         cr = R * (1.0f - pp[3]);
         if (dca)
@@ -414,12 +396,7 @@ static void row_unit_g1(float *P, long n, const float *r00,
         __m128 cr, na, nl;
         __m128i iv;
         int m, ii[4];
-        long a4 = a0 + q;
-        int sh4 = (int)(a4 & 63);
-        uint64_t b4 = ob[a4 >> 6] >> sh4;
-        if (sh4 > 60)
-            b4 |= ob[(a4 >> 6) + 1] << (64 - sh4);
-        if ((b4 & 15) == 15) {
+        if (vp__opq_get4(ob, a0 + q) == 15) {
             /* jump over the opaque stretch (opaque-pixel bitmap) */
             long nq = vp__opq_next(ob, a0 + q, a0 + n) - a0;
             if (nq >= n)
@@ -486,15 +463,9 @@ static void row_unit_g1(float *P, long n, const float *r00,
         *t1 = a0 + q + 32 - __builtin_clz((unsigned)m);
         {
             /* the lanes that became opaque, into the bitmap without a
-             * branch per lane (the four bits may straddle two words;
-             * a0 + q + 3 < w keeps the second one inside the row) */
-            uint64_t mo = (uint64_t)_mm_movemask_ps(
-                _mm_and_ps(act, _mm_cmpge_ps(na, vmax)));
-            long a = a0 + q;
-            int sh = (int)(a & 63);
-            ob[a >> 6] |= mo << sh;
-            if (sh > 60)
-                ob[(a >> 6) + 1] |= mo >> (64 - sh);
+             * branch per lane */
+            vp__opq_or4(ob, a0 + q, (unsigned)_mm_movemask_ps(
+                            _mm_and_ps(act, _mm_cmpge_ps(na, vmax))));
         }
         q += 4;
     }

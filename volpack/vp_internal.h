@@ -431,6 +431,25 @@ static inline int vp__opq_get(const uint64_t *row, long a)
     return (int)(row[a >> 6] >> (a & 63)) & 1;
 }
 
+/* The bits of pixels a .. a + 3 (bit 0 = a), and OR m into them; they may
+ * straddle two words, so a + 3 must be inside the row. */
+static inline unsigned vp__opq_get4(const uint64_t *row, long a)
+{
+    int sh = (int)(a & 63);
+    uint64_t b = row[a >> 6] >> sh;
+    if (sh > 60)
+        b |= row[(a >> 6) + 1] << (64 - sh);
+    return (unsigned)b & 15u;
+}
+
+static inline void vp__opq_or4(uint64_t *row, long a, unsigned m)
+{
+    int sh = (int)(a & 63);
+    row[a >> 6] |= (uint64_t)m << sh;
+    if (sh > 60)
+        row[(a >> 6) + 1] |= (uint64_t)m >> (64 - sh);
+}
+
 void vp__brute_fill(vp_context *ctx, int k, vp_slice *s);
 /* Post-classified path: slice voxels hold (scalar, gradient x, y, z). */
 void vp__post_fill(vp_context *ctx, int k, vp_slice *s);

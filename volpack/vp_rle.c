@@ -601,23 +601,9 @@ static void shade_span(const vp_context *ctx, const vp_rle *r, size_t vx,
  * links on, voxels that only opaque pixels read are left unshaded (a
  * voxel shaded needlessly would change nothing: the compositor never
  * reads it for an opaque pixel). */
-/* Grey, shaded with a constant colour, palette-coded opacities (the
- * common case, VolPack's rendervolume scene): the span loop inlined. */
-static inline __attribute__((always_inline)) void
-span_grey_comb(const vp_context *ctx, const vp_rle *r, size_t vx, size_t n,
-               float *restrict px)
-{
-    const uint16_t *restrict vq = r->vq + vx, *restrict vn = r->vn + vx;
-    const float *restrict pal = r->pal, *restrict t = ctx->sh_comb1;
-    for (size_t q = 0; q < n; q++) {
-        float a = pal[vq[q]];
-        px[2 * q] = a * t[vn[q]];
-        px[2 * q + 1] = a;
-    }
-}
-
-/* vp__rle_fill's body; hot (a constant at each call) selects the inlined
- * span loop of span_grey_comb, else shade_span. */
+/* vp__rle_fill's body; hot (a constant at each call) inlines the span
+ * loop for palette-coded opacities (grey, constant colour, shaded: the
+ * common case, VolPack's rendervolume scene), else calls shade_span. */
 static inline __attribute__((always_inline)) void
 rle_fill_body(vp_context *ctx, int k, vp_slice *s, const int hot)
 {
@@ -660,8 +646,8 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, const int hot)
                     f = (long)end + 1 <= nn ? end : (size_t)nn - 1;
                     if (f < end) {
                         if (hot)
-                            span_grey_comb(ctx, r, vx + (f - i), end - f,
-                                           &px[(f + 1) * 2]);
+                            shade_span_g(ctx, r, vx + (f - i), end - f,
+                                         &px[(f + 1) * 2], 1);
                         else
                             shade_span(ctx, r, vx + (f - i), end - f,
                                        &px[(f + 1) * vs]);
@@ -676,8 +662,8 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, const int hot)
                         if (x0 < 0)
                             x0 = (int)i + 1;
                         if (hot)
-                            span_grey_comb(ctx, r, vx, len,
-                                           &px[(i + 1) * 2]);
+                            shade_span_g(ctx, r, vx, len, &px[(i + 1) * 2],
+                                         1);
                         else
                             shade_span(ctx, r, vx, len, &px[(i + 1) * vs]);
                         x1 = (int)end + 1;
