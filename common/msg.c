@@ -412,8 +412,14 @@ int msg_pack_volume(msg_buf *b, const msg_volume *m)
     msg_put_u64(b, vf->offset);
     for (a = 0; a < 3; a++)
         msg_put_u64(b, vf->dim[a]);
-    for (a = 0; a < 3; a++)
+    for (a = 0; a < 3; a++) {
+        int c;
         msg_put_f64(b, vf->spacing[a]);
+        msg_put_f64(b, vf->origin[a]);
+        for (c = 0; c < 3; c++)
+            msg_put_f64(b, vf->dir[a][c]);
+    }
+    msg_put_i32(b, vf->space);
     msg_put_i32(b, m->ghost);
     msg_put_i32(b, m->nbricks);
     for (i = 0; i < m->nbricks && i < MSG_MAX_PES; i++)
@@ -444,8 +450,14 @@ int msg_unpack_volume(msg_volume *m, const void *buf, size_t len,
     vf->offset = msg_get_u64(&r);
     for (a = 0; a < 3; a++)
         vf->dim[a] = (size_t)msg_get_u64(&r);
-    for (a = 0; a < 3; a++)
+    for (a = 0; a < 3; a++) {
+        int c;
         vf->spacing[a] = msg_get_f64(&r);
+        vf->origin[a] = msg_get_f64(&r);
+        for (c = 0; c < 3; c++)
+            vf->dir[a][c] = msg_get_f64(&r);
+    }
+    vf->space = msg_get_i32(&r);
     m->ghost = msg_get_i32(&r);
     m->nbricks = msg_get_i32(&r);
     if (r.err)
@@ -460,6 +472,20 @@ int msg_unpack_volume(msg_volume *m, const void *buf, size_t len,
         if (vf->dim[a] < 1 || vf->dim[a] > VP_MAX_DIM)
             return bad_int(err, errlen, "volume", "dim", (long)vf->dim[a],
                            1, VP_MAX_DIM);
+    if (vf->space < VP_SPACE_NONE || vf->space >= VP_SPACE_COUNT)
+        return bad_int(err, errlen, "volume", "space", vf->space, 0,
+                       VP_SPACE_COUNT - 1);
+    for (a = 0; a < 3; a++) {
+        int c, ok = vf->spacing[a] > 0 && isfinite(vf->spacing[a]) &&
+                    isfinite(vf->origin[a]);
+        for (c = 0; c < 3; c++)
+            ok = ok && isfinite(vf->dir[a][c]);
+        if (!ok) {
+            snprintf(err, errlen, "bad 'volume' message: axis %d geometry "
+                     "not finite or spacing not positive", a);
+            return -1;
+        }
+    }
     if (m->ghost < 0 || m->ghost > 8)
         return bad_int(err, errlen, "volume", "ghost", m->ghost, 0, 8);
     if (m->nbricks < 1 || m->nbricks > MSG_MAX_PES)

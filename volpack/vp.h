@@ -68,6 +68,14 @@ enum vp_format {
     VP_FMT_COUNT
 };
 
+/* What the world axes of a volume mean. */
+enum vp_space {
+    VP_SPACE_NONE = 0,  /* no orientation: world axes = index axes */
+    VP_SPACE_LPS,       /* patient: +x left, +y posterior, +z superior
+                           (RAS data is converted to LPS when read) */
+    VP_SPACE_COUNT
+};
+
 /* Describes where and how the voxels of a volume are stored.  Filled by
  * vp_volfile_open() or vp_volfile_raw(); plain data, may be copied and
  * sent in a message (paths are inline). */
@@ -80,8 +88,20 @@ typedef struct vp_volfile {
     int gzip;               /* 1 when the data is gzip-compressed (NRRD) */
     uint64_t offset;        /* byte offset of the first voxel in datapath */
     size_t dim[3];          /* x, y, z voxel counts, 1..VP_MAX_DIM */
-    double spacing[3];      /* voxel spacing (1 if unknown); informational */
+    /* Index-to-world transform: the world position of voxel (i,j,k) is
+     * origin + i*spacing[0]*dir[0] + j*spacing[1]*dir[1] + k*spacing[2]*dir[2].
+     * World units are the file's (millimetres for patient data).  Without
+     * information in the file: spacing 1, dir identity, origin 0,
+     * space VP_SPACE_NONE. */
+    double spacing[3];      /* voxel spacing along each index axis, > 0 */
+    double dir[3][3];       /* dir[a]: unit world direction of index axis a */
+    double origin[3];       /* world position of voxel (0,0,0) */
+    int space;              /* enum vp_space: what the world axes mean */
 } vp_volfile;
+
+/* Set the transform of vf to the default (spacing 1, identity, origin 0,
+ * VP_SPACE_NONE). */
+void vp_volfile_geom_default(vp_volfile *vf);
 
 /* Read the header of a .den, .nrrd or .nhdr file (chosen by content and
  * name) and check it against the file size.  On error, fills err with a

@@ -295,10 +295,9 @@ static int den_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
     vf->big_endian = be;
     vf->gzip = 0;
     vf->offset = DEN_HEADER_BYTES;
-    for (i = 0; i < 3; i++) {
+    vp_volfile_geom_default(vf);
+    for (i = 0; i < 3; i++)
         vf->dim[i] = (size_t)ml[i];
-        vf->spacing[i] = 1.0;
-    }
     return make_abs(vf->datapath, sizeof vf->datapath, vf->path, vf->path,
                     err, errlen);
 }
@@ -735,10 +734,9 @@ static int nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
                        "'%s': missing field 'endian' (expected little or "
                        "big for type '%s')", p, h.type);
     }
-    for (i = 0; i < 3; i++) {
+    vp_volfile_geom_default(vf);
+    for (i = 0; i < 3; i++)
         vf->dim[i] = (size_t)sz[i];
-        vf->spacing[i] = 1.0;
-    }
     if (h.have_spacings) {
         const char *s = h.spacings;
         for (i = 0; i < 3; i++) {
@@ -866,6 +864,18 @@ static int nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
     return 0;
 }
 
+void vp_volfile_geom_default(vp_volfile *vf)
+{
+    int a, b;
+    for (a = 0; a < 3; a++) {
+        vf->spacing[a] = 1.0;
+        vf->origin[a] = 0.0;
+        for (b = 0; b < 3; b++)
+            vf->dir[a][b] = a == b ? 1.0 : 0.0;
+    }
+    vf->space = VP_SPACE_NONE;
+}
+
 int vp_volfile_open(vp_volfile *vf, const char *path, char *err,
                     size_t errlen)
 {
@@ -959,10 +969,9 @@ int vp_volfile_raw(vp_volfile *vf, const char *path, const size_t dim[3],
     vf->big_endian = big_endian;
     vf->gzip = 0;
     vf->offset = skip;
-    for (i = 0; i < 3; i++) {
+    vp_volfile_geom_default(vf);
+    for (i = 0; i < 3; i++)
         vf->dim[i] = dim[i];
-        vf->spacing[i] = 1.0;
-    }
     return 0;
 }
 
