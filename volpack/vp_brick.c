@@ -9,7 +9,9 @@
  * the one whose perm-k range holds k and whose i and j ranges hold the
  * cell corner; the cells with corner -1 (half outside the volume) belong
  * to the brick at the low face.  Samples between slices k and k+1
- * (slices_per_voxel > 1) belong to slice k.  The voxels a brick reads
+ * (slices_per_voxel > 1) belong to slice k, those in front of slice 0 or
+ * behind the last slice (the half voxel of the box beyond them) to that
+ * slice.  The voxels a brick reads
  * (its need-box) are therefore [lo, hi+1) clipped to the volume, and their
  * gradients need one more voxel on each side: a ghost border of VP_GHOST.
  */

@@ -558,16 +558,17 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
     }
 }
 
-/* Composite one sample plane at perm depth kk = k + t of slice s0 (and
- * s1 = slice k+1 weighted t when t > 0) into the intermediate image. */
-static int plane_composite(vp_context *ctx, int k, double t,
+/* Composite one sample plane at perm depth kk of slice s0 (and s1 =
+ * slice k+1 weighted t when given; kk = k + t then, while a plane beyond
+ * the first or last slice takes s0 alone) into the intermediate image. */
+static int plane_composite(vp_context *ctx, double kk, double t,
                            const vp_slice *s0, const vp_slice *s1)
 {
     const vp_view *v = &ctx->v;
     const vp_params *p = &ctx->p;
     float *im = ctx->interm;
     int w = v->w, h = v->h;
-    double s = v->scale, inv_s = 1.0 / s, kk = k + t;
+    double s = v->scale, inv_s = 1.0 / s;
     double si = v->shi * kk, sj = v->shj * kk;
     long cli, chi, clj, chj;
     long i0 = (long)vp__nb_lo_perm(ctx, 0), j0 = (long)vp__nb_lo_perm(ctx, 1);
@@ -810,21 +811,34 @@ int vp__composite(vp_context *ctx)
         return vp__fail(ctx, VP_ERR_NOMEM, "no memory for opaque pixels");
     memset(ctx->opq, 0, ctx->opq_wpr * (size_t)v->h * sizeof(uint64_t));
     ctx->skip_on = v->scale == 1.0 && spv == 1;
+    /* Sample planes: with spv slices per voxel, nk * spv planes at perm
+     * depths (m + 1/2) / spv - 1/2, so that each stands for 1/spv of the
+     * box [-1/2, nk - 1/2] the reference integrates (spv = 1: the slices
+     * themselves).  Slice k owns the planes in [k, k + 1) (t = kk - k,
+     * between k and k + 1), slice 0 also those in front of it and the
+     * last slice those behind it, which take that slice alone (the volume
+     * clamped to its edge, as the reference samples). */
     vp__brick_cells(ctx, 2, &kl, &kh);
     for (long q = 0; q < kh - kl; q++) {
         long k = v->kdir > 0 ? kl + q : kh - 1 - q;
         int between = spv > 1 && k + 1 < nkg && k + 1 < knb;
+        double off = spv % 2 ? 0.0 : 0.5 / spv;
+        int m0 = k == 0 ? -spv : 0, m1 = spv;
         vp_slice *s0, *s1 = NULL;
         s0 = slice_get(ctx, (int)k, between ? (int)k + 1 : -1);
         if (between)
             s1 = slice_get(ctx, (int)k + 1, (int)k);
         if (!s0->any && (!s1 || !s1->any))
             continue;
-        for (int m = 0; m < (between ? spv : 1); m++) {
-            int mm = v->kdir > 0 ? m : (between ? spv - 1 - m : 0);
-            double t = (double)mm / spv;
-            if ((rc = plane_composite(ctx, (int)k, t, s0,
-                                      mm > 0 ? s1 : NULL)))
+        if (spv == 1)
+            m0 = 0;
+        for (int m = 0; m < m1 - m0; m++) {
+            int mm = v->kdir > 0 ? m0 + m : m1 - 1 - m;
+            double t = (double)mm / spv + off;
+            if (t <= -0.5 || t >= 0.5 + (k < nkg - 1))
+                continue;
+            if ((rc = plane_composite(ctx, (double)k + t, t > 0 ? t : 0,
+                                      s0, t > 0 && s1 ? s1 : NULL)))
                 return rc;
         }
     }

@@ -99,12 +99,16 @@ int vp__view_update(vp_context *ctx)
     v->spacing = sqrt(1.0 + v->shi * v->shi + v->shj * v->shj);
     s = p->image_scale;
     v->scale = s;
-    /* sheared extents: samples lie at i in [-1, ni), k in [0, nk-1] */
+    /* sheared extents: samples lie at i in [-1, ni), k in [0, nk-1], or
+     * with several slices per voxel in [-0.5, nk - 0.5] (the sample
+     * planes cover the whole box, see vp__composite) */
     for (int q = 0; q < 2; q++) {
         double sh = q == 0 ? v->shi : v->shj;
-        double n = (double)dim[pm[q]], span = sh * ((double)dim[c] - 1.0);
-        ext[q][0] = -1.0 - (span > 0 ? span : 0.0);
-        ext[q][1] = n - (span < 0 ? span : 0.0);
+        double klo = p->slices_per_voxel > 1 ? -0.5 : 0.0;
+        double khi = (double)dim[c] - 1.0 - klo;
+        double n = (double)dim[pm[q]], s0 = sh * klo, s1 = sh * khi;
+        ext[q][0] = -1.0 - (s0 > s1 ? s0 : s1);
+        ext[q][1] = n - (s0 < s1 ? s0 : s1);
     }
     v->oa = -floor(s * ext[0][0]);
     v->ob = -floor(s * ext[1][0]);
