@@ -127,7 +127,7 @@ $(LIBREF): $(call obj,$(REFLIB_SRC))
 $(BINDIR)/master: $(call obj,$(MASTER_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
 	@mkdir -p $(BINDIR)
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(PVM_LIBS) $(LIBS)
+	$(Q)$(CC) $(LDFLAGS) -pthread -o $@ $^ $(PVM_LIBS) $(LIBS)
 
 $(BINDIR)/slave: $(call obj,$(SLAVE_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
 	@mkdir -p $(BINDIR)

@@ -138,6 +138,10 @@ comm *commpvm_comm_new(int rank, int size, const int *tids, int master,
 void commpvm_comm_free(comm *c);                /* NULL-safe */
 /* tid that exited, as seen by the last COMM_ERR_PEER_DIED, else 0. */
 int commpvm_dead_tid(const comm *c);
+/* Take over the buffer the last receive on c returned: swap it with the
+ * caller's *buf (capacity *cap, may be NULL/0), which c receives into
+ * from now on.  The caller owns (and frees) what it gets back. */
+void commpvm_buf_swap(comm *c, void **buf, size_t *cap);
 /* Rank (0..size-1) of a tid, COMM_MASTER for the master, or COMM_ANY. */
 int commpvm_rank_of(const comm *c, int tid);
 /* 1 if two tasks run on the same host (pvm_tidtohost), else 0. */

@@ -352,6 +352,18 @@ int commpvm_rank_of(const comm *c, int tid)
     return COMM_ANY;
 }
 
+void commpvm_buf_swap(comm *c, void **buf, size_t *cap)
+{
+    pvm_comm *pc = (pvm_comm *)c;
+    unsigned char *b = pc->buf;
+    size_t n = pc->cap;
+
+    pc->buf = *buf;
+    pc->cap = *buf ? *cap : 0;
+    *buf = b;
+    *cap = n;
+}
+
 int commpvm_dead_tid(const comm *c)
 {
     return ((const pvm_comm *)c)->dead;

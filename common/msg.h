@@ -39,9 +39,10 @@ enum {
 };
 
 enum {                      /* msg_init.flags */
-    MSG_F_ZLIB = 1u << 0,   /* compress collect pieces */
+    MSG_F_ZLIB = 1u << 0,   /* compress collect pieces from other hosts */
     MSG_F_DIRECT = 1u << 1, /* PvmRouteDirect between tasks */
-    MSG_F_STATS = 1u << 2   /* send renderer statistics */
+    MSG_F_STATS = 1u << 2,  /* send renderer statistics */
+    MSG_F_ZLIB_LOCAL = 1u << 3  /* compress on PE 0's host as well */
 };
 
 enum {                      /* msg_frame.what */

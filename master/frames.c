@@ -167,7 +167,7 @@ void frames_summary(master *m)
     }
     printf("master: %d frames on %d PEs (zlib %s, route %s); median ms "
            "per phase, max over PEs:\n", m->nrows, m->o.npes,
-           m->o.no_zlib ? "off" : "on",
+           m->o.no_zlib ? "off" : m->o.zlib_local ? "on" : "across hosts",
            m->o.no_direct ? "via pvmd" : "direct");
     printf("| PEs |");
     for (i = 0; i < sizeof ph / sizeof ph[0]; i++)

@@ -58,7 +58,11 @@ static const opt opts[] = {
     { "--stats", OPT_FLAG, 0, 1, "off", NULL, OFF(stats),
       "print renderer statistics per frame on stderr" },
     { "--no-zlib", OPT_FLAG, 0, 1, "off", NULL, OFF(no_zlib),
-      "send collect pieces uncompressed" },
+      "send collect pieces uncompressed (default: zlib only for PEs on "
+      "another host than PE 0)" },
+    { "--zlib", OPT_FLAG, 0, 1, "off", NULL, OFF(zlib_local),
+      "compress collect pieces on PE 0's host too (costs more than it "
+      "saves there: memory is faster than zlib)" },
     { "--no-direct", OPT_FLAG, 0, 1, "off", NULL, OFF(no_direct),
       "route messages through the pvmds (default: PvmRouteDirect)" },
     { "--frag-size", OPT_INT, 4080, 1048576, "1048576", "BYTES",
@@ -136,6 +140,8 @@ void master_die(master *m, const char *fmt, ...)
     vfprintf(stderr, fmt, ap);
     va_end(ap);
     fputc('\n', stderr);
+    if (m)
+        writer_stop(m);
     if (m && m->started)
         pvmrun_abort(m);
     exit(1);
@@ -317,7 +323,7 @@ static void do_render(master *m, scene *s, const char *file, int lineno)
     char err[2400], key[1100], name[2100];
     unsigned what = 0;
     msg_image img;
-    double t0, tw;
+    double t0;
 
     volume_key(s, key, sizeof key);
     if (m->started && strcmp(key, m->volkey) == 0 && m->o.rebalance > 0
@@ -351,11 +357,6 @@ static void do_render(master *m, scene *s, const char *file, int lineno)
     t0 = master_now_ms();
     pvmrun_frame(m, s, what, &img);
     frames_output_name(m, s, m->frame - 1, name, sizeof name);
-    tw = master_now_ms();
-    if (frames_write(m, name, &img, s, err, sizeof err) != 0)
-        master_die(m, "frame %d: %s", m->frame, err);
-    tw = master_now_ms() - tw;
-    frames_record(m, &img, tw, master_now_ms() - t0);
     if (m->o.stats) {
         char fx[128], built[128];
         vp_effects_names(img.tmax.effects, fx, sizeof fx);
@@ -373,7 +374,8 @@ static void do_render(master *m, scene *s, const char *file, int lineno)
                           / (double)img.tmax.nonempty_voxels : 0.0,
                 (unsigned long long)img.tmax.nonempty_voxels, fx, built);
     }
-    frames_progress(m);
+    /* the writer writes this frame while the PEs render the next one */
+    writer_submit(m, name, &img, s, t0);
 }
 
 /* Feed a stream of lines; returns 1 after 'quit'. */
@@ -467,6 +469,8 @@ int main(int argc, char **argv)
                 "(end with 'quit' or Ctrl-D)\n");
     if (!quit)
         run_stream(m, s, stdin, "-");
+    writer_flush(m);
+    writer_stop(m);
     if (m->started)
         pvmrun_quit(m);
     frames_summary(m);

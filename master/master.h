@@ -7,6 +7,8 @@
  *   pvmrun.c   the virtual machine: pvmd, spawn, INIT, doorbell, volume,
  *              frames, quit, and what happens when a PE dies
  *   frames.c   output names, PNG frames, timing CSV, summary, progress
+ *   writer.c   the frame pipeline: a thread writes frame N while the
+ *              PEs render frame N+1
  *   hosts.c    --hosts FILE / --host NAME: the hosts the PEs run on,
  *              checked before anything starts (names resolve, the
  *              master's pvmd name is not loopback)
@@ -40,6 +42,7 @@ typedef struct master_opts {
     const char *timing;     /* --timing FILE.csv */
     int stats;              /* --stats */
     int no_zlib;            /* --no-zlib */
+    int zlib_local;         /* --zlib */
     int no_direct;          /* --no-direct */
     int frag_size;          /* --frag-size, PvmFragSize bytes */
     const char *slave;      /* --slave PATH (default: next to master) */
@@ -73,6 +76,8 @@ typedef struct master_row {
     uint64_t composite_bytes, collect_bytes;
 } master_row;
 
+typedef struct master_writer master_writer;
+
 typedef struct master {
     master_opts o;
     const char *scene_path;     /* NULL for stdin only */
@@ -102,6 +107,7 @@ typedef struct master {
     master_row *rows;           /* owned, for the summary */
     int nrows, rows_cap;
     double t_start;             /* first frame sent, ms */
+    master_writer *writer;      /* owned, NULL until the first frame */
 } master;
 
 /* master.c */
@@ -161,5 +167,19 @@ void frames_record(master *m, const msg_image *img, double write_ms,
                    double total_ms);
 void frames_progress(const master *m);
 void frames_summary(master *m);
+
+/* writer.c */
+/* Hand frame img (received into m->c's buffer, which the writer takes
+ * over) to the writer thread, to be written to name with the look of s;
+ * waits for the previous frame's write first and records its row.  t0:
+ * when the main thread began this frame (ms).  Dies on failure. */
+void writer_submit(master *m, const char *name, msg_image *img,
+                   const scene *s, double t0);
+/* Wait for the frame being written and record its row; dies if its
+ * write failed.  Returns 0. */
+int writer_flush(master *m);
+/* Let a write in progress finish, then end the thread (NULL-safe;
+ * records nothing, never dies: master_die calls it). */
+void writer_stop(master *m);
 
 #endif

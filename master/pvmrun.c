@@ -395,6 +395,7 @@ void pvmrun_start(master *m)
     in.master_tid = m->mytid;
     memcpy(in.tids, m->tids, sizeof in.tids);
     in.flags = (m->o.no_zlib ? 0 : MSG_F_ZLIB)
+        | (m->o.zlib_local && !m->o.no_zlib ? MSG_F_ZLIB_LOCAL : 0)
         | (m->o.no_direct ? 0 : MSG_F_DIRECT) | (m->o.stats ? MSG_F_STATS
                                                   : 0);
     in.frag_size = m->o.frag_size;

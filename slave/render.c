@@ -237,7 +237,7 @@ void render_frame(slave *s, const void *buf, size_t len)
     if (s->init.rank != 0) {
         t0 = mono_ms();
         rc = collect_send(&s->col, s->c, f.frame, s->img, im.w, &bbox,
-                          (s->init.flags & MSG_F_ZLIB) != 0, t);
+                          s->zlib, t);
         if (rc)
             slave_fail(s, "frame %d: %s", f.frame, s->col.err);
         return;

@@ -174,6 +174,10 @@ int main(int argc, char **argv)
         snprintf(s.host, sizeof s.host, "?");
     s.host[sizeof s.host - 1] = '\0';
     setup(&s, &self);
+    /* on PE 0's host a piece crosses memory, faster than zlib packs it */
+    s.zlib = (s.init.flags & MSG_F_ZLIB) && s.init.rank != 0
+        && ((s.init.flags & MSG_F_ZLIB_LOCAL)
+            || !commpvm_same_host(self.tid, s.init.tids[0]));
     render_init(&s);
 
     if (s.init.rank == 0) {

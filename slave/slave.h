@@ -39,6 +39,8 @@ typedef struct slave {
     msg_timing times[MSG_MAX_PES];
     uint64_t bcast_bytes;   /* rebroadcast bytes of this frame */
     int remote;             /* on another host than the master */
+    int zlib;               /* compress my collect piece (another host
+                               than PE 0's, or --zlib) */
     char host[256];         /* my host's name in the virtual machine */
 } slave;
 

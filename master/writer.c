@@ -1,0 +1,161 @@
+/*
+ * writer.c: the master's frame pipeline.  A writer thread encodes and
+ * writes frame N (frames_write: PNG through a temporary file and a
+ * rename) while the main thread sends frame N+1 and the PEs render it,
+ * so the write leaves the critical path whenever it is shorter than a
+ * frame.  One frame is written at a time and frames are handed over in
+ * the order they were rendered, so they come out complete and in order.
+ *
+ * The image bytes are not copied: the main thread swaps the receive
+ * buffer that holds frame N (comm_pvm.c) with the writer's previous one,
+ * so the next receive goes to the other buffer.  libpvm is not
+ * thread-safe; the writer thread never calls it.
+ *
+ * Timing: a frame's row (frames_record) is written when its write has
+ * finished; write_ms is the writer's time, total_ms the main thread's
+ * time for the frame (send, wait for the image, wait for the previous
+ * write), so the totals add up to the run's wall time.
+ */
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "master.h"
+
+struct master_writer {
+    pthread_t th;
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    int job;                /* a frame is handed over, not yet written */
+    int done;               /* the job is written (rc, err, write_ms) */
+    int quit;               /* the thread shall end */
+    /* the job, owned by the writer from hand-over to done */
+    char name[2100];
+    msg_image img;          /* rgba points into buf */
+    scene s;                /* copy: the look the frame was rendered with */
+    void *buf;              /* owned: receive buffer holding img */
+    size_t cap;
+    master *m;              /* borrowed, only m->o is read by the thread */
+    double total_ms;        /* main thread's time for the frame */
+    double write_ms;
+    int rc;
+    char err[2400];
+};
+
+static void *writer_main(void *arg)
+{
+    master_writer *w = arg;
+
+    pthread_mutex_lock(&w->mu);
+    for (;;) {
+        while (!w->job && !w->quit)
+            pthread_cond_wait(&w->cv, &w->mu);
+        if (!w->job)
+            break;
+        pthread_mutex_unlock(&w->mu);
+        {
+            double t0 = master_now_ms();
+            w->err[0] = '\0';
+            w->rc = frames_write(w->m, w->name, &w->img, &w->s, w->err,
+                                 sizeof w->err);
+            w->write_ms = master_now_ms() - t0;
+        }
+        pthread_mutex_lock(&w->mu);
+        w->job = 0;
+        w->done = 1;
+        pthread_cond_broadcast(&w->cv);
+    }
+    pthread_mutex_unlock(&w->mu);
+    return NULL;
+}
+
+/* Start the writer thread; dies on failure. */
+static master_writer *writer_get(master *m)
+{
+    master_writer *w;
+
+    if (m->writer)
+        return m->writer;
+    w = calloc(1, sizeof *w);
+    if (w == NULL)
+        master_die(m, "out of memory");
+    w->m = m;
+    pthread_mutex_init(&w->mu, NULL);
+    pthread_cond_init(&w->cv, NULL);
+    if (pthread_create(&w->th, NULL, writer_main, w) != 0) {
+        free(w);
+        master_die(m, "cannot start the frame writer thread");
+    }
+    m->writer = w;
+    return w;
+}
+
+/* Wait until the frame handed over last is written.  Returns 0, or -1
+ * with the write's error in w->err (the frame's row is then not
+ * recorded). */
+static int writer_wait(master_writer *w)
+{
+    pthread_mutex_lock(&w->mu);
+    while (w->job)
+        pthread_cond_wait(&w->cv, &w->mu);
+    pthread_mutex_unlock(&w->mu);
+    return w->done && w->rc != 0 ? -1 : 0;
+}
+
+int writer_flush(master *m)
+{
+    master_writer *w = m->writer;
+
+    if (w == NULL || (!w->done && !w->job))
+        return 0;
+    if (writer_wait(w) != 0) {
+        w->done = 0;
+        master_die(m, "frame %d: %s", w->img.frame, w->err);
+    }
+    if (w->done) {
+        w->done = 0;
+        frames_record(m, &w->img, w->write_ms, w->total_ms);
+        frames_progress(m);
+    }
+    return 0;
+}
+
+void writer_submit(master *m, const char *name, msg_image *img,
+                   const scene *s, double t0)
+{
+    master_writer *w = writer_get(m);
+
+    writer_flush(m);
+    /* the writer takes the bytes img points into; the next receive goes
+     * to the buffer of the frame just written */
+    commpvm_buf_swap(m->c, &w->buf, &w->cap);
+    snprintf(w->name, sizeof w->name, "%s", name);
+    w->img = *img;
+    w->s = *s;
+    w->total_ms = master_now_ms() - t0;
+    pthread_mutex_lock(&w->mu);
+    w->job = 1;
+    pthread_cond_broadcast(&w->cv);
+    pthread_mutex_unlock(&w->mu);
+}
+
+void writer_stop(master *m)
+{
+    master_writer *w = m->writer;
+
+    if (w == NULL)
+        return;
+    /* a write in progress finishes (its temporary file is renamed or
+     * removed) before the process goes on to exit */
+    writer_wait(w);
+    pthread_mutex_lock(&w->mu);
+    w->quit = 1;
+    pthread_cond_broadcast(&w->cv);
+    pthread_mutex_unlock(&w->mu);
+    pthread_join(w->th, NULL);
+    pthread_mutex_destroy(&w->mu);
+    pthread_cond_destroy(&w->cv);
+    free(w->buf);
+    free(w);
+    m->writer = NULL;
+}
