@@ -233,6 +233,12 @@ static void load_volume(struct run *r, const scene *s)
     }
     if (vp_volume_set(r->ctx, &b, r->vf.type, r->voxels) < 0)
         die("volume '%s': %s", s->vol.path, vp_error(r->ctx));
+    {
+        double m[12];
+        vp_volfile_xform(&r->vf, m);
+        if (vp_volume_xform_set(r->ctx, m) < 0)
+            die("volume '%s': %s", s->vol.path, vp_error(r->ctx));
+    }
     snprintf(r->volkey, sizeof r->volkey, "%s", key);
 }
 

@@ -110,20 +110,26 @@ void render_volume(slave *s, const void *buf, size_t len)
     if (vp_volume_set(s->ctx, &b, s->vol->vf.type, s->voxels) < 0)
         slave_fail(s, "volume '%s': %s", s->vol->vf.path,
                    vp_error(s->ctx));
+    {
+        double m[12];
+        vp_volfile_xform(&s->vol->vf, m);
+        if (vp_volume_xform_set(s->ctx, m) < 0)
+            slave_fail(s, "volume '%s': %s", s->vol->vf.path,
+                       vp_error(s->ctx));
+    }
 }
 
 /* Visibility order of the PEs' bricks for the current view: walk the
- * k-d tree viewer-side first (kd_visibility_order).  The direction to
- * the viewer in voxel coordinates is the third row of the world-to-eye
- * matrix (eye +z points at the viewer; world is voxel space centred and
- * uniformly scaled). */
+ * k-d tree viewer-side first (kd_visibility_order).  The split stays in
+ * index space, so the direction to the viewer is taken in voxel
+ * coordinates, through the volume's index-to-world transform
+ * (vp_view_toward). */
 static void brick_order(slave *s, int *order)
 {
     double d[3];
 
-    d[0] = s->p.view[8];
-    d[1] = s->p.view[9];
-    d[2] = s->p.view[10];
+    if (vp_view_toward(s->ctx, d) < 0)
+        slave_fail(s, "view: %s", vp_error(s->ctx));
     if (kd_visibility_order(order, (const size_t (*)[3])s->vol->lo,
                             (const size_t (*)[3])s->vol->hi, s->init.size,
                             d) != 0)

@@ -14,13 +14,30 @@
  * Conventions (every module relies on them):
  *  - Voxel (object) coordinates: x fastest, then y, then z; voxel centres
  *    at integer positions 0..dim-1.
- *  - World coordinates: the volume centred at the origin and scaled so its
- *    largest dimension spans [-0.5, 0.5] (VolPack's default framing).
- *  - The view matrix maps world to eye coordinates; eye x is right, eye y
- *    is up, eye +z points toward the viewer; the projection is parallel
- *    along -z.  The image spans eye x,y in [-0.5, 0.5]*zoom^-1 ... i.e. at
- *    zoom 1 a unit of world length is the image width (square pixels;
- *    for non-square images the shorter side decides the span).
+ *  - World coordinates: the volume's index-to-world transform
+ *    (vp_volume_xform_set; identity unless set) maps voxel (x, y, z) to
+ *    world; world lengths are the data's units (millimetres for patient
+ *    data, voxels for data without spacing).  For the view, world is
+ *    centred on the volume (the world position of voxel (dim-1)/2) and
+ *    scaled so the largest extent of the volume's box along a world axis
+ *    spans [-0.5, 0.5] (VolPack's framing; a unit-spaced volume's largest
+ *    dimension).  The display world frame (what vp_volfile_xform gives):
+ *    x right, y up, +z toward the viewer in the default view; for patient
+ *    data (VP_SPACE_LPS) that is x = patient's left, y = superior, +z =
+ *    anterior, so the default view shows the patient from the front, head
+ *    up; without orientation x, y, z are the index axes (times spacing).
+ *  - The view matrix maps (framed) world to eye coordinates; eye x is
+ *    right, eye y is up, eye +z points toward the viewer; the projection
+ *    is parallel along -z.  At zoom 1 a unit of framed world length is
+ *    the image width (square pixels; for non-square images the shorter
+ *    side decides the span).
+ *  - Opacities are per unit of world length (VolPack's per-voxel meaning
+ *    for unit-spaced volumes): a sample spaced h world units from the
+ *    next has opacity 1 - (1 - a)^h.  Gradient magnitudes (the gradient
+ *    ramp's x) are in data units per unit world length: central
+ *    differences divided by the spacing, through the direction matrix
+ *    (world gradient = inverse transpose of the transform's linear part
+ *    times the index gradient); normals are world-space normals.
  *  - Image rows are stored top row first (as PNG wants).
  *  - Images are float RGBA, premultiplied alpha, 0..1.
  *  - Light directions are given in eye coordinates (toward the light).
@@ -129,7 +146,8 @@ int vp_volfile_read(const vp_volfile *vf, const size_t lo[3],
 
 typedef struct vp_ramp {        /* piecewise-linear y(x), x increasing */
     int n;                      /* points, 0 = not set */
-    float x[VP_MAX_RAMP];       /* data units (scalar or gradient) */
+    float x[VP_MAX_RAMP];       /* data units (scalar), or data units per
+                                   world unit (gradient magnitude) */
     float y[VP_MAX_RAMP];       /* opacity 0..1 */
 } vp_ramp;
 
@@ -178,8 +196,10 @@ typedef struct vp_params {
     float image_scale;          /* intermediate image resolution, 1 = voxel */
     int mode;                   /* enum vp_mode */
     /* view */
-    double view[16];            /* world -> eye rotation/scale, row-major */
-    double zoom;                /* > 0, 1 = largest dimension spans image */
+    double view[16];            /* framed world -> eye rotation/scale,
+                                   row-major (see "World coordinates") */
+    double zoom;                /* > 0, 1 = largest world extent spans
+                                   the image */
     double tx, ty;              /* image-plane shift in image widths */
     int width, height;          /* final image, 1..8192 */
     float background[3];        /* for RGB output by the caller */
@@ -221,6 +241,22 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
  * gradients one more on each side.  A thinner border still renders, with
  * one-sided gradients at the brick's faces. */
 #define VP_GHOST 2
+
+/* Set the index-to-world transform of the volume: world = m * (x, y, z,
+ * 1), m row-major 3x4, its columns 0..2 the world vectors of one voxel
+ * step along x, y, z (spacing times direction), column 3 the world
+ * position of voxel (0,0,0).  Every brick of a volume must get the same
+ * transform.  vp_volume_set resets it to the identity, so call this after
+ * it.  The k-d split and the bricks stay in index space; the view
+ * factorisation works in index space with view * framing * m (VolPack's
+ * model matrix).  Errors: VP_ERR_BAD_VALUE (non-finite or singular m,
+ * the message names the entry); VP_ERR_STATE before vp_volume_set. */
+int vp_volume_xform_set(vp_context *ctx, const double m[12]);
+
+/* The direction toward the viewer in voxel (index) coordinates for the
+ * current view, unit length in index space (for ordering bricks of a k-d
+ * split: the brick whose side faces this direction is in front). */
+int vp_view_toward(vp_context *ctx, double d[3]);
 
 /* Copy the parameters, validating them (ramps increasing, ranges), and
  * invalidate only the derived data that depends on what changed (a view
@@ -331,6 +367,14 @@ int vp_count_nonempty(vp_context *ctx, const size_t lo[3], const size_t hi[3],
 /* ---- view matrices (vp_matrix.c) ---- */
 /* m = identity. */
 void vp_view_identity(double m[16]);
+/* The display transform of a volume file (for vp_volume_xform_set): its
+ * index-to-world map (spacing, dir, origin), for VP_SPACE_LPS data turned
+ * into the display world frame x = left, y = superior, z = anterior
+ * (world_display = (x_lps, z_lps, -y_lps)), so that the identity view
+ * shows the patient from the front, head up (the 3D view of medical
+ * viewers); VP_SPACE_NONE: index axes times spacing through dir. */
+void vp_volfile_xform(const vp_volfile *vf, double m[12]);
+
 /* m = R(axis, deg) * m: rotate about world axis 0 (x), 1 (y) or 2 (z) by
  * deg degrees (right-handed), acting after the rotations already in m, so
  * successive calls compose in the order given.  Multiples of 90 degrees

@@ -1,9 +1,10 @@
 /*
  * vp_classify.c: classification (Lacroute & Levoy 1994, section 4; as in
  * VolPack): opacity = scalar ramp(value) * gradient ramp(|grad|), colour
- * index from the scalar, gradients by central differences in data units
- * per voxel (for 8-bit data |grad| <= 255*sqrt(3)/2 = 220.8, VolPack's
- * 0..221 scale), normals as octahedral codes.  Every render path calls the
+ * index from the scalar, gradients by central differences through the
+ * index-to-world transform, in data units per world unit (for unit-spaced
+ * 8-bit data |grad| <= 255*sqrt(3)/2 = 220.8, VolPack's 0..221 scale),
+ * normals of the world gradient as octahedral codes.  Every render path calls the
  * functions here, so all paths classify a voxel identically.
  */
 #include <math.h>
@@ -64,18 +65,33 @@ int vp__tf_update(vp_context *ctx)
         return vp__fail(ctx, VP_ERR_STATE, "no volume set (vp_volume_set)");
     if (ctx->tf_valid)
         return VP_OK;
-    /* gradient quantisation: top level = largest possible |grad| */
+    /* gradient quantisation on the gradient ramp's breakpoints (see
+     * VP_GLEVELS); the gradient cache is rebuilt when they change */
     {
-        double range = (double)ctx->vmax - (double)ctx->vmin;
-        if (!(range > 0))
-            range = 1.0;
-        ctx->grad_max = range * sqrt(3.0) / 2.0;
-        ctx->gq_scale = (VP_GLEVELS - 1) / ctx->grad_max;
+        const vp_ramp *g = &p->opacity_gradient;
+        ctx->gqn = g->n >= 2 ? g->n : 0;
+        memcpy(ctx->gqx, g->x, sizeof ctx->gqx);
+        ctx->gql = ctx->gqn ? (VP_GLEVELS - 1) / (ctx->gqn - 1) : 1;
+        for (int l = 0; l < VP_GLEVELS; l++) {
+            int sg = l / ctx->gql;
+            if (!ctx->gqn) {
+                ctx->op_g[l] = 1.0f;
+            } else if (sg >= ctx->gqn - 1) {
+                ctx->op_g[l] = g->y[ctx->gqn - 1];
+            } else {
+                double t = (double)(l - sg * ctx->gql) / ctx->gql;
+                ctx->op_g[l] = (float)(g->y[sg] +
+                                       t * ((double)g->y[sg + 1] - g->y[sg]));
+            }
+        }
     }
-    for (int l = 0; l < VP_GLEVELS; l++)
-        ctx->op_g[l] = p->opacity_gradient.n > 0
-            ? vp__ramp_eval(&p->opacity_gradient, (float)(l / ctx->gq_scale))
-            : 1.0f;
+    /* float colour table over the colour ramp's ends */
+    if (p->color.n >= 2) {
+        ctx->cmin = p->color.x[0];
+        ctx->cmax = p->color.x[p->color.n - 1];
+    } else {
+        ctx->cmin = ctx->cmax = 0.0f;
+    }
     free(ctx->op_s);
     ctx->op_s = NULL;
     ctx->op_s_n = 0;
@@ -97,7 +113,7 @@ int vp__tf_update(vp_context *ctx)
     ctx->ctab_n = n;
     for (size_t v = 0; v < n; v++) {
         float x = ctx->type == VP_TYPE_FLOAT32
-            ? ctx->vmin + (ctx->vmax - ctx->vmin) * (float)v /
+            ? ctx->cmin + (ctx->cmax - ctx->cmin) * (float)v /
               (float)(VP_CLEVELS - 1)
             : (float)v;
         color_eval(&p->color, x, &ctx->ctab[v * 3]);
@@ -205,17 +221,18 @@ void vp__gradient_vec(const vp_context *ctx, size_t x, size_t y, size_t z,
 {
     for (int d = 0; d < 3; d++)
         g[d] = diff_axis(ctx, d, x, y, z);
+    vp__grad_world(ctx, g);
 }
 
 void vp__gradient(const vp_context *ctx, size_t x, size_t y, size_t z,
                   uint16_t *gq, uint16_t *nc)
 {
-    double g[3], m, q;
+    double g[3], m;
     for (int d = 0; d < 3; d++)
         g[d] = diff_axis(ctx, d, x, y, z);
+    vp__grad_world(ctx, g);
     m = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
-    q = m * ctx->gq_scale + 0.5;
-    *gq = (uint16_t)(q > VP_GLEVELS - 1 ? VP_GLEVELS - 1 : q);
+    *gq = (uint16_t)vp__gq_level(ctx, m);
     /* normal points away from the denser side */
     *nc = (uint16_t)(m > 0 ? vp__normal_encode(-g[0], -g[1], -g[2])
                            : VP_NZERO);
@@ -266,7 +283,7 @@ void vp__grad_free(vp_context *ctx)
                 for (size_t x = 0; x < n[0]; x++) {                         \
                     size_t gx = ctx->nb_lo[0] + x, i = base + gx;           \
                     int xlo = gx > b->glo[0], xhi = gx + 1 < b->ghi[0];     \
-                    double g[3], m, q;                                      \
+                    double g[3], m;                                         \
                     g[0] = (xlo && xhi) ? ((double)d[i + 1] -               \
                                            (double)d[i - 1]) * 0.5          \
                          : xhi ? (double)d[i + 1] - (double)d[i]            \
@@ -279,10 +296,9 @@ void vp__grad_free(vp_context *ctx)
                                            (double)d[i - sz]) * 0.5         \
                          : zhi ? (double)d[i + sz] - (double)d[i]           \
                          : zlo ? (double)d[i] - (double)d[i - sz] : 0.0;    \
+                    vp__grad_world(ctx, g);                                 \
                     m = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);      \
-                    q = m * ctx->gq_scale + 0.5;                            \
-                    oq[x] = (uint16_t)(q > VP_GLEVELS - 1 ? VP_GLEVELS - 1  \
-                                                          : q);             \
+                    oq[x] = (uint16_t)vp__gq_level(ctx, m);                 \
                     if (on)                                                 \
                         on[x] = (uint16_t)(m > 0 ? vp__normal_encode(-g[0], \
                                              -g[1], -g[2]) : VP_NZERO);     \

@@ -118,7 +118,7 @@ void vp__brute_fill(vp_context *ctx, int k, vp_slice *s)
 }
 
 /* Post-classified path: every voxel of slice k of the need-box with its
- * scalar and central-difference gradient (object axes), unclassified;
+ * scalar and central-difference gradient (world space), unclassified;
  * the compositor interpolates them and classifies each sample.  Rows are
  * full: whether a sample is empty is known only after interpolation. */
 void vp__post_fill(vp_context *ctx, int k, vp_slice *s)
@@ -525,9 +525,9 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
         if (al <= minop)
             continue;
         m = sqrtf(c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
-        if (ctx->need_grad) {
-            double q = m * ctx->gq_scale + 0.5;
-            al *= ctx->op_g[q > VP_GLEVELS - 1 ? VP_GLEVELS - 1 : (int)q];
+        if (ctx->need_grad && p->opacity_gradient.n > 0) {
+            /* the ramp itself at the interpolated world magnitude */
+            al *= vp__ramp_eval(&p->opacity_gradient, m);
             if (al <= minop)
                 continue;
         }

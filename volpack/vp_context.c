@@ -100,6 +100,17 @@ void vp_params_default(vp_params *p)
     p->height = 256;
 }
 
+static void xform_identity(vp_context *ctx)
+{
+    memset(ctx->xf, 0, sizeof ctx->xf);
+    memset(ctx->gw, 0, sizeof ctx->gw);
+    for (int a = 0; a < 3; a++) {
+        ctx->xf[a * 4 + a] = 1.0;
+        ctx->gw[a][a] = 1.0;
+    }
+    ctx->xf_ident = ctx->gw_ident = 1;
+}
+
 vp_context *vp_context_new(void)
 {
     vp_context *ctx = calloc(1, sizeof *ctx);
@@ -107,6 +118,7 @@ vp_context *vp_context_new(void)
         return NULL;
     vp_params_default(&ctx->p);
     ctx->slice[0].k = ctx->slice[1].k = -1;
+    xform_identity(ctx);
     return ctx;
 }
 
@@ -213,6 +225,7 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
     ctx->type = type;
     ctx->voxels = voxels;
     ctx->have_volume = 1;
+    xform_identity(ctx);
     vp__needbox(ctx);
     /* everything derived from the voxels is stale */
     vp__rle_free(ctx);
@@ -224,6 +237,70 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
     ctx->slice[0].k = ctx->slice[1].k = -1;
     ctx->err = 0;
     ctx->msg[0] = '\0';
+    return VP_OK;
+}
+
+int vp_volume_xform_set(vp_context *ctx, const double m[12])
+{
+    vp__begin(ctx);
+    double l[3][3], det;
+    int ident = 1;
+    if (!ctx->have_volume)
+        return vp__fail(ctx, VP_ERR_STATE,
+                        "vp_volume_xform_set: no volume set (call "
+                        "vp_volume_set first)");
+    if (!m)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "vp_volume_xform_set: null matrix");
+    for (int i = 0; i < 12; i++) {
+        if (!isfinite(m[i]) || fabs(m[i]) > 1e12)
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "vp_volume_xform_set: bad value for 'm[%d][%d]':"
+                            " %g (expected finite, |m| <= 1e12)", i / 4,
+                            i % 4, m[i]);
+        if (m[i] != ((i % 5 == 0) ? 1.0 : 0.0))
+            ident = 0;
+    }
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            l[r][c] = m[r * 4 + c];
+    det = l[0][0] * (l[1][1] * l[2][2] - l[1][2] * l[2][1]) -
+          l[0][1] * (l[1][0] * l[2][2] - l[1][2] * l[2][0]) +
+          l[0][2] * (l[1][0] * l[2][1] - l[1][1] * l[2][0]);
+    {
+        /* singular relative to the columns' lengths */
+        double n = 1.0;
+        for (int c = 0; c < 3; c++)
+            n *= sqrt(l[0][c] * l[0][c] + l[1][c] * l[1][c] +
+                      l[2][c] * l[2][c]);
+        if (!(fabs(det) > 1e-9 * n))
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "vp_volume_xform_set: singular linear part "
+                            "(determinant %g; expected three independent "
+                            "axis vectors)", det);
+    }
+    memcpy(ctx->xf, m, sizeof ctx->xf);
+    ctx->xf_ident = ident;
+    /* world gradient = inverse transpose of l times the index gradient:
+     * gw[r][c] = inv(l)[c][r] = cofactor(l)[r][c] / det */
+    ctx->gw[0][0] = (l[1][1] * l[2][2] - l[1][2] * l[2][1]) / det;
+    ctx->gw[0][1] = -(l[1][0] * l[2][2] - l[1][2] * l[2][0]) / det;
+    ctx->gw[0][2] = (l[1][0] * l[2][1] - l[1][1] * l[2][0]) / det;
+    ctx->gw[1][0] = -(l[0][1] * l[2][2] - l[0][2] * l[2][1]) / det;
+    ctx->gw[1][1] = (l[0][0] * l[2][2] - l[0][2] * l[2][0]) / det;
+    ctx->gw[1][2] = -(l[0][0] * l[2][1] - l[0][1] * l[2][0]) / det;
+    ctx->gw[2][0] = (l[0][1] * l[1][2] - l[0][2] * l[1][1]) / det;
+    ctx->gw[2][1] = -(l[0][0] * l[1][2] - l[0][2] * l[1][0]) / det;
+    ctx->gw[2][2] = (l[0][0] * l[1][1] - l[0][1] * l[1][0]) / det;
+    ctx->gw_ident = ident;
+    /* gradients, normals, classification and the view depend on it */
+    vp__rle_free(ctx);
+    vp__octree_free(ctx);
+    vp__grad_free(ctx);
+    ctx->rle_valid = 0;
+    ctx->view_valid = 0;
+    ctx->shade_valid = 0;
+    ctx->slice[0].k = ctx->slice[1].k = -1;
     return VP_OK;
 }
 
@@ -413,6 +490,14 @@ int vp_params_set(vp_context *ctx, const vp_params *p)
         int view = !(SAME(view) && SAME(zoom) && SAME(tx) && SAME(ty) &&
                      SAME(width) && SAME(height) && SAME(image_scale) &&
                      SAME(slices_per_voxel));
+        /* the gradient levels are set on the gradient ramp's points */
+        if (o->opacity_gradient.n != p->opacity_gradient.n ||
+            memcmp(o->opacity_gradient.x, p->opacity_gradient.x,
+                   sizeof p->opacity_gradient.x[0] *
+                   (size_t)p->opacity_gradient.n)) {
+            vp__octree_free(ctx);
+            vp__grad_free(ctx);
+        }
         if (tf || shade_on) {
             ctx->tf_valid = 0;
             ctx->rle_valid = 0;

@@ -33,9 +33,14 @@
 #define VP_NCODES (VP_NGRID * VP_NGRID + 1)
 #define VP_NZERO (VP_NGRID * VP_NGRID)
 
-/* Gradient magnitudes are quantised to VP_GLEVELS steps over
- * [0, grad_max] (same quantisation in every path). */
-#define VP_GLEVELS 4096
+/* Gradient magnitudes are quantised to VP_GLEVELS levels on the gradient
+ * ramp's own breakpoints: each of its n - 1 segments gets
+ * (VP_GLEVELS - 1) / (n - 1) >= 260 levels, magnitudes below its first
+ * point and above its last (where the ramp is constant) clamp to the
+ * end levels, so the ramp evaluates within 1/520 of its exact value
+ * whatever the data's type or range, and one outlier voxel stretches no
+ * scale (same quantisation in every pre-classified path). */
+#define VP_GLEVELS 16384
 /* Colour index for float data: VP_CLEVELS bins over the data range. */
 #define VP_CLEVELS 4096
 /* Opacity correction table resolution over alpha in [0, 1]. */
@@ -61,11 +66,12 @@ typedef struct vp_view {
     int w, h;               /* intermediate frame (global) */
     double A[3][4];         /* object -> (U, V, eye z) */
     double wa[2][3];        /* image (U,V,1) -> sheared (a, b) */
-    double spacing;         /* ray length per unit k, voxel units */
+    double spacing;         /* ray length per unit k, world units */
     double dep[4];          /* cue depth = dep0 + dep1*a + dep2*b +
                                dep3*k (0.5 - eye z) */
-    double eye_n[3][3];     /* object normal -> eye normal (inverse
-                               transpose of the linear part) */
+    double eye_n[3][3];     /* world normal -> eye normal (inverse
+                               transpose of the view's linear part) */
+    double toward[3];       /* toward the viewer, index space, unit */
 } vp_view;
 
 /* A dense shaded slice: premultiplied RGBA per voxel of the brick's
@@ -150,6 +156,8 @@ struct vp_context {
     int type;                   /* enum vp_type */
     const void *voxels;         /* BORROWED, stored box [glo, ghi) */
     size_t sdim[3];             /* stored box dims */
+    double xf[12];              /* index -> world, row-major 3x4 */
+    int xf_ident;               /* xf is the identity */
     int have_params;
     vp_params p;                /* copied, validated */
 
@@ -157,8 +165,17 @@ struct vp_context {
     size_t nb_lo[3], nb_hi[3];  /* need-box, object coords: voxels the
                                    brick's samples read */
     float vmin, vmax;           /* data range (float type), else 0..max */
-    double grad_max;            /* |gradient| at quantisation top */
-    double gq_scale;            /* levels per data unit */
+    float cmin, cmax;           /* float type: the colour table spans the
+                                   colour ramp's ends (the ramp is constant
+                                   outside, so an outlier in the data
+                                   coarsens no colour) */
+    double gw[3][3];            /* index gradient -> world gradient:
+                                   inverse transpose of xf's linear part */
+    int gw_ident;               /* gw is the identity */
+    int gqn;                    /* gradient quantisation: breakpoints of */
+    float gqx[VP_MAX_RAMP];     /* the gradient ramp it was made for (0:
+                                   no ramp, every level 0) */
+    int gql;                    /* levels per ramp segment */
     float *op_s;                /* scalar opacity table (int types),
                                    OWNED; NULL for float */
     size_t op_s_n;
@@ -264,7 +281,8 @@ int vp__classify(const vp_context *ctx, size_t x, size_t y, size_t z,
 /* gradient at object (x, y, z): quantised magnitude and normal code */
 void vp__gradient(const vp_context *ctx, size_t x, size_t y, size_t z,
                   uint16_t *gq, uint16_t *nc);
-/* the central-difference gradient vector (data units per voxel) */
+/* the central-difference gradient vector, world space (data units per
+ * world unit: index differences through ctx->gw) */
 void vp__gradient_vec(const vp_context *ctx, size_t x, size_t y, size_t z,
                       double g[3]);
 /* classification from value, gradient level, normal code */
@@ -275,6 +293,34 @@ float vp__ramp_eval(const vp_ramp *r, float x);
  * parameters need gradients).  Errors: VP_ERR_NOMEM. */
 int vp__grad_build(vp_context *ctx);
 void vp__grad_free(vp_context *ctx);
+/* Quantised gradient level of a world-space magnitude m (see
+ * VP_GLEVELS). */
+static inline unsigned vp__gq_level(const vp_context *ctx, double m)
+{
+    int n = ctx->gqn, s;
+    const float *x = ctx->gqx;
+    double u;
+    if (n < 2 || !(m > x[0]))
+        return 0;
+    if (m >= x[n - 1])
+        return (unsigned)((n - 1) * ctx->gql);
+    for (s = 0; s < n - 2 && m >= x[s + 1]; s++)
+        ;
+    u = (m - x[s]) / ((double)x[s + 1] - x[s]);
+    return (unsigned)(s * ctx->gql + (int)(u * ctx->gql + 0.5));
+}
+
+/* Index gradient g (data units per voxel) to world space, in place. */
+static inline void vp__grad_world(const vp_context *ctx, double g[3])
+{
+    if (!ctx->gw_ident) {
+        double t0 = g[0], t1 = g[1], t2 = g[2];
+        for (int r = 0; r < 3; r++)
+            g[r] = ctx->gw[r][0] * t0 + ctx->gw[r][1] * t1 +
+                   ctx->gw[r][2] * t2;
+    }
+}
+
 /* Scalar opacity (tables for integer types, the ramp for float). */
 static inline float vp__scalar_opacity(const vp_context *ctx, float val)
 {
@@ -289,8 +335,8 @@ static inline unsigned vp__color_index(const vp_context *ctx, float val)
     if (ctx->type != VP_TYPE_FLOAT32)
         return (unsigned)val;
     {
-        float r = ctx->vmax - ctx->vmin;
-        float t = r > 0 ? (val - ctx->vmin) / r : 0.0f;
+        float r = ctx->cmax - ctx->cmin;
+        float t = r > 0 ? (val - ctx->cmin) / r : 0.0f;
         int i = (int)(t * (VP_CLEVELS - 1) + 0.5f);
         if (i < 0) i = 0;
         if (i > VP_CLEVELS - 1) i = VP_CLEVELS - 1;

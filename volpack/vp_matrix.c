@@ -42,3 +42,23 @@ void vp_view_rotate(double m[16], int axis, double deg)
         }
     memcpy(m, t, sizeof t);
 }
+
+void vp_volfile_xform(const vp_volfile *vf, double m[12])
+{
+    /* world = origin + sum_a index_a * spacing_a * dir_a */
+    for (int r = 0; r < 3; r++) {
+        for (int a = 0; a < 3; a++)
+            m[r * 4 + a] = vf->spacing[a] * vf->dir[a][r];
+        m[r * 4 + 3] = vf->origin[r];
+    }
+    if (vf->space == VP_SPACE_LPS) {
+        /* LPS -> display (left, superior, anterior): rows (x, z, -y) */
+        double t[12];
+        memcpy(t, m, sizeof t);
+        for (int c = 0; c < 4; c++) {
+            m[0 * 4 + c] = t[0 * 4 + c];
+            m[1 * 4 + c] = t[2 * 4 + c];
+            m[2 * 4 + c] = -t[1 * 4 + c] + 0.0;
+        }
+    }
+}

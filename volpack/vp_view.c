@@ -1,9 +1,12 @@
 /*
  * vp_view.c: factoring the viewing transformation into a shear of the
  * volume slices and a 2D warp (Lacroute & Levoy 1994, section 3, the
- * parallel-projection case).  The factored view depends only on the
- * global volume dims and the view parameters, so every brick of a frame
- * gets the same intermediate frame.
+ * parallel-projection case).  The factorisation works in object (index)
+ * space with view * framing * xf, the volume's index-to-world transform
+ * (VolPack's model matrix), so any affine volume-to-world map is a shear
+ * and a warp.  The factored view depends only on the global volume dims,
+ * the transform and the view parameters, so every brick of a frame gets
+ * the same intermediate frame.
  */
 #include <math.h>
 #include <string.h>
@@ -44,16 +47,28 @@ int vp__view_update(vp_context *ctx)
     if (ctx->view_valid)
         return VP_OK;
     memset(v, 0, sizeof *v);
-    maxd = (double)dim[0];
-    if ((double)dim[1] > maxd) maxd = (double)dim[1];
-    if ((double)dim[2] > maxd) maxd = (double)dim[2];
     S = p->width < p->height ? p->width : p->height;
-    /* object -> world: centred, largest dimension spans 1 (VolPack);
-     * world -> eye: the view matrix; eye -> image: zoom, shift, rows top
-     * first. */
-    for (int r = 0; r < 3; r++)
+    /* object -> world: the volume's transform xf (VolPack's model
+     * matrix); framing: centred on the world position of voxel
+     * (dim-1)/2, the largest extent of the cell box along a world axis
+     * spans 1 (VolPack's); world -> eye: the view matrix; eye -> image:
+     * zoom, shift, rows top first.  With the identity xf this is the
+     * volume scaled by 1 / max(dim). */
+    maxd = 0.0;
+    for (int r = 0; r < 3; r++) {
+        double e = 0.0;
         for (int k = 0; k < 3; k++)
-            L[r][k] = p->view[r * 4 + k] / maxd;
+            e += fabs(ctx->xf[r * 4 + k]) * (double)dim[k];
+        if (e > maxd)
+            maxd = e;
+    }
+    for (int r = 0; r < 3; r++)
+        for (int k = 0; k < 3; k++) {
+            double t = 0.0;
+            for (int q = 0; q < 3; q++)
+                t += p->view[r * 4 + q] * ctx->xf[q * 4 + k];
+            L[r][k] = t / maxd;
+        }
     {
         double e[3][4];
         for (int r = 0; r < 3; r++) {
@@ -74,9 +89,19 @@ int vp__view_update(vp_context *ctx)
     }
     if (inv3(L, Li))
         return vp__fail(ctx, VP_ERR_BAD_VALUE, "singular view matrix");
-    for (int r = 0; r < 3; r++)
-        for (int k = 0; k < 3; k++)
-            v->eye_n[r][k] = Li[k][r];
+    /* normals are world-space (ctx->gw): eye normal = inverse transpose
+     * of the framed world -> eye map */
+    {
+        double W[3][3], Wi[3][3];
+        for (int r = 0; r < 3; r++)
+            for (int k = 0; k < 3; k++)
+                W[r][k] = p->view[r * 4 + k] / maxd;
+        if (inv3(W, Wi))
+            return vp__fail(ctx, VP_ERR_BAD_VALUE, "singular view matrix");
+        for (int r = 0; r < 3; r++)
+            for (int k = 0; k < 3; k++)
+                v->eye_n[r][k] = Wi[k][r];
+    }
     /* ray direction in object space: no change of U and V, away from the
      * viewer (eye z decreasing) */
     d[0] = v->A[0][1] * v->A[1][2] - v->A[0][2] * v->A[1][1];
@@ -96,7 +121,27 @@ int vp__view_update(vp_context *ctx)
     v->kdir = d[c] > 0 ? 1 : -1;
     v->shi = d[pm[0]] / d[c];
     v->shj = d[pm[1]] / d[c];
-    v->spacing = sqrt(1.0 + v->shi * v->shi + v->shj * v->shj);
+    if (ctx->xf_ident) {
+        v->spacing = sqrt(1.0 + v->shi * v->shi + v->shj * v->shj);
+    } else {
+        /* world length of one k step along the ray */
+        double st[3], w2 = 0.0;
+        st[pm[0]] = v->shi;
+        st[pm[1]] = v->shj;
+        st[pm[2]] = 1.0;
+        for (int r = 0; r < 3; r++) {
+            double t = 0.0;
+            for (int k = 0; k < 3; k++)
+                t += ctx->xf[r * 4 + k] * st[k];
+            w2 += t * t;
+        }
+        v->spacing = sqrt(w2);
+    }
+    {
+        double l = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        for (int k = 0; k < 3; k++)
+            v->toward[k] = -d[k] / l;
+    }
     s = p->image_scale;
     v->scale = s;
     /* sheared extents: samples lie at i in [-1, ni), k in [0, nk-1], or
@@ -152,6 +197,16 @@ int vp__view_update(vp_context *ctx)
         v->dep[3] = -(z[pm[0]] * v->shi + z[pm[1]] * v->shj + z[pm[2]]);
     }
     ctx->view_valid = 1;
+    return VP_OK;
+}
+
+int vp_view_toward(vp_context *ctx, double d[3])
+{
+    vp__begin(ctx);
+    int rc = vp__view_update(ctx);
+    if (rc)
+        return rc;
+    memcpy(d, ctx->v.toward, 3 * sizeof(double));
     return VP_OK;
 }
 

@@ -29,11 +29,13 @@ struct ref_job {
     ref_field_fn fn;        /* field, or NULL (voxels) */
     void *user;             /* BORROWED: passed to fn */
     int need_grad;          /* gradient opacity or shading on */
-    double inv[9];          /* eye -> world, linear part, row-major */
-    double inv_t[3];        /* eye -> world translation */
-    double nrm[9];          /* voxel gradient -> eye normal (inv^T) */
+    double inv[9];          /* eye -> framed world, linear, row-major */
+    double inv_t[3];        /* framed world -> eye translation */
+    double nrm[9];          /* world gradient -> eye normal (inv^T) */
+    double gw[9];           /* voxel gradient -> world gradient (M^-T) */
+    double vw[9];           /* world -> voxel, linear (M^-1) */
     double half[3];         /* (dim - 1) / 2 */
-    double maxd;            /* max(dim) */
+    double maxd;            /* E, the framing extent (max(dim) for I) */
     double pix;             /* eye units per pixel */
     double lights[VP_MAX_LIGHTS][3];    /* unit L, eye */
     double halves[VP_MAX_LIGHTS][3];    /* unit H, eye */
@@ -56,6 +58,7 @@ void ref_opts_default(ref_opts *o)
 {
     memset(o, 0, sizeof *o);
     o->step = 0.25;
+    o->xform[0] = o->xform[5] = o->xform[10] = 1.0;
 }
 
 void ref_identity(double m[16])
@@ -255,18 +258,25 @@ static void cast(const struct ref_job *j, int col, int row, double out[4])
     double acc[4] = {0, 0, 0, 0}, t;
     int a;
 
-    /* ray in voxel coordinates: org at eye z = 0, dir = eye -z */
-    for (a = 0; a < 3; a++) {
-        double w = j->inv[a * 3] * (xe - j->inv_t[0]) +
-                   j->inv[a * 3 + 1] * (ye - j->inv_t[1]) +
-                   j->inv[a * 3 + 2] * (0 - j->inv_t[2]);
-        /* inv_t is the eye-space translation; world = inv * (eye - t) */
-        org[a] = w * j->maxd + j->half[a];
-        dir[a] = -j->inv[a * 3 + 2] * j->maxd;
+    /* ray in voxel coordinates: org at eye z = 0, dir = eye -z, through
+     * framed world f, world w = E f + c and voxel = M^-1 (w - c) + half */
+    {
+        double fo[3], fd[3];
+        for (a = 0; a < 3; a++) {
+            fo[a] = (j->inv[a * 3] * (xe - j->inv_t[0]) +
+                     j->inv[a * 3 + 1] * (ye - j->inv_t[1]) +
+                     j->inv[a * 3 + 2] * (0 - j->inv_t[2])) * j->maxd;
+            fd[a] = -j->inv[a * 3 + 2] * j->maxd;
+        }
+        /* fd: world lengths per eye unit along the ray */
+        dlen = sqrt(fd[0] * fd[0] + fd[1] * fd[1] + fd[2] * fd[2]);
+        for (a = 0; a < 3; a++) {
+            org[a] = j->vw[a * 3] * fo[0] + j->vw[a * 3 + 1] * fo[1] +
+                     j->vw[a * 3 + 2] * fo[2] + j->half[a];
+            dir[a] = (j->vw[a * 3] * fd[0] + j->vw[a * 3 + 1] * fd[1] +
+                      j->vw[a * 3 + 2] * fd[2]) / dlen;
+        }
     }
-    dlen = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-    for (a = 0; a < 3; a++)
-        dir[a] /= dlen;
     /* dlen = voxel lengths per eye unit; t in voxel lengths, z_eye = -t/dlen */
     for (a = 0; a < 3; a++) {
         double lo = -0.5, hi = (double)j->dim[a] - 0.5;
@@ -298,6 +308,12 @@ static void cast(const struct ref_job *j, int col, int row, double out[4])
             v = j->fn(j->user, pos, j->need_grad ? g : NULL);
         else
             v = grid_sample(j, pos, j->need_grad ? g : NULL);
+        if (j->need_grad) {
+            double t0g = g[0], t1g = g[1], t2g = g[2];
+            for (a = 0; a < 3; a++)
+                g[a] = j->gw[a * 3] * t0g + j->gw[a * 3 + 1] * t1g +
+                       j->gw[a * 3 + 2] * t2g;
+        }
         alpha = ref_ramp_eval(&p->opacity_scalar, v);
         if (p->opacity_gradient.n > 0 && alpha > 0)
             alpha *= ref_ramp_eval(&p->opacity_gradient,
@@ -441,18 +457,48 @@ static int run(double *rgba_out, const vp_params *p, struct ref_job *j,
                 "or non-finite matrix (expected invertible)");
         return VP_ERR_BAD_VALUE;
     }
-    /* gradient (per voxel) -> eye normal: (d voxel / d eye)^T = inv^T
-     * times the positive scale maxd, which normalisation drops */
+    /* world gradient -> eye normal: (d world / d eye)^T = inv^T times
+     * the positive scale maxd, which normalisation drops */
     for (a = 0; a < 3; a++) {
         int b;
         for (b = 0; b < 3; b++)
             j->nrm[a * 3 + b] = j->inv[b * 3 + a];
     }
-    j->maxd = 0;
-    for (a = 0; a < 3; a++) {
-        j->half[a] = ((double)j->dim[a] - 1) / 2.0;
-        if ((double)j->dim[a] > j->maxd)
-            j->maxd = (double)j->dim[a];
+    {
+        /* the transform: M^-1 for rays, M^-T for gradients, E framing */
+        double m[9];
+        for (a = 0; a < 3; a++) {
+            int b;
+            for (b = 0; b < 3; b++)
+                m[a * 3 + b] = o->xform[a * 4 + b];
+        }
+        for (a = 0; a < 12; a++)
+            if (!isfinite(o->xform[a])) {
+                set_err(err, errlen, "ref_render: bad value for "
+                        "'xform[%d]': %g (expected finite)", a,
+                        o->xform[a]);
+                return VP_ERR_BAD_VALUE;
+            }
+        if (invert3(m, j->vw) < 0) {
+            set_err(err, errlen, "ref_render: bad value for 'xform': "
+                    "singular linear part (expected invertible)");
+            return VP_ERR_BAD_VALUE;
+        }
+        for (a = 0; a < 3; a++) {
+            int b;
+            for (b = 0; b < 3; b++)
+                j->gw[a * 3 + b] = j->vw[b * 3 + a];
+        }
+        j->maxd = 0;
+        for (a = 0; a < 3; a++) {
+            double e = 0;
+            int b;
+            for (b = 0; b < 3; b++)
+                e += fabs(m[a * 3 + b]) * (double)j->dim[b];
+            if (e > j->maxd)
+                j->maxd = e;
+            j->half[a] = ((double)j->dim[a] - 1) / 2.0;
+        }
     }
     j->pix = 1.0 / (p->zoom * (p->width < p->height ? p->width : p->height));
     for (l = 0; l < p->nlights && l < VP_MAX_LIGHTS; l++) {

@@ -15,11 +15,13 @@
  *    with s = 1 / (zoom * min(W, H)) eye units per pixel.  tx and ty are
  *    both in image WIDTHS (vp.h: "image-plane shift in image widths"),
  *    +tx moves the volume right, +ty moves it up.
- *  - World = the volume centred at the origin, scaled by 1/max(dim):
- *        voxel = world * max(dim) + (dim - 1) / 2
- *    so voxel centres 0..dim-1 are symmetric about the origin and the
- *    box of voxel cells [-0.5, dim-0.5] spans [-0.5, 0.5] along the
- *    largest axis.  eye = view * world (4x4, row-major; any invertible
+ *  - World: o->xform maps voxel (index) coordinates to world, w = M i +
+ *    t (identity by default).  The view sees the framed world
+ *        f = (w - c) / E,  c = M (dim - 1) / 2 + t,
+ *        E = max over world axes r of sum_a |M[r][a]| dim[a]
+ *    (the box of voxel cells [-0.5, dim-0.5] spans [-0.5, 0.5] along its
+ *    largest world extent; for the identity: voxel = f * max(dim) +
+ *    (dim - 1) / 2).  eye = view * f (4x4, row-major; any invertible
  *    affine matrix, rotation and scale included).
  *  - The volume occupies the cell box [-0.5, dim-0.5]^3 (voxel coords);
  *    outside it nothing contributes.  Inside, the scalar is the trilinear
@@ -30,16 +32,17 @@
  *  - Gradient: central differences (v[i+1] - v[i-1]) / 2 at each voxel,
  *    indices clamped at the faces (so a face voxel gets half the one-
  *    sided difference and a constant volume has zero gradient), then
- *    trilinearly interpolated like the scalar.  Data units per voxel
- *    (uint8: at most 255*sqrt(3)/2 = 220.8, VolPack's 221).
+ *    trilinearly interpolated like the scalar, then taken to world space
+ *    by the inverse transpose of M: data units per world unit (for the
+ *    identity and uint8: at most 255*sqrt(3)/2 = 220.8, VolPack's 221).
  *  - Post-classification at every sample: opacity = opacity_scalar(v) *
  *    opacity_gradient(|g|) (the second factor 1 when that ramp has n 0);
  *    colour = color(v) (white when n 0).  Ramps are piecewise linear and
  *    clamp to their end values outside [x0, x(n-1)].  Opacities are per
- *    unit voxel length: a sample spaced h voxels apart has opacity
+ *    unit world length: a sample spaced h world units apart has opacity
  *    1 - (1 - a)^h (exact correction), i.e. extinction -ln(1 - a).
  *  - Shading (p->shading == 1), per sample, in eye coordinates:
- *        N = -normalize(inverse-transpose(linear part of view) * g)
+ *        N = -normalize(inverse-transpose(linear part of view) * g_world)
  *    (pointing from dense to less dense, toward the viewer on a front
  *    face), V = (0,0,1), L = normalize(light dir), H = normalize(L + V),
  *        rgb = ambient + colour * sum_l diffuse * max(0, N.L) * light_l
@@ -55,7 +58,7 @@
  *    the back face of the unit world cube for the identity view; it may
  *    be negative or exceed 1 for rotated views.  T multiplies rgb, not
  *    opacity.
- *  - Samples at the midpoints of steps of `step` voxel lengths from the
+ *  - Samples at the midpoints of steps of `step` world lengths from the
  *    ray's entry into the cell box; the last, shorter step is sampled at
  *    its own midpoint with its own length (composite midpoint rule), so a
  *    constant region is integrated exactly at any step.
@@ -81,13 +84,17 @@
 
 /* Options of one reference render. */
 typedef struct ref_opts {
-    double step;            /* sample spacing, voxel lengths, > 0 */
+    double step;            /* sample spacing, world lengths, > 0 (voxel
+                               lengths for the identity transform) */
+    double xform[12];       /* index -> world, row-major 3x4 (vp.h's
+                               vp_volume_xform_set); identity by default */
     int use_min_opacity;    /* 1: drop samples with opacity <= min_opacity */
     int use_max_ray;        /* 1: stop a ray at A >= max_ray_opacity */
     int threads;            /* 0: one per online CPU (at most 8) */
 } ref_opts;
 
-/* Fill o with step 0.25, no accelerations, automatic threads. */
+/* Fill o with step 0.25, the identity transform, no accelerations,
+ * automatic threads. */
 void ref_opts_default(ref_opts *o);
 
 /* A scalar field in voxel coordinates: returns the value at pos and, when

@@ -37,6 +37,7 @@ struct loaded {
     void *vox;              /* OWNED */
     size_t dim[3];
     int type;
+    double xform[12];       /* index -> world (vp_volfile_xform) */
     int ok;
 };
 
@@ -146,6 +147,7 @@ static int load_volume(struct loaded *ld, const scene_volume *sv)
     }
     memcpy(ld->dim, vf.dim, sizeof ld->dim);
     ld->type = vf.type;
+    vp_volfile_xform(&vf, ld->xform);
     ld->desc = *sv;
     ld->ok = 1;
     return 0;
@@ -169,11 +171,18 @@ static int render_frame(const scene *s, struct loaded *ld, const ref_opts *o,
     if (load_volume(ld, &s->vol) < 0)
         goto out_free;
     t0 = now_s();
-    if (ref_render_opts(img, p, ld->vox, ld->type, ld->dim, o, err,
-                        sizeof err) < 0) {
+    {
+        ref_opts ox = *o;   /* the volume's index-to-world transform */
+        memcpy(ox.xform, ld->xform, sizeof ox.xform);
+        rc = ref_render_opts(img, p, ld->vox, ld->type, ld->dim, &ox, err,
+                             sizeof err);
+    }
+    if (rc < 0) {
+        rc = -1;
         fprintf(stderr, "refrender: error: frame %d: %s\n", frame, err);
         goto out_free;
     }
+    rc = -1;            /* until the frame is written */
     t0 = now_s() - t0;
     if (png_pat)
         frame_name(name, sizeof name, png_pat, frame);
