@@ -8,7 +8,7 @@
  *   vprender [options] SCENE|-      frame commands from SCENE, then stdin
  *   vprender --mkvol KIND N OUT.nrrd        sphere|ml|phantom|ramp, N^3
  *   vprender --resample IN FACTOR OUT.nrrd  trilinear up/down-sampling
- *   vprender --compare A.png B.png          max abs difference, PSNR
+ *   vprender --compare A.png B.png          max abs difference, PSNR, IoU
  */
 #include <errno.h>
 #include <math.h>
@@ -59,7 +59,8 @@ static const struct opt opts[] = {
     {"--quiet", NULL, "no progress output"},
     {"--mkvol", "KIND N OUT", "write a test volume: sphere, ml, phantom, ramp"},
     {"--resample", "IN FACTOR OUT", "write IN resampled by FACTOR (0.1..8)"},
-    {"--compare", "A B", "print max abs channel difference and PSNR of 2 PNGs"},
+    {"--compare", "A B", "print max abs channel difference, PSNR and "
+                         "silhouette IoU of 2 PNGs"},
     {"--help", NULL, "this text"},
 };
 
@@ -98,7 +99,24 @@ static int tool_compare(const char *a, const char *b)
     }
     se /= (double)n * 3;
     psnr = se > 0 ? 10 * log10(255.0 * 255.0 / se) : INFINITY;
-    printf("maxdiff %d psnr %.2f\n", maxd, psnr);
+    {
+        /* silhouettes: pixels more than 8/255 away (any channel) from
+         * the image's top-left pixel, the background */
+        size_t in_a = 0, in_b = 0, both = 0;
+        for (i = 0; i < n; i++) {
+            int sa = 0, sb = 0;
+            for (int c = 0; c < 4; c++) {
+                sa |= abs((int)pa[i * 4 + c] - (int)pa[c]) > 8;
+                sb |= abs((int)pb[i * 4 + c] - (int)pb[c]) > 8;
+            }
+            in_a += (size_t)sa;
+            in_b += (size_t)sb;
+            both += (size_t)(sa && sb);
+        }
+        printf("maxdiff %d psnr %.2f iou %.4f\n", maxd, psnr,
+               in_a + in_b - both ? (double)both / (double)(in_a + in_b -
+                                                            both) : 1.0);
+    }
     free(pa);
     free(pb);
     return 0;
