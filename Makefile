@@ -4,6 +4,7 @@
 #   make check      unit tests (no PVM) then integration tests (private pvmd)
 #   make demo       render the default scene with the master and its slaves
 #   make bench      benchmarks against VolPack and across P
+#   make bench-web  latency of the browser viewer (master --serve)
 #   make accuracy   accuracy-versus-time report in build/accuracy/
 #   make install PREFIX=/usr/local DESTDIR=
 #   V=1 shows commands; DEBUG=1 builds -O0 -g with ASan+UBSan.
@@ -41,6 +42,12 @@ CPPFLAGS += -Ivolpack -Icommon -Itests/ref -D_GNU_SOURCE
 CFLAGS   += -std=c11 $(OPT) $(WARN) -MMD -MP $(PKG_CFLAGS)
 LDFLAGS  += $(OPT)
 PVM_LIBS := -lpvm3
+# bin/master --serve: libmicrohttpd (the HTTP server), pthreads
+MHD_CFLAGS := $(shell pkg-config --cflags libmicrohttpd 2>/dev/null)
+MHD_LIBS   := $(shell pkg-config --libs libmicrohttpd 2>/dev/null)
+ifeq ($(MHD_LIBS),)
+MHD_LIBS   := -lmicrohttpd
+endif
 LIBS     := $(PKG_LIBS) -lm
 
 # VolPack (the reference peer) is linked only by tests and benchmarks.
@@ -67,6 +74,8 @@ REF_SRC     := $(wildcard tests/ref/*_main.c)
 REFLIB_SRC  := $(filter-out %_main.c,$(wildcard tests/ref/*.c))
 UNIT_SRC    := $(wildcard tests/unit/test_*.c)
 BENCH_SRC   := $(wildcard tests/bench/*.c)
+WWW_FILES   := $(sort $(wildcard master/www/*))
+WWW_C       := $(BUILD)/gen/www.c
 
 obj = $(patsubst %.c,$(BUILD)/%.o,$(1))
 
@@ -94,7 +103,7 @@ UNIT_BINS  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
 BENCH_BINS := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 
 .SECONDARY:
-.PHONY: all deps check check-unit check-integration demo bench accuracy \
+.PHONY: all deps check check-unit check-integration demo bench bench-web accuracy \
         install clean distclean tests
 all: deps-ok $(BINS)
 	@mkdir -p bin
@@ -105,7 +114,7 @@ all: deps-ok $(BINS)
 .PHONY: deps-ok
 deps-ok:
 	@test -f /usr/include/pvm3.h -a -f /usr/include/png.h -a -f /usr/include/zlib.h \
-	  -a -f /usr/include/volpack.h || sh scripts/deps.sh
+	  -a -f /usr/include/volpack.h -a -f /usr/include/microhttpd.h || sh scripts/deps.sh
 
 deps:
 	sh scripts/deps.sh
@@ -124,10 +133,20 @@ $(LIBCOMMPVM): $(call obj,$(COMMPVM_SRC))
 $(LIBREF): $(call obj,$(REFLIB_SRC))
 	$(Q)rm -f $@ && ar rcs $@ $^
 
-$(BINDIR)/master: $(call obj,$(MASTER_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
+# The viewer page (master/www/) is compiled into bin/master.
+$(WWW_C): $(WWW_FILES) scripts/embed.sh
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  GEN     $@")
+	$(Q)sh scripts/embed.sh $@ $(WWW_FILES)
+$(BUILD)/gen/www.o: $(WWW_C)
+	@$(if $(Q),echo "  CC      $<")
+	$(Q)$(CC) $(CPPFLAGS) -Imaster $(CFLAGS) -c -o $@ $<
+$(BUILD)/master/web.o: CFLAGS += $(MHD_CFLAGS)
+
+$(BINDIR)/master: $(call obj,$(MASTER_SRC)) $(BUILD)/gen/www.o $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
 	@mkdir -p $(BINDIR)
 	@$(if $(Q),echo "  LD      $@")
-	$(Q)$(CC) $(LDFLAGS) -pthread -o $@ $^ $(PVM_LIBS) $(LIBS)
+	$(Q)$(CC) $(LDFLAGS) -pthread -o $@ $^ $(PVM_LIBS) $(MHD_LIBS) $(LIBS)
 
 $(BINDIR)/slave: $(call obj,$(SLAVE_SRC)) $(LIBCOMMPVM) $(LIBCOMMON) $(LIBVP)
 	@mkdir -p $(BINDIR)
@@ -178,6 +197,10 @@ demo: all
 
 bench: all tests
 	@BUILD=$(BUILD) sh scripts/bench.sh
+
+# Latency of the browser viewer (master --serve) in headless Chromium.
+bench-web: all
+	@sh scripts/bench_web.sh
 
 accuracy: all tests
 	@BUILD=$(BUILD) sh scripts/accuracy.sh

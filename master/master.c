@@ -29,6 +29,7 @@
 #include <unistd.h>
 
 #include "master.h"
+#include "web.h"
 
 enum opt_type { OPT_FLAG, OPT_INT, OPT_STR, OPT_LIST };
 
@@ -90,6 +91,16 @@ static const opt opts[] = {
       "host name a private pvmd runs under (default: localhost, or this "
       "host's name with --hosts/--host; it must not resolve to loopback "
       "then)" },
+    { "--serve", OPT_STR, 0, 0, "none", "[ADDR:]PORT", OFF(serve),
+      "instead of writing the scene's frames, serve a viewer page at "
+      "http://ADDR:PORT/ (ADDR default 127.0.0.1, PORT 0 picks a free "
+      "one; the URL with its per-run token is printed): the scene gives "
+      "the starting state, the browser turns and zooms the volume, edits "
+      "the transfer function and saves scenes and frames into the "
+      "output directory (the -o pattern's)" },
+    { "--serve-remote", OPT_FLAG, 0, 1, "off", NULL, OFF(serve_remote),
+      "allow --serve on a non-loopback address (anyone who can reach it "
+      "and has the URL's token can drive the master; prints a warning)" },
     { "--render-delay", OPT_INT, 0, 600000, "0", "MS", OFF(delay_ms),
       "testing: every PE sleeps MS before rendering each frame" },
     { "--quiet", OPT_FLAG, 0, 1, "off", NULL, OFF(quiet),
@@ -109,6 +120,11 @@ static volatile sig_atomic_t got_signal;
 static void on_signal(int sig)
 {
     got_signal = sig;
+}
+
+int master_signal(void)
+{
+    return (int)got_signal;
 }
 
 static void catch_signals(void)
@@ -454,7 +470,10 @@ int main(int argc, char **argv)
     frames_timing_open(m);
     msg_buf_init(&m->sb);
 
-    if (m->scene_path) {
+    if (m->o.serve) {
+        serve_run(m, s);        /* returns after 'quit' from the page */
+        quit = 1;
+    } else if (m->scene_path) {
         FILE *f = fopen(m->scene_path, "r");
         if (f == NULL)
             master_die(m, "cannot open scene '%s': %s", m->scene_path,

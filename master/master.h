@@ -12,6 +12,8 @@
  *   hosts.c    --hosts FILE / --host NAME: the hosts the PEs run on,
  *              checked before anything starts (names resolve, the
  *              master's pvmd name is not loopback)
+ *   serve.c    --serve: the viewer's frame loop (web.h)
+ *   web.c      --serve: the HTTP server for the browser page (web.h)
  */
 #ifndef MASTER_H
 #define MASTER_H
@@ -55,6 +57,8 @@ typedef struct master_opts {
     const char *hosts_file; /* --hosts FILE */
     master_strlist host_arg;/* --host NAME, repeated */
     const char *pvmd_name;  /* --pvmd-name NAME */
+    const char *serve;      /* --serve [ADDR:]PORT, NULL: no viewer */
+    int serve_remote;       /* --serve-remote: allow a non-loopback ADDR */
 } master_opts;
 
 /* One host the PEs run on (hosts.c), in the order listed. */
@@ -114,6 +118,8 @@ typedef struct master {
 void master_die(master *m, const char *fmt, ...)
     __attribute__((format(printf, 2, 3), noreturn));
 double master_now_ms(void);
+/* The signal (SIGINT/SIGTERM) that asked the run to end, 0 if none. */
+int master_signal(void);
 
 /* setup.c: fill vf for the scene's current volume (header checks);
  * 0 or -1 with err. */

@@ -8,10 +8,13 @@
 # missing, and by .ci/run.
 set -eu
 
-# product: pvm pvm-dev libpng-dev zlib1g-dev pkg-config
+# product: pvm pvm-dev libpng-dev zlib1g-dev pkg-config libmicrohttpd-dev
+# (master --serve)
 # tests and benchmarks only: libvolpack1-dev (the reference peer),
-# gnuplot-nox (make accuracy), valgrind, iproute2 (the two-host test)
-PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config gcc make libvolpack1-dev gnuplot-nox valgrind iproute2"
+# gnuplot-nox (make accuracy), valgrind, iproute2 (the two-host test),
+# chromium chromium-driver python3-selenium (the viewer's browser test
+# and make bench-web)
+PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config libmicrohttpd-dev gcc make libvolpack1-dev gnuplot-nox valgrind iproute2 chromium chromium-driver python3-selenium"
 
 missing=""
 for p in $PKGS; do
