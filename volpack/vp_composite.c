@@ -482,8 +482,8 @@ static void row_unit_g1(float *P, long n, const float *r00,
  * gradient), clamped to the edge beyond the volume; each sample
  * interpolates them (bilinear in the slice, linear between slices with
  * weight t), then is classified (ramps at the interpolated scalar and
- * gradient magnitude), shaded (the normal code of the interpolated
- * gradient into the per-view tables) and composited.  Works at any
+ * gradient magnitude), shaded (Phong at the exact normal of the
+ * interpolated gradient) and composited.  Works at any
  * image scale: the cell of pixel a is floor(xa[a] + si). */
 static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
                       const float *r00, const float *r01, const float *r10,
@@ -497,6 +497,34 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
     float wy0 = 1.0f - wy, t0w = 1.0f - t, minop = p->min_opacity;
     float maxop = p->max_ray_opacity;
     uint64_t *ob = &ctx->opq[(size_t)b * ctx->opq_wpr];
+    double lt[VP_MAX_LIGHTS][3], hv[VP_MAX_LIGHTS][3], geps = 0;
+    /* the gradient below which normals fade (world units: the largest
+     * index-to-world gradient gain) */
+    for (int r = 0; r < 3; r++) {
+        double g = sqrt(ctx->gw[r][0] * ctx->gw[r][0] +
+                        ctx->gw[r][1] * ctx->gw[r][1] +
+                        ctx->gw[r][2] * ctx->gw[r][2]);
+        if (g > geps)
+            geps = g;
+    }
+    geps *= ((double)ctx->vmax - ctx->vmin) / 4096.0;
+    /* unit light and halfway vectors (eye space, viewer at +z) */
+    for (int l = 0; l < p->nlights; l++) {
+        double ll = 0, hl = 0;
+        for (int q = 0; q < 3; q++) {
+            lt[l][q] = p->lights[l].dir[q];
+            ll += lt[l][q] * lt[l][q];
+        }
+        ll = ll > 0 ? 1.0 / sqrt(ll) : 0.0;
+        for (int q = 0; q < 3; q++) {
+            lt[l][q] *= ll;
+            hv[l][q] = lt[l][q] + (q == 2);
+            hl += hv[l][q] * hv[l][q];
+        }
+        hl = hl > 0 ? 1.0 / sqrt(hl) : 0.0;
+        for (int q = 0; q < 3; q++)
+            hv[l][q] *= hl;
+    }
     a_lo = (long)floor(s * ((double)x0 - si) + v->oa) - 1;
     a_hi = (long)ceil(s * ((double)x1 - si) + v->oa) + 1;
     if (a_lo < 0) a_lo = 0;
@@ -504,7 +532,8 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
     for (long a = a_lo; a < a_hi; a++) {
         double xf = (a - v->oa) / s + si;
         long fi = (long)floor(xf), li;
-        float wx, wx0, c[4], m, al, col[4], R, cr, *P = &row[a * 4];
+        float wx, wx0, c[4], al, col[4], R, cr, *P = &row[a * 4];
+        double m, lw;
         vp_cvox cv;
         if (fi < x0 || fi >= x1 || vp__opq_get(ob, a) || xf < -0.5 ||
             xf > di - 0.5)
@@ -524,24 +553,76 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
         al = vp__ramp_eval(&p->opacity_scalar, c[0]);
         if (al <= minop)
             continue;
-        m = sqrtf(c[1] * c[1] + c[2] * c[2] + c[3] * c[3]);
+        /* in double: float squares of gradients beyond 1e19 or below
+         * 1e-19 would overflow or underflow, and the image must not
+         * change when the data and the transfer function are scaled */
+        m = sqrt((double)c[1] * c[1] + (double)c[2] * c[2] +
+                 (double)c[3] * c[3]);
         if (ctx->need_grad && p->opacity_gradient.n > 0) {
             /* the ramp itself at the interpolated world magnitude */
-            al *= vp__ramp_eval(&p->opacity_gradient, m);
+            al *= vp__ramp_eval(&p->opacity_gradient, (float)m);
             if (al <= minop)
                 continue;
         }
         cv.a = al;
-        cv.n = (uint16_t)(ctx->need_norm && m > 0
-                          ? vp__normal_encode(-c[1], -c[2], -c[3])
-                          : VP_NZERO);
+        cv.n = VP_NZERO;
         /* the colour table holds one entry per integer value: nearest */
         cv.c = (uint16_t)vp__color_index(
             ctx, ctx->type == VP_TYPE_FLOAT32 ? c[0]
                  : c[0] < 0 ? 0.0f : c[0] + 0.5f);
         if (ctx->ctab_n && cv.c >= ctx->ctab_n)
             cv.c = (uint16_t)(ctx->ctab_n - 1);
-        vp__shade(ctx, &cv, col);
+        if (p->shading) {
+            /* Phong at the exact normal of the interpolated gradient (no
+             * normal codes: a code's cell would switch under a rotation
+             * of 1e-6 degrees wherever normals lie on a cell boundary, as
+             * the axis-aligned normals of integer data do), not turned
+             * toward the viewer, as the reference shades.  A normal is
+             * the direction of the gradient only where there is one:
+             * below a 4096th of the data range per voxel the directional
+             * terms fade to ambient, so that a sample moving off a voxel
+             * of zero gradient does not jump to a fully lit normal. */
+            const float *tc = &ctx->ctab[(size_t)cv.c * 3];
+            double ne[3], len, dif[3] = { 0, 0, 0 }, spe[3] = { 0, 0, 0 };
+            lw = geps > 0 ? m / geps : (double)(m > 0);
+            for (int r = 0; r < 3; r++)
+                ne[r] = -(v->eye_n[r][0] * c[1] + v->eye_n[r][1] * c[2] +
+                          v->eye_n[r][2] * c[3]);
+            len = sqrt(ne[0] * ne[0] + ne[1] * ne[1] + ne[2] * ne[2]);
+            if (lw > 0.0 && len > 0.0 && isfinite(len)) {
+                if (lw > 1.0)
+                    lw = 1.0;
+                for (int l = 0; l < p->nlights; l++) {
+                    double nl = (ne[0] * lt[l][0] + ne[1] * lt[l][1] +
+                                 ne[2] * lt[l][2]) / len;
+                    double nh = (ne[0] * hv[l][0] + ne[1] * hv[l][1] +
+                                 ne[2] * hv[l][2]) / len;
+                    double sp;
+                    if (p->two_sided) {
+                        nl = fabs(nl);
+                        nh = fabs(nh);
+                    }
+                    if (nl < 0)
+                        nl = 0;
+                    sp = nh > 0 && p->specular > 0
+                        ? pow(nh, p->shininess) : 0.0;
+                    for (int q = 0; q < 3; q++) {
+                        dif[q] += nl * p->lights[l].rgb[q];
+                        spe[q] += sp * p->lights[l].rgb[q];
+                    }
+                }
+            } else {
+                lw = 0.0;
+            }
+            for (int q = 0; q < 3; q++) {
+                double e = p->ambient + lw * (tc[q] * p->diffuse * dif[q] +
+                                              p->specular * spe[q]);
+                col[q] = al * (e < 1.0 ? (float)e : 1.0f);
+            }
+            col[3] = al;
+        } else {
+            vp__shade(ctx, &cv, col);
+        }
         R = opc_ratio(ctx->opc, al);
         cr = R * (1.0f - P[3]);
         P[3] += cr * al;

@@ -7,7 +7,8 @@
  *     opacity * (ambient + tf_colour(value) * diffuse[n] + specular[n])
  * (clamped to 1 per channel, as VolPack clamps its table).  Normals are
  * transformed to eye space and turned toward the viewer (VolPack with a
- * material on both sides); two_sided makes every light shine both ways
+ * material on both sides; continuously, over a band 1/VP_NGRID wide at
+ * the silhouette); two_sided makes every light shine both ways
  * (VolPack's VP_LIGHT_BOTH_SIDES).  Specular uses the halfway vector with
  * the viewer at eye +z.  Also here: the opacity correction table and the
  * depth-cue factors, which depend on the view.
@@ -88,10 +89,29 @@ int vp__shade_update(vp_context *ctx)
                 ne[r] = v->eye_n[r][0] * no[0] + v->eye_n[r][1] * no[1] +
                         v->eye_n[r][2] * no[2];
             norm3(ne);
-            if (ne[2] < 0)
+            /* turned toward the viewer; a code whose normal lies within
+             * 1/VP_NGRID of the silhouette blends the two sides, so that
+             * its entry changes continuously with the view (a code on
+             * the equator of an axis-aligned view would otherwise flip
+             * under a rotation of 1e-6 degrees) */
+            {
+                double w = 0.5 + ne[2] * (VP_NGRID / 2.0), nb[3];
+                float d2[3], s2[3];
+                if (w >= 1.0) {
+                    light_terms(p, ne, dif, spe);
+                    continue;
+                }
                 for (int r = 0; r < 3; r++)
-                    ne[r] = -ne[r];
-            light_terms(p, ne, dif, spe);
+                    nb[r] = -ne[r];
+                light_terms(p, nb, dif, spe);
+                if (w <= 0.0)
+                    continue;
+                light_terms(p, ne, d2, s2);
+                for (int c = 0; c < 3; c++) {
+                    dif[c] = (float)((1.0 - w) * dif[c] + w * d2[c]);
+                    spe[c] = (float)((1.0 - w) * spe[c] + w * s2[c]);
+                }
+            }
         }
         for (int c = 0; c < 3; c++)
             ctx->ambient[c] = p->ambient;
