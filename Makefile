@@ -48,7 +48,11 @@ MHD_LIBS   := $(shell pkg-config --libs libmicrohttpd 2>/dev/null)
 ifeq ($(MHD_LIBS),)
 MHD_LIBS   := -lmicrohttpd
 endif
-LIBS     := $(PKG_LIBS) -lm
+# niftilib (Debian libnifti2-dev): NIfTI header layouts and qform math
+NIFTI_CFLAGS := -I/usr/include/nifti
+NIFTI_LIBS   := -lnifti2
+CPPFLAGS += $(NIFTI_CFLAGS)
+LIBS     := $(NIFTI_LIBS) $(PKG_LIBS) -lm
 
 # VolPack (the reference peer) is linked only by tests and benchmarks.
 HAVE_VOLPACK := $(shell test -f /usr/include/volpack.h && echo 1 || echo 0)
@@ -114,7 +118,8 @@ all: deps-ok $(BINS)
 .PHONY: deps-ok
 deps-ok:
 	@test -f /usr/include/pvm3.h -a -f /usr/include/png.h -a -f /usr/include/zlib.h \
-	  -a -f /usr/include/volpack.h -a -f /usr/include/microhttpd.h || sh scripts/deps.sh
+	  -a -f /usr/include/volpack.h -a -f /usr/include/microhttpd.h \
+	  -a -f /usr/include/nifti/nifti2_io.h || sh scripts/deps.sh
 
 deps:
 	sh scripts/deps.sh

@@ -407,9 +407,13 @@ int msg_pack_volume(msg_buf *b, const msg_volume *m)
     msg_put_str(b, vf->datapath);
     msg_put_i32(b, vf->format);
     msg_put_i32(b, vf->type);
+    msg_put_i32(b, vf->file_type);
     msg_put_i32(b, vf->big_endian);
     msg_put_i32(b, vf->gzip);
     msg_put_u64(b, vf->offset);
+    msg_put_u64(b, vf->zoffset);
+    msg_put_f64(b, vf->slope);
+    msg_put_f64(b, vf->inter);
     for (a = 0; a < 3; a++)
         msg_put_u64(b, vf->dim[a]);
     for (a = 0; a < 3; a++) {
@@ -445,9 +449,13 @@ int msg_unpack_volume(msg_volume *m, const void *buf, size_t len,
     msg_get_str(&r, vf->datapath, sizeof vf->datapath);
     vf->format = msg_get_i32(&r);
     vf->type = msg_get_i32(&r);
+    vf->file_type = msg_get_i32(&r);
     vf->big_endian = msg_get_i32(&r);
     vf->gzip = msg_get_i32(&r);
     vf->offset = msg_get_u64(&r);
+    vf->zoffset = msg_get_u64(&r);
+    vf->slope = msg_get_f64(&r);
+    vf->inter = msg_get_f64(&r);
     for (a = 0; a < 3; a++)
         vf->dim[a] = (size_t)msg_get_u64(&r);
     for (a = 0; a < 3; a++) {
@@ -468,6 +476,18 @@ int msg_unpack_volume(msg_volume *m, const void *buf, size_t len,
     if (vf->type <= VP_TYPE_NONE || vf->type >= VP_TYPE_COUNT)
         return bad_int(err, errlen, "volume", "type", vf->type, 1,
                        VP_TYPE_COUNT - 1);
+    if (vf->file_type <= VP_FTYPE_NONE || vf->file_type >= VP_FTYPE_COUNT)
+        return bad_int(err, errlen, "volume", "file_type", vf->file_type, 1,
+                       VP_FTYPE_COUNT - 1);
+    if (vf->gzip < VP_ZIP_NONE || vf->gzip >= VP_ZIP_COUNT)
+        return bad_int(err, errlen, "volume", "gzip", vf->gzip, 0,
+                       VP_ZIP_COUNT - 1);
+    if (!isfinite(vf->slope) || vf->slope == 0 || !isfinite(vf->inter)) {
+        snprintf(err, errlen, "bad 'volume' message: rescale slope %g, "
+                 "intercept %g (expected finite, slope not 0)", vf->slope,
+                 vf->inter);
+        return -1;
+    }
     for (a = 0; a < 3; a++)
         if (vf->dim[a] < 1 || vf->dim[a] > VP_MAX_DIM)
             return bad_int(err, errlen, "volume", "dim", (long)vf->dim[a],

@@ -9,12 +9,13 @@
 set -eu
 
 # product: pvm pvm-dev libpng-dev zlib1g-dev pkg-config libmicrohttpd-dev
-# (master --serve)
+# (master --serve), libnifti2-dev (NIfTI headers and qform math)
 # tests and benchmarks only: libvolpack1-dev (the reference peer),
 # gnuplot-nox (make accuracy), valgrind, iproute2 (the two-host test),
 # chromium chromium-driver python3-selenium (the viewer's browser test
-# and make bench-web)
-PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config libmicrohttpd-dev gcc make libvolpack1-dev gnuplot-nox valgrind iproute2 chromium chromium-driver python3-selenium"
+# and make bench-web), mricron-data (real MRI volumes in NIfTI for the
+# tests and the README)
+PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config libmicrohttpd-dev libnifti2-dev gcc make libvolpack1-dev gnuplot-nox valgrind iproute2 chromium chromium-driver python3-selenium mricron-data"
 
 missing=""
 for p in $PKGS; do

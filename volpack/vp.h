@@ -74,6 +74,29 @@ enum vp_type {
 size_t vp_type_size(int type);          /* bytes per voxel, 0 if invalid */
 const char *vp_type_name(int type);     /* "uint8", ... or "none" */
 
+/* Scalar types as stored in a file.  The first three have the numbers of
+ * the renderer's types above (a VP_TYPE_* is a valid VP_FTYPE_*); the
+ * others are delivered by vp_volfile_read() as float32 (see there). */
+enum vp_ftype {
+    VP_FTYPE_NONE = 0,
+    VP_FTYPE_UINT8 = VP_TYPE_UINT8,
+    VP_FTYPE_UINT16 = VP_TYPE_UINT16,
+    VP_FTYPE_FLOAT32 = VP_TYPE_FLOAT32,
+    VP_FTYPE_INT8,
+    VP_FTYPE_INT16,
+    VP_FTYPE_INT32,
+    VP_FTYPE_UINT32,
+    VP_FTYPE_FLOAT64,
+    VP_FTYPE_COUNT
+};
+size_t vp_ftype_size(int ftype);        /* bytes per voxel, 0 if invalid */
+const char *vp_ftype_name(int ftype);   /* "int16", ... or "none" */
+/* The stored type named by s: our names (uint8, int16, float32, float64,
+ * ...) and every NRRD type name ("short", "signed short int", "ushort",
+ * "int16_t", "uchar", "signed char", "int", "uint", "double", "float",
+ * ...), case-insensitive; VP_FTYPE_NONE when unknown. */
+int vp_ftype_parse(const char *s);
+
 #define VP_MAX_DIM 4096                 /* per axis */
 
 /* ---- volume files (vp_io.c) ---- */
@@ -82,6 +105,8 @@ enum vp_format {
     VP_FMT_DEN,         /* VolPack .den, 62-byte header, uint8 */
     VP_FMT_RAW,         /* headerless, layout given by the user */
     VP_FMT_NRRD,        /* .nrrd (attached) or .nhdr (detached) */
+    VP_FMT_NIFTI,       /* NIfTI-1/-2: .nii, .nii.gz, .hdr + .img[.gz] */
+    VP_FMT_META,        /* MetaImage: .mha, .mhd + data file */
     VP_FMT_COUNT
 };
 
@@ -100,10 +125,16 @@ typedef struct vp_volfile {
     char path[1024];        /* the file the user named */
     char datapath[1024];    /* the file holding the voxels (.nhdr: detached) */
     int format;             /* enum vp_format */
-    int type;               /* enum vp_type */
+    int type;               /* enum vp_type: as vp_volfile_read delivers */
+    int file_type;          /* enum vp_ftype: as stored in datapath */
     int big_endian;         /* 1 when the stored multi-byte data is BE */
-    int gzip;               /* 1 when the data is gzip-compressed (NRRD) */
-    uint64_t offset;        /* byte offset of the first voxel in datapath */
+    int gzip;               /* enum vp_zip: how the data is compressed */
+    uint64_t offset;        /* byte offset of the first voxel in datapath
+                               (compressed: of the compressed stream) */
+    uint64_t zoffset;       /* compressed: inflated bytes before the first
+                               voxel (.nii.gz holds the header too) */
+    double slope, inter;    /* data value = slope * stored + inter;
+                               1, 0 when the file has no rescale */
     size_t dim[3];          /* x, y, z voxel counts, 1..VP_MAX_DIM */
     /* Index-to-world transform: the world position of voxel (i,j,k) is
      * origin + i*spacing[0]*dir[0] + j*spacing[1]*dir[1] + k*spacing[2]*dir[2].
@@ -116,27 +147,46 @@ typedef struct vp_volfile {
     int space;              /* enum vp_space: what the world axes mean */
 } vp_volfile;
 
+/* How the voxels are compressed (vp_volfile.gzip). */
+enum vp_zip {
+    VP_ZIP_NONE = 0,
+    VP_ZIP_GZIP,        /* RFC 1952 (NRRD gzip, .nii.gz, .img.gz) */
+    VP_ZIP_ZLIB,        /* RFC 1950 (MetaImage CompressedData) */
+    VP_ZIP_COUNT
+};
+
 /* Set the transform of vf to the default (spacing 1, identity, origin 0,
  * VP_SPACE_NONE). */
 void vp_volfile_geom_default(vp_volfile *vf);
 
-/* Read the header of a .den, .nrrd or .nhdr file (chosen by content and
- * name) and check it against the file size.  On error, fills err with a
- * message naming the file, the field, the bad value and what was
- * expected, and returns VP_ERR_*. */
+/* Read the header of a .den, NRRD (.nrrd, .nhdr), NIfTI-1/-2 (.nii,
+ * .nii.gz, .hdr/.img, .img.gz) or MetaImage (.mha, .mhd) file (chosen by
+ * content and name), check it against the file size and fill vf,
+ * including the index-to-world transform (patient data in LPS: RAS
+ * headers, and NIfTI always, are converted by negating world x and y).
+ * NIfTI: sform when sform_code > 0, else qform when qform_code > 0, else
+ * pixdim only; scl_slope (0 = none) and scl_inter are applied.  On
+ * error, fills err with a message naming the file, the field, the bad
+ * value and what was expected, and returns VP_ERR_*. */
 int vp_volfile_open(vp_volfile *vf, const char *path, char *err, size_t errlen);
 
-/* Describe a raw file: dims, type, endianness (0 = little), header skip.
- * Checks that the file exists and is large enough. */
+/* Describe a raw file: dims, stored type (enum vp_ftype; every VP_TYPE_*
+ * is one), endianness (0 = little), header skip.  Checks that the file
+ * exists and is large enough. */
 int vp_volfile_raw(vp_volfile *vf, const char *path, const size_t dim[3],
-                   int type, int big_endian, uint64_t skip,
+                   int ftype, int big_endian, uint64_t skip,
                    char *err, size_t errlen);
 
 /* Read the box [lo, hi) (voxel coords, clipped by the caller to the
- * volume) into out, x fastest, in the file's type converted to host byte
- * order.  Reads only the rows it needs (gzip data is streamed).  Float
- * data holding NaN or Inf is rejected with VP_ERR_DATA naming the first
- * bad voxel. */
+ * volume) into out, x fastest, as vf->type in host byte order.  uint8,
+ * uint16 and float32 without rescale come as stored; int8, int16, int32,
+ * uint32, float64 and rescaled data come as float32 holding the values
+ * in the data's own units (slope * stored + inter): exact for 8- and
+ * 16-bit integers; int32/uint32 beyond 2^24 round to the nearest float;
+ * a value outside the float range is refused naming the voxel.  Reads
+ * only the rows it needs (compressed data is streamed from its start).
+ * Float data holding NaN or Inf is rejected with VP_ERR_DATA naming the
+ * first bad voxel. */
 int vp_volfile_read(const vp_volfile *vf, const size_t lo[3],
                     const size_t hi[3], void *out, char *err, size_t errlen);
 
@@ -403,5 +453,12 @@ int vp_volume_resample(void *out, const size_t odim[3], const void *in,
  * through a temporary file renamed into place. */
 int vp_nrrd_write(const char *path, const void *voxels, int type,
                   const size_t dim[3], int gzip, char *err, size_t errlen);
+/* The same with the index-to-world transform of geom (spacing, dir,
+ * origin, space; NULL = unit spacing, no orientation): writes "space
+ * directions" and "space origin" ("space: left-posterior-superior" for
+ * VP_SPACE_LPS, "space dimension: 3" otherwise). */
+int vp_nrrd_write_geom(const char *path, const void *voxels, int type,
+                       const size_t dim[3], const vp_volfile *geom, int gzip,
+                       char *err, size_t errlen);
 
 #endif

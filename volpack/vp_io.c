@@ -21,10 +21,11 @@
  * into (err, errlen) naming the file, the field, the bad value and what
  * was expected.  Nothing here prints or exits.
  */
-#include "vp.h"
+#include "vp_io_internal.h"
 
 #include <errno.h>
 #include <fcntl.h>
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -45,14 +46,11 @@
 #define GZ_SKIPBUF ((size_t)256 << 10)  /* discarded inflated bytes */
 #define IO_HUGE_MIN ((size_t)8 << 20)   /* outputs worth huge pages */
 
-typedef unsigned long long ull;
 
 /* ---- small helpers ---- */
 
 /* Format a message into (err, errlen) and return code. */
-static int io_fail(char *err, size_t errlen, int code, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int io_fail(char *err, size_t errlen, int code, const char *fmt, ...)
+int vpio_fail(char *err, size_t errlen, int code, const char *fmt, ...)
 {
     va_list ap;
 
@@ -93,9 +91,80 @@ const char *vp_type_name(int type)
     }
 }
 
+size_t vp_ftype_size(int ftype)
+{
+    switch (ftype) {
+    case VP_FTYPE_INT8: case VP_FTYPE_UINT8: return 1;
+    case VP_FTYPE_INT16: case VP_FTYPE_UINT16: return 2;
+    case VP_FTYPE_INT32: case VP_FTYPE_UINT32: case VP_FTYPE_FLOAT32:
+        return 4;
+    case VP_FTYPE_FLOAT64: return 8;
+    default: return 0;
+    }
+}
+
+const char *vp_ftype_name(int ftype)
+{
+    switch (ftype) {
+    case VP_FTYPE_INT8: return "int8";
+    case VP_FTYPE_UINT8: return "uint8";
+    case VP_FTYPE_INT16: return "int16";
+    case VP_FTYPE_UINT16: return "uint16";
+    case VP_FTYPE_INT32: return "int32";
+    case VP_FTYPE_UINT32: return "uint32";
+    case VP_FTYPE_FLOAT32: return "float32";
+    case VP_FTYPE_FLOAT64: return "float64";
+    default: return "none";
+    }
+}
+
+int vp_ftype_parse(const char *s)
+{
+    /* NRRD's names (Teem's nrrd/formatNRRD.c list, from the NRRD0005
+     * definition) and ours; 64-bit integers are not supported */
+    static const struct { const char *name; int t; } names[] = {
+        {"int8", VP_FTYPE_INT8}, {"signed char", VP_FTYPE_INT8},
+        {"int8_t", VP_FTYPE_INT8},
+        {"uint8", VP_FTYPE_UINT8}, {"uchar", VP_FTYPE_UINT8},
+        {"unsigned char", VP_FTYPE_UINT8}, {"uint8_t", VP_FTYPE_UINT8},
+        {"int16", VP_FTYPE_INT16}, {"short", VP_FTYPE_INT16},
+        {"short int", VP_FTYPE_INT16}, {"signed short", VP_FTYPE_INT16},
+        {"signed short int", VP_FTYPE_INT16}, {"int16_t", VP_FTYPE_INT16},
+        {"uint16", VP_FTYPE_UINT16}, {"ushort", VP_FTYPE_UINT16},
+        {"unsigned short", VP_FTYPE_UINT16},
+        {"unsigned short int", VP_FTYPE_UINT16},
+        {"uint16_t", VP_FTYPE_UINT16},
+        {"int32", VP_FTYPE_INT32}, {"int", VP_FTYPE_INT32},
+        {"signed int", VP_FTYPE_INT32}, {"int32_t", VP_FTYPE_INT32},
+        {"uint32", VP_FTYPE_UINT32}, {"uint", VP_FTYPE_UINT32},
+        {"unsigned int", VP_FTYPE_UINT32}, {"uint32_t", VP_FTYPE_UINT32},
+        {"float32", VP_FTYPE_FLOAT32}, {"float", VP_FTYPE_FLOAT32},
+        {"float64", VP_FTYPE_FLOAT64}, {"double", VP_FTYPE_FLOAT64},
+    };
+    size_t i;
+
+    if (!s)
+        return VP_FTYPE_NONE;
+    for (i = 0; i < sizeof names / sizeof names[0]; i++)
+        if (strcasecmp(s, names[i].name) == 0)
+            return names[i].t;
+    return VP_FTYPE_NONE;
+}
+
+/* The type vp_volfile_read delivers for data stored as ftype with the
+ * rescale (slope, inter). */
+static int delivered_type(int ftype, double slope, double inter)
+{
+    if (slope == 1.0 && inter == 0.0 &&
+        (ftype == VP_FTYPE_UINT8 || ftype == VP_FTYPE_UINT16 ||
+         ftype == VP_FTYPE_FLOAT32))
+        return ftype;
+    return VP_TYPE_FLOAT32;
+}
+
 /* Read n bytes at off into buf, retrying short reads and EINTR.  Returns
  * 0, or -1 with errno set, or 1 at end of file (*got says how far). */
-static int pread_full(int fd, void *buf, size_t n, uint64_t off, size_t *got)
+int vpio_pread_full(int fd, void *buf, size_t n, uint64_t off, size_t *got)
 {
     unsigned char *p = buf;
     size_t done = 0;
@@ -128,7 +197,7 @@ static int pread_full(int fd, void *buf, size_t n, uint64_t off, size_t *got)
 
 /* Open path for reading; owner, when not NULL, is the header that named
  * it.  Returns the descriptor or VP_ERR_IO. */
-static int open_rd(const char *path, uint64_t *size, char *err,
+int vpio_open_rd(const char *path, uint64_t *size, char *err,
                    size_t errlen, const char *owner)
 {
     struct stat st;
@@ -137,21 +206,21 @@ static int open_rd(const char *path, uint64_t *size, char *err,
 
     if (fd < 0) {
         if (owner)
-            return io_fail(err, errlen, VP_ERR_IO,
+            return vpio_fail(err, errlen, VP_ERR_IO,
                            "cannot open data file '%s' named by '%s': %s",
                            path, owner, strerror(errno));
-        return io_fail(err, errlen, VP_ERR_IO, "cannot open %s '%s': %s",
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot open %s '%s': %s",
                        what, path, strerror(errno));
     }
     if (fstat(fd, &st) != 0) {
         int e = errno;
         close(fd);
-        return io_fail(err, errlen, VP_ERR_IO, "cannot stat %s '%s': %s",
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot stat %s '%s': %s",
                        what, path, strerror(e));
     }
     if (S_ISDIR(st.st_mode)) {
         close(fd);
-        return io_fail(err, errlen, VP_ERR_IO, "cannot read %s '%s': %s",
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read %s '%s': %s",
                        what, path, strerror(EISDIR));
     }
     *size = (uint64_t)st.st_size;
@@ -164,10 +233,10 @@ static int copy_path(char *dst, size_t dstlen, const char *src,
     size_t n = strlen(src);
 
     if (n == 0)
-        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
                        "empty %s (expected a file name)", field);
     if (n >= dstlen)
-        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
                        "%s '%.60s...' is too long (%zu bytes, expected "
                        "at most %zu)", field, src, n, dstlen - 1);
     memcpy(dst, src, n + 1);
@@ -177,7 +246,7 @@ static int copy_path(char *dst, size_t dstlen, const char *src,
 /* dst = src made absolute (relative to the working directory), so a
  * vp_volfile stays valid in a process started elsewhere (PVM tasks start
  * in $HOME).  Symbolic links are kept. */
-static int make_abs(char *dst, size_t dstlen, const char *src,
+int vpio_make_abs(char *dst, size_t dstlen, const char *src,
                     const char *owner, char *err, size_t errlen)
 {
     char cwd[4096];
@@ -187,7 +256,7 @@ static int make_abs(char *dst, size_t dstlen, const char *src,
         n = snprintf(dst, dstlen, "%s", src);
     } else {
         if (!getcwd(cwd, sizeof cwd))
-            return io_fail(err, errlen, VP_ERR_IO,
+            return vpio_fail(err, errlen, VP_ERR_IO,
                            "'%s': cannot get the working directory: %s",
                            owner, strerror(errno));
         while (src[0] == '.' && src[1] == '/')
@@ -196,25 +265,133 @@ static int make_abs(char *dst, size_t dstlen, const char *src,
                      cwd[strlen(cwd) - 1] == '/' ? "" : "/", src);
     }
     if (n < 0 || (size_t)n >= dstlen)
-        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
                        "'%s': data path is too long (%d bytes, expected at "
                        "most %zu)", owner, n, dstlen - 1);
     return 0;
 }
 
 /* Bytes of voxel data, or 0 when the layout is invalid. */
-static uint64_t data_bytes(const size_t dim[3], int type)
+uint64_t vpio_data_bytes(const size_t dim[3], int ftype)
 {
-    return (uint64_t)dim[0] * dim[1] * dim[2] * vp_type_size(type);
+    return (uint64_t)dim[0] * dim[1] * dim[2] * vp_ftype_size(ftype);
 }
 
-static const char *ends_with(const char *s, const char *suffix)
+const char *vpio_ends_with(const char *s, const char *suffix)
 {
     size_t n = strlen(s), m = strlen(suffix);
 
     if (n >= m && strcasecmp(s + n - m, suffix) == 0)
         return s + n - m;
     return NULL;
+}
+
+int vpio_data_path(char *dst, size_t dstlen, const char *header,
+                   const char *name, const char *field, char *err,
+                   size_t errlen)
+{
+    const char *slash = strrchr(header, '/');
+    char rel[1024];
+    int len;
+
+    if (name[0] == '/' || !slash)
+        len = snprintf(rel, sizeof rel, "%s", name);
+    else
+        len = snprintf(rel, sizeof rel, "%.*s/%s", (int)(slash - header),
+                       header, name);
+    if (len < 0 || (size_t)len >= sizeof rel)
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                         "'%s': field '%s' makes a path of %d bytes "
+                         "(expected at most %zu)", header, field, len,
+                         sizeof rel - 1);
+    return vpio_make_abs(dst, dstlen, rel, header, err, errlen);
+}
+
+int vpio_geom_set(vp_volfile *vf, const double col[3][3],
+                  const double origin[3], int space, const char *path,
+                  const char *field, char *err, size_t errlen)
+{
+    double d[3][3], det;
+    int a, c;
+
+    for (a = 0; a < 3; a++) {
+        double len = sqrt(col[a][0] * col[a][0] + col[a][1] * col[a][1] +
+                          col[a][2] * col[a][2]);
+
+        for (c = 0; c < 3; c++)
+            if (!isfinite(col[a][c]))
+                return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                                 "'%s': field '%s': axis %d vector "
+                                 "(%g,%g,%g) is not finite (expected "
+                                 "finite numbers)", path, field, a,
+                                 col[a][0], col[a][1], col[a][2]);
+        if (!(len > 0) || !isfinite(len))
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                             "'%s': field '%s': axis %d vector (%g,%g,%g) "
+                             "has length %g (expected a spacing > 0)",
+                             path, field, a, col[a][0], col[a][1],
+                             col[a][2], len);
+        vf->spacing[a] = len;
+        for (c = 0; c < 3; c++)     /* + 0.0: no negative zeros */
+            d[a][c] = vf->dir[a][c] = col[a][c] / len + 0.0;
+    }
+    /* the unit directions must span space: |det| is the volume of their
+     * parallelepiped, 1 for orthogonal axes */
+    det = d[0][0] * (d[1][1] * d[2][2] - d[1][2] * d[2][1]) -
+          d[0][1] * (d[1][0] * d[2][2] - d[1][2] * d[2][0]) +
+          d[0][2] * (d[1][0] * d[2][1] - d[1][1] * d[2][0]);
+    if (!(fabs(det) > 1e-6))
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                         "'%s': field '%s': the axis directions (%g,%g,%g) "
+                         "(%g,%g,%g) (%g,%g,%g) are singular (determinant "
+                         "%g; expected 3 independent directions)", path,
+                         field, d[0][0], d[0][1], d[0][2], d[1][0], d[1][1],
+                         d[1][2], d[2][0], d[2][1], d[2][2], det);
+    for (c = 0; c < 3; c++) {
+        if (!isfinite(origin[c]))
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                             "'%s': the origin (%g,%g,%g) is not finite "
+                             "(expected finite numbers)", path, origin[0],
+                             origin[1], origin[2]);
+        vf->origin[c] = origin[c] + 0.0;
+    }
+    vf->space = space;
+    return 0;
+}
+
+int vpio_check_gzip(int fd, uint64_t off, uint64_t fsize, uint64_t total,
+                    const char *dpath, const char *what, char *err,
+                    size_t errlen)
+{
+    unsigned char mg[4];
+    uint32_t isize;
+
+    if (fsize < off + 18)
+        return vpio_fail(err, errlen, VP_ERR_IO,
+                         "'%s': file is truncated at %llu bytes (expected "
+                         "gzip data after byte %llu)", dpath,
+                         (vpio_ull)fsize, (vpio_ull)off);
+    if (vpio_pread_full(fd, mg, 2, off, NULL) != 0)
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
+                         dpath, strerror(errno ? errno : EIO));
+    if (mg[0] != 0x1f || mg[1] != 0x8b)
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                         "'%s': data at byte %llu starts %02x %02x (expected "
+                         "gzip magic 1f 8b)", dpath, (vpio_ull)off, mg[0],
+                         mg[1]);
+    if (vpio_pread_full(fd, mg, 4, fsize - 4, NULL) != 0)
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
+                         dpath, strerror(errno ? errno : EIO));
+    /* RFC 1952: the trailer ends with the inflated size mod 2^32 (for a
+     * single-member stream, as Teem, niftilib and zlib write) */
+    isize = (uint32_t)mg[0] | (uint32_t)mg[1] << 8 |
+            (uint32_t)mg[2] << 16 | (uint32_t)mg[3] << 24;
+    if (isize != (uint32_t)total)
+        return vpio_fail(err, errlen, VP_ERR_IO,
+                         "'%s': gzip data inflates to %u bytes mod 2^32 "
+                         "(expected %llu for the %s); truncated?", dpath,
+                         isize, (vpio_ull)total, what);
+    return 0;
 }
 
 /* ---- VolPack .den ---- */
@@ -252,12 +429,12 @@ static int den_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
     uint64_t nvox, need;
 
     if (fsize < DEN_HEADER_BYTES)
-        return io_fail(err, errlen, VP_ERR_IO,
+        return vpio_fail(err, errlen, VP_ERR_IO,
                        "'%s': file is truncated at %llu bytes (expected "
-                       "at least the %d-byte .den header)", p, (ull)fsize,
+                       "at least the %d-byte .den header)", p, (vpio_ull)fsize,
                        DEN_HEADER_BYTES);
-    if (pread_full(fd, h, sizeof h, 0, NULL) != 0)
-        return io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", p,
+    if (vpio_pread_full(fd, h, sizeof h, 0, NULL) != 0)
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", p,
                        strerror(errno ? errno : EIO));
     version = h[0] | h[1] << 8;
     if (version == 1)
@@ -265,40 +442,41 @@ static int den_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
     else if (version == 0x0100)
         be = 1;
     else
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': field 'version' is %d (expected 1, or 256 "
                        "when byte-swapped)", p, version);
     for (i = 0; i < 3; i++)
         ml[i] = den_s16(h + 50 + 2 * i, be);
     for (i = 0; i < 3; i++)
         if (ml[i] < 1 || ml[i] > VP_MAX_DIM)
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': field 'map_len' is %dx%dx%d (expected "
                            "1..%d per axis)", p, ml[0], ml[1], ml[2],
                            VP_MAX_DIM);
     nvox = (uint64_t)ml[0] * (uint64_t)ml[1] * (uint64_t)ml[2];
     length = den_s32(h + 58, be);
     if (length < 0 || (uint64_t)length != nvox)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': field 'length' is %ld (expected the product "
                        "of map_len %dx%dx%d = %llu)", p, length, ml[0],
-                       ml[1], ml[2], (ull)nvox);
+                       ml[1], ml[2], (vpio_ull)nvox);
     need = DEN_HEADER_BYTES + nvox;
     if (fsize < need)
-        return io_fail(err, errlen, VP_ERR_IO,
+        return vpio_fail(err, errlen, VP_ERR_IO,
                        "'%s': file is truncated at %llu bytes (expected "
                        "%d-byte header + %dx%dx%d voxels = %llu bytes)",
-                       p, (ull)fsize, DEN_HEADER_BYTES, ml[0], ml[1], ml[2],
-                       (ull)need);
+                       p, (vpio_ull)fsize, DEN_HEADER_BYTES, ml[0], ml[1], ml[2],
+                       (vpio_ull)need);
     vf->format = VP_FMT_DEN;
-    vf->type = VP_TYPE_UINT8;
+    vf->type = vf->file_type = VP_TYPE_UINT8;
+    vf->slope = 1.0;
     vf->big_endian = be;
     vf->gzip = 0;
     vf->offset = DEN_HEADER_BYTES;
     vp_volfile_geom_default(vf);
     for (i = 0; i < 3; i++)
         vf->dim[i] = (size_t)ml[i];
-    return make_abs(vf->datapath, sizeof vf->datapath, vf->path, vf->path,
+    return vpio_make_abs(vf->datapath, sizeof vf->datapath, vf->path, vf->path,
                     err, errlen);
 }
 
@@ -312,12 +490,16 @@ typedef struct nrrd_hdr {
     char sizes[256];
     char spacings[512];
     char dirs[1024];            /* space directions */
+    char space[128];
+    char sorigin[512];          /* space origin */
+    char sdim[64];              /* space dimension */
     char datafile[1024];
     long long dimension;        /* -1 = missing */
     long long lineskip;         /* 0 default */
     long long byteskip;         /* 0 default, -1 = data at the end */
     int have_type, have_encoding, have_endian, have_sizes, have_spacings;
     int have_dirs, have_datafile, have_lineskip, have_byteskip;
+    int have_space, have_sorigin, have_sdim;
     uint64_t data_start;        /* byte after the blank line (attached) */
     int attached;               /* a blank line ended the header */
 } nrrd_hdr;
@@ -382,11 +564,11 @@ static int nrrd_set(char *dst, size_t dstlen, int *have, const char *val,
                     size_t errlen)
 {
     if (*have)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': field '%s' appears twice (expected once)",
                        path, field);
     if (strlen(val) >= dstlen)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': field '%s' is too long (%zu bytes, expected "
                        "at most %zu)", path, field, strlen(val), dstlen - 1);
     memcpy(dst, val, strlen(val) + 1);
@@ -418,13 +600,22 @@ static int nrrd_field(nrrd_hdr *h, const char *field, const char *val,
     if (strcasecmp(field, "space directions") == 0)
         return nrrd_set(h->dirs, sizeof h->dirs, &h->have_dirs, val, path,
                         "space directions", err, errlen);
+    if (strcasecmp(field, "space") == 0)
+        return nrrd_set(h->space, sizeof h->space, &h->have_space, val, path,
+                        "space", err, errlen);
+    if (strcasecmp(field, "space origin") == 0)
+        return nrrd_set(h->sorigin, sizeof h->sorigin, &h->have_sorigin, val,
+                        path, "space origin", err, errlen);
+    if (strcasecmp(field, "space dimension") == 0)
+        return nrrd_set(h->sdim, sizeof h->sdim, &h->have_sdim, val, path,
+                        "space dimension", err, errlen);
     if (strcasecmp(field, "data file") == 0 ||
         strcasecmp(field, "datafile") == 0) {
         /* "LIST" (file names follow) and "FORMAT MIN MAX STEP" name
          * several files: one brick per file is not supported */
         if (val[0] == '\0' || strcmp(val, "LIST") == 0 ||
             strncmp(val, "LIST ", 5) == 0 || strchr(val, '%'))
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': field 'data file' is '%s' (expected one "
                            "file name; lists and formats are not "
                            "supported)", path, val);
@@ -433,11 +624,11 @@ static int nrrd_field(nrrd_hdr *h, const char *field, const char *val,
     }
     if (strcasecmp(field, "dimension") == 0) {
         if (h->dimension != -1)
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': field 'dimension' appears twice (expected "
                            "once)", path);
         if (parse_ll(val, &v) != 0 || v < 0)
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': field 'dimension' is '%s' (expected 3)",
                            path, val);
         h->dimension = v;
@@ -446,11 +637,11 @@ static int nrrd_field(nrrd_hdr *h, const char *field, const char *val,
     if (strcasecmp(field, "line skip") == 0 ||
         strcasecmp(field, "lineskip") == 0) {
         if (h->have_lineskip)
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': field 'line skip' appears twice (expected "
                            "once)", path);
         if (parse_ll(val, &v) != 0 || v < 0)
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': field 'line skip' is '%s' (expected an "
                            "integer >= 0)", path, val);
         h->lineskip = v;
@@ -460,11 +651,11 @@ static int nrrd_field(nrrd_hdr *h, const char *field, const char *val,
     if (strcasecmp(field, "byte skip") == 0 ||
         strcasecmp(field, "byteskip") == 0) {
         if (h->have_byteskip)
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': field 'byte skip' appears twice (expected "
                            "once)", path);
         if (parse_ll(val, &v) != 0 || v < -1)
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': field 'byte skip' is '%s' (expected an "
                            "integer >= -1)", path, val);
         h->byteskip = v;
@@ -473,55 +664,170 @@ static int nrrd_field(nrrd_hdr *h, const char *field, const char *val,
     }
     if (strcasecmp(field, "block size") == 0 ||
         strcasecmp(field, "blocksize") == 0)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': field 'block size' is not supported (expected "
-                       "type uint8, uint16 or float)", path);
-    /* Everything else (content, labels, units, kinds, centers, space,
-     * space origin, min/max, ...) does not change where the voxels are. */
+                       "a scalar type)", path);
+    /* Everything else (content, labels, units, kinds, centers, min/max,
+     * ...) does not change where the voxels are or where they lie. */
     return 0;
 }
 
-/* Voxel spacing from "space directions: (a,b,c) (d,e,f) (g,h,i)"; leaves
- * sp unchanged for axes given as "none" or unparsable text. */
-static void nrrd_dirs_spacing(const char *s, double sp[3])
+/* Parse one NRRD vector "(a,b,c)" at *s into v; advances *s.  Returns
+ * 0, or -1 when the text is not three finite numbers in parentheses. */
+static int nrrd_vector(const char **sp, double v[3])
 {
-    int axis = 0;
+    const char *s = *sp;
+    int n;
 
-    while (*s && axis < 3) {
+    while (*s == ' ' || *s == '\t')
+        s++;
+    if (*s != '(')
+        return -1;
+    s++;
+    for (n = 0; n < 3; n++) {
+        char *end;
+
+        while (*s == ' ')
+            s++;
+        v[n] = strtod(s, &end);
+        if (end == s || !isfinite(v[n]))
+            return -1;
+        s = end;
+        while (*s == ' ')
+            s++;
+        if (n < 2 && *s++ != ',')
+            return -1;
+    }
+    if (*s != ')')
+        return -1;
+    *sp = s + 1;
+    return 0;
+}
+
+/* What the NRRD "space" names mean for us: the sign to apply to world x
+ * and y to get LPS, or 0 for spaces without patient meaning. */
+static int nrrd_space(const char *name, int *space, double flip[3])
+{
+    static const struct { const char *a, *b; int fx, fy; } sp[] = {
+        {"left-posterior-superior", "LPS", 1, 1},
+        {"right-anterior-superior", "RAS", -1, -1},
+        {"left-anterior-superior", "LAS", 1, -1},
+        {"scanner-xyz", NULL, 0, 0},
+        {"3D-right-handed", NULL, 0, 0},
+        {"3D-left-handed", NULL, 0, 0},
+    };
+    size_t i;
+
+    for (i = 0; i < sizeof sp / sizeof sp[0]; i++)
+        if (strcasecmp(name, sp[i].a) == 0 ||
+            (sp[i].b && strcasecmp(name, sp[i].b) == 0)) {
+            *space = sp[i].fx ? VP_SPACE_LPS : VP_SPACE_NONE;
+            flip[0] = sp[i].fx ? sp[i].fx : 1;
+            flip[1] = sp[i].fy ? sp[i].fy : 1;
+            flip[2] = 1;
+            return 0;
+        }
+    return -1;
+}
+
+/* The index-to-world transform from "spacings", or "space" with "space
+ * directions" and "space origin". */
+static int nrrd_geom(vp_volfile *vf, const nrrd_hdr *h, char *err,
+                     size_t errlen)
+{
+    const char *p = vf->path;
+    double col[3][3] = {{0}}, org[3] = {0, 0, 0}, flip[3] = {1, 1, 1};
+    int a, c, space = VP_SPACE_NONE;
+
+    if (h->have_spacings && h->have_dirs)
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                         "'%s': fields 'spacings' and 'space directions' "
+                         "both given (expected one of them)", p);
+    if (h->have_spacings) {
+        const char *s = h->spacings;
+        for (a = 0; a < 3; a++) {
+            char *end;
+            double v = strtod(s, &end);
+            if (end == s)
+                return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                                 "'%s': field 'spacings' is '%s' (expected "
+                                 "3 numbers)", p, h->spacings);
+            if (!isfinite(v) || v <= 0)
+                return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                                 "'%s': field 'spacings' is '%s': axis %d "
+                                 "spacing %g (expected a finite number "
+                                 "> 0)", p, h->spacings, a, v);
+            col[a][a] = v;
+            s = end;
+        }
         while (*s == ' ' || *s == '\t')
             s++;
-        if (*s == '(') {
-            double c[3], len;
-            int n;
-            char *end;
-
-            s++;
-            for (n = 0; n < 3; n++) {
-                c[n] = strtod(s, &end);
-                if (end == s)
-                    break;
-                s = end;
-                while (*s == ' ')
-                    s++;
-                if (*s == ',')
-                    s++;
-            }
-            if (n == 3 && *s == ')') {
-                len = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
-                if (isfinite(len) && len > 0)
-                    sp[axis] = len;
-            }
-            while (*s && *s != ')')
-                s++;
-            if (*s)
-                s++;
-        } else if (strncasecmp(s, "none", 4) == 0) {
-            s += 4;
-        } else {
-            return;
-        }
-        axis++;
+        if (*s)
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                             "'%s': field 'spacings' is '%s' (expected 3 "
+                             "numbers, one per axis)", p, h->spacings);
+        return vpio_geom_set(vf, col, org, VP_SPACE_NONE, p, "spacings",
+                             err, errlen);
     }
+    if (h->have_space && h->have_sdim)
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                         "'%s': fields 'space' and 'space dimension' both "
+                         "given (expected one of them)", p);
+    if (h->have_space && nrrd_space(h->space, &space, flip) != 0)
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                         "'%s': field 'space' is '%s' (expected "
+                         "left-posterior-superior, right-anterior-superior, "
+                         "left-anterior-superior or their LPS/RAS/LAS "
+                         "names, scanner-xyz, 3D-right-handed)", p,
+                         h->space);
+    if (h->have_sdim) {
+        long long v;
+        if (parse_ll(h->sdim, &v) != 0 || v != 3)
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                             "'%s': field 'space dimension' is '%s' "
+                             "(expected 3)", p, h->sdim);
+    }
+    /* NRRD wants 'space' or 'space dimension' before 'space directions';
+     * without either, the directions are taken in a space without
+     * patient meaning (as 'space dimension: 3') */
+    if (!h->have_dirs) {
+        if (h->have_space || h->have_sdim)
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                             "'%s': field 'space' given without 'space "
+                             "directions' (expected 3 vectors)", p);
+        return 0;               /* no geometry: the defaults */
+    }
+    {
+        const char *s = h->dirs;
+        for (a = 0; a < 3; a++)
+            if (nrrd_vector(&s, col[a]) != 0)
+                return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                                 "'%s': field 'space directions' is '%s': "
+                                 "axis %d (expected 3 vectors '(x,y,z)' of "
+                                 "finite numbers, one per axis)", p,
+                                 h->dirs, a);
+        while (*s == ' ' || *s == '\t')
+            s++;
+        if (*s)
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                             "'%s': field 'space directions' is '%s' "
+                             "(expected exactly 3 vectors, one per axis)",
+                             p, h->dirs);
+    }
+    if (h->have_sorigin) {
+        const char *s = h->sorigin;
+        if (nrrd_vector(&s, org) != 0)
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                             "'%s': field 'space origin' is '%s' (expected "
+                             "'(x,y,z)' of finite numbers)", p, h->sorigin);
+    }
+    for (c = 0; c < 3; c++) {
+        org[c] *= flip[c];
+        for (a = 0; a < 3; a++)
+            col[a][c] *= flip[c];
+    }
+    return vpio_geom_set(vf, col, org, space, p, "space directions", err,
+                         errlen);
 }
 
 /* Parse the header text buf[0..len) (len < buffer size, NUL-terminated
@@ -541,7 +847,7 @@ static int nrrd_parse(nrrd_hdr *h, char *buf, size_t len, int eof,
         lineno++;
         if (!nl) {
             if (!eof)
-                return io_fail(err, errlen, VP_ERR_FORMAT,
+                return vpio_fail(err, errlen, VP_ERR_FORMAT,
                                "'%s': header is longer than %u bytes "
                                "(expected a blank line ending it)", path,
                                NRRD_HEADER_MAX);
@@ -556,7 +862,7 @@ static int nrrd_parse(nrrd_hdr *h, char *buf, size_t len, int eof,
             if (!(strncmp(line, "NRRD000", 7) == 0 && line[7] >= '1' &&
                   line[7] <= '5' && line[8] == '\0') &&
                 strcmp(line, "NRRD00.01") != 0)
-                return io_fail(err, errlen, VP_ERR_FORMAT,
+                return vpio_fail(err, errlen, VP_ERR_FORMAT,
                                "'%s': bad magic '%.20s' (expected "
                                "NRRD0001..NRRD0005)", path, line);
             continue;
@@ -579,7 +885,7 @@ static int nrrd_parse(nrrd_hdr *h, char *buf, size_t len, int eof,
             if (n > 0 && line[n - 1] == ':')
                 sep = line + n - 1;     /* "field:" with empty value */
             else
-                return io_fail(err, errlen, VP_ERR_FORMAT,
+                return vpio_fail(err, errlen, VP_ERR_FORMAT,
                                "'%s': header line %d is '%.40s' (expected "
                                "'field: value')", path, lineno, line);
         }
@@ -594,7 +900,7 @@ static int nrrd_parse(nrrd_hdr *h, char *buf, size_t len, int eof,
         }
     }
     if (lineno == 0)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': file is empty (expected a NRRD header)", path);
     return 0;           /* header ended at end of file: detached */
 }
@@ -609,43 +915,23 @@ static int nrrd_skip_lines(int fd, uint64_t start, long long n, uint64_t *off,
 
     while (n > 0) {
         size_t got = 0, i;
-        int r = pread_full(fd, buf, sizeof buf, at, &got);
+        int r = vpio_pread_full(fd, buf, sizeof buf, at, &got);
 
         if (r < 0)
-            return io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
+            return vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
                            dpath, strerror(errno));
         for (i = 0; i < got && n > 0; i++)
             if (buf[i] == '\n')
                 n--;
         at += i;
         if (n > 0 && r == 1)
-            return io_fail(err, errlen, VP_ERR_IO,
+            return vpio_fail(err, errlen, VP_ERR_IO,
                            "'%s': file ends at byte %llu before the lines "
                            "of field 'line skip' were skipped", dpath,
-                           (ull)at);
+                           (vpio_ull)at);
     }
     *off = at;
     return 0;
-}
-
-static int nrrd_type(const char *s)
-{
-    static const char *const u8[] = {
-        "uchar", "unsigned char", "uint8", "uint8_t", NULL };
-    static const char *const u16[] = {
-        "ushort", "unsigned short", "unsigned short int", "uint16",
-        "uint16_t", NULL };
-    int i;
-
-    for (i = 0; u8[i]; i++)
-        if (strcasecmp(s, u8[i]) == 0)
-            return VP_TYPE_UINT8;
-    for (i = 0; u16[i]; i++)
-        if (strcasecmp(s, u16[i]) == 0)
-            return VP_TYPE_UINT16;
-    if (strcasecmp(s, "float") == 0)
-        return VP_TYPE_FLOAT32;
-    return VP_TYPE_NONE;
 }
 
 static int nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
@@ -662,11 +948,11 @@ static int nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
 
     buf = malloc(cap + 1);
     if (!buf)
-        return io_fail(err, errlen, VP_ERR_NOMEM,
+        return vpio_fail(err, errlen, VP_ERR_NOMEM,
                        "out of memory reading the header of '%s'", p);
-    if (pread_full(fd, buf, cap, 0, &got) < 0) {
+    if (vpio_pread_full(fd, buf, cap, 0, &got) < 0) {
         free(buf);
-        return io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", p,
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", p,
                        strerror(errno));
     }
     buf[got] = '\0';
@@ -676,47 +962,50 @@ static int nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
         return rc;
 
     if (h.dimension == -1)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': missing field 'dimension' (expected 3)", p);
     if (h.dimension != 3)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': field 'dimension' is %lld (expected 3)", p,
                        h.dimension);
     if (!h.have_type)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
-                       "'%s': missing field 'type' (expected uint8, uint16 "
-                       "or float)", p);
-    vf->type = nrrd_type(h.type);
-    if (vf->type == VP_TYPE_NONE)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
-                       "'%s': field 'type' is '%s' (expected uint8, uint16 "
-                       "or float)", p, h.type);
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': missing field 'type' (expected a NRRD "
+                       "scalar type such as uchar, short, float)", p);
+    vf->file_type = vp_ftype_parse(h.type);
+    if (vf->file_type == VP_FTYPE_NONE)
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
+                       "'%s': field 'type' is '%s' (expected int8, uint8, "
+                       "int16, uint16, int32, uint32, float or double, in "
+                       "any NRRD spelling)", p, h.type);
+    vf->slope = 1.0;
+    vf->type = delivered_type(vf->file_type, 1.0, 0.0);
     if (!h.have_sizes)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': missing field 'sizes' (expected 3 sizes, "
                        "1..%d each)", p, VP_MAX_DIM);
     n = parse_sizes(h.sizes, sz, 3);
     if (n != 3)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': field 'sizes' is '%s' (expected 3 sizes, "
                        "1..%d each)", p, h.sizes, VP_MAX_DIM);
     for (i = 0; i < 3; i++)
         if (sz[i] < 1 || sz[i] > VP_MAX_DIM)
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': field 'sizes' is %lldx%lldx%lld (expected "
                            "1..%d per axis)", p, sz[0], sz[1], sz[2],
                            VP_MAX_DIM);
     if (!h.have_encoding)
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': missing field 'encoding' (expected raw or "
                        "gzip)", p);
     if (strcasecmp(h.encoding, "raw") == 0)
         vf->gzip = 0;
     else if (strcasecmp(h.encoding, "gzip") == 0 ||
              strcasecmp(h.encoding, "gz") == 0)
-        vf->gzip = 1;
+        vf->gzip = VP_ZIP_GZIP;
     else
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': field 'encoding' is '%s' (expected raw or "
                        "gzip)", p, h.encoding);
     vf->big_endian = 0;
@@ -726,70 +1015,45 @@ static int nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
         else if (strcasecmp(h.endian, "big") == 0)
             vf->big_endian = 1;
         else
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': field 'endian' is '%s' (expected little "
                            "or big)", p, h.endian);
-    } else if (vp_type_size(vf->type) > 1) {
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+    } else if (vp_ftype_size(vf->file_type) > 1) {
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': missing field 'endian' (expected little or "
                        "big for type '%s')", p, h.type);
     }
     vp_volfile_geom_default(vf);
     for (i = 0; i < 3; i++)
         vf->dim[i] = (size_t)sz[i];
-    if (h.have_spacings) {
-        const char *s = h.spacings;
-        for (i = 0; i < 3; i++) {
-            char *end;
-            double v = strtod(s, &end);
-            if (end == s)
-                break;          /* informational only: keep 1 */
-            if (isfinite(v) && v != 0)
-                vf->spacing[i] = fabs(v);
-            s = end;
-        }
-    } else if (h.have_dirs) {
-        nrrd_dirs_spacing(h.dirs, vf->spacing);
-    }
-    nbytes = data_bytes(vf->dim, vf->type);
+    rc = nrrd_geom(vf, &h, err, errlen);
+    if (rc)
+        return rc;
+    nbytes = vpio_data_bytes(vf->dim, vf->file_type);
 
     /* Where the data is: attached after the blank line, or the file
      * named by 'data file', relative to the header's directory. */
     if (h.have_datafile) {
-        const char *slash = strrchr(p, '/');
-        char rel[sizeof vf->datapath];
-        int len;
-
-        if (h.datafile[0] == '/' || !slash)
-            len = snprintf(rel, sizeof rel, "%s", h.datafile);
-        else
-            len = snprintf(rel, sizeof rel, "%.*s/%s", (int)(slash - p), p,
-                           h.datafile);
-        if (len < 0 || (size_t)len >= sizeof rel)
-            return io_fail(err, errlen, VP_ERR_FORMAT,
-                           "'%s': field 'data file' makes a path of %d "
-                           "bytes (expected at most %zu)", p, len,
-                           sizeof rel - 1);
-        rc = make_abs(vf->datapath, sizeof vf->datapath, rel, p, err,
-                      errlen);
+        rc = vpio_data_path(vf->datapath, sizeof vf->datapath, p, h.datafile,
+                            "data file", err, errlen);
         if (rc)
             return rc;
         off = 0;
     } else if (h.attached) {
-        rc = make_abs(vf->datapath, sizeof vf->datapath, vf->path, p, err,
+        rc = vpio_make_abs(vf->datapath, sizeof vf->datapath, vf->path, p, err,
                       errlen);
         if (rc)
             return rc;
         off = h.data_start;
     } else {
-        return io_fail(err, errlen, VP_ERR_FORMAT,
+        return vpio_fail(err, errlen, VP_ERR_FORMAT,
                        "'%s': missing field 'data file' (expected it in a "
                        "detached header, or a blank line before attached "
                        "data)", p);
     }
 
     if (h.have_datafile) {
-        dfd = open_rd(vf->datapath, &dsize, err, errlen, p);
+        dfd = vpio_open_rd(vf->datapath, &dsize, err, errlen, p);
         if (dfd < 0)
             return dfd;
     } else {
@@ -800,59 +1064,32 @@ static int nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
         rc = nrrd_skip_lines(dfd, off, h.lineskip, &off, vf->datapath, err,
                              errlen);
     if (!rc && vf->gzip) {
-        unsigned char mg[4];
-
         if (h.byteskip != 0)
-            rc = io_fail(err, errlen, VP_ERR_FORMAT,
+            rc = vpio_fail(err, errlen, VP_ERR_FORMAT,
                          "'%s': field 'byte skip' is %lld with gzip "
                          "encoding (expected 0)", p, h.byteskip);
-        else if (dsize < off + 18)
-            rc = io_fail(err, errlen, VP_ERR_IO,
-                         "'%s': file is truncated at %llu bytes (expected "
-                         "gzip data after byte %llu)", vf->datapath,
-                         (ull)dsize, (ull)off);
-        else if (pread_full(dfd, mg, 2, off, NULL) != 0)
-            rc = io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
-                         vf->datapath, strerror(errno ? errno : EIO));
-        else if (mg[0] != 0x1f || mg[1] != 0x8b)
-            rc = io_fail(err, errlen, VP_ERR_FORMAT,
-                         "'%s': data at byte %llu starts %02x %02x (expected "
-                         "gzip magic 1f 8b)", vf->datapath, (ull)off,
-                         mg[0], mg[1]);
-        else if (pread_full(dfd, mg, 4, dsize - 4, NULL) != 0)
-            rc = io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
-                         vf->datapath, strerror(errno ? errno : EIO));
-        else {
-            /* RFC 1952: the trailer ends with the inflated size mod 2^32
-             * (for a single-member stream, as Teem and zlib write). */
-            uint32_t isize = (uint32_t)mg[0] | (uint32_t)mg[1] << 8 |
-                             (uint32_t)mg[2] << 16 | (uint32_t)mg[3] << 24;
-            if (isize != (uint32_t)nbytes)
-                rc = io_fail(err, errlen, VP_ERR_IO,
-                             "'%s': gzip data inflates to %u bytes mod 2^32 "
-                             "(expected %llu for %zux%zux%zu %s); truncated?",
-                             vf->datapath, isize, (ull)nbytes, vf->dim[0],
-                             vf->dim[1], vf->dim[2], vp_type_name(vf->type));
-        }
+        else
+            rc = vpio_check_gzip(dfd, off, dsize, nbytes, vf->datapath,
+                                 "voxels", err, errlen);
     } else if (!rc) {
         if (h.byteskip == -1) {
             if (dsize < off + nbytes)
-                rc = io_fail(err, errlen, VP_ERR_IO,
+                rc = vpio_fail(err, errlen, VP_ERR_IO,
                              "'%s': file is truncated at %llu bytes "
                              "(expected %llu data bytes after byte %llu)",
-                             vf->datapath, (ull)dsize, (ull)nbytes,
-                             (ull)off);
+                             vf->datapath, (vpio_ull)dsize, (vpio_ull)nbytes,
+                             (vpio_ull)off);
             else
                 off = dsize - nbytes;
         } else {
             off += (uint64_t)h.byteskip;
             if (dsize < off + nbytes)
-                rc = io_fail(err, errlen, VP_ERR_IO,
+                rc = vpio_fail(err, errlen, VP_ERR_IO,
                              "'%s': file is truncated at %llu bytes "
                              "(expected %llu-byte header + %zux%zux%zu %s = "
-                             "%llu bytes)", vf->datapath, (ull)dsize,
-                             (ull)off, vf->dim[0], vf->dim[1], vf->dim[2],
-                             vp_type_name(vf->type), (ull)(off + nbytes));
+                             "%llu bytes)", vf->datapath, (vpio_ull)dsize,
+                             (vpio_ull)off, vf->dim[0], vf->dim[1], vf->dim[2],
+                             vp_ftype_name(vf->file_type), (vpio_ull)(off + nbytes));
         }
     }
     if (dfd != fd)
@@ -885,34 +1122,43 @@ int vp_volfile_open(vp_volfile *vf, const char *path, char *err,
     int fd, rc;
 
     if (!vf || !path)
-        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
                        "vp_volfile_open: NULL argument");
     memset(vf, 0, sizeof *vf);
     rc = copy_path(vf->path, sizeof vf->path, path, "volume path", err,
                    errlen);
     if (rc)
         return rc;
-    fd = open_rd(path, &fsize, err, errlen, NULL);
+    fd = vpio_open_rd(path, &fsize, err, errlen, NULL);
     if (fd < 0)
         return fd;
-    if (pread_full(fd, magic, sizeof magic, 0, &got) < 0) {
-        rc = io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", path,
+    if (vpio_pread_full(fd, magic, sizeof magic, 0, &got) < 0) {
+        rc = vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", path,
                      strerror(errno));
-    } else if (got >= 4 && memcmp(magic, "NRRD", 4) == 0) {
+    } else if (got >= 4 && memcmp(magic, "NRRD", 4) == 0 &&
+               !vpio_ends_with(path, ".mha") && !vpio_ends_with(path, ".mhd")) {
         rc = nrrd_open(vf, fd, fsize, err, errlen);
-    } else if (ends_with(path, ".den") ||
+    } else if (vpio_ends_with(path, ".den") ||
                (got >= 2 && ((magic[0] == 1 && magic[1] == 0) ||
                              (magic[0] == 0 && magic[1] == 1)))) {
         rc = den_open(vf, fd, fsize, err, errlen);
-    } else if (ends_with(path, ".nrrd") || ends_with(path, ".nhdr")) {
-        rc = io_fail(err, errlen, VP_ERR_FORMAT,
+    } else if (vpio_ends_with(path, ".nii") || vpio_ends_with(path, ".nii.gz") ||
+               vpio_ends_with(path, ".hdr") || vpio_ends_with(path, ".hdr.gz") ||
+               vpio_ends_with(path, ".img") || vpio_ends_with(path, ".img.gz") ||
+               (got >= 2 && magic[0] == 0x1f && magic[1] == 0x8b)) {
+        rc = vpio_nifti_open(vf, fd, fsize, err, errlen);
+    } else if (vpio_ends_with(path, ".mha") || vpio_ends_with(path, ".mhd")) {
+        rc = vpio_meta_open(vf, fd, fsize, err, errlen);
+    } else if (vpio_ends_with(path, ".nrrd") || vpio_ends_with(path, ".nhdr")) {
+        rc = vpio_fail(err, errlen, VP_ERR_FORMAT,
                      "'%s': bad magic '%.4s' (expected NRRD0001..NRRD0005)",
                      path, got >= 4 ? (const char *)magic : "");
     } else {
-        rc = io_fail(err, errlen, VP_ERR_FORMAT,
-                     "'%s': unknown volume format (expected a .den file or "
-                     "a NRRD header; give headerless files a raw layout)",
-                     path);
+        rc = vpio_fail(err, errlen, VP_ERR_FORMAT,
+                     "'%s': unknown volume format (expected .den, NRRD "
+                     "(.nrrd, .nhdr), NIfTI (.nii, .nii.gz, .hdr, .img) or "
+                     "MetaImage (.mha, .mhd); give headerless files a raw "
+                     "layout)", path);
     }
     close(fd);
     if (rc)
@@ -928,7 +1174,7 @@ int vp_volfile_raw(vp_volfile *vf, const char *path, const size_t dim[3],
     int fd, rc, i;
 
     if (!vf || !path || !dim)
-        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
                        "vp_volfile_raw: NULL argument");
     memset(vf, 0, sizeof *vf);
     rc = copy_path(vf->path, sizeof vf->path, path, "volume path", err,
@@ -937,35 +1183,38 @@ int vp_volfile_raw(vp_volfile *vf, const char *path, const size_t dim[3],
         return rc;
     for (i = 0; i < 3; i++)
         if (dim[i] < 1 || dim[i] > VP_MAX_DIM)
-            return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+            return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
                            "'%s': raw dims are %zux%zux%zu (expected 1..%d "
                            "per axis)", path, dim[0], dim[1], dim[2],
                            VP_MAX_DIM);
-    if (vp_type_size(type) == 0)
-        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
-                       "'%s': raw type is %d (expected uint8, uint16 or "
-                       "float32)", path, type);
+    if (vp_ftype_size(type) == 0)
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
+                       "'%s': raw type is %d (expected %d..%d: a stored "
+                       "type, enum vp_ftype)", path, type, VP_FTYPE_UINT8,
+                       VP_FTYPE_COUNT - 1);
     if (big_endian != 0 && big_endian != 1)
-        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
                        "'%s': raw endian is %d (expected 0 = little or "
                        "1 = big)", path, big_endian);
-    fd = open_rd(path, &fsize, err, errlen, NULL);
+    fd = vpio_open_rd(path, &fsize, err, errlen, NULL);
     if (fd < 0)
         return fd;
     close(fd);
-    need = skip + data_bytes(dim, type);
+    need = skip + vpio_data_bytes(dim, type);
     if (fsize < need)
-        return io_fail(err, errlen, VP_ERR_IO,
+        return vpio_fail(err, errlen, VP_ERR_IO,
                        "'%s': file is truncated at %llu bytes (expected "
                        "%llu-byte skip + %zux%zux%zu %s = %llu bytes)",
-                       path, (ull)fsize, (ull)skip, dim[0], dim[1], dim[2],
-                       vp_type_name(type), (ull)need);
-    rc = make_abs(vf->datapath, sizeof vf->datapath, vf->path, vf->path,
+                       path, (vpio_ull)fsize, (vpio_ull)skip, dim[0], dim[1], dim[2],
+                       vp_ftype_name(type), (vpio_ull)need);
+    rc = vpio_make_abs(vf->datapath, sizeof vf->datapath, vf->path, vf->path,
                   err, errlen);
     if (rc)
         return rc;
     vf->format = VP_FMT_RAW;
-    vf->type = type;
+    vf->file_type = type;
+    vf->slope = 1.0;
+    vf->type = delivered_type(type, 1.0, 0.0);
     vf->big_endian = big_endian;
     vf->gzip = 0;
     vf->offset = skip;
@@ -996,7 +1245,7 @@ static void box_init(io_box *b, const vp_volfile *vf, const size_t lo[3],
     b->bx = hi[0] - lo[0];
     b->by = hi[1] - lo[1];
     b->bz = hi[2] - lo[2];
-    b->ts = vp_type_size(vf->type);
+    b->ts = vp_ftype_size(vf->file_type);
     b->row_bytes = b->bx * b->ts;
     if (b->bx == b->nx && b->by == b->ny)
         b->run_rows = b->by * b->bz;
@@ -1018,11 +1267,11 @@ static int read_fail_short(const vp_volfile *vf, uint64_t at, uint64_t want,
                            int r, char *err, size_t errlen)
 {
     if (r < 0)
-        return io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
                        vf->datapath, strerror(errno));
-    return io_fail(err, errlen, VP_ERR_IO,
+    return vpio_fail(err, errlen, VP_ERR_IO,
                    "'%s': file is truncated at byte %llu (expected data up "
-                   "to byte %llu)", vf->datapath, (ull)at, (ull)want);
+                   "to byte %llu)", vf->datapath, (vpio_ull)at, (vpio_ull)want);
 }
 
 static int read_raw(const vp_volfile *vf, int fd, const size_t lo[3],
@@ -1048,7 +1297,7 @@ static int read_raw(const vp_volfile *vf, int fd, const size_t lo[3],
         if (rows > 1 || gap == 0 || gap > IO_GAP_MAX || pitch > IO_SCRATCH) {
             /* contiguous run (or rows too far apart): straight to out */
             size_t n = rows * b.row_bytes;
-            pr = pread_full(fd, out + r * b.row_bytes, n, off, &got);
+            pr = vpio_pread_full(fd, out + r * b.row_bytes, n, off, &got);
             if (pr)
                 rc = read_fail_short(vf, off + got, off + n, pr, err,
                                      errlen);
@@ -1063,11 +1312,11 @@ static int read_raw(const vp_volfile *vf, int fd, const size_t lo[3],
         if (!scratch) {
             scratch = malloc(IO_SCRATCH);
             if (!scratch)
-                return io_fail(err, errlen, VP_ERR_NOMEM,
+                return vpio_fail(err, errlen, VP_ERR_NOMEM,
                                "out of memory reading '%s'", vf->datapath);
         }
         span = (rows - 1) * pitch + b.row_bytes;
-        pr = pread_full(fd, scratch, span, off, &got);
+        pr = vpio_pread_full(fd, scratch, span, off, &got);
         if (pr) {
             rc = read_fail_short(vf, off + got, off + span, pr, err, errlen);
             break;
@@ -1104,9 +1353,9 @@ static int gz_refill(gz_in *g, char *err, size_t errlen)
 
     if (g->zs.avail_in != 0 || g->file_end)
         return 0;
-    r = pread_full(g->fd, g->ibuf, GZ_INBUF, g->foff, &got);
+    r = vpio_pread_full(g->fd, g->ibuf, GZ_INBUF, g->foff, &got);
     if (r < 0)
-        return io_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s",
                        g->path, strerror(errno));
     if (r == 1)
         g->file_end = 1;
@@ -1129,10 +1378,10 @@ static int gz_take(gz_in *g, unsigned char *dst, uint64_t n, uint64_t total,
         if ((ret = gz_refill(g, err, errlen)) != 0)
             return ret;
         if (g->zs.avail_in == 0 && g->file_end)
-            return io_fail(err, errlen, VP_ERR_IO,
+            return vpio_fail(err, errlen, VP_ERR_IO,
                            "'%s': gzip data ends after %llu inflated bytes "
                            "(expected %llu); truncated?", g->path,
-                           (ull)g->pos, (ull)total);
+                           (vpio_ull)g->pos, (vpio_ull)total);
         want = n < (uint64_t)(1u << 30) ? (size_t)n : (size_t)1 << 30;
         if (!dst && want > GZ_SKIPBUF)
             want = GZ_SKIPBUF;
@@ -1152,17 +1401,17 @@ static int gz_take(gz_in *g, unsigned char *dst, uint64_t n, uint64_t total,
             if (n == 0)
                 g->ended = 1;
             else if (inflateReset(&g->zs) != Z_OK)
-                return io_fail(err, errlen, VP_ERR_IO,
+                return vpio_fail(err, errlen, VP_ERR_IO,
                                "'%s': gzip data is corrupt after %llu "
-                               "inflated bytes", g->path, (ull)g->pos);
+                               "inflated bytes", g->path, (vpio_ull)g->pos);
             continue;
         }
         if (ret == Z_BUF_ERROR && g->zs.avail_in == 0)
             continue;           /* needs more input */
         if (ret != Z_OK)
-            return io_fail(err, errlen, VP_ERR_IO,
+            return vpio_fail(err, errlen, VP_ERR_IO,
                            "'%s': gzip data is corrupt after %llu inflated "
-                           "bytes: %s", g->path, (ull)g->pos,
+                           "bytes: %s", g->path, (vpio_ull)g->pos,
                            g->zs.msg ? g->zs.msg : zError(ret));
     }
     return 0;
@@ -1181,20 +1430,20 @@ static int gz_finish(gz_in *g, uint64_t total, char *err, size_t errlen)
         g->zs.avail_out = (uInt)GZ_SKIPBUF;
         ret = inflate(&g->zs, Z_NO_FLUSH);
         if (g->zs.avail_out != (uInt)GZ_SKIPBUF)
-            return io_fail(err, errlen, VP_ERR_FORMAT,
+            return vpio_fail(err, errlen, VP_ERR_FORMAT,
                            "'%s': gzip data is longer than %llu bytes "
                            "(expected exactly the voxels)", g->path,
-                           (ull)total);
+                           (vpio_ull)total);
         if (ret == Z_STREAM_END)
             g->ended = 1;
         else if (ret == Z_BUF_ERROR && g->zs.avail_in == 0 && g->file_end)
-            return io_fail(err, errlen, VP_ERR_IO,
+            return vpio_fail(err, errlen, VP_ERR_IO,
                            "'%s': gzip data ends before its trailer "
                            "(expected CRC and length); truncated?",
                            g->path);
         else if (ret != Z_OK &&
                  !(ret == Z_BUF_ERROR && g->zs.avail_in == 0))
-            return io_fail(err, errlen, VP_ERR_IO,
+            return vpio_fail(err, errlen, VP_ERR_IO,
                            "'%s': gzip data is corrupt: %s", g->path,
                            g->zs.msg ? g->zs.msg : zError(ret));
     }
@@ -1214,7 +1463,7 @@ static int read_gzip(const vp_volfile *vf, int fd, const size_t lo[3],
 
     box_init(&b, vf, lo, hi);
     nrows = b.by * b.bz;
-    total = data_bytes(vf->dim, vf->type);
+    total = vf->zoffset + vpio_data_bytes(vf->dim, vf->file_type);
     memset(&g, 0, sizeof g);
     g.fd = fd;
     g.path = vf->datapath;
@@ -1222,19 +1471,21 @@ static int read_gzip(const vp_volfile *vf, int fd, const size_t lo[3],
     g.ibuf = malloc(GZ_INBUF);
     g.skip = malloc(GZ_SKIPBUF);
     if (!g.ibuf || !g.skip) {
-        rc = io_fail(err, errlen, VP_ERR_NOMEM, "out of memory reading '%s'",
+        rc = vpio_fail(err, errlen, VP_ERR_NOMEM, "out of memory reading '%s'",
                      vf->datapath);
         goto out_free;
     }
-    if (inflateInit2(&g.zs, 15 + 16) != Z_OK) {
-        rc = io_fail(err, errlen, VP_ERR_NOMEM,
+    /* window bits 15: zlib (RFC 1950); + 16: gzip (RFC 1952) */
+    if (inflateInit2(&g.zs, vf->gzip == VP_ZIP_ZLIB ? 15 : 15 + 16) !=
+        Z_OK) {
+        rc = vpio_fail(err, errlen, VP_ERR_NOMEM,
                      "cannot start inflating '%s'", vf->datapath);
         goto out_free;
     }
     g.zinit = 1;
     pitch = b.nx * b.ts;
     for (r = 0; r < nrows && rc == 0; r += rows) {
-        uint64_t off = box_row_offset(&b, lo, r);
+        uint64_t off = vf->zoffset + box_row_offset(&b, lo, r);
         size_t span, k;
 
         if (off > g.pos)
@@ -1253,7 +1504,7 @@ static int read_gzip(const vp_volfile *vf, int fd, const size_t lo[3],
         if (!scratch) {
             scratch = malloc(IO_SCRATCH);
             if (!scratch) {
-                rc = io_fail(err, errlen, VP_ERR_NOMEM,
+                rc = vpio_fail(err, errlen, VP_ERR_NOMEM,
                              "out of memory reading '%s'", vf->datapath);
                 break;
             }
@@ -1296,6 +1547,13 @@ static void swap_bytes(unsigned char *p, size_t n, size_t ts)
             v = __builtin_bswap32(v);
             memcpy(p + 4 * i, &v, 4);
         }
+    } else if (ts == 8) {
+        for (i = 0; i < n; i++) {
+            uint64_t v;
+            memcpy(&v, p + 8 * i, 8);
+            v = __builtin_bswap64(v);
+            memcpy(p + 8 * i, &v, 8);
+        }
     }
 }
 
@@ -1327,29 +1585,90 @@ static size_t first_nonfinite(const unsigned char *p, size_t n)
     return n;
 }
 
+/* Stored voxel i of in (host byte order) as a double. */
+static double stored_value(const unsigned char *in, size_t i, int ftype)
+{
+    switch (ftype) {
+    case VP_FTYPE_INT8: return (double)(int8_t)in[i];
+    case VP_FTYPE_UINT8: return (double)in[i];
+    case VP_FTYPE_INT16: { int16_t v; memcpy(&v, in + 2 * i, 2);
+        return v; }
+    case VP_FTYPE_UINT16: { uint16_t v; memcpy(&v, in + 2 * i, 2);
+        return v; }
+    case VP_FTYPE_INT32: { int32_t v; memcpy(&v, in + 4 * i, 4);
+        return v; }
+    case VP_FTYPE_UINT32: { uint32_t v; memcpy(&v, in + 4 * i, 4);
+        return v; }
+    case VP_FTYPE_FLOAT32: { float v; memcpy(&v, in + 4 * i, 4);
+        return v; }
+    default: { double v; memcpy(&v, in + 8 * i, 8); return v; }
+    }
+}
+
+/* Convert n stored voxels at in to float32 values slope * v + inter at
+ * out, in order.  in may start at or after out (in place when the
+ * stored type is not wider than float32: voxel i is read before voxel
+ * i's 4 bytes are written, and they never overlap voxel j > i).  Refuses
+ * NaN/Inf (stored or rescaled) and values beyond the float range; *bad
+ * gets the index of the voxel, *badv its value. */
+static int convert_f32(float *out, const unsigned char *in, size_t n,
+                       int ftype, double slope, double inter, size_t *bad,
+                       double *badv)
+{
+    size_t i;
+
+    for (i = 0; i < n; i++) {
+        double v = stored_value(in, i, ftype), r;
+
+        if (!isfinite(v)) {
+            *bad = i;
+            *badv = v;
+            return -1;
+        }
+        r = slope * v + inter;
+        if (!(fabs(r) <= FLT_MAX)) {
+            *bad = i;
+            *badv = r;
+            return -2;
+        }
+        out[i] = (float)r;
+    }
+    return 0;
+}
+
 int vp_volfile_read(const vp_volfile *vf, const size_t lo[3],
                     const size_t hi[3], void *out, char *err, size_t errlen)
 {
-    size_t ts, nvox, bad;
-    int fd, rc, i;
+    size_t ts, fts, nvox, bad;
+    int fd, rc, i, ft;
     uint64_t fsize;
+    unsigned char *raw, *tmp = NULL;
+    double slope, inter;
 
     if (!vf || !lo || !hi || !out)
-        return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
                        "vp_volfile_read: NULL argument");
     ts = vp_type_size(vf->type);
-    if (ts == 0 || vf->format <= VP_FMT_NONE || vf->format >= VP_FMT_COUNT)
-        return io_fail(err, errlen, VP_ERR_STATE,
-                       "'%s': volume file is not open (type %d, format %d)",
-                       vf->path, vf->type, vf->format);
+    /* a description made before file_type existed stores as delivered */
+    ft = vf->file_type ? vf->file_type : vf->type;
+    fts = vp_ftype_size(ft);
+    slope = vf->slope == 0 && vf->inter == 0 ? 1.0 : vf->slope;
+    inter = vf->inter;
+    if (ts == 0 || fts == 0 || vf->format <= VP_FMT_NONE ||
+        vf->format >= VP_FMT_COUNT ||
+        vf->type != delivered_type(ft, slope, inter))
+        return vpio_fail(err, errlen, VP_ERR_STATE,
+                       "'%s': volume file is not open (type %d, stored "
+                       "type %d, format %d)", vf->path, vf->type, ft,
+                       vf->format);
     for (i = 0; i < 3; i++) {
         if (vf->dim[i] < 1 || vf->dim[i] > VP_MAX_DIM)
-            return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+            return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
                            "'%s': dims are %zux%zux%zu (expected 1..%d per "
                            "axis)", vf->path, vf->dim[0], vf->dim[1],
                            vf->dim[2], VP_MAX_DIM);
         if (lo[i] > hi[i] || hi[i] > vf->dim[i])
-            return io_fail(err, errlen, VP_ERR_BAD_VALUE,
+            return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
                            "'%s': box [%zu,%zu)x[%zu,%zu)x[%zu,%zu) is "
                            "outside the volume (expected lo <= hi <= "
                            "%zux%zux%zu)", vf->path, lo[0], hi[0], lo[1],
@@ -1359,7 +1678,7 @@ int vp_volfile_read(const vp_volfile *vf, const size_t lo[3],
     nvox = (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
     if (nvox == 0)
         return 0;
-    fd = open_rd(vf->datapath, &fsize, err, errlen, NULL);
+    fd = vpio_open_rd(vf->datapath, &fsize, err, errlen, NULL);
     if (fd < 0)
         return fd;
 #ifdef MADV_HUGEPAGE
@@ -1376,15 +1695,49 @@ int vp_volfile_read(const vp_volfile *vf, const size_t lo[3],
             (void)madvise((void *)a, e - a, MADV_HUGEPAGE);
     }
 #endif
+    /* where the stored bytes go: straight into out when stored as
+     * delivered; at the tail of out when narrower or as wide (converted
+     * forward in place); into a scratch buffer when wider (float64) */
+    if (fts <= ts) {
+        raw = (unsigned char *)out + nvox * (ts - fts);
+    } else {
+        tmp = malloc(nvox * fts);
+        if (!tmp) {
+            close(fd);
+            return vpio_fail(err, errlen, VP_ERR_NOMEM,
+                             "out of memory reading '%s' (%zu voxels of "
+                             "%s)", vf->path, nvox, vp_ftype_name(ft));
+        }
+        raw = tmp;
+    }
     if (vf->gzip)
-        rc = read_gzip(vf, fd, lo, hi, out, err, errlen);
+        rc = read_gzip(vf, fd, lo, hi, raw, err, errlen);
     else
-        rc = read_raw(vf, fd, lo, hi, out, err, errlen);
+        rc = read_raw(vf, fd, lo, hi, raw, err, errlen);
     close(fd);
+    if (!rc && fts > 1 && (vf->big_endian != 0) != host_big_endian())
+        swap_bytes(raw, nvox, fts);
+    if (!rc && vf->type == VP_TYPE_FLOAT32 && (ft != VP_FTYPE_FLOAT32 ||
+                                               slope != 1 || inter != 0)) {
+        double bv = 0;
+        int cr = convert_f32(out, raw, nvox, ft, slope, inter, &bad, &bv);
+        if (cr) {
+            size_t bx = hi[0] - lo[0], by = hi[1] - lo[1];
+            rc = vpio_fail(err, errlen, VP_ERR_DATA,
+                           cr == -1 ? "'%s': voxel (%zu,%zu,%zu) is %g "
+                           "(expected a finite value; NaN and Inf are "
+                           "rejected)" : "'%s': voxel (%zu,%zu,%zu) is %g "
+                           "after rescaling (expected at most 3.4e38 in "
+                           "magnitude, the float32 range)",
+                           vf->path, lo[0] + bad % bx, lo[1] + bad / bx % by,
+                           lo[2] + bad / (bx * by), bv);
+        }
+        free(tmp);
+        return rc;
+    }
+    free(tmp);
     if (rc)
         return rc;
-    if (ts > 1 && (vf->big_endian != 0) != host_big_endian())
-        swap_bytes(out, nvox, ts);
     if (vf->type == VP_TYPE_FLOAT32) {
         bad = first_nonfinite(out, nvox);
         if (bad < nvox) {
@@ -1392,7 +1745,7 @@ int vp_volfile_read(const vp_volfile *vf, const size_t lo[3],
             float v;
 
             memcpy(&v, (unsigned char *)out + 4 * bad, 4);
-            return io_fail(err, errlen, VP_ERR_DATA,
+            return vpio_fail(err, errlen, VP_ERR_DATA,
                            "'%s': voxel (%zu,%zu,%zu) is %g (expected a "
                            "finite float; NaN and Inf are rejected)",
                            vf->path, lo[0] + bad % bx,

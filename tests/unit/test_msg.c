@@ -58,7 +58,8 @@ static void test_volume(void)
     snprintf(a->vf.path, sizeof a->vf.path, "/data/head.nhdr");
     snprintf(a->vf.datapath, sizeof a->vf.datapath, "/data/head.raw.gz");
     a->vf.format = VP_FMT_NRRD;
-    a->vf.type = VP_TYPE_UINT16;
+    a->vf.type = a->vf.file_type = VP_TYPE_UINT16;
+    a->vf.slope = 1.0;
     a->vf.big_endian = 1;
     a->vf.gzip = 1;
     a->vf.offset = 12345678901ull;

@@ -862,12 +862,13 @@ static void test_bad_nrrd(void)
     expect_err(rc, VP_ERR_FORMAT, "nrrd dimension 4",
                "dim4.nrrd': field 'dimension' is 4 (expected 3)", NULL);
 
-    nrrd_text("short.nrrd", "NRRD0004\ntype: short\ndimension: 3\n"
-              "sizes: 4 3 2\nendian: little\nencoding: raw\n\n", 48);
-    rc = OPEN("short.nrrd");
+    nrrd_text("long.nrrd", "NRRD0004\ntype: longlong\ndimension: 3\n"
+              "sizes: 4 3 2\nendian: little\nencoding: raw\n\n", 192);
+    rc = OPEN("long.nrrd");
     expect_err(rc, VP_ERR_FORMAT, "nrrd unsupported type",
-               "short.nrrd': field 'type' is 'short'",
-               "expected uint8, uint16 or float");
+               "long.nrrd': field 'type' is 'longlong'",
+               "expected int8, uint8, int16, uint16, int32, uint32, float "
+               "or double");
 
     nrrd_text("hex.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\n"
               "sizes: 4 3 2\nencoding: hex\n\n", 48);
@@ -1022,7 +1023,7 @@ static void test_bad_raw(void)
     rc = vp_volfile_raw(&vf, tpath("r.raw"), d, 99, 0, 0, errbuf,
                         sizeof errbuf);
     expect_err(rc, VP_ERR_BAD_VALUE, "raw unknown type",
-               "r.raw': raw type is 99", "expected uint8, uint16 or float32");
+               "r.raw': raw type is 99", "a stored type, enum vp_ftype");
     rc = vp_volfile_raw(&vf, tpath("r.raw"), d, VP_TYPE_UINT8, 2, 0,
                         errbuf, sizeof errbuf);
     expect_err(rc, VP_ERR_BAD_VALUE, "raw bad endian",
