@@ -143,6 +143,7 @@ void vp_context_free(vp_context *ctx)
     slice_free(&ctx->slice[1]);
     free(ctx->op_s);
     free(ctx->ctab);
+    free(ctx->sh_nrm);
     free(ctx->sh_diff);
     free(ctx->sh_spec);
     free(ctx->sh_comb);

@@ -189,6 +189,8 @@ struct vp_context {
     int view_valid;
     vp_view v;
     int shade_valid;
+    float *sh_nrm;              /* object-space unit normal of each code
+                                   but VP_NZERO, x[], y[], z[], OWNED */
     float *sh_diff;             /* VP_NCODES*3 diffuse per normal, OWNED */
     float *sh_spec;             /* VP_NCODES*3 specular, OWNED */
     float *sh_comb;             /* VP_NCODES*3 min(1, ambient + c*diffuse +

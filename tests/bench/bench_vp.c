@@ -15,7 +15,14 @@
  * is the same with a coloured light (1, 0.8, 0.6) and an RGB image, so
  * that neither renderer can composite one channel.
  *
- *   bench_vp [-s "1 2 4"] [-i "256 512 1024"] [-r RUNS]
+ *   bench_vp [-s "1 2 4"] [-i "256 512 1024"] [-r RUNS] [-O VIEWS]
+ *
+ * -O VIEWS measures orbits instead (what an animation does): every frame
+ * a new view, VIEWS views around the y axis, each renderer rebuilding
+ * its view-dependent tables (our shading tables, VolPack's vpShadeTable)
+ * every frame; after one untimed orbit (both have classified every
+ * axis they need), RUNS orbits in turns frame by frame; medians over all
+ * frames and of the per-frame ratios, plus our shading-table time.
  */
 #include <math.h>
 #include <stdio.h>
@@ -333,8 +340,112 @@ done:
     return r;
 }
 
+/* The view of orbit frame k of n: our "rotate y 130 + 360 k / n, rotate
+ * x -15" and the same for VolPack (conventions as in test_vpcompare.c). */
+static void orbit_ours(vp_params *p, int k, int n)
+{
+    vp_view_identity(p->view);
+    vp_view_rotate(p->view, 1, 130.0 + 360.0 * k / n);
+    vp_view_rotate(p->view, 0, -15);
+}
+
+static double orbit_frame_ours(side_ours *o, int k, int n)
+{
+    double t0 = now_ms();
+    orbit_ours(&o->p, k, n);
+    vp_params_set(o->ctx, &o->p);
+    vp_render(o->ctx, o->out);
+    return now_ms() - t0;
+}
+
+#ifdef HAVE_VOLPACK
+static double vp_shade_ms;      /* VolPack's last vpShadeTable */
+
+static double orbit_frame_vp(side_vp *w, int k, int n)
+{
+    double t0 = now_ms(), t1;
+    vpCurrentMatrix(w->vpc, VP_MODEL);
+    vpIdentityMatrix(w->vpc);
+    vpRotate(w->vpc, VP_X_AXIS, -180);
+    vpRotate(w->vpc, VP_X_AXIS, 15);
+    vpRotate(w->vpc, VP_Y_AXIS, -(130.0 + 360.0 * k / n));
+    t1 = now_ms();
+    vpShadeTable(w->vpc);
+    vp_shade_ms = now_ms() - t1;
+    vpRenderClassifiedVolume(w->vpc);
+    return now_ms() - t0;
+}
+#endif
+
+/* Orbit rows: classified path, luminance (rgb 0) and coloured light. */
+static void measure_orbit(const unsigned char *vol, const size_t dim[3],
+                          int img, int rgb, int runs, int nv, float *out)
+{
+    int nf = runs * nv, have_v = 0, i;
+    double *to = malloc((size_t)nf * sizeof *to);
+    double *tv = malloc((size_t)nf * sizeof *tv);
+    double *q = malloc((size_t)nf * sizeof *q);
+    double *sho = malloc((size_t)nf * sizeof *sho);
+    double *shv = malloc((size_t)nf * sizeof *shv);
+    double mo, mv = -1, mq = 0;
+    side_ours o;
+    result r;
+    vp_stats st;
+#ifdef HAVE_VOLPACK
+    side_vp w;
+    have_v = volpack_setup(&w, vol, dim, img, 0, rgb) == 0;
+#endif
+    if (!to || !tv || !q || !sho || !shv || ours_setup(&o, vol, dim, img, 0, rgb, out, &r))
+        goto out_free;
+    /* untimed orbit: every axis classified, caches warm */
+    for (i = 0; i < nv; i++) {
+        orbit_frame_ours(&o, i, nv);
+#ifdef HAVE_VOLPACK
+        if (have_v)
+            orbit_frame_vp(&w, i, nv);
+#endif
+    }
+    vp_stats_get(o.ctx, &st);
+    for (i = 0; i < nf; i++) {
+        int k = i % nv, first_ours = (i / nv + k) % 2 == 0;
+        tv[i] = 0;
+        if (first_ours)
+            to[i] = orbit_frame_ours(&o, k, nv);
+#ifdef HAVE_VOLPACK
+        if (have_v)
+            tv[i] = orbit_frame_vp(&w, k, nv);
+#endif
+        if (!first_ours)
+            to[i] = orbit_frame_ours(&o, k, nv);
+        vp_stats_get(o.ctx, &st);
+        sho[i] = st.shade_ms;
+        shv[i] = vp_shade_ms;
+        q[i] = tv[i] > 0 ? to[i] / tv[i] : 0;
+    }
+    mo = median(to, nf);
+    if (have_v) {
+        mv = median(tv, nf);
+        mq = median(q, nf);
+    }
+    printf("| %zux%zux%zu | %d | orbit%s | %.2f | %.2f | %.2f | %.3f | "
+           "%.3f |\n", dim[0], dim[1], dim[2], img, rgb ? " RGB" : "", mo,
+           mv, mq, median(sho, nf), have_v ? median(shv, nf) : -1.0);
+    fflush(stdout);
+    vp_context_free(o.ctx);
+out_free:
+#ifdef HAVE_VOLPACK
+    volpack_free(&w);
+#endif
+    free(to);
+    free(tv);
+    free(q);
+    free(sho);
+    free(shv);
+}
+
 int main(int argc, char **argv)
 {
+    int orbit = 0;
     const char *scales = "1 2", *imgs = "256 512 1024";
     int runs = 5, s, img, off, off2;
     size_t last_ne = 0;
@@ -345,6 +456,7 @@ int main(int argc, char **argv)
         if (!strcmp(argv[i], "-s")) scales = argv[i + 1];
         else if (!strcmp(argv[i], "-i")) imgs = argv[i + 1];
         else if (!strcmp(argv[i], "-r")) runs = atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "-O")) orbit = atoi(argv[i + 1]);
     }
     if (runs < 1) runs = 1;
     if (runs > 31) runs = 31;
@@ -362,10 +474,16 @@ int main(int argc, char **argv)
             measure(brain, bd, 256, 0, 0, 2, 1, w, &c1, &c2, &c3);
         free(w);
     }
-    printf("| volume | image | path | ours ms | VolPack ms | ratio | "
-           "TF change ours ms | TF change VolPack ms | TF ratio | "
-           "B/voxel/axis ours | B/voxel/axis VolPack |\n");
-    printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    if (orbit > 0) {
+        printf("| volume | image | path | ours ms | VolPack ms | ratio | "
+               "our shading tables ms | VolPack's vpShadeTable ms |\n"
+               "|---|---|---|---|---|---|---|---|\n");
+    } else {
+        printf("| volume | image | path | ours ms | VolPack ms | ratio | "
+               "TF change ours ms | TF change VolPack ms | TF ratio | "
+               "B/voxel/axis ours | B/voxel/axis VolPack |\n");
+        printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    }
     for (const char *sp = scales; sscanf(sp, "%d%n", &s, &off) == 1;
          sp += off) {
         size_t dim[3] = { bd[0] * s, bd[1] * s, bd[2] * s };
@@ -382,6 +500,12 @@ int main(int argc, char **argv)
         for (const char *ip = imgs; sscanf(ip, "%d%n", &img, &off2) == 1;
              ip += off2) {
             float *out = malloc((size_t)img * img * 4 * sizeof(float));
+            if (orbit > 0) {
+                measure_orbit(vol, dim, img, 0, runs, orbit, out);
+                measure_orbit(vol, dim, img, 1, runs, orbit, out);
+                free(out);
+                continue;
+            }
             /* rows: classified, octree, classified RGB (no TF change) */
             for (int row = 0; row < 3; row++) {
                 int mode = row == 1, rgb = row == 2;
