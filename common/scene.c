@@ -169,15 +169,11 @@ static int cmd_volume(struct line_ctx *c)
             v.dim[i] = (size_t)d;
         }
         t = c->tok[6];
-        if (is(t, "uint8"))
-            v.type = VP_TYPE_UINT8;
-        else if (is(t, "uint16"))
-            v.type = VP_TYPE_UINT16;
-        else if (is(t, "float32"))
-            v.type = VP_TYPE_FLOAT32;
-        else
-            return fail(c, "unknown TYPE '%s' (expected uint8, uint16 or "
-                           "float32)", t);
+        v.type = vp_ftype_parse(t);
+        if (v.type == VP_FTYPE_NONE)
+            return fail(c, "unknown TYPE '%s' (expected int8, uint8, int16, "
+                           "uint16, int32, uint32, float32 or float64, or a "
+                           "NRRD name such as short, ushort, double)", t);
         if (c->ntok > 7) {
             if (is(c->tok[7], "le"))
                 v.big_endian = 0;
@@ -202,6 +198,62 @@ static int cmd_volume(struct line_ctx *c)
     s->have_volume = 1;
     s->changed |= SCENE_CH_VOLUME;
     return 0;
+}
+
+static int cmd_spacing(struct line_ctx *c)
+{
+    scene *s = c->s;
+    double v[3];
+    int i;
+
+    if (!s->have_volume)
+        return fail(c, "no volume set (expected a 'volume' line before "
+                       "'spacing')");
+    if (c->ntok == 2 && is(c->tok[1], "file")) {
+        s->vol.have_spacing = 0;
+        s->changed |= SCENE_CH_VOLUME;
+        return 0;
+    }
+    if (nargs(c, 3, 3, "SX SY SZ, each > 0, or 'file'") < 0)
+        return -1;
+    for (i = 0; i < 3; i++) {
+        static const char *nm[3] = {"SX", "SY", "SZ"};
+        if (num(c, 1 + i, 0, 1e6, nm[i], &v[i]) < 0)
+            return -1;
+        if (!(v[i] > 0))
+            return fail(c, "%s %s out of range (expected a spacing > 0)",
+                        nm[i], c->tok[1 + i]);
+    }
+    s->vol.have_spacing = 1;
+    for (i = 0; i < 3; i++)
+        s->vol.spacing[i] = v[i];
+    s->changed |= SCENE_CH_VOLUME;
+    return 0;
+}
+
+int scene_volume_open(const scene_volume *v, vp_volfile *vf, char *err,
+                      size_t errlen)
+{
+    int rc, i;
+
+    if (v->raw)
+        rc = vp_volfile_raw(vf, v->path, v->dim, v->type, v->big_endian,
+                            v->skip, err, errlen);
+    else
+        rc = vp_volfile_open(vf, v->path, err, errlen);
+    if (rc < 0 || !v->have_spacing)
+        return rc;
+    for (i = 0; i < 3; i++)
+        vf->spacing[i] = v->spacing[i];
+    return 0;
+}
+
+void scene_volume_key(const scene_volume *v, char *key, size_t len)
+{
+    snprintf(key, len, "%d %s %zu %zu %zu %d %d %llu %d %.17g %.17g %.17g",
+             v->raw, v->path, v->dim[0], v->dim[1], v->dim[2], v->type,
+             v->big_endian, (unsigned long long)v->skip, v->have_spacing,
+             v->spacing[0], v->spacing[1], v->spacing[2]);
 }
 
 static int cmd_image(struct line_ctx *c)
@@ -538,7 +590,8 @@ int scene_feed(scene *s, const char *file, int line, const char *text)
     static const char *names[] = {
         "volume", "image", "background", "opacity", "color", "min-opacity",
         "max-ray-opacity", "shading", "light", "depthcue", "quality", "mode",
-        "view", "rotate", "scale", "translate", "render", "quit"};
+        "view", "rotate", "scale", "translate", "render", "quit",
+        "spacing"};
     struct line_ctx c;
     char buf[8192];
     char *p;
@@ -611,11 +664,13 @@ int scene_feed(scene *s, const char *file, int line, const char *text)
     case 17:
         rc = nargs(&c, 0, 0, "no arguments") < 0 ? -1 : SCENE_QUIT;
         break;
+    case 18: rc = cmd_spacing(&c); break;
     default:
         rc = fail(&c, "unknown command (expected one of volume, image, "
                       "background, opacity, color, min-opacity, "
                       "max-ray-opacity, shading, light, depthcue, quality, "
-                      "mode, view, rotate, scale, translate, render, quit)");
+                      "mode, view, rotate, scale, translate, render, quit, "
+                      "spacing)");
         break;
     }
     if (rc < 0) {
@@ -708,10 +763,13 @@ void scene_describe(const scene *s, char *buf, size_t len)
         if (s->vol.raw)
             PUT("volume %s raw %zu %zu %zu %s %s %llu\n", s->vol.path,
                 s->vol.dim[0], s->vol.dim[1], s->vol.dim[2],
-                vp_type_name(s->vol.type), s->vol.big_endian ? "be" : "le",
+                vp_ftype_name(s->vol.type), s->vol.big_endian ? "be" : "le",
                 (unsigned long long)s->vol.skip);
         else
             PUT("volume %s\n", s->vol.path);
+        if (s->vol.have_spacing)
+            PUT("spacing %.17g %.17g %.17g\n", s->vol.spacing[0],
+                s->vol.spacing[1], s->vol.spacing[2]);
     }
     PUT("image %d %d\n", p->width, p->height);
     PUT("background %g %g %g\n", (double)p->background[0],

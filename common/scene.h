@@ -4,8 +4,12 @@
  * renderer.  The parser is a state machine fed one line at a time, so the
  * same code serves a scene file and a stream of frame commands on stdin.
  *
- *   volume PATH                                   .den, .nrrd or .nhdr
- *   volume PATH raw NX NY NZ TYPE [ENDIAN] [SKIP] uint8|uint16|float32, le|be
+ *   volume PATH                    .den, .nrrd, .nhdr, .nii[.gz], .hdr,
+ *                                  .img[.gz], .mha, .mhd
+ *   volume PATH raw NX NY NZ TYPE [ENDIAN] [SKIP]   TYPE: int8, uint8,
+ *                                  int16, ..., float64 or any NRRD type
+ *                                  name; ENDIAN le|be
+ *   spacing SX SY SZ | spacing file   override the volume's spacing
  *   image W H
  *   background R G B
  *   opacity scalar V0 A0 V1 A1 ...
@@ -43,9 +47,11 @@ typedef struct scene_volume {
     char path[1024];        /* as resolved (absolute when the scene was) */
     int raw;                /* 1: raw layout below applies */
     size_t dim[3];
-    int type;               /* enum vp_type */
+    int type;               /* enum vp_ftype: the stored type */
     int big_endian;
     uint64_t skip;
+    int have_spacing;       /* 1: 'spacing' overrides the file's */
+    double spacing[3];      /* > 0, finite; world units per voxel step */
 } scene_volume;
 
 /* What changed since the previous render (bits of scene.changed). */
@@ -98,6 +104,16 @@ void scene_rendered(scene *s);
  * s in the state after the last line.  Returns the number of render
  * lines, or -1 with s->err set. */
 int scene_check_file(scene *s, const char *path);
+
+/* Open the volume v describes (raw layout or header) into vf and apply
+ * the scene's 'spacing' override (the axis directions and origin stay
+ * the file's).  Returns 0, or VP_ERR_* with the reader's message. */
+int scene_volume_open(const scene_volume *v, vp_volfile *vf, char *err,
+                      size_t errlen);
+
+/* A text that differs whenever v names another volume or layout or
+ * spacing (to tell whether a loaded volume is still the scene's). */
+void scene_volume_key(const scene_volume *v, char *key, size_t len);
 
 /* Write a multi-line canonical dump of the full state (for --stats,
  * tests and debugging) into buf. */

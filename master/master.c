@@ -328,10 +328,7 @@ static int check_scene_file(master *m, const scene *init)
 /* Is the volume of s the one the PEs hold? */
 static void volume_key(const scene *s, char *key, size_t len)
 {
-    snprintf(key, len, "%d %s %zu %zu %zu %d %d %llu", s->vol.raw,
-             s->vol.path, s->vol.dim[0], s->vol.dim[1], s->vol.dim[2],
-             s->vol.type, s->vol.big_endian,
-             (unsigned long long)s->vol.skip);
+    scene_volume_key(&s->vol, key, len);
 }
 
 static void do_render(master *m, scene *s, const char *file, int lineno)

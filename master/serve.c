@@ -319,11 +319,14 @@ static int scene_text(const scene *s, char *b, size_t len, char *err,
     PUT("# saved by 'master --serve'; renders the frame the page showed\n");
     if (s->vol.raw)
         PUT("volume %s raw %zu %zu %zu %s %s %llu\n", abs, s->vol.dim[0],
-            s->vol.dim[1], s->vol.dim[2], vp_type_name(s->vol.type),
+            s->vol.dim[1], s->vol.dim[2], vp_ftype_name(s->vol.type),
             s->vol.big_endian ? "be" : "le",
             (unsigned long long)s->vol.skip);
     else
         PUT("volume %s\n", abs);
+    if (s->vol.have_spacing)
+        PUT("spacing %.17g %.17g %.17g\n", s->vol.spacing[0],
+            s->vol.spacing[1], s->vol.spacing[2]);
     free(abs);
     PUT("image %d %d\n", p->width, p->height);
     PUT("background %.9g %.9g %.9g\n", (double)p->background[0],

@@ -42,11 +42,7 @@ int setup_volfile(const scene *s, vp_volfile *vf, char *err, size_t errlen)
         snprintf(err, errlen, "no volume set (expected a 'volume' line)");
         return -1;
     }
-    if (s->vol.raw)
-        rc = vp_volfile_raw(vf, s->vol.path, s->vol.dim, s->vol.type,
-                            s->vol.big_endian, s->vol.skip, err, errlen);
-    else
-        rc = vp_volfile_open(vf, s->vol.path, err, errlen);
+    rc = scene_volume_open(&s->vol, vf, err, errlen);
     if (rc < 0)
         return -1;
     if (make_absolute(vf->path, sizeof vf->path, err, errlen)

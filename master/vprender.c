@@ -7,7 +7,8 @@
  *
  *   vprender [options] SCENE|-      frame commands from SCENE, then stdin
  *   vprender --mkvol KIND N OUT.nrrd        sphere|ml|phantom|ramp, N^3
- *   vprender --resample IN FACTOR OUT.nrrd  trilinear up/down-sampling
+ *   vprender --resample IN F OUT.nrrd       trilinear, F or FX,FY,FZ
+ *   vprender --decimate IN K OUT.nrrd       every K-th voxel, K or KX,KY,KZ
  *   vprender --compare A.png B.png          max abs difference, PSNR, IoU
  */
 #include <errno.h>
@@ -58,7 +59,12 @@ static const struct opt opts[] = {
     {"--repeat", "N", "render each frame N times, report the median (1..1000)"},
     {"--quiet", NULL, "no progress output"},
     {"--mkvol", "KIND N OUT", "write a test volume: sphere, ml, phantom, ramp"},
-    {"--resample", "IN FACTOR OUT", "write IN resampled by FACTOR (0.1..8)"},
+    {"--resample", "IN F OUT", "write IN resampled trilinearly by F or "
+                               "FX,FY,FZ (0.1..8 each) as OUT.nrrd, spacing "
+                               "and origin following the new grid"},
+    {"--decimate", "IN K OUT", "write every K-th (or KX,KY,KZ-th) voxel of "
+                               "IN (exact, 1..64) as OUT.nrrd, spacing times "
+                               "K"},
     {"--compare", "A B", "print max abs channel difference, PSNR and "
                          "silhouette IoU of 2 PNGs"},
     {"--help", NULL, "this text"},
@@ -170,33 +176,99 @@ static int tool_mkvol(const char *kind, const char *ns, const char *out)
     return 0;
 }
 
-static int tool_resample(const char *in, const char *fs, const char *out)
+/* Parse "F" or "FX,FY,FZ" (each in lo..hi) into f[3]; what names the
+ * option for messages.  integral: whole numbers only. */
+static void parse_factors(const char *what, const char *fs, double lo,
+                          double hi, int integral, double f[3])
 {
-    char err[2400], *end;
-    double f = strtod(fs, &end);
-    vp_volfile vf;
-    size_t odim[3];
+    const char *p = fs;
+    int i, n = 0;
+    for (i = 0; i < 3; i++) {
+        char *end;
+        f[i] = strtod(p, &end);
+        if (end == p || !(f[i] >= lo && f[i] <= hi) ||
+            (integral && f[i] != floor(f[i])))
+            die("bad value for '%s': factor '%s' (expected F or FX,FY,FZ, "
+                "each %s %g..%g)", what, fs, integral ? "a whole number"
+                : "in", lo, hi);
+        n++;
+        if (*end == '\0')
+            break;
+        if (*end != ',' || i == 2)
+            die("bad value for '%s': factor '%s' (expected F or FX,FY,FZ)",
+                what, fs);
+        p = end + 1;
+    }
+    if (n == 1)
+        f[1] = f[2] = f[0];
+    else if (n != 3)
+        die("bad value for '%s': factor '%s' (expected 1 or 3 factors, "
+            "F or FX,FY,FZ)", what, fs);
+}
+
+/* Write IN resampled (decimate = 0: trilinear by factor f per axis;
+ * decimate = 1: every f-th voxel per axis, exact) to OUT.nrrd, with the
+ * spacing and origin the new grid has in IN's world and IN's axis
+ * directions. */
+static int tool_resample(const char *in, const char *fs, const char *out,
+                         int decimate)
+{
+    const char *what = decimate ? "--decimate" : "--resample";
+    char err[2400];
+    double f[3];
+    vp_volfile vf, g;
+    size_t odim[3], ts;
     void *v, *o;
-    int i;
-    if (*end || !(f >= 0.1 && f <= 8))
-        die("bad value for '--resample': factor '%s' (expected 0.1..8)", fs);
+    int i, c;
+    parse_factors(what, fs, decimate ? 1 : 0.1, decimate ? 64 : 8,
+                  decimate, f);
     if (vp_volfile_open(&vf, in, err, sizeof err) < 0)
         die("%s", err);
     v = read_volume(&vf, err, sizeof err);
     if (!v)
         die("%s", err);
     for (i = 0; i < 3; i++) {
-        double d = floor(vf.dim[i] * f + 0.5);
+        double d = decimate ? (double)((vf.dim[i] - 1) / (size_t)f[i] + 1)
+                            : floor(vf.dim[i] * f[i] + 0.5);
         odim[i] = d < 1 ? 1 : (size_t)d;
         if (odim[i] > VP_MAX_DIM)
             die("resampled size %zu on axis %d exceeds %d", odim[i], i,
                 VP_MAX_DIM);
     }
-    o = malloc(odim[0] * odim[1] * odim[2] * vp_type_size(vf.type));
+    ts = vp_type_size(vf.type);
+    o = malloc(odim[0] * odim[1] * odim[2] * ts);
     if (!o)
         die("out of memory");
-    if (vp_volume_resample(o, odim, v, vf.dim, vf.type, err, sizeof err) < 0 ||
-        vp_nrrd_write(out, o, vf.type, odim, 0, err, sizeof err) < 0)
+    g = vf;
+    if (decimate) {
+        size_t x, y, z, k[3] = {(size_t)f[0], (size_t)f[1], (size_t)f[2]};
+        unsigned char *dst = o;
+        const unsigned char *src = v;
+        for (z = 0; z < odim[2]; z++)
+            for (y = 0; y < odim[1]; y++)
+                for (x = 0; x < odim[0]; x++, dst += ts)
+                    memcpy(dst, src + ((z * k[2] * vf.dim[1] + y * k[1]) *
+                                       vf.dim[0] + x * k[0]) * ts, ts);
+        /* voxel 0 stays where it was; steps grow by k */
+        for (i = 0; i < 3; i++)
+            g.spacing[i] = vf.spacing[i] * (double)k[i];
+    } else {
+        if (vp_volume_resample(o, odim, v, vf.dim, vf.type, err,
+                               sizeof err) < 0)
+            die("%s", err);
+        /* output voxel o samples input index (o + 1/2) r - 1/2 with
+         * r = n_in / n_out: the step is r input voxels and voxel 0 sits
+         * at r/2 - 1/2 */
+        for (i = 0; i < 3; i++) {
+            double r = (double)vf.dim[i] / (double)odim[i];
+            g.spacing[i] = vf.spacing[i] * r;
+            for (c = 0; c < 3; c++)
+                g.origin[c] += (0.5 * r - 0.5) * vf.spacing[i] *
+                               vf.dir[i][c];
+        }
+    }
+    if (vp_nrrd_write_geom(out, o, vf.type, odim, &g, 0, err,
+                           sizeof err) < 0)
         die("%s", err);
     free(v);
     free(o);
@@ -229,17 +301,11 @@ static void load_volume(struct run *r, const scene *s)
     char err[2400], key[1100];
     vp_brick b;
     int i;
-    snprintf(key, sizeof key, "%d %s", s->vol.raw, s->vol.path);
+    scene_volume_key(&s->vol, key, sizeof key);
     if (r->voxels && !strcmp(key, r->volkey))
         return;
-    if (s->vol.raw) {
-        if (vp_volfile_raw(&r->vf, s->vol.path, s->vol.dim, s->vol.type,
-                           s->vol.big_endian, s->vol.skip, err,
-                           sizeof err) < 0)
-            die("%s", err);
-    } else if (vp_volfile_open(&r->vf, s->vol.path, err, sizeof err) < 0) {
+    if (scene_volume_open(&s->vol, &r->vf, err, sizeof err) < 0)
         die("%s", err);
-    }
     free(r->voxels);
     r->voxels = read_volume(&r->vf, err, sizeof err);
     if (!r->voxels)
@@ -368,10 +434,11 @@ int main(int argc, char **argv)
             if (i + 3 >= argc)
                 die("'--mkvol' needs KIND N OUT.nrrd");
             return tool_mkvol(argv[i + 1], argv[i + 2], argv[i + 3]);
-        } else if (!strcmp(a, "--resample")) {
+        } else if (!strcmp(a, "--resample") || !strcmp(a, "--decimate")) {
             if (i + 3 >= argc)
-                die("'--resample' needs IN FACTOR OUT.nrrd");
-            return tool_resample(argv[i + 1], argv[i + 2], argv[i + 3]);
+                die("'%s' needs IN FACTOR OUT.nrrd", a);
+            return tool_resample(argv[i + 1], argv[i + 2], argv[i + 3],
+                                 a[2] == 'd');
         } else if (!strcmp(a, "-o")) {
             if (++i >= argc)
                 die("'-o' needs a PATTERN");

@@ -444,6 +444,14 @@ out_end:
 int vp_nrrd_write(const char *path, const void *voxels, int type,
                   const size_t dim[3], int gzip, char *err, size_t errlen)
 {
+    return vp_nrrd_write_geom(path, voxels, type, dim, NULL, gzip, err,
+                              errlen);
+}
+
+int vp_nrrd_write_geom(const char *path, const void *voxels, int type,
+                       const size_t dim[3], const vp_volfile *geom, int gzip,
+                       char *err, size_t errlen)
+{
     const char *fn = "vp_nrrd_write";
     static const char *const nrrd_names[VP_TYPE_COUNT] = {
         NULL, "uint8", "uint16", "float" };
@@ -479,8 +487,26 @@ int vp_nrrd_write(const char *path, const void *voxels, int type,
         return gen_fail(err, errlen, VP_ERR_IO, "cannot create '%s': %s",
                         tmp, strerror(errno));
     fprintf(f, "NRRD0004\n# written by vp_nrrd_write\ntype: %s\n"
-            "dimension: 3\nsizes: %zu %zu %zu\nspacings: 1 1 1\n",
-            nrrd_names[type], dim[0], dim[1], dim[2]);
+            "dimension: 3\nsizes: %zu %zu %zu\n", nrrd_names[type], dim[0],
+            dim[1], dim[2]);
+    if (!geom) {
+        fprintf(f, "spacings: 1 1 1\n");
+    } else {
+        int a;
+        /* the transform as vp_io.c reads it back: space directions are
+         * spacing times direction, in LPS for patient data */
+        fprintf(f, geom->space == VP_SPACE_LPS
+                       ? "space: left-posterior-superior\n"
+                       : "space dimension: 3\n");
+        fprintf(f, "space directions:");
+        for (a = 0; a < 3; a++)
+            fprintf(f, " (%.17g,%.17g,%.17g)",
+                    geom->spacing[a] * geom->dir[a][0],
+                    geom->spacing[a] * geom->dir[a][1],
+                    geom->spacing[a] * geom->dir[a][2]);
+        fprintf(f, "\nspace origin: (%.17g,%.17g,%.17g)\n", geom->origin[0],
+                geom->origin[1], geom->origin[2]);
+    }
     if (ts > 1)
         fprintf(f, "endian: %s\n", big ? "big" : "little");
     fprintf(f, "encoding: %s\n\n", gzip ? "gzip" : "raw");

@@ -123,11 +123,7 @@ static int load_volume(struct loaded *ld, const scene_volume *sv)
     free(ld->vox);
     ld->vox = NULL;
     ld->ok = 0;
-    if (sv->raw)
-        rc = vp_volfile_raw(&vf, sv->path, sv->dim, sv->type, sv->big_endian,
-                            sv->skip, err, sizeof err);
-    else
-        rc = vp_volfile_open(&vf, sv->path, err, sizeof err);
+    rc = scene_volume_open(sv, &vf, err, sizeof err);
     if (rc < 0) {
         fprintf(stderr, "refrender: error: %s\n", err);
         return -1;

@@ -48,6 +48,44 @@ int main(void)
                S.vol.type == VP_TYPE_UINT16 && S.vol.big_endian &&
                S.vol.skip == 62,
            "volume raw with endian and skip, relative to the scene dir");
+    {
+        /* every stored type, in our names and NRRD's */
+        static const struct { const char *name; int t; } ty[] = {
+            {"int8", VP_FTYPE_INT8}, {"signed char", VP_FTYPE_INT8},
+            {"uchar", VP_FTYPE_UINT8}, {"short", VP_FTYPE_INT16},
+            {"int16_t", VP_FTYPE_INT16}, {"ushort", VP_FTYPE_UINT16},
+            {"int", VP_FTYPE_INT32}, {"uint", VP_FTYPE_UINT32},
+            {"float", VP_FTYPE_FLOAT32}, {"double", VP_FTYPE_FLOAT64},
+            {"float64", VP_FTYPE_FLOAT64}, {"uint32", VP_FTYPE_UINT32},
+        };
+        size_t k;
+        int ok = 1;
+        char line[128];
+        for (k = 0; k < sizeof ty / sizeof ty[0]; k++) {
+            /* NRRD's two-word names are one word in the scene syntax */
+            if (strchr(ty[k].name, ' '))
+                continue;
+            snprintf(line, sizeof line, "volume v.raw raw 2 2 2 %s be",
+                     ty[k].name);
+            ok = ok && feed(line) == SCENE_NONE && S.vol.type == ty[k].t;
+        }
+        tap_ok(ok, "volume raw takes every stored type name");
+        for (k = 0, ok = 1; k < sizeof ty / sizeof ty[0]; k++)
+            ok = ok && vp_ftype_parse(ty[k].name) == ty[k].t;
+        tap_ok(ok && vp_ftype_parse("signed short int") == VP_FTYPE_INT16 &&
+                   vp_ftype_parse("unsigned long") == VP_FTYPE_NONE,
+               "vp_ftype_parse: NRRD names, 64-bit integers refused");
+    }
+    tap_ok(feed("spacing 0.5 0.5 2") == SCENE_NONE && S.vol.have_spacing &&
+               S.vol.spacing[2] == 2 && (S.changed & SCENE_CH_VOLUME),
+           "spacing SX SY SZ overrides the volume's spacing");
+    bad("spacing 1 0 1", "'spacing': SY 0 out of range (expected a spacing "
+        "> 0)");
+    bad("spacing 1 -1 1", "'spacing': SY -1 out of range");
+    bad("spacing 1 nan 1", "'spacing': bad SY 'nan'");
+    bad("spacing 1 1", "expected SX SY SZ");
+    tap_ok(feed("spacing file") == SCENE_NONE && !S.vol.have_spacing,
+           "spacing file: back to the file's spacing");
     tap_ok(feed("volume /abs/v.nrrd") == SCENE_NONE &&
                !strcmp(S.vol.path, "/abs/v.nrrd"),
            "absolute path kept");
@@ -130,7 +168,7 @@ int main(void)
     bad("quality 0 1", "SLICES_PER_VOXEL 0 out of range");
     bad("mode fast", "unknown mode 'fast'");
     bad("volume x.raw raw 0 1 1 uint8", "NX 0 out of range (expected 1..4096)");
-    bad("volume x.raw raw 1 1 1 int8", "unknown TYPE 'int8'");
+    bad("volume x.raw raw 1 1 1 int64", "unknown TYPE 'int64'");
     bad("volume x.raw raw 1 1 1 uint8 middle", "unknown ENDIAN 'middle'");
     bad("min-opacity 2", "A 2 out of range");
     bad("max-ray-opacity 0", "A 0 out of range");
