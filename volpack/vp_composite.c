@@ -117,23 +117,187 @@ void vp__brute_fill(vp_context *ctx, int k, vp_slice *s)
     }
 }
 
-/* Post-classified path: every voxel of slice k of the need-box with its
- * scalar and central-difference gradient (world space), unclassified;
- * the compositor interpolates them and classifies each sample.  Rows are
- * full: whether a sample is empty is known only after interpolation. */
+/* ---- post-classified path: empty-space skipping ----
+ *
+ * A post-classified sample interpolates the scalar of its cell's corner
+ * voxels, so it lies between their minimum and maximum; where the scalar
+ * ramp stays at or below min_opacity over a block's range, no sample in
+ * the block can be visible (nor where the scalar term times the
+ * gradient term's maximum up to the block's longest gradient is).
+ * Blocks are VP_PB^3 cells in object axes (cell
+ * c, the one whose low corner is voxel c, is in block (c + 1) / VP_PB, so
+ * the cells -1 half outside the volume fall in block 0); their ranges
+ * cover the voxels their cells read, built once per volume, and which are
+ * open is worked out per frame (a few thousand ramp maxima).  The fill
+ * then computes the scalar and gradient only of voxels that an open
+ * block's cells read, one span per slice row, and the compositor samples
+ * only the cells whose voxels are all filled.  Whole blocks and runs go,
+ * never a test per voxel. */
+
+void vp__post_free(vp_context *ctx)
+{
+    free(ctx->pmm);
+    free(ctx->popen);
+    ctx->pmm = NULL;
+    ctx->popen = NULL;
+}
+
+/* The largest value of ramp r over [lo, hi]: at an end or a breakpoint. */
+static float ramp_max(const vp_ramp *r, float lo, float hi)
+{
+    float m = vp__ramp_eval(r, lo), e = vp__ramp_eval(r, hi);
+    if (e > m)
+        m = e;
+    for (int i = 0; i < r->n; i++)
+        if (r->x[i] > lo && r->x[i] < hi && r->y[i] > m)
+            m = r->y[i];
+    return m;
+}
+
+int vp__post_open(vp_context *ctx)
+{
+    const vp_brick *b = &ctx->brick;
+    size_t nbl = 1;
+    if (ctx->pmm && ctx->need_grad && !ctx->pmm_grad)
+        vp__post_free(ctx);
+    if (!ctx->pmm) {
+        for (int d = 0; d < 3; d++) {
+            long cl = b->lo[d] == 0 ? -1 : (long)b->lo[d];
+            long ch = (long)b->hi[d];
+            ctx->pb_lo[d] = (size_t)((cl + 1) / VP_PB);
+            ctx->pb_n[d] = ch > cl ? (size_t)(ch / VP_PB) + 1 - ctx->pb_lo[d]
+                                   : 0;
+            nbl *= ctx->pb_n[d];
+        }
+        ctx->pmm = malloc((nbl ? nbl : 1) * 3 * sizeof(float));
+        ctx->pmm_grad = ctx->need_grad;
+        ctx->popen = malloc(nbl ? nbl : 1);
+        if (!ctx->pmm || !ctx->popen) {
+            vp__post_free(ctx);
+            return vp__fail(ctx, VP_ERR_NOMEM,
+                            "no memory for the post path's %zu blocks", nbl);
+        }
+        for (size_t q = 0; q < nbl; q++) {
+            size_t bc[3] = { q % ctx->pb_n[0], q / ctx->pb_n[0] % ctx->pb_n[1],
+                             q / ctx->pb_n[0] / ctx->pb_n[1] };
+            size_t v0[3], v1[3];
+            float mn = INFINITY, mx = -INFINITY;
+            double gm = ctx->need_grad ? 0.0 : INFINITY;
+            /* block g holds cells [VP_PB g - 1, VP_PB g + VP_PB - 1),
+             * which read voxels [VP_PB g - 1, VP_PB g + VP_PB), clipped
+             * to the need-box (the pads repeat its edge voxels) */
+            for (int d = 0; d < 3; d++) {
+                long g = (long)(bc[d] + ctx->pb_lo[d]);
+                long a = g * VP_PB - 1, e = g * VP_PB + VP_PB;
+                if (a < (long)ctx->nb_lo[d]) a = (long)ctx->nb_lo[d];
+                if (e > (long)ctx->nb_hi[d]) e = (long)ctx->nb_hi[d];
+                v0[d] = (size_t)a;
+                v1[d] = e > a ? (size_t)e : (size_t)a;
+            }
+            for (size_t z = v0[2]; z < v1[2]; z++)
+                for (size_t y = v0[1]; y < v1[1]; y++)
+                    for (size_t x = v0[0]; x < v1[0]; x++) {
+                        float f = vp__value(ctx, x, y, z);
+                        if (f < mn) mn = f;
+                        if (f > mx) mx = f;
+                        if (ctx->need_grad) {
+                            /* an interpolated gradient is no longer than
+                             * the longest of its corners' */
+                            double g[3], l;
+                            vp__gradient_vec(ctx, x, y, z, g);
+                            l = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+                            if (l > gm)
+                                gm = l;
+                        }
+                    }
+            ctx->pmm[3 * q] = mn;
+            ctx->pmm[3 * q + 1] = mx;
+            ctx->pmm[3 * q + 2] = (float)(gm * (1.0 + 1e-6));
+        }
+    }
+    nbl = ctx->pb_n[0] * ctx->pb_n[1] * ctx->pb_n[2];
+    for (size_t q = 0; q < nbl; q++) {
+        float mn = ctx->pmm[3 * q], mx = ctx->pmm[3 * q + 1];
+        float gm = ctx->pmm[3 * q + 2], a;
+        /* widened by a little more than float rounding of the
+         * interpolation can step outside the corners' range */
+        float eps = (fabsf(mn) + fabsf(mx)) * 1e-6f;
+        a = mn <= mx ? ramp_max(&ctx->p.opacity_scalar, mn - eps, mx + eps)
+                     : 0.0f;
+        /* a sample's opacity is the scalar term times the gradient term
+         * (gradient magnitudes in [0, gm]) */
+        if (a > ctx->p.min_opacity && ctx->p.opacity_gradient.n > 0)
+            a *= ramp_max(&ctx->p.opacity_gradient, 0.0f, gm);
+        ctx->popen[q] = a > ctx->p.min_opacity;
+    }
+    return VP_OK;
+}
+
+/* Is global block (bx, by, bz) open?  Outside the brick's blocks: no. */
+static inline int post_block_open(const vp_context *ctx, long bx, long by,
+                                  long bz)
+{
+    long q[3] = { bx, by, bz };
+    size_t i = 0;
+    for (int d = 2; d >= 0; d--) {
+        long r = q[d] - (long)ctx->pb_lo[d];
+        if (r < 0 || r >= (long)ctx->pb_n[d])
+            return 0;
+        i = i * ctx->pb_n[d] + (size_t)r;
+    }
+    return ctx->popen[i];
+}
+
+/* Post-classified path: the voxels of slice k of the need-box that an
+ * open block's cells read, with their scalar and central-difference
+ * gradient (world space), unclassified; the compositor interpolates them
+ * and classifies each sample.  One span per row (padded local i), from
+ * the first to the last voxel needed. */
 void vp__post_fill(vp_context *ctx, int k, vp_slice *s)
 {
     const int *pm = ctx->v.perm;
     size_t ni = vp__nb_perm(ctx, 0), nj = vp__nb_perm(ctx, 1);
     size_t i0 = vp__nb_lo_perm(ctx, 0), j0 = vp__nb_lo_perm(ctx, 1);
     size_t pw = ni + 2, o[3];
+    long nbi = (long)ctx->pb_n[pm[0]], bi0 = (long)ctx->pb_lo[pm[0]];
+    long bk[2] = { k / VP_PB, (k + 1) / VP_PB };
     o[pm[2]] = (size_t)k;
+    s->any = 0;
     for (size_t jj = 0; jj < nj; jj++) {
-        o[pm[1]] = j0 + jj;
-        for (size_t ii = 0; ii < ni; ii++) {
-            float *px = &s->px[((jj + 1) * pw + ii + 1) * 4];
+        long gj = (long)(j0 + jj), bj[2] = { gj / VP_PB, (gj + 1) / VP_PB };
+        long f = -1, l = -1, v0, v1;
+        /* the first and last open block along i among the blocks whose
+         * cells read this voxel row (cells j - 1, j and k - 1, k) */
+        for (long bi = bi0; bi < bi0 + nbi; bi++) {
+            long c[3];
+            int open = 0;
+            c[pm[0]] = bi;
+            for (int qj = 0; qj < 2 && !open; qj++)
+                for (int qk = 0; qk < 2 && !open; qk++) {
+                    c[pm[1]] = bj[qj];
+                    c[pm[2]] = bk[qk];
+                    open = post_block_open(ctx, c[0], c[1], c[2]);
+                }
+            if (open) {
+                if (f < 0)
+                    f = bi;
+                l = bi;
+            }
+        }
+        if (f < 0)
+            continue;
+        /* voxels read by those blocks' cells, padded local */
+        v0 = f * VP_PB - 1 - (long)i0 + 1;
+        v1 = l * VP_PB + VP_PB - (long)i0 + 1;
+        if (v0 < 1) v0 = 1;
+        if (v1 > (long)ni + 1) v1 = (long)ni + 1;
+        if (v0 >= v1)
+            continue;
+        o[pm[1]] = (size_t)gj;
+        for (long li = v0; li < v1; li++) {
+            float *px = &s->px[((jj + 1) * pw + (size_t)li) * 4];
             double g[3] = { 0, 0, 0 };
-            o[pm[0]] = i0 + ii;
+            o[pm[0]] = i0 + (size_t)li - 1;
             px[0] = vp__value(ctx, o[0], o[1], o[2]);
             if (ctx->need_grad)
                 vp__gradient_vec(ctx, o[0], o[1], o[2], g);
@@ -146,20 +310,33 @@ void vp__post_fill(vp_context *ctx, int k, vp_slice *s)
          * edge value instead of an interpolation toward 0 */
         {
             float *r = &s->px[(jj + 1) * pw * 4];
-            memcpy(r, r + 4, 4 * sizeof(float));
-            memcpy(r + (ni + 1) * 4, r + ni * 4, 4 * sizeof(float));
+            if (v0 == 1) {
+                memcpy(r, r + 4, 4 * sizeof(float));
+                v0 = 0;
+            }
+            if (v1 == (long)ni + 1) {
+                memcpy(r + (ni + 1) * 4, r + ni * 4, 4 * sizeof(float));
+                v1 = (long)ni + 2;
+            }
         }
-        s->sx0[jj + 1] = 0;
-        s->sx1[jj + 1] = (int)ni + 2;
+        s->sx0[jj + 1] = (int)v0;
+        s->sx1[jj + 1] = (int)v1;
+        s->any = 1;
     }
     if (nj > 0) {
-        memcpy(s->px, &s->px[pw * 4], pw * 4 * sizeof(float));
-        memcpy(&s->px[(nj + 1) * pw * 4], &s->px[nj * pw * 4],
-               pw * 4 * sizeof(float));
-        s->sx0[0] = s->sx0[nj + 1] = 0;
-        s->sx1[0] = s->sx1[nj + 1] = (int)ni + 2;
+        /* pad rows: copies of the edge rows' spans */
+        for (int e = 0; e < 2; e++) {
+            size_t src = e ? nj : 1, dst = e ? nj + 1 : 0;
+            int a = s->sx0[src], z = s->sx1[src];
+            if (a >= z)
+                continue;
+            memcpy(&s->px[(dst * pw + (size_t)a) * 4],
+                   &s->px[(src * pw + (size_t)a) * 4],
+                   (size_t)(z - a) * 4 * sizeof(float));
+            s->sx0[dst] = a;
+            s->sx1[dst] = z;
+        }
     }
-    s->any = nj > 0 && ni > 0;
 }
 
 /* Get the shaded slice k into the ring, keeping slice keep if held. */
@@ -710,7 +887,24 @@ static int plane_composite(vp_context *ctx, double kk, double t,
         /* union of the nonempty voxel spans of the rows read (local
          * padded i); a voxel span [x0, x1) touches cell corners
          * [x0 - 1, x1) */
-        {
+        if (ctx->p.mode == VP_MODE_POST) {
+            /* post: only cells whose voxels are all filled, in every row
+             * read (the intersection of the spans); a voxel span [x0,
+             * x1) holds the corners [x0, x1 - 1) */
+            int lo = 0, hi = 1 << 30;
+            ncell = 1;
+            for (int q = 0; q < 4; q++) {
+                const vp_slice *ss = q < 2 ? s0 : s1;
+                if (!ss)
+                    break;
+                if (ss->sx0[lj + (q & 1)] > lo) lo = ss->sx0[lj + (q & 1)];
+                if (ss->sx1[lj + (q & 1)] < hi) hi = ss->sx1[lj + (q & 1)];
+            }
+            cell[0] = lo;
+            cell[1] = hi - 1;
+            if (cell[0] >= cell[1])
+                ncell = 0;
+        } else {
             int *cb = cell;
             ncell = 0;
             for (int q = 0; q < 4; q++) {
@@ -892,6 +1086,8 @@ int vp__composite(vp_context *ctx)
         return vp__fail(ctx, VP_ERR_NOMEM, "no memory for opaque pixels");
     memset(ctx->opq, 0, ctx->opq_wpr * (size_t)v->h * sizeof(uint64_t));
     ctx->skip_on = v->scale == 1.0 && spv == 1;
+    if (ctx->p.mode == VP_MODE_POST && (rc = vp__post_open(ctx)))
+        return rc;
     /* Sample planes: with spv slices per voxel, nk * spv planes at perm
      * depths (m + 1/2) / spv - 1/2, so that each stands for 1/spv of the
      * box [-1/2, nk - 1/2] the reference integrates (spv = 1: the slices

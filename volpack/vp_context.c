@@ -138,6 +138,7 @@ void vp_context_free(vp_context *ctx)
     vp__rle_free(ctx);
     vp__pool_destroy(&ctx->pool);
     vp__octree_free(ctx);
+    vp__post_free(ctx);
     vp__grad_free(ctx);
     slice_free(&ctx->slice[0]);
     slice_free(&ctx->slice[1]);
@@ -231,6 +232,7 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
     /* everything derived from the voxels is stale */
     vp__rle_free(ctx);
     vp__octree_free(ctx);
+    vp__post_free(ctx);
     vp__grad_free(ctx);
     ctx->tf_valid = 0;
     ctx->view_valid = 0;
@@ -297,6 +299,7 @@ int vp_volume_xform_set(vp_context *ctx, const double m[12])
     /* gradients, normals, classification and the view depend on it */
     vp__rle_free(ctx);
     vp__octree_free(ctx);
+    vp__post_free(ctx);
     vp__grad_free(ctx);
     ctx->rle_valid = 0;
     ctx->view_valid = 0;

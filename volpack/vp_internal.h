@@ -226,6 +226,16 @@ struct vp_context {
     int rle_valid;              /* classification the rle was built for */
     vp_octree oct;
     vp_slice slice[2];          /* ring of shaded slices */
+    float *pmm;                 /* post path: per block of VP_PB^3 cells
+                                   (object axes, x fastest), the min and
+                                   max scalar and the largest |gradient|
+                                   its cells read (3 floats), OWNED; NULL
+                                   until the first post frame */
+    int pmm_grad;               /* pmm holds gradients (else inf) */
+    uint8_t *popen;             /* per block: 1 when its samples may be
+                                   above min_opacity this frame, OWNED */
+    size_t pb_lo[3], pb_n[3];   /* first global block and count per axis
+                                   (cell c is in block (c + 1) / VP_PB) */
     int slices_clean;           /* the ring slices hold only zeros */
 
     float *interm;              /* intermediate image, OWNED */
@@ -501,6 +511,12 @@ static inline void vp__opq_or4(uint64_t *row, long a, unsigned m)
 void vp__brute_fill(vp_context *ctx, int k, vp_slice *s);
 /* Post-classified path: slice voxels hold (scalar, gradient x, y, z). */
 void vp__post_fill(vp_context *ctx, int k, vp_slice *s);
+/* Post path empty-space skipping (vp_composite.c): the block min-max
+ * ranges (once per volume) and which blocks are open under this frame's
+ * ramp.  Errors: VP_ERR_NOMEM. */
+#define VP_PB 8
+int vp__post_open(vp_context *ctx);
+void vp__post_free(vp_context *ctx);
 int vp__composite(vp_context *ctx);
 
 /* Is voxel i of perm row j (padded-local indices li, lj) read by a pixel
