@@ -3,6 +3,7 @@
  * includes png.h).  See png_out.h.
  */
 #include "png_out.h"
+#include "outfile.h"
 
 #include <errno.h>
 #include <png.h>
@@ -55,28 +56,21 @@ static void on_png_warning(png_structp png, png_const_charp text)
     (void)text;
 }
 
-/* Write rows of 8-bit pixels with `channels` channels to path via a
- * temporary file.  The one place with setjmp for writing. */
+/* Write rows of 8-bit pixels with `channels` channels to path through
+ * outfile.c (a temporary file renamed into place, or in place for a
+ * device or FIFO).  The one place with setjmp for writing. */
 static int write_rows(const char *path, int w, int h, int channels,
                       const unsigned char *pix, char *err, size_t errlen)
 {
-    char tmp[4200];
+    outfile of;
     FILE *f;
     png_structp png = NULL;
     png_infop info = NULL;
     struct png_err pe = {""};
     int y, ctype;
 
-    if (snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid()) >=
-        (int)sizeof tmp) {
-        snprintf(err, errlen, "output path '%s' is too long", path);
+    if (outfile_open(&of, &f, path, err, errlen) != 0)
         return -1;
-    }
-    f = fopen(tmp, "wb");
-    if (!f) {
-        snprintf(err, errlen, "cannot write '%s': %s", tmp, strerror(errno));
-        return -1;
-    }
     png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &pe, on_png_error,
                                   on_png_warning);
     if (png)
@@ -103,23 +97,11 @@ static int write_rows(const char *path, int w, int h, int channels,
         png_write_row(png, pix + (size_t)y * (size_t)w * (size_t)channels);
     png_write_end(png, info);
     png_destroy_write_struct(&png, &info);
-    if (fclose(f) != 0) {
-        f = NULL;
-        snprintf(err, errlen, "cannot write '%s': %s", tmp, strerror(errno));
-        goto out_unlink;
-    }
-    if (rename(tmp, path) != 0) {
-        snprintf(err, errlen, "cannot rename '%s' to '%s': %s", tmp, path,
-                 strerror(errno));
-        goto out_unlink;
-    }
-    return 0;
+    return outfile_commit(&of, f, err, errlen);
 
 out_fail:
     png_destroy_write_struct(&png, &info);
-    fclose(f);
-out_unlink:
-    unlink(tmp);
+    outfile_abort(&of, f);
     return -1;
 }
 

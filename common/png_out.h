@@ -11,9 +11,11 @@
 
 /* Write a w x h premultiplied float RGBA image (rows top first, 0..1) as
  * an 8-bit PNG.  keep_alpha != 0 writes RGBA (un-premultiplied); else RGB
- * composited over bg (bg may be NULL for black).  The file is written to
- * PATH.tmp.PID and renamed, so readers never see half a frame.  Returns 0
- * or -1 with err set. */
+ * composited over bg (bg may be NULL for black).  Written through
+ * outfile.h: a regular output via an exclusively created temporary file
+ * in its directory and a rename (readers never see half a frame), a
+ * device or FIFO in place; other kinds are refused.  Returns 0 or -1
+ * with err set (naming PATH). */
 int png_out_write(const char *path, int w, int h, const float *rgba,
                   const float bg[3], int keep_alpha, char *err, size_t errlen);
 

@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "master.h"
+#include "outfile.h"
 #include "png_out.h"
 
 void frames_output_name(const master *m, const scene *s, int index,
@@ -25,7 +26,7 @@ void frames_output_name(const master *m, const scene *s, int index,
     if (s->render_file[0])
         snprintf(name, sizeof name, "%s", s->render_file);
     else
-        snprintf(name, sizeof name, m->o.pattern, index);
+        outfile_pattern_format(name, sizeof name, m->o.pattern, index);
     if (name[0] != '/' && m->out_dir[0])
         snprintf(out, len, "%s/%s", m->out_dir, name);
     else

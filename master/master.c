@@ -29,6 +29,7 @@
 #include <unistd.h>
 
 #include "master.h"
+#include "outfile.h"
 #include "web.h"
 
 enum opt_type { OPT_FLAG, OPT_INT, OPT_STR, OPT_LIST };
@@ -52,6 +53,9 @@ static const opt opts[] = {
       "output frame names, one %d (frame index from 0); relative names "
       "are taken from the scene file's directory when started from the "
       "pvm console, else from the working directory" },
+    { "--same-name", OPT_FLAG, 0, 1, "off", NULL, OFF(same_name),
+      "allow several frames under one output name (a pattern without "
+      "%d): each frame replaces the one before" },
     { "--alpha", OPT_FLAG, 0, 1, "off", NULL, OFF(alpha),
       "write RGBA PNGs (default: RGB over the background)" },
     { "--timing", OPT_STR, 0, 0, "none", "FILE.csv", OFF(timing),
@@ -245,28 +249,33 @@ static void parse_options(master *m, int argc, char **argv)
     }
 }
 
-/* The output pattern must hold exactly one integer conversion. */
+/* The output pattern: at most one integer conversion (outfile.h). */
 static void check_pattern(master *m)
 {
-    const char *p = m->o.pattern, *q;
-    int n = 0;
+    char err[1200];
 
-    for (q = p; (q = strchr(q, '%')) != NULL; q++) {
-        if (q[1] == '%') {
-            q++;
-            continue;
-        }
-        q++;
-        while (*q == '0' || (*q >= '1' && *q <= '9'))
-            q++;
-        if (*q != 'd' && *q != 'i')
-            master_die(m, "bad value for '-o': '%s' (expected one %%d-style "
-                       "conversion, e.g. frames/f%%04d.png)", p);
-        n++;
-    }
-    if (n > 1)
-        master_die(m, "bad value for '-o': '%s' (expected at most one %%d "
-                   "conversion)", p);
+    if (outfile_pattern_check(m->o.pattern, &m->pattern_nconv, err,
+                              sizeof err))
+        master_die(m, "%s", err);
+}
+
+/* Before anything is spawned: the directory of the frame's output name
+ * exists (made if missing), and a pattern without a conversion names at
+ * most one frame unless --same-name.  Dies naming where. */
+static void check_output(master *m, const scene *s, int index,
+                         const char *where)
+{
+    char name[2100], err[4400];
+
+    if (!s->render_file[0] && m->pattern_nconv == 0 && !m->o.same_name
+        && m->pattern_frames++ > 0)
+        master_die(m, "%s'render': a second frame for output '%s' (the "
+                   "'-o' pattern has no %%d; give one, name each frame "
+                   "with 'render FILE', or allow it with --same-name)",
+                   where, m->o.pattern);
+    frames_output_name(m, s, index, name, sizeof name);
+    if (outfile_dir_prepare(name, err, sizeof err))
+        master_die(m, "%s%s", where, err);
 }
 
 /* Directory part of path into out ("" if none). */
@@ -289,7 +298,7 @@ static int check_scene_file(master *m, const scene *init)
 {
     scene *s = malloc(sizeof *s);
     FILE *f;
-    char line[8192], err[2400];
+    char line[8192], err[2400], where[1200];
     int lineno = 0, renders = 0, rc;
 
     if (s == NULL)
@@ -313,10 +322,13 @@ static int check_scene_file(master *m, const scene *init)
                     master_die(m, "%s:%d: 'render': %s", m->scene_path,
                                lineno, err);
             }
+            snprintf(where, sizeof where, "%s:%d: ", m->scene_path, lineno);
+            check_output(m, s, renders, where);
             renders++;
             scene_rendered(s);
         }
     }
+    m->pattern_frames = 0;      /* counted again as frames are written */
     if (ferror(f))
         master_die(m, "cannot read scene '%s': %s", m->scene_path,
                    strerror(errno));
@@ -333,11 +345,13 @@ static void volume_key(const scene *s, char *key, size_t len)
 
 static void do_render(master *m, scene *s, const char *file, int lineno)
 {
-    char err[2400], key[1100], name[2100];
+    char err[2400], key[1100], name[2100], where[1200];
     unsigned what = 0;
     msg_image img;
     double t0;
 
+    snprintf(where, sizeof where, "%s:%d: ", file, lineno);
+    check_output(m, s, m->frame, where);
     volume_key(s, key, sizeof key);
     if (m->started && strcmp(key, m->volkey) == 0 && m->o.rebalance > 0
         && (s->changed & SCENE_CH_TF)) {

@@ -40,6 +40,7 @@ typedef struct master_strlist {
 typedef struct master_opts {
     int npes;               /* -n */
     const char *pattern;    /* -o, printf pattern with one %d */
+    int same_name;          /* --same-name: frames may share a name */
     int alpha;              /* --alpha */
     const char *timing;     /* --timing FILE.csv */
     int stats;              /* --stats */
@@ -85,6 +86,8 @@ typedef struct master_writer master_writer;
 typedef struct master {
     master_opts o;
     const char *scene_path;     /* NULL for stdin only */
+    int pattern_nconv;          /* conversions in -o: 0 or 1 */
+    int pattern_frames;         /* frames named by a 0-conversion -o */
     char out_dir[1024];         /* base for relative output names, "" */
     /* VM */
     int started;                /* slaves running */

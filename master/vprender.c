@@ -13,6 +13,7 @@
  */
 #include <errno.h>
 #include <math.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -20,6 +21,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "outfile.h"
 #include "png_out.h"
 #include "scene.h"
 #include "vp.h"
@@ -35,6 +37,30 @@ static void die(const char *fmt, ...)
     va_end(ap);
     fputc('\n', stderr);
     exit(1);
+}
+
+/* A fatal signal while a frame is written must not leave its temporary
+ * file: remove it, then die of the signal as before. */
+static void on_fatal_signal(int sig)
+{
+    outfile_remove_temps();
+    signal(sig, SIG_DFL);
+    raise(sig);
+}
+
+static void catch_signals(void)
+{
+    static const int sigs[] = { SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGPIPE };
+    struct sigaction sa;
+    size_t i;
+
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_fatal_signal;
+    sigemptyset(&sa.sa_mask);
+    for (i = 0; i < sizeof sigs / sizeof sigs[0]; i++)
+        sigaddset(&sa.sa_mask, sigs[i]);
+    for (i = 0; i < sizeof sigs / sizeof sigs[0]; i++)
+        sigaction(sigs[i], &sa, NULL);
 }
 
 static double now_ms(void)
@@ -53,6 +79,8 @@ struct opt {
 static const struct opt opts[] = {
     {"-o", "PATTERN", "output frame names, printf-style (default "
                       "frame%04d.png)"},
+    {"--same-name", NULL, "allow several frames under one output name (a "
+                          "pattern without %d)"},
     {"--alpha", NULL, "write RGBA PNGs (default: RGB over the background)"},
     {"--stats", NULL, "print renderer statistics per frame on stderr"},
     {"--timing", "FILE.csv", "write per-frame times as CSV"},
@@ -279,6 +307,9 @@ static int tool_resample(const char *in, const char *fs, const char *out,
 
 struct run {
     const char *pattern;
+    int nconv;              /* integer conversions in pattern: 0 or 1 */
+    int same_name;          /* --same-name */
+    int pattern_frames;     /* frames named by the pattern so far */
     int alpha, stats, quiet, repeat;
     FILE *timing;
     vp_context *ctx;
@@ -326,14 +357,28 @@ static void load_volume(struct run *r, const scene *s)
     snprintf(r->volkey, sizeof r->volkey, "%s", key);
 }
 
-static void frame_name(const struct run *r, const scene *s, char *out,
+/* The frame's output name; dies when a pattern without a conversion
+ * would name a second frame (unless --same-name) or the directory
+ * cannot be made. */
+static void frame_name(struct run *r, const scene *s, char *out,
                        size_t len)
 {
+    char err[4400];
+
     if (s->render_file[0]) {
         snprintf(out, len, "%s", s->render_file);
-        return;
+    } else {
+        if (r->nconv == 0 && !r->same_name && r->pattern_frames++ > 0)
+            die("frame %d: a second frame for output '%s' (the '-o' "
+                "pattern has no %%d; give one, name each frame with "
+                "'render FILE', or allow it with --same-name)", r->frame,
+                r->pattern);
+        if (outfile_pattern_format(out, len, r->pattern, r->frame) != 0)
+            die("frame %d: output name from '%s' is too long", r->frame,
+                r->pattern);
     }
-    snprintf(out, len, r->pattern, r->frame);
+    if (outfile_dir_prepare(out, err, sizeof err) != 0)
+        die("frame %d: %s", r->frame, err);
 }
 
 static void render_frame(struct run *r, scene *s)
@@ -344,6 +389,7 @@ static void render_frame(struct run *r, scene *s)
     int i;
     vp_stats st;
 
+    frame_name(r, s, name, sizeof name);
     load_volume(r, s);
     if (vp_params_set(r->ctx, &s->p) < 0)
         die("frame %d: %s", r->frame, vp_error(r->ctx));
@@ -363,7 +409,6 @@ static void render_frame(struct run *r, scene *s)
             vp_stats_get(r->ctx, &st);
     }
     qsort(times, (size_t)r->repeat, sizeof times[0], cmp_double);
-    frame_name(r, s, name, sizeof name);
     t0 = now_ms();
     if (png_out_write(name, s->p.width, s->p.height, r->image,
                       s->p.background, r->alpha, err, sizeof err) < 0)
@@ -443,6 +488,8 @@ int main(int argc, char **argv)
             if (++i >= argc)
                 die("'-o' needs a PATTERN");
             r.pattern = argv[i];
+        } else if (!strcmp(a, "--same-name")) {
+            r.same_name = 1;
         } else if (!strcmp(a, "--alpha")) {
             r.alpha = 1;
         } else if (!strcmp(a, "--stats")) {
@@ -476,12 +523,12 @@ int main(int argc, char **argv)
         usage(stderr);
         die("no scene given (expected a file or '-' for standard input)");
     }
-    {   /* the pattern must hold at most one integer conversion */
-        const char *p = strchr(r.pattern, '%');
-        if (p && (strchr(p + 1, '%') || !strpbrk(p, "di")))
-            die("bad value for '-o': '%s' (expected one %%d-style "
-                "conversion)", r.pattern);
+    {   /* at most one integer conversion, as the master (outfile.h) */
+        char err[1200];
+        if (outfile_pattern_check(r.pattern, &r.nconv, err, sizeof err))
+            die("%s", err);
     }
+    catch_signals();
 
     s = malloc(sizeof *s);
     if (!s)
