@@ -195,34 +195,55 @@ int vpio_pread_full(int fd, void *buf, size_t n, uint64_t off, size_t *got)
     return 0;
 }
 
+/* Do n bytes from byte off lie inside a file of size bytes?  Written so
+ * that no sum can wrap (a raw SKIP near 2^64, a huge byte skip). */
+static int span_fits(uint64_t size, uint64_t off, uint64_t n)
+{
+    return off <= size && n <= size - off;
+}
+
 /* Open path for reading; owner, when not NULL, is the header that named
- * it.  Returns the descriptor or VP_ERR_IO. */
+ * it.  Every reader opens its files here, so every reader refuses what
+ * is not a regular file: the open is non-blocking (a FIFO would block
+ * in open() until a writer came) and fstat then names the kind.
+ * Returns the descriptor or VP_ERR_IO. */
 int vpio_open_rd(const char *path, uint64_t *size, char *err,
                    size_t errlen, const char *owner)
 {
     struct stat st;
     const char *what = owner ? "data file" : "volume";
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY), fl;
+    char by[1200] = "";
 
-    if (fd < 0) {
-        if (owner)
-            return vpio_fail(err, errlen, VP_ERR_IO,
-                           "cannot open data file '%s' named by '%s': %s",
-                           path, owner, strerror(errno));
-        return vpio_fail(err, errlen, VP_ERR_IO, "cannot open %s '%s': %s",
-                       what, path, strerror(errno));
-    }
+    if (owner)
+        snprintf(by, sizeof by, " named by '%s'", owner);
+    if (fd < 0)
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot open %s '%s'%s: %s",
+                       what, path, by, strerror(errno));
     if (fstat(fd, &st) != 0) {
         int e = errno;
         close(fd);
-        return vpio_fail(err, errlen, VP_ERR_IO, "cannot stat %s '%s': %s",
-                       what, path, strerror(e));
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot stat %s '%s'%s: %s",
+                       what, path, by, strerror(e));
     }
     if (S_ISDIR(st.st_mode)) {
         close(fd);
-        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read %s '%s': %s",
-                       what, path, strerror(EISDIR));
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read %s '%s'%s: %s",
+                       what, path, by, strerror(EISDIR));
     }
+    if (!S_ISREG(st.st_mode)) {
+        close(fd);
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read %s '%s'%s: it "
+                       "is %s (expected a regular file)", what, path, by,
+                       S_ISFIFO(st.st_mode)   ? "a FIFO"
+                       : S_ISCHR(st.st_mode)  ? "a character device"
+                       : S_ISBLK(st.st_mode)  ? "a block device"
+                       : S_ISSOCK(st.st_mode) ? "a socket"
+                                              : "not a regular file");
+    }
+    fl = fcntl(fd, F_GETFL);
+    if (fl >= 0)
+        fcntl(fd, F_SETFL, fl & ~O_NONBLOCK);
     *size = (uint64_t)st.st_size;
     return fd;
 }
@@ -366,7 +387,7 @@ int vpio_check_gzip(int fd, uint64_t off, uint64_t fsize, uint64_t total,
     unsigned char mg[4];
     uint32_t isize;
 
-    if (fsize < off + 18)
+    if (off > fsize || fsize - off < 18)     /* written not to wrap */
         return vpio_fail(err, errlen, VP_ERR_IO,
                          "'%s': file is truncated at %llu bytes (expected "
                          "gzip data after byte %llu)", dpath,
@@ -1073,7 +1094,7 @@ static int nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
                                  "voxels", err, errlen);
     } else if (!rc) {
         if (h.byteskip == -1) {
-            if (dsize < off + nbytes)
+            if (!span_fits(dsize, off, nbytes))
                 rc = vpio_fail(err, errlen, VP_ERR_IO,
                              "'%s': file is truncated at %llu bytes "
                              "(expected %llu data bytes after byte %llu)",
@@ -1082,8 +1103,8 @@ static int nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
             else
                 off = dsize - nbytes;
         } else {
-            off += (uint64_t)h.byteskip;
-            if (dsize < off + nbytes)
+            off += (uint64_t)h.byteskip;    /* both < 2^63: no wrap */
+            if (!span_fits(dsize, off, nbytes))
                 rc = vpio_fail(err, errlen, VP_ERR_IO,
                              "'%s': file is truncated at %llu bytes "
                              "(expected %llu-byte header + %zux%zux%zu %s = "
@@ -1200,13 +1221,17 @@ int vp_volfile_raw(vp_volfile *vf, const char *path, const size_t dim[3],
     if (fd < 0)
         return fd;
     close(fd);
-    need = skip + vpio_data_bytes(dim, type);
-    if (fsize < need)
+    need = vpio_data_bytes(dim, type);
+    if (!span_fits(fsize, skip, need)) {
+        char total[40] = "more than 2^64";
+        if (skip <= UINT64_MAX - need)
+            snprintf(total, sizeof total, "%llu", (vpio_ull)(skip + need));
         return vpio_fail(err, errlen, VP_ERR_IO,
                        "'%s': file is truncated at %llu bytes (expected "
-                       "%llu-byte skip + %zux%zux%zu %s = %llu bytes)",
-                       path, (vpio_ull)fsize, (vpio_ull)skip, dim[0], dim[1], dim[2],
-                       vp_ftype_name(type), (vpio_ull)need);
+                       "%llu-byte skip + %zux%zux%zu %s = %s bytes)",
+                       path, (vpio_ull)fsize, (vpio_ull)skip, dim[0], dim[1],
+                       dim[2], vp_ftype_name(type), total);
+    }
     rc = vpio_make_abs(vf->datapath, sizeof vf->datapath, vf->path, vf->path,
                   err, errlen);
     if (rc)
