@@ -109,22 +109,27 @@ BENCH_BINS := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
 .SECONDARY:
 .PHONY: all deps check check-unit check-integration demo bench bench-web accuracy \
         install clean distclean tests
-all: deps-ok $(BINS)
+all: $(BINS)
 	@mkdir -p bin
 	@for p in $(PROGS); do ln -sfn ../$(BINDIR)/$$p bin/$$p; done
 
 # Install missing Debian packages (idempotent; prints the apt line if not
-# root).  Only runs the script when a needed header is missing.
-.PHONY: deps-ok
-deps-ok:
+# root) before anything compiles: every object has the stamp as an
+# order-only prerequisite, so 'make -jN' on a fresh machine waits for
+# it.  The script runs only when a needed header is missing, and again
+# when scripts/deps.sh changes.
+DEPS_STAMP := $(BUILD)/.deps-ok
+$(DEPS_STAMP): scripts/deps.sh
+	@mkdir -p $(dir $@)
 	@test -f /usr/include/pvm3.h -a -f /usr/include/png.h -a -f /usr/include/zlib.h \
 	  -a -f /usr/include/volpack.h -a -f /usr/include/microhttpd.h \
 	  -a -f /usr/include/nifti/nifti2_io.h || sh scripts/deps.sh
+	@touch $@
 
 deps:
 	sh scripts/deps.sh
 
-$(BUILD)/%.o: %.c
+$(BUILD)/%.o: %.c | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	@$(if $(Q),echo "  CC      $<")
 	$(Q)$(CC) $(CPPFLAGS) $(CFLAGS) -c -o $@ $<
@@ -169,7 +174,7 @@ $(BINDIR)/refrender: $(call obj,$(REF_SRC)) $(LIBREF) $(LIBCOMMON) $(LIBVP)
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LIBS)
 
 # Unit tests: one binary per module, no PVM.  They may link VolPack.
-$(BUILD)/tests/%.o: tests/unit/%.c
+$(BUILD)/tests/%.o: tests/unit/%.c | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	@$(if $(Q),echo "  CC      $<")
 	$(Q)$(CC) $(CPPFLAGS) -Itests $(TEST_VP_CFLAGS) $(CFLAGS) -c -o $@ $<
@@ -177,7 +182,7 @@ $(BUILD)/tests/%: $(BUILD)/tests/%.o $(LIBREF) $(LIBCOMMON) $(LIBVP)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(TEST_VP_LIBS) $(LIBS)
 
-$(BUILD)/bench/%.o: tests/bench/%.c
+$(BUILD)/bench/%.o: tests/bench/%.c | $(DEPS_STAMP)
 	@mkdir -p $(dir $@)
 	@$(if $(Q),echo "  CC      $<")
 	$(Q)$(CC) $(CPPFLAGS) -Itests $(TEST_VP_CFLAGS) $(CFLAGS) -c -o $@ $<

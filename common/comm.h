@@ -105,9 +105,10 @@ const char *commpvm_strerror(int code);
  * COMM_ERR_SYS. */
 int commpvm_route_set(int direct, int frag, char *err, size_t errlen);
 
-/* Send the output of spawned tasks to stream (stderr) with task-id
- * prefixes; NULL stops catching. */
-void commpvm_catchout(void *stream);
+/* Send the output of spawned tasks to stream (stderr); show_tids adds
+ * task-id prefixes and PVM's [tNNNN] BEGIN / EOF lines.  NULL stops
+ * catching. */
+void commpvm_catchout(void *stream, int show_tids);
 
 /* Spawn n copies of the absolute path prog with argv (NULL-terminated,
  * may be NULL) on this host; tids[] receives the task ids.  Returns the

@@ -156,9 +156,10 @@ int commpvm_route_set(int direct, int frag, char *err, size_t errlen)
     return 0;
 }
 
-void commpvm_catchout(void *stream)
+void commpvm_catchout(void *stream, int show_tids)
 {
-    pvm_setopt(PvmShowTids, 1);
+    /* PvmShowTids also prints the [tNNNN] BEGIN / EOF markers */
+    pvm_setopt(PvmShowTids, show_tids ? 1 : 0);
     pvm_catchout((FILE *)stream);
 }
 

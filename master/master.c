@@ -83,6 +83,10 @@ static const opt opts[] = {
       "when the transfer function changes, redo the k-d decomposition "
       "(the PEs re-read their bricks) if the bricks' imbalance under it "
       "exceeds 1 + PCT/100; 0 never" },
+    { "--join", OPT_FLAG, 0, 1, "off", NULL, OFF(join),
+      "join the virtual machine running under $PVM_TMP (or /tmp) instead "
+      "of starting a private one for this run (also PVR_JOIN=1; a master "
+      "spawned from the pvm console joins its machine)" },
     { "--hosts", OPT_STR, 0, 0, "none", "FILE", OFF(hosts_file),
       "run the PEs on the hosts of FILE (a PVM hostfile or one host name "
       "a line; '.' is this host), round-robin in the order listed; the "
@@ -116,13 +120,21 @@ static const opt opts[] = {
 };
 #define NOPTS (sizeof opts / sizeof opts[0])
 
-/* SIGINT/SIGTERM while waiting for frame commands: fgets returns (no
- * SA_RESTART) and the run ends through master_die, which kills the
- * slaves and halts a private pvmd.  A second signal kills at once. */
+/* SIGINT, SIGTERM, SIGHUP, SIGQUIT while waiting for frame commands:
+ * fgets returns (no SA_RESTART) and the run ends through master_die,
+ * which kills the slaves and halts a private pvmd.  A second signal
+ * removes a frame's temporary file and kills at once; the guard
+ * (guard.c) then removes the private virtual machine. */
 static volatile sig_atomic_t got_signal;
 
 static void on_signal(int sig)
 {
+    if (got_signal) {
+        outfile_remove_temps();
+        signal(sig, SIG_DFL);
+        raise(sig);
+        return;
+    }
     got_signal = sig;
 }
 
@@ -133,14 +145,15 @@ int master_signal(void)
 
 static void catch_signals(void)
 {
+    static const int sigs[] = { SIGINT, SIGTERM, SIGHUP, SIGQUIT };
     struct sigaction sa;
+    size_t i;
 
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal;
-    sa.sa_flags = SA_RESETHAND;
     sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
+    for (i = 0; i < sizeof sigs / sizeof sigs[0]; i++)
+        sigaction(sigs[i], &sa, NULL);
 }
 
 double master_now_ms(void)
@@ -446,6 +459,7 @@ int main(int argc, char **argv)
         return 1;
     }
     m->bell = -1;
+    m->guard_fd = -1;
     ncpu = sysconf(_SC_NPROCESSORS_ONLN);
     m->o.npes = ncpu < 1 ? 1 : ncpu > MSG_MAX_PES ? MSG_MAX_PES : (int)ncpu;
     m->o.pattern = "frame%04d.png";
@@ -461,6 +475,8 @@ int main(int argc, char **argv)
                 "otherwise): export PVM_ALLOW_ROOT=1\n");
         return 1;
     }
+    m->join = m->o.join || getenv("PVMEPID") != NULL
+        || (getenv("PVR_JOIN") && strcmp(getenv("PVR_JOIN"), "1") == 0);
     pvmrun_check(m);
     if (m->scene_path && strcmp(m->scene_path, "-") == 0)
         m->scene_path = NULL;

@@ -60,6 +60,7 @@ typedef struct master_opts {
     const char *pvmd_name;  /* --pvmd-name NAME */
     const char *serve;      /* --serve [ADDR:]PORT, NULL: no viewer */
     int serve_remote;       /* --serve-remote: allow a non-loopback ADDR */
+    int join;               /* --join: the running VM, not a private one */
 } master_opts;
 
 /* One host the PEs run on (hosts.c), in the order listed. */
@@ -92,6 +93,13 @@ typedef struct master {
     /* VM */
     int started;                /* slaves running */
     int started_pvmd;
+    int join;                   /* joins a running VM (--join, PVR_JOIN,
+                                 * spawned from the console) */
+    char vm_dir[1100];          /* PVM_TMP of the private VM, "" */
+    int guard_fd;               /* pipe to the guard, -1 */
+    int guard_pid;              /* guard process, 0 */
+    int pvmd_pid;               /* the private pvmd, 0 */
+    int pids[MSG_MAX_PES];      /* local PEs' pids, 0 if remote/unknown */
     int mytid;
     int tids[MSG_MAX_PES];
     int alive[MSG_MAX_PES];
@@ -154,6 +162,17 @@ int hosts_resolve(const char *name, struct in_addr *addr);
 int hosts_is_loopback(struct in_addr a);
 /* How to fix PvmIPLoopback for the master's host name. */
 void hosts_loopback_hint(const char *name, char *out, size_t len);
+
+/* guard.c: the private virtual machine of a run and the process that
+ * removes it however the master ends */
+/* Make the private PVM_TMP (setenv) and fork the guard; 0 or -1. */
+int guard_start(master *m, char *err, size_t errlen);
+void guard_pvmd_started(master *m);            /* tell it the pvmd pid */
+void guard_tell(master *m, const char *what, int pid);
+void guard_finish(master *m);                  /* after an orderly halt */
+/* --join: a pvmd runs under PVM_TMP (else names the stale file or the
+ * missing one); 0 or -1 with err. */
+int guard_check_join(char *err, size_t errlen);
 
 /* pvmrun.c */
 void pvmrun_check(master *m);                  /* slave executable */

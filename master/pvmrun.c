@@ -153,9 +153,13 @@ void pvmrun_check(master *m)
 
     if (hosts_load(m, err, sizeof err))
         master_die(m, "%s", err);
-    /* a pvmd we would start must be able to add the hosts */
-    if (!commpvm_pvmd_running()
+    /* a pvmd we start must be able to add the hosts; one we join must
+     * be running */
+    if (!m->join
         && hosts_check_pvmd_name(m, name, sizeof name, err, sizeof err))
+        master_die(m, "%s", err);
+    if (m->join && getenv("PVMEPID") == NULL
+        && guard_check_join(err, sizeof err))
         master_die(m, "%s", err);
     slave_path(m, prog, sizeof prog);
     if (prog[0] != '/')
@@ -365,17 +369,21 @@ void pvmrun_start(master *m)
     slave_path(m, prog, sizeof prog);
     signal(SIGPIPE, SIG_IGN);
     if (hosts_check_pvmd_name(m, host, sizeof host, err, sizeof err)
-        && !commpvm_pvmd_running())
+        && !m->join)
         master_die(m, "%s", err);
-    if (commpvm_enroll_as(&self, 1, host, err, sizeof err))
+    if (!m->join && guard_start(m, err, sizeof err))
+        master_die(m, "%s", err);
+    if (commpvm_enroll_as(&self, !m->join, host, err, sizeof err))
         master_die(m, "%s", err);
     m->mytid = self.tid;
     m->started_pvmd = self.started_pvmd;
+    if (m->started_pvmd)
+        guard_pvmd_started(m);
     if (self.is_slave)
         master_die(m, "started by another PVM task (parent t%x); the "
                    "master must be started from a shell or the pvm "
                    "console", self.parent);
-    commpvm_catchout(stderr);
+    commpvm_catchout(stderr, m->o.verbose);
     if (commpvm_route_set(!m->o.no_direct, m->o.frag_size, err,
                           sizeof err))
         master_die(m, "%s", err);
@@ -383,6 +391,11 @@ void pvmrun_start(master *m)
     if (m->nhosts > 0)
         add_hosts(m);
     spawn_pes(m, prog);
+    for (i = 0; i < m->o.npes; i++) {
+        m->pids[i] = commpvm_same_host(m->mytid, m->tids[i])
+                         ? commpvm_pid_of(m->tids[i]) : 0;
+        guard_tell(m, "pe", m->pids[i]);
+    }
     report_hosts(m);
     commpvm_notify_exit(m->tids, m->o.npes, MSG_TAG_EXIT);
     m->c = commpvm_comm_new(COMM_MASTER, m->o.npes, m->tids, m->mytid,
@@ -422,9 +435,11 @@ void pvmrun_start(master *m)
             fprintf(stderr, "master: pe %d tid t%x pid %d host %s\n", i,
                     m->tids[i], commpvm_pid_of(m->tids[i]), m->pe_host[i]);
     if (m->o.verbose)
-        fprintf(stderr, "master: tid t%x pid %d%s, doorbell port %d\n",
+        fprintf(stderr, "master: tid t%x pid %d%s%s%s, doorbell port %d\n",
                 m->mytid, (int)getpid(),
-                m->started_pvmd ? ", started a private pvmd" : "", port);
+                m->started_pvmd ? ", started a private pvmd in " : "",
+                m->started_pvmd ? m->vm_dir : "",
+                m->started_pvmd ? "" : ", joined a running pvmd", port);
 }
 
 /* Send a message to PE 0 and ring the doorbell. */
@@ -524,6 +539,7 @@ static void leave_vm(master *m)
         commpvm_halt();
     else
         commpvm_exit();
+    guard_finish(m);
     commpvm_comm_free(m->c);
     m->c = NULL;
     m->started = 0;
@@ -557,7 +573,12 @@ void pvmrun_abort(master *m)
     for (i = 0; i < m->o.npes; i++)
         if (m->alive[i] && m->tids[i] > 0)
             commpvm_kill(m->tids[i]);
-    if (m->c)
-        wait_exits(m, 3000);
+    if (m->c && wait_exits(m, 3000) > 0) {
+        /* SIGTERM does not end a stopped PE: kill the local ones */
+        for (i = 0; i < m->o.npes; i++)
+            if (m->alive[i] && m->pids[i] > 0)
+                kill(m->pids[i], SIGKILL);
+        wait_exits(m, 2000);
+    }
     leave_vm(m);
 }

@@ -44,6 +44,9 @@ pvm_start() {
     export PVM_PATH=$BIN:$PVM_ROOT/lib
     export PVM_WD=$TRASH
     PVM_STARTED=1
+    # the masters of this test join this machine (as --join) instead of
+    # starting a private one each
+    export PVR_JOIN=1
     echo quit | timeout 30 pvm -nlocalhost >/dev/null 2>&1
     f=$PVM_TMP/pvmd.$(id -u)
     i=0

@@ -27,6 +27,7 @@
 # LAB_NS_A, LAB_NS_B.
 
 LAB_UP=0
+LAB_TMP_A= LAB_TMP_B= LAB_NS_A= LAB_NS_B=
 
 lab_setup() {
     [ "$(id -u)" = 0 ] || skip_all "needs root (network namespaces)"
@@ -124,6 +125,8 @@ lab_wait_empty() {
 lab_halt() {
     for _lab_h in A B; do
         case $_lab_h in A) _lab_tmp=$LAB_TMP_A ;; B) _lab_tmp=$LAB_TMP_B ;; esac
+        # a lab that failed half-way has no PVM_TMP yet
+        [ -n "$_lab_tmp" ] || continue
         if [ -f "$_lab_tmp/pvmd.$(id -u)" ]; then
             (lab_on $_lab_h sh -c 'echo halt | timeout 20 pvm' >/dev/null 2>&1) 2>/dev/null || true
         fi
@@ -141,7 +144,9 @@ lab_teardown() {
             kill -KILL "$_lab_p" 2>/dev/null; done
         lab_wait_empty 2 || echo "lab: processes left: $(lab_pids A) $(lab_pids B)" >&2
     }
-    ip netns del "$LAB_NS_A" 2>/dev/null
-    ip netns del "$LAB_NS_B" 2>/dev/null
-    rm -rf "${LAB_TMP_A:-/nonexistent}" "${LAB_TMP_B:-/nonexistent}"
+    [ -n "$LAB_NS_A" ] && ip netns del "$LAB_NS_A" 2>/dev/null
+    [ -n "$LAB_NS_B" ] && ip netns del "$LAB_NS_B" 2>/dev/null
+    [ -n "$LAB_TMP_A" ] && rm -rf "$LAB_TMP_A"
+    [ -n "$LAB_TMP_B" ] && rm -rf "$LAB_TMP_B"
+    return 0
 }

@@ -210,7 +210,7 @@ grep -q "^master: error: cannot run across hosts: this host's name 'localhost' r
 # join a pvmd that runs as localhost: PvmIPLoopback with the same hint
 lab_on A sh -c 'echo quit | timeout 20 pvm -nlocalhost' >/dev/null 2>&1
 [ -e "$LAB_TMP_A/pvmd.$(id -u)" ] || fail "cannot start a pvmd in the lab"
-lab_on A "$BIN/master" -n 2 --host pvmhostB small.txt </dev/null >m4.out 2>m4.err
+lab_on A "$BIN/master" --join -n 2 --host pvmhostB small.txt </dev/null >m4.out 2>m4.err
 rc=$?
 lab_halt
 [ $rc -ne 0 ] || fail "adding a host to a loopback pvmd succeeded"

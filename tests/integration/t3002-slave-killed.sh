@@ -15,7 +15,9 @@ mpid=$!
 exec 3>in
 printf 'volume %s\nimage 64 64\nrender\nrender\n' "$vol" >&3
 wait_for_line 30 err.txt 'master: pe 3 tid' || { cat err.txt; fail "no PE list"; }
-dpid=$(pvm_pid_of_daemon) || fail "no private pvmd"
+wait_for_line 30 err.txt 'started a private pvmd in' || { cat err.txt; fail "no private pvmd"; }
+vmdir=$(sed -n 's/.*started a private pvmd in \([^,]*\),.*/\1/p' err.txt)
+dpid=$(PVM_TMP=$vmdir pvm_pid_of_daemon) || fail "no private pvmd"
 pids=$(pe_pids err.txt)
 victim=$(pe_pids err.txt | sed -n 4p)
 tid=$(sed -n 's/.*master: pe 3 tid \(t[0-9a-f]*\) .*/\1/p' err.txt)

@@ -38,6 +38,6 @@ both_fail "it is a character device" dev.txt
 
 head -c 4096 /dev/zero >small.raw
 printf 'volume small.raw raw 16 16 16 uint8 le 18446744073709551000\nimage 24 24\nrender\n' >skip.txt
-both_fail "a 18446744073709551000-byte skip" skip.txt
+both_fail "18446744073709551000-byte skip + 16x16x16 uint8 = more than 2^64 bytes" skip.txt
 printf 'volume small.raw raw 16 16 16 uint8 le 18446744073709547616\nimage 24 24\nrender\n' >skip2.txt
 both_fail "is truncated at 4096 bytes" skip2.txt
