@@ -683,6 +683,40 @@ int scene_feed(scene *s, const char *file, int line, const char *text)
     return rc;
 }
 
+int scene_read_line(scene *s, FILE *f, const char *file, int lineno,
+                    char *line, size_t len)
+{
+    size_t n = 0;
+    int c, nul = 0, over = 0;
+
+    while ((c = getc(f)) != EOF) {
+        if (c == '\0')
+            nul = 1;
+        else if (n + 2 < len)
+            line[n++] = (char)c;
+        else if (c != '\n')
+            over = 1;
+        if (c == '\n')
+            break;
+    }
+    line[n] = '\0';
+    if (c == EOF && n == 0 && !nul && !over)
+        return 0;
+    if (over) {
+        snprintf(s->err, sizeof s->err, "%s:%d: line too long (expected at "
+                 "most %zu characters; the whole line is ignored)",
+                 file ? file : "-", lineno, len - 2);
+        return -1;
+    }
+    if (nul) {
+        snprintf(s->err, sizeof s->err, "%s:%d: NUL byte in the line "
+                 "(expected text; the whole line is ignored)",
+                 file ? file : "-", lineno);
+        return -1;
+    }
+    return 1;
+}
+
 int scene_check_file(scene *s, const char *path)
 {
     FILE *f = fopen(path, "r");
@@ -693,12 +727,10 @@ int scene_check_file(scene *s, const char *path)
                  strerror(errno));
         return -1;
     }
-    while (fgets(line, sizeof line, f)) {
+    while ((rc = scene_read_line(s, f, path, lineno + 1, line,
+                                 sizeof line)) != 0) {
         lineno++;
-        if (!strchr(line, '\n') && !feof(f)) {
-            snprintf(s->err, sizeof s->err, "%s:%d: line too long (expected "
-                     "at most %zu characters)", path, lineno,
-                     sizeof line - 2);
+        if (rc < 0) {
             fclose(f);
             return -1;
         }

@@ -40,6 +40,7 @@
 #define SCENE_H
 
 #include <stddef.h>
+#include <stdio.h>
 #include <stdint.h>
 #include "vp.h"
 
@@ -82,6 +83,13 @@ typedef struct scene {
     char dir[1024];             /* base for relative paths, "" = cwd */
     char err[768];              /* message of the last error */
 } scene;
+
+/* Read one line (with its newline) of at most len - 2 characters from
+ * f into line.  Returns 1, 0 at the end of f, or -1 with s->err naming
+ * FILE:LINENO for a line too long or one holding a NUL byte; the whole
+ * line is consumed either way, so a caller may report it and go on. */
+int scene_read_line(scene *s, FILE *f, const char *file, int lineno,
+                    char *line, size_t len);
 
 /* Defaults as vp_params_default(); changed = everything. */
 void scene_init(scene *s);

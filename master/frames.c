@@ -108,7 +108,8 @@ void frames_progress(const master *m)
     if (m->o.quiet || m->o.stats || !isatty(2))
         return;
     secs = (master_now_ms() - m->t_start) / 1e3;
-    if (m->o.frames_hint > 0)
+    /* frames from standard input can outrun the scene's count */
+    if (m->o.frames_hint > 0 && m->frame <= m->o.frames_hint)
         fprintf(stderr, "\rmaster: frame %d of %d, %.1f frames/s   ",
                 m->frame, m->o.frames_hint,
                 secs > 0 ? m->frame / secs : 0.0);

@@ -111,6 +111,9 @@ static const opt opts[] = {
       "and has the URL's token can drive the master; prints a warning)" },
     { "--render-delay", OPT_INT, 0, 600000, "0", "MS", OFF(delay_ms),
       "testing: every PE sleeps MS before rendering each frame" },
+    { "--bell-delay", OPT_INT, 0, 600000, "0", "MS", OFF(bell_delay_ms),
+      "testing: print PE 0's doorbell address, then wait MS before "
+      "connecting to it" },
     { "--quiet", OPT_FLAG, 0, 1, "off", NULL, OFF(quiet),
       "no progress line and no summary table" },
     { "--verbose", OPT_FLAG, 0, 1, "off", NULL, OFF(verbose),
@@ -321,9 +324,11 @@ static int check_scene_file(master *m, const scene *init)
     if (f == NULL)
         master_die(m, "cannot open scene '%s': %s", m->scene_path,
                    strerror(errno));
-    while (fgets(line, sizeof line, f)) {
+    while ((rc = scene_read_line(s, f, m->scene_path, lineno + 1, line,
+                                 sizeof line)) != 0) {
         lineno++;
-        rc = scene_feed(s, m->scene_path, lineno, line);
+        if (rc > 0)
+            rc = scene_feed(s, m->scene_path, lineno, line);
         if (rc < 0)
             master_die(m, "%s", s->err);
         if (rc == SCENE_QUIT)
@@ -418,15 +423,24 @@ static void do_render(master *m, scene *s, const char *file, int lineno)
     writer_submit(m, name, &img, s, t0);
 }
 
-/* Feed a stream of lines; returns 1 after 'quit'. */
+/* Feed a stream of lines; returns 1 after 'quit'.  A bad line ends the
+ * run, except on a terminal, where it is reported and the session goes
+ * on. */
 static int run_stream(master *m, scene *s, FILE *f, const char *fname)
 {
     char line[8192];
-    int lineno = 0, rc;
+    int lineno = 0, rc, tty = f == stdin && isatty(0);
 
-    while (!got_signal && fgets(line, sizeof line, f)) {
+    while (!got_signal
+           && (rc = scene_read_line(s, f, fname, lineno + 1, line,
+                                    sizeof line)) != 0) {
         lineno++;
-        rc = scene_feed(s, fname, lineno, line);
+        if (rc > 0)
+            rc = scene_feed(s, fname, lineno, line);
+        if (rc < 0 && tty) {
+            fprintf(stderr, "master: error: %s\n", s->err);
+            continue;
+        }
         if (rc < 0)
             master_die(m, "%s", s->err);
         if (rc == SCENE_QUIT)

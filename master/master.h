@@ -51,6 +51,7 @@ typedef struct master_opts {
     const char *slave;      /* --slave PATH (default: next to master) */
     int timeout_s;          /* --timeout */
     int delay_ms;           /* --render-delay (tests) */
+    int bell_delay_ms;      /* --bell-delay (tests) */
     int quiet;              /* --quiet */
     int verbose;            /* --verbose */
     int frames_hint;        /* --frames N for the progress line */

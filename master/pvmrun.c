@@ -428,6 +428,14 @@ void pvmrun_start(master *m)
     if (msg_unpack_bell(&port, host, sizeof host, buf, len, err,
                         sizeof err))
         master_die(m, "pe 0: %s", err);
+    if (m->o.bell_delay_ms > 0) {
+        struct timespec t = { m->o.bell_delay_ms / 1000,
+                              (m->o.bell_delay_ms % 1000) * 1000000L };
+        fprintf(stderr, "master: doorbell: pe 0 listens on %s:%d; "
+                "connecting in %d ms\n", host, port, m->o.bell_delay_ms);
+        while (nanosleep(&t, &t) != 0 && errno == EINTR)
+            ;
+    }
     connect_bell(m, host, port, cookie);
     memset(cookie, 0, sizeof cookie);
     if (m->o.verbose)

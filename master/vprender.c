@@ -440,10 +440,17 @@ static void render_frame(struct run *r, scene *s)
 static int run_stream(struct run *r, scene *s, FILE *f, const char *fname)
 {
     char line[8192];
-    int lineno = 0, rc;
-    while (fgets(line, sizeof line, f)) {
+    int lineno = 0, rc, tty = f == stdin && isatty(0);
+    /* a bad line ends the run, except on a terminal: reported, go on */
+    while ((rc = scene_read_line(s, f, fname, lineno + 1, line,
+                                 sizeof line)) != 0) {
         lineno++;
-        rc = scene_feed(s, fname, lineno, line);
+        if (rc > 0)
+            rc = scene_feed(s, fname, lineno, line);
+        if (rc < 0 && tty) {
+            fprintf(stderr, "%s: error: %s\n", prog, s->err);
+            continue;
+        }
         if (rc < 0)
             die("%s", s->err);
         if (rc == SCENE_RENDER) {

@@ -53,9 +53,12 @@ void slave_fail(slave *s, const char *fmt, ...)
 /* Listen on a loopback (or any, if remote) TCP port; 0 or -1 (err). */
 int bell_listen(int *fd, int *port, int any_interface, char *err,
                 size_t errlen);
+#define BELL_PENDING_MAX 256    /* connections awaiting a cookie at once */
+#define BELL_COOKIE_MS 1000     /* time each has to send its cookie */
 /* Accept the master's connection carrying the cookie, within
- * timeout_ms; wrong cookies are dropped.  Returns the connected fd or -1
- * with err. */
+ * timeout_ms; all connections are served at once and each without the
+ * right cookie after BELL_COOKIE_MS is dropped.  Returns the connected
+ * fd or -1 with err. */
 int bell_accept(int lfd, const unsigned char *cookie, int timeout_ms,
                 char *err, size_t errlen);
 /* Block (no polling) until the bell rings; returns the number of rings

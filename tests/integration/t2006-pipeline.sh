@@ -49,6 +49,9 @@ say "a name written twice holds the later frame"
 { cat look.txt; echo "render"; echo "rotate y 30"; echo "render"; echo "render";
   echo "render nodir/x.png"; echo "render"; echo "render"; } >bad.txt
 rm -f frame*.png
+# (a directory where the frame should go: output directories are made
+# before the run, so a missing one would not fail mid-run)
+mkdir -p nodir/x.png
 timeout 60 "$BIN/master" -n 2 --quiet bad.txt </dev/null >out3.txt 2>err3.txt &&
     fail "master succeeded although frame 3 cannot be written"
 grep -q "master: error: frame 4: cannot write '.*nodir/x.png" err3.txt ||
