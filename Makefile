@@ -105,6 +105,15 @@ endif
 BINS := $(addprefix $(BINDIR)/,$(PROGS))
 UNIT_BINS  := $(patsubst tests/unit/%.c,$(BUILD)/tests/%,$(UNIT_SRC))
 BENCH_BINS := $(patsubst tests/bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
+# Fuzz harnesses (tests/fuzz/fuzz_NAME.c): a gcc build with a file driver
+# runs the corpus in 'make check'; 'make fuzz' builds them with clang's
+# libFuzzer and runs each for FUZZ_TIME seconds.
+FUZZ_NAMES := $(patsubst tests/fuzz/fuzz_%.c,%,$(wildcard tests/fuzz/fuzz_*.c))
+FUZZ_RUNS  := $(patsubst %,$(BUILD)/fuzz/fuzz_%_run,$(FUZZ_NAMES))
+FUZZ_TIME  ?= 60
+FUZZ_EXECS ?= 0
+FUZZ_CC    ?= clang
+FUZZ_DIR   := build/fuzz
 
 .SECONDARY:
 .PHONY: all deps check check-unit check-integration demo bench bench-web accuracy \
@@ -190,7 +199,54 @@ $(BUILD)/bench/%: $(BUILD)/bench/%.o $(LIBREF) $(LIBCOMMON) $(LIBVP)
 	@$(if $(Q),echo "  LD      $@")
 	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(TEST_VP_LIBS) $(LIBS)
 
-tests: $(UNIT_BINS) $(BENCH_BINS)
+$(BUILD)/fuzz/%.o: tests/fuzz/%.c | $(DEPS_STAMP)
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  CC      $<")
+	$(Q)$(CC) $(CPPFLAGS) -Itests/fuzz $(CFLAGS) -c -o $@ $<
+$(BUILD)/fuzz/fuzz_%_run: $(BUILD)/fuzz/fuzz_%.o $(BUILD)/fuzz/driver.o \
+                          $(LIBCOMMON) $(LIBVP)
+	@$(if $(Q),echo "  LD      $@")
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LIBS)
+$(BUILD)/fuzz/mkseeds: $(BUILD)/fuzz/mkseeds.o $(LIBCOMMON) $(LIBVP)
+	$(Q)$(CC) $(LDFLAGS) -o $@ $^ $(LIBS)
+
+tests: $(UNIT_BINS) $(BENCH_BINS) $(FUZZ_RUNS)
+
+# The message seeds come from the pack functions (committed output).
+fuzz-seeds: $(BUILD)/fuzz/mkseeds
+	mkdir -p tests/fuzz/corpus/msg
+	$(BUILD)/fuzz/mkseeds tests/fuzz/corpus/msg
+
+# libFuzzer builds (clang, ASan+UBSan), one binary per harness.
+FUZZ_LIBSRC := $(COMMON_SRC) $(VP_SRC)
+fuzz-build: | $(DEPS_STAMP)
+	@mkdir -p $(FUZZ_DIR)
+	@for n in $(FUZZ_NAMES); do \
+	  echo "  FUZZCC  $(FUZZ_DIR)/fuzz_$$n"; \
+	  $(FUZZ_CC) -O1 -g -fsanitize=fuzzer,address,undefined \
+	    -fno-sanitize-recover=undefined $(CPPFLAGS) -Itests/fuzz \
+	    $(PKG_CFLAGS) -std=c11 -Wall -Wextra -o $(FUZZ_DIR)/fuzz_$$n \
+	    tests/fuzz/fuzz_$$n.c $(FUZZ_LIBSRC) $(LIBS) || exit 1; \
+	done
+
+# Each harness for FUZZ_TIME seconds (or FUZZ_EXECS inputs, if sooner)
+# from the committed corpus (new
+# inputs go to build/fuzz/corpus-NAME; crashes to tests/fuzz/crashes/NAME,
+# which 'make check' replays).
+fuzz: fuzz-build
+	@for n in $(FUZZ_NAMES); do \
+	  mkdir -p $(FUZZ_DIR)/corpus-$$n tests/fuzz/crashes/$$n; \
+	  echo "fuzz: $$n for $(FUZZ_TIME) s"; \
+	  $(FUZZ_DIR)/fuzz_$$n -max_total_time=$(FUZZ_TIME) \
+	    $(if $(filter-out 0,$(FUZZ_EXECS)),-runs=$(FUZZ_EXECS)) \
+	    -print_final_stats=1 -max_len=65536 \
+	    -artifact_prefix=tests/fuzz/crashes/$$n/ \
+	    $(FUZZ_DIR)/corpus-$$n tests/fuzz/corpus/$$n \
+	    2>$(FUZZ_DIR)/fuzz-$$n.log; rc=$$?; \
+	  grep -E '^(stat::number_of_executed_units|stat::peak_rss_mb)|cov:' \
+	    $(FUZZ_DIR)/fuzz-$$n.log | tail -3; \
+	  [ $$rc -eq 0 ] || { echo "fuzz: $$n found a crash (see $(FUZZ_DIR)/fuzz-$$n.log)"; exit 1; }; \
+	done
 
 # The runner prints one line per test and ends with 'N passed, N failed'.
 check: all tests

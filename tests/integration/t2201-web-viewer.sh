@@ -60,9 +60,11 @@ ls out/*.png >/dev/null 2>&1 && [ ! -f out/f0000.png ] ||
 pvm_stop
 PVM_TMP=$(mktemp -d /tmp/pvmt.XXXXXX)
 export PVM_TMP
+unset PVR_JOIN      # (pvm_start set it) the master makes a private VM
 serve --serve 0 -n 2 --verbose -o out/g%04d.png scene.txt
 pids=$(pe_pids err.txt)
-pvmd=$(pvm_pid_of_daemon || true)
+vmdir=$(sed -n 's/.*started a private pvmd in \([^,]*\),.*/\1/p' err.txt)
+pvmd=$(PVM_TMP=$vmdir pvm_pid_of_daemon || true)
 [ -n "$pvmd" ] || fail "no pvmd of the master's own"
 # the master itself, not the timeout(1) around it
 master=$(sed -n 's/^master: tid t[0-9a-f]* pid \([0-9]*\).*/\1/p' err.txt)
