@@ -243,7 +243,9 @@ typedef struct vp_params {
     float dc_front, dc_density; /* front * exp(-density * depth) */
     /* quality and path */
     int slices_per_voxel;       /* 1 (VolPack), 2 or 4 */
-    float image_scale;          /* intermediate image resolution, 1 = voxel */
+    float image_scale;          /* intermediate image resolution, 1 = voxel
+                                   (the finer in-slice spacing: a coarser
+                                   axis gets more pixels a voxel) */
     int mode;                   /* enum vp_mode */
     /* view */
     double view[16];            /* framed world -> eye rotation/scale,

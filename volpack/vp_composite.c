@@ -670,7 +670,7 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
     const vp_view *v = &ctx->v;
     const vp_params *p = &ctx->p;
     long w = v->w, i0 = (long)vp__nb_lo_perm(ctx, 0), a_lo, a_hi;
-    double s = v->scale, di = (double)ctx->brick.dim[v->perm[0]];
+    double s = v->sa, di = (double)ctx->brick.dim[v->perm[0]];
     float wy0 = 1.0f - wy, t0w = 1.0f - t, minop = p->min_opacity;
     float maxop = p->max_ray_opacity;
     uint64_t *ob = &ctx->opq[(size_t)b * ctx->opq_wpr];
@@ -826,7 +826,8 @@ static int plane_composite(vp_context *ctx, double kk, double t,
     const vp_params *p = &ctx->p;
     float *im = ctx->interm;
     int w = v->w, h = v->h;
-    double s = v->scale, inv_s = 1.0 / s;
+    double s = v->sa, inv_s = 1.0 / s;       /* along a */
+    double sb = v->sb, inv_sb = 1.0 / sb;    /* along b */
     double si = v->shi * kk, sj = v->shj * kk;
     long cli, chi, clj, chj;
     long i0 = (long)vp__nb_lo_perm(ctx, 0), j0 = (long)vp__nb_lo_perm(ctx, 1);
@@ -834,7 +835,7 @@ static int plane_composite(vp_context *ctx, double kk, double t,
     float maxop = p->max_ray_opacity;
     float tw = (float)t, tw0 = 1.0f - tw;
     float dcz = 1.0f;
-    int dc = p->depthcue, unit = s == 1.0, vs = ctx->vst;
+    int dc = p->depthcue, unit = s == 1.0 && sb == 1.0, vs = ctx->vst;
     long b_lo, b_hi, oai = (long)v->oa, obi = (long)v->ob;
     double ibf = floor(si), jbf = floor(sj);
     long ib = (long)ibf, jb = (long)jbf;
@@ -849,8 +850,8 @@ static int plane_composite(vp_context *ctx, double kk, double t,
         b_lo = clj + obi - jb;
         b_hi = chj + obi - jb;
     } else {
-        b_lo = (long)floor(s * ((double)clj - sj) + v->ob) - 1;
-        b_hi = (long)ceil(s * ((double)chj - sj) + v->ob) + 1;
+        b_lo = (long)floor(sb * ((double)clj - sj) + v->ob) - 1;
+        b_hi = (long)ceil(sb * ((double)chj - sj) + v->ob) + 1;
     }
     if (b_lo < 0) b_lo = 0;
     if (b_hi > h) b_hi = h;
@@ -873,7 +874,7 @@ static int plane_composite(vp_context *ctx, double kk, double t,
         }
     }
     for (long b = b_lo; b < b_hi; b++) {
-        double jf = unit ? 0.0 : (b - v->ob) * inv_s + sj;
+        double jf = unit ? 0.0 : (b - v->ob) * inv_sb + sj;
         long fj = unit ? b - obi + jb : (long)floor(jf);
         long lj, x0, x1, a_lo, a_hi;
         float wy = unit ? uwy : (float)(jf - (double)fj), wy0 = 1.0f - wy;
@@ -946,7 +947,7 @@ static int plane_composite(vp_context *ctx, double kk, double t,
             /* post-classified samples only inside the volume's cell box:
              * a cell reaching the zero pad would interpolate the scalar
              * toward 0 and draw false surfaces at the faces */
-            double jpos = (b - v->ob) * inv_s + sj;
+            double jpos = (b - v->ob) * inv_sb + sj;
             double dj = (double)ctx->brick.dim[v->perm[1]];
             if (jpos >= -0.5 && jpos <= dj - 0.5)
                 post_span(ctx, row, b, x0, x1, r00, r01, r10, r11, si, wy,
@@ -1085,7 +1086,7 @@ int vp__composite(vp_context *ctx)
     if (!ctx->opq)
         return vp__fail(ctx, VP_ERR_NOMEM, "no memory for opaque pixels");
     memset(ctx->opq, 0, ctx->opq_wpr * (size_t)v->h * sizeof(uint64_t));
-    ctx->skip_on = v->scale == 1.0 && spv == 1;
+    ctx->skip_on = v->sa == 1.0 && v->sb == 1.0 && spv == 1;
     if (ctx->p.mode == VP_MODE_POST && (rc = vp__post_open(ctx)))
         return rc;
     /* Sample planes: with spv slices per voxel, nk * spv planes at perm

@@ -61,8 +61,12 @@ typedef struct vp_view {
     int perm[3];            /* perm[0] = object axis of i, [1] j, [2] k */
     int kdir;               /* +1: k increasing is front to back, -1 */
     double shi, shj;        /* perm i, j change per unit k along a ray */
-    double scale;           /* image_scale: sheared pixels per voxel */
-    double oa, ob;          /* sheared a = scale*(i - shi*k) + oa, ditto */
+    double scale;           /* = sa */
+    double sa, sb;          /* sheared pixels per voxel along perm i, j:
+                               image_scale, times the axis' spacing over
+                               the finest spacing (1 for unit spacing) */
+    double oa, ob;          /* sheared a = sa*(i - shi*k) + oa, b =
+                               sb*(j - shj*k) + ob */
     int w, h;               /* intermediate frame (global) */
     double A[3][4];         /* object -> (U, V, eye z) */
     double wa[2][3];        /* image (U,V,1) -> sheared (a, b) */

@@ -142,8 +142,31 @@ int vp__view_update(vp_context *ctx)
         for (int k = 0; k < 3; k++)
             v->toward[k] = -d[k] / l;
     }
-    s = p->image_scale;
-    v->scale = s;
+    /* sheared pixels per voxel along perm i and j: image_scale along the
+     * finer of the two in-slice axes, more along the coarser one, by
+     * their world spacing ratio (at most 16): a slice with 4 mm voxels
+     * one way and 1 mm the other gets 4 pixels a voxel the coarse way, so
+     * the intermediate image resolves world lengths alike on both axes;
+     * 1 for equal spacings */
+    {
+        double len[2], lmin, r[2];
+        for (int q = 0; q < 2; q++) {
+            int k = pm[q];
+            len[q] = sqrt(ctx->xf[k] * ctx->xf[k] +
+                          ctx->xf[4 + k] * ctx->xf[4 + k] +
+                          ctx->xf[8 + k] * ctx->xf[8 + k]);
+        }
+        lmin = len[0] < len[1] ? len[0] : len[1];
+        for (int q = 0; q < 2; q++) {
+            r[q] = len[q] / lmin;
+            if (r[q] > 16.0)
+                r[q] = 16.0;
+        }
+        s = p->image_scale;
+        v->sa = ctx->xf_ident || len[0] == len[1] ? s : s * r[0];
+        v->sb = ctx->xf_ident || len[0] == len[1] ? s : s * r[1];
+        v->scale = v->sa;
+    }
     /* sheared extents: samples lie at i in [-1, ni), k in [0, nk-1], or
      * with several slices per voxel in [-0.5, nk - 0.5] (the sample
      * planes cover the whole box, see vp__composite) */
@@ -155,11 +178,11 @@ int vp__view_update(vp_context *ctx)
         ext[q][0] = -1.0 - (s0 > s1 ? s0 : s1);
         ext[q][1] = n - (s0 < s1 ? s0 : s1);
     }
-    v->oa = -floor(s * ext[0][0]);
-    v->ob = -floor(s * ext[1][0]);
+    v->oa = -floor(v->sa * ext[0][0]);
+    v->ob = -floor(v->sb * ext[1][0]);
     {
-        double fw = ceil(s * ext[0][1] + v->oa) + 1.0;
-        double fh = ceil(s * ext[1][1] + v->ob) + 1.0;
+        double fw = ceil(v->sa * ext[0][1] + v->oa) + 1.0;
+        double fh = ceil(v->sb * ext[1][1] + v->ob) + 1.0;
         if (fw * fh > (double)(1u << 28) || fw > 65536 || fh > 65536)
             return vp__fail(ctx, VP_ERR_BAD_VALUE,
                             "intermediate image %.0fx%.0f too large (lower "
@@ -169,8 +192,8 @@ int vp__view_update(vp_context *ctx)
     }
     /* warp: sheared (a, b) -> image (U, V) is affine; invert it */
     {
-        double m00 = v->A[0][pm[0]] / s, m01 = v->A[0][pm[1]] / s;
-        double m10 = v->A[1][pm[0]] / s, m11 = v->A[1][pm[1]] / s;
+        double m00 = v->A[0][pm[0]] / v->sa, m01 = v->A[0][pm[1]] / v->sb;
+        double m10 = v->A[1][pm[0]] / v->sa, m11 = v->A[1][pm[1]] / v->sb;
         double t0 = v->A[0][3] - m00 * v->oa - m01 * v->ob;
         double t1 = v->A[1][3] - m10 * v->oa - m11 * v->ob;
         double det = m00 * m11 - m01 * m10;
@@ -190,10 +213,11 @@ int vp__view_update(vp_context *ctx)
      * (1 - z) / 2 gives 0.40); affine in (a, b, k) */
     {
         const double *z = v->A[2];
-        double ez0 = z[3] - z[pm[0]] * v->oa / s - z[pm[1]] * v->ob / s;
+        double ez0 = z[3] - z[pm[0]] * v->oa / v->sa -
+                     z[pm[1]] * v->ob / v->sb;
         v->dep[0] = 0.5 - ez0;
-        v->dep[1] = -z[pm[0]] / s;
-        v->dep[2] = -z[pm[1]] / s;
+        v->dep[1] = -z[pm[0]] / v->sa;
+        v->dep[2] = -z[pm[1]] / v->sb;
         v->dep[3] = -(z[pm[0]] * v->shi + z[pm[1]] * v->shj + z[pm[2]]);
     }
     ctx->view_valid = 1;
