@@ -661,7 +661,7 @@ static void test_outlier(int mode)
 {
     size_t dim[3] = { 48, 48, 48 }, n = 48 * 48 * 48;
     float *vol = malloc(n * sizeof(float)), *i0, *i1;
-    size_t ox = 30, oy = 18, oz = 28;
+    size_t ox = 30, oy = 18, oz = 36;
     double xf[12], far = 0;
     vp_params p;
     int changed_near = 0;
