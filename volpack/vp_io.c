@@ -843,9 +843,9 @@ static int nrrd_geom(vp_volfile *vf, const nrrd_hdr *h, char *err,
                              "'(x,y,z)' of finite numbers)", p, h->sorigin);
     }
     for (c = 0; c < 3; c++) {
-        org[c] *= flip[c];
+        org[c] = org[c] * flip[c] + 0.0;
         for (a = 0; a < 3; a++)
-            col[a][c] *= flip[c];
+            col[a][c] = col[a][c] * flip[c] + 0.0;
     }
     return vpio_geom_set(vf, col, org, space, p, "space directions", err,
                          errlen);

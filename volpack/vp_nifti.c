@@ -354,9 +354,9 @@ static int nii_geom(vp_volfile *vf, const nii_hdr *h, char *err,
     for (c = 0; c < 3; c++) {
         /* RAS+ to LPS: negate world x and y (patient spaces only) */
         double f = (space == VP_SPACE_LPS && c < 2) ? -mm : mm;
-        org[c] *= f;
+        org[c] = org[c] * f + 0.0;      /* + 0.0: no negative zeros */
         for (a = 0; a < 3; a++)
-            col[a][c] *= f;
+            col[a][c] = col[a][c] * f + 0.0;
     }
     return vpio_geom_set(vf, col, org, space, vf->path, field, err, errlen);
 }
