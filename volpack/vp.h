@@ -268,6 +268,11 @@ typedef struct vp_context vp_context;
 
 vp_context *vp_context_new(void);               /* NULL on no memory */
 void vp_context_free(vp_context *ctx);          /* NULL-safe */
+/* Which classified copies mode classified builds when it (re)classifies:
+ * all != 0 (the default) all three principal axes at once, as VolPack
+ * does, so that no later view waits for one; 0 each axis when a view
+ * first needs it (one copy's time and memory for a single view). */
+void vp_classify_axes_set(vp_context *ctx, int all);
 const char *vp_error(const vp_context *ctx);    /* "" when no error */
 int vp_errcode(const vp_context *ctx);
 
@@ -381,7 +386,9 @@ typedef struct vp_stats {
     double composite_ms;    /* slices into the intermediate image */
     double warp_ms;
     size_t classified_bytes;    /* memory of the classified volume */
-    double bytes_per_voxel;     /* classified bytes / non-empty voxel */
+    double bytes_per_voxel;     /* classified bytes / non-empty voxels
+                                   summed over the axis copies (bytes
+                                   per voxel of one copy) */
     size_t nonempty_voxels;     /* voxels above min_opacity in the brick
                                    (classified and brute paths; 0 on the
                                    octree and post paths, which never

@@ -228,6 +228,7 @@ struct vp_context {
     size_t rle_hint[3][2];      /* per axis: voxels and runs of the last
                                    build (initial array sizes) */
     int rle_valid;              /* classification the rle was built for */
+    int rle_lazy;               /* build each axis at first use only */
     vp_octree oct;
     vp_slice slice[2];          /* ring of shaded slices */
     float *pmm;                 /* post path: per block of VP_PB^3 cells

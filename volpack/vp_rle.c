@@ -492,12 +492,35 @@ out_nomem:
                     "no memory for the classified volume (axis %d)", c);
 }
 
-/* Make the classified copy for the current principal axis, reclassifying
- * when the classification changed (the other axes are built when a view
- * needs them).  Errors: VP_ERR_NOMEM. */
+static int rle_build_axis(vp_context *ctx, int c);
+
+void vp_classify_axes_set(vp_context *ctx, int all)
+{
+    if (ctx)
+        ctx->rle_lazy = !all;
+}
+
+/* Make the classified copies, reclassifying when the classification
+ * changed: the current principal axis first, then the other two, as
+ * VolPack classifies its three copies, so that an orbit never stalls at
+ * an axis switch (a transfer-function change pays for three; mode
+ * octree is the path for exploring transfer functions).  Errors:
+ * VP_ERR_NOMEM. */
 int vp__rle_build(vp_context *ctx)
 {
     int rc, c = ctx->v.axis;
+    if ((rc = rle_build_axis(ctx, c)) || ctx->rle_lazy)
+        return rc;
+    for (int k = 1; k < 3; k++)
+        if ((rc = rle_build_axis(ctx, (c + k) % 3)))
+            return rc;
+    return VP_OK;
+}
+
+/* The classified copy for principal axis c (vp__rle_build). */
+static int rle_build_axis(vp_context *ctx, int c)
+{
+    int rc;
     if (!ctx->rle_valid) {
         vp__rle_free(ctx);
         ctx->rle_valid = 1;

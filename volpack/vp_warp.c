@@ -47,9 +47,10 @@ int vp_render_interm(vp_context *ctx, vp_interm *out)
     st->composite_ms = vp__now_ms() - t0;
     if (ctx->p.mode == VP_MODE_CLASSIFIED) {
         const vp_rle *r = &ctx->rle[ctx->v.axis];
-        size_t bytes = 0;
+        size_t bytes = 0, cvox = 0;     /* voxels over the copies */
         for (int a = 0; a < 3; a++)
-            if (ctx->rle[a].built)
+            if (ctx->rle[a].built) {
+                cvox += ctx->rle[a].nvox;
                 bytes += ctx->rle[a].npal * sizeof(float) +
                          ctx->rle[a].nvox * ((ctx->rle[a].vq ? 2 : 4) +
                                              (ctx->rle[a].vn ? 2 : 0) +
@@ -58,9 +59,10 @@ int vp_render_interm(vp_context *ctx, vp_interm *out)
                          ctx->rle[a].nk * (2 * sizeof(size_t) +
                                            (ctx->rle[a].nj + 1) * 2 *
                                                sizeof(uint32_t));
+            }
         st->classified_bytes = bytes;
         st->nonempty_voxels = r->nvox;
-        st->bytes_per_voxel = r->nvox ? (double)bytes / (double)r->nvox : 0;
+        st->bytes_per_voxel = cvox ? (double)bytes / (double)cvox : 0;
     }
     out->w = ctx->iw;
     out->h = ctx->ih;

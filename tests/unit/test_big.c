@@ -64,6 +64,9 @@ static int render(const uint8_t *vol, size_t n, float *out, char *err,
     p.width = p.height = IMG;
     p.mode = VP_MODE_CLASSIFIED;
     rc = vp_volume_set(ctx, &b, VP_TYPE_UINT8, vol);
+    /* one view: classifying the other two axes of 2.2e9 voxels would
+     * triple the test's time and test nothing more */
+    vp_classify_axes_set(ctx, 0);
     if (!rc)
         rc = vp_params_set(ctx, &p);
     if (!rc)
