@@ -22,7 +22,12 @@
 # median, default 5), ACC_REF_STEP (reference step, default 0.125),
 # ACC_QUICK=1 (fewer configurations), ACC_PVM=0 (skip the parallel
 # runs), ACC_PVM_P (PE counts, default "1 2 4 8"), ACC_PVM_ONLY=1 (redo
-# only the parallel runs on the output of an earlier run).
+# only the parallel runs on the output of an earlier run), ACC_PYTHON
+# (the python with VTK for the VTK peer, default /usr/bin/python3).
+# Peers: VolPack (bench/peer_volpack) and VTK's CPU ray caster
+# (tests/bench/peer_vtk.py under xvfb-run) render the same scenes; their
+# points go on the plot and into report.md (skipped, with the reason,
+# where absent).
 set -u
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top" || exit 1
@@ -213,14 +218,102 @@ master writes.
 EOF
 cat "$out/pvm.md" >> "$out/report.md"
 
+# ---- peers: VolPack and VTK render the same scenes ----
+# VolPack 1.0b3 (libvolpack1-dev, through bench/peer_volpack: the brain
+# scene, VolPack's own example) and VTK 9.1's CPU ray caster
+# (python3-vtk9, tests/bench/peer_vtk.py under xvfb-run: the scenes
+# without depth cueing, which VTK does not have), each at its own
+# knobs, registered to the reference on a 1/4-pixel grid (accuracy
+# --png-error-reg), over 8-bit RGB PNGs like the pipeline rows.
+peer_py=${ACC_PYTHON:-/usr/bin/python3}
+{
+    echo "# Peers: VolPack and VTK on the same scenes"
+    echo
+    echo "Error: the peer's 8-bit RGB PNG against the reference's 8-bit RGB PNG"
+    echo "(as the pipeline rows above), after registering it to the reference"
+    echo "(a shift on a 1/4-pixel grid within 1.5 pixels; VolPack's warp puts"
+    echo "its image up to 1.25 pixels off ours).  Time: median of the renders"
+    echo "after an untimed one (VolPack: vpRenderClassifiedVolume; VTK: one"
+    echo "vtkRenderWindow::Render() offscreen under Xvfb, which includes"
+    echo "drawing the image)."
+    echo
+    echo "| scene | peer | knobs | ms/frame | RMSE | PSNR dB | shift (px) |"
+    echo "|---|---|---|---|---|---|---|"
+} > "$out/peers.md"
+printf '# peer rows: rmse over 8-bit RGB PNGs after registration; mode peer-volpack or peer-vtk-sD\n' \
+    >> "$out/tradeoff.tsv"
+peer_row() {  # scene name knobs png ms mode
+    e=$("$bin" --png-error-reg "$out/ref_$1.png" "$4")
+    [ -n "$e" ] || { echo "| $1 | $2 | $3 | no error measure |||" >> "$out/peers.md"; return; }
+    set -- "$@" $e
+    # $8 rmse, $12 psnr, $16 $17 the shift
+    printf '| %s | %s | %s | %.2f | %.5f | %.2f | %s %s |\n' "$1" "$2" "$3" \
+        "$5" "$8" "${12}" "${16}" "${17}" >> "$out/peers.md"
+    printf '%s\t%s\t%s\t0\t%s\t1\t1\t0\t1\t0\t0\n' "$1" "$5" "$8" "$6" \
+        >> "$out/tradeoff.tsv"
+}
+pv=$BUILD/bench/peer_volpack
+if [ -x "$pv" ] && [ -r /usr/share/doc/libvolpack1-dev/examples/brainsmall.den ] &&
+    [ -f "$out/ref_brain.png" ]; then
+    r=$("$pv" /usr/share/doc/libvolpack1-dev/examples/brainsmall.den \
+        "$out/peer_volpack_brain.png" "${ACC_REPEAT:-5}")
+    if [ -n "$r" ]; then
+        peer_row brain VolPack "rendervolume settings" \
+            "$out/peer_volpack_brain.png" "$(echo "$r" | awk '{ print $2 }')" peer-volpack
+    else
+        echo "| brain | VolPack | failed (see stderr) |||||" >> "$out/peers.md"
+    fi
+    echo "accuracy: VolPack peer done"
+else
+    echo "| brain | VolPack | skipped: $pv or brainsmall.den (libvolpack1-dev) missing |||||" >> "$out/peers.md"
+    echo "accuracy: VolPack peer skipped ($pv or libvolpack1-dev missing)" >&2
+fi
+if ! command -v xvfb-run >/dev/null 2>&1; then
+    vtk_skip="xvfb-run not installed (xvfb)"
+elif ! "$peer_py" -c 'import vtk' >/dev/null 2>&1; then
+    vtk_skip="$peer_py cannot import vtk (python3-vtk9)"
+else
+    vtk_skip=
+fi
+if [ -n "$vtk_skip" ]; then
+    echo "| all | VTK | skipped: $vtk_skip |||||" >> "$out/peers.md"
+    echo "accuracy: VTK peer skipped: $vtk_skip" >&2
+else
+    for s in $names; do
+        [ -f "$out/pvm_$s.scene" ] && [ -f "$out/vol_$s.nrrd" ] || continue
+        if grep -q '^depthcue' "$out/pvm_$s.scene"; then
+            echo "| $s | VTK | skipped: the scene uses depth cueing, which VTK lacks |||||" >> "$out/peers.md"
+            continue
+        fi
+        for sd in 1 0.5 0.25; do
+            png=$out/peer_vtk_${s}_$sd.png
+            r=$(xvfb-run -a "$peer_py" tests/bench/peer_vtk.py "$out/pvm_$s.scene" \
+                "$out/vol_$s.nrrd" "$png" "$sd" "${ACC_REPEAT:-5}" 2>"$out/peer_vtk.err" |
+                awk '$1 == "ms" { print $2 }')
+            if [ -n "$r" ] && [ -f "$png" ]; then
+                peer_row "$s" VTK "sample distance $sd" "$png" "$r" "peer-vtk-s$sd"
+            else
+                echo "| $s | VTK | sample distance $sd: failed ($(tail -n 1 "$out/peer_vtk.err")) |||||" >> "$out/peers.md"
+            fi
+        done
+        echo "accuracy: VTK peer $s done"
+    done
+fi
+echo >> "$out/peers.md"
+cat "$out/peers.md" >> "$out/report.md"
+
 if command -v gnuplot >/dev/null 2>&1; then
     # per scene: all points and the Pareto-optimal ones (joined in order
     # of time), once against the reference (columns 3, 4) and once
     # against our finest configuration (columns 10, 11; its own zero
     # error cannot go on a log axis and is left out)
     for s in $names; do
-        awk -v s="$s" '$1 == s && $5 !~ /^(master|vprender)/ { print $2, $3 }' \
+        awk -v s="$s" '$1 == s && $5 !~ /^(master|vprender|peer)/ { print $2, $3 }' \
             "$out/tradeoff.tsv" > "$out/all_$s.dat"
+        awk -v s="$s" '$1 == s && $5 == "peer-volpack" { print $2, $3 }' \
+            "$out/tradeoff.tsv" > "$out/volpack_$s.dat"
+        awk -v s="$s" '$1 == s && $5 ~ /^peer-vtk/ { print $2, $3 }' \
+            "$out/tradeoff.tsv" | sort -g > "$out/vtk_$s.dat"
         awk -v s="$s" '$1 == s && $5 ~ /^master/ { print $2, $3 }' \
             "$out/tradeoff.tsv" > "$out/pvm_$s.dat"
         awk -v s="$s" '$1 == s && $4 == 1 { print $2, $3 }' \
@@ -244,6 +337,16 @@ if command -v gnuplot >/dev/null 2>&1; then
                 printf ", '%s/pvm_%s.dat' using 1:2 with points pt 9 ps 1.3 " \
                     "$out" "$s"
                 printf "lc %d title '%s master P=1..8 (8-bit RGB)'" "$i" "$s"
+            fi
+            if [ "$1" = all ] && [ -s "$out/volpack_$s.dat" ]; then
+                printf ", '%s/volpack_%s.dat' using 1:2 with points pt 5 ps 2 " \
+                    "$out" "$s"
+                printf "lc %d title '%s VolPack'" "$i" "$s"
+            fi
+            if [ "$1" = all ] && [ -s "$out/vtk_$s.dat" ]; then
+                printf ", '%s/vtk_%s.dat' using 1:2 with linespoints pt 13 ps 2 " \
+                    "$out" "$s"
+                printf "dt 2 lc %d title '%s VTK ray caster'" "$i" "$s"
             fi
             sep=", "
             i=$((i + 1))

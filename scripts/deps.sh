@@ -14,8 +14,9 @@ set -eu
 # gnuplot-nox (make accuracy), valgrind, iproute2 (the two-host test),
 # chromium chromium-driver python3-selenium (the viewer's browser test
 # and make bench-web), mricron-data (real MRI volumes in NIfTI for the
-# tests and the README)
-PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config libmicrohttpd-dev libnifti2-dev gcc make libvolpack1-dev gnuplot-nox valgrind iproute2 chromium chromium-driver python3-selenium mricron-data"
+# tests and the README), python3-vtk9 xvfb xauth (VTK's CPU ray caster,
+# offscreen under Xvfb, a peer on make accuracy's plot)
+PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config libmicrohttpd-dev libnifti2-dev gcc make libvolpack1-dev gnuplot-nox valgrind iproute2 chromium chromium-driver python3-selenium mricron-data python3-vtk9 xvfb xauth"
 
 missing=""
 for p in $PKGS; do

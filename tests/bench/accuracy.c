@@ -24,7 +24,7 @@
  * also writes OUTDIR/pvm_SCENE.scene: the scene's settings with an
  * absolute 'volume' line (generated volumes go to OUTDIR/vol_SCENE.nrrd).
  *
- *   accuracy --png-error REF.png TEST.png
+ *   accuracy --png-error REF.png TEST.png   (--png-error-reg: registered)
  *
  * prints "rmse R maxabs M psnr P maxdiff D" for two PNGs of one size:
  * over the R, G and B channels (alpha ignored) of the 8-bit values as
@@ -328,6 +328,70 @@ out:
     return rc;
 }
 
+/* accuracy --png-error-reg REF.png TEST.png: as --png-error, after
+ * registering TEST to REF: TEST is shifted by (dx, dy) on a 1/4-pixel
+ * grid within 1.5 pixels (bilinear, black outside) and the shift with the
+ * smallest RMSE wins.  For the peers (VolPack's warp puts its image a
+ * fraction of a pixel off ours and the reference's, so without this its
+ * error would mostly measure the offset). */
+static int png_error_reg_main(const char *a, const char *b)
+{
+    unsigned char *pa = NULL, *pb = NULL;
+    int wa, ha, wb, hb, rc = 1;
+    char err[1200];
+    double best = INFINITY, bmax = 0, bdx = 0, bdy = 0;
+
+    if (png_in_read(a, &wa, &ha, &pa, err, sizeof err) < 0 ||
+        png_in_read(b, &wb, &hb, &pb, err, sizeof err) < 0) {
+        fprintf(stderr, "accuracy: error: %s\n", err);
+        goto out;
+    }
+    if (wa != wb || ha != hb) {
+        fprintf(stderr, "accuracy: error: '%s' is %dx%d but '%s' is %dx%d "
+                "(expected the same size)\n", a, wa, ha, b, wb, hb);
+        goto out;
+    }
+    for (int sy = -6; sy <= 6; sy++)
+        for (int sx = -6; sx <= 6; sx++) {
+            double dx = sx * 0.25, dy = sy * 0.25, se = 0, mx = 0;
+            for (int y = 0; y < ha; y++)
+                for (int x = 0; x < wa; x++) {
+                    double u = x - dx, v = y - dy;
+                    int x0 = (int)floor(u), y0 = (int)floor(v);
+                    double fu = u - x0, fv = v - y0;
+                    for (int c = 0; c < 3; c++) {
+                        double t = 0, d;
+                        for (int q = 0; q < 4; q++) {
+                            int xx = x0 + (q & 1), yy = y0 + (q >> 1);
+                            double wgt = ((q & 1) ? fu : 1 - fu) *
+                                         ((q >> 1) ? fv : 1 - fv);
+                            if (xx >= 0 && xx < wb && yy >= 0 && yy < hb)
+                                t += wgt * pb[((size_t)yy * wb + xx) * 4 + c];
+                        }
+                        d = fabs(t - pa[((size_t)y * wa + x) * 4 + c]) / 255.0;
+                        se += d * d;
+                        if (d > mx)
+                            mx = d;
+                    }
+                }
+            se = sqrt(se / ((double)wa * ha * 3));
+            if (se < best) {
+                best = se;
+                bmax = mx;
+                bdx = dx;
+                bdy = dy;
+            }
+        }
+    printf("rmse %.6f maxabs %.6f psnr %.2f maxdiff %d shift %.2f %.2f\n",
+           best, bmax, best > 0 ? -20 * log10(best) : INFINITY,
+           (int)lround(bmax * 255), bdx, bdy);
+    rc = 0;
+out:
+    free(pa);
+    free(pb);
+    return rc;
+}
+
 /* OUTDIR/pvm_NAME.scene for bin/master: the settings and an absolute
  * volume path (generated volumes are written next to it as NRRD). */
 static void write_pvm_scene(const char *dir, const struct acc_scene *sc,
@@ -341,15 +405,14 @@ static void write_pvm_scene(const char *dir, const struct acc_scene *sc,
         fprintf(stderr, "accuracy: warning: cannot resolve '%s'\n", dir);
         return;
     }
-    if (strncmp(sc->name, "brain", 5) == 0) {
-        snprintf(vol, sizeof vol, "%s", BRAIN);
-    } else {
-        snprintf(vol, sizeof vol, "%s/vol_%s.nrrd", absdir, sc->name);
-        if (vp_nrrd_write(vol, vox, type, dim, 0, err, sizeof err) < 0) {
-            fprintf(stderr, "accuracy: warning: %s\n", err);
-            return;
-        }
+    /* the volume as NRRD for every scene (the peers read it too) */
+    snprintf(vol, sizeof vol, "%s/vol_%s.nrrd", absdir, sc->name);
+    if (vp_nrrd_write(vol, vox, type, dim, 0, err, sizeof err) < 0) {
+        fprintf(stderr, "accuracy: warning: %s\n", err);
+        return;
     }
+    if (strncmp(sc->name, "brain", 5) == 0)
+        snprintf(vol, sizeof vol, "%s", BRAIN);
     snprintf(path, sizeof path, "%s/pvm_%s.scene", dir, sc->name);
     if (!(f = fopen(path, "w"))) {
         fprintf(stderr, "accuracy: warning: cannot write '%s'\n", path);
@@ -372,6 +435,8 @@ int main(int argc, char **argv)
     FILE *md, *tsv;
     char path[1200];
 
+    if (argc == 4 && strcmp(argv[1], "--png-error-reg") == 0)
+        return png_error_reg_main(argv[2], argv[3]);
     if (argc == 4 && strcmp(argv[1], "--png-error") == 0)
         return png_error_main(argv[2], argv[3]);
     for (i = 1; i < argc; i++) {
