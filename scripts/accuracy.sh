@@ -203,7 +203,8 @@ cat >> "$out/pvm.md" <<'EOF'
 is quantised to an octahedral map of the unit sphere on a 128 x 128 grid
 (2^14 = 16384 directions, cells of about 1.4 degrees) plus one code for
 a zero gradient (ambient only, never NaN): 16385 codes, kept in 16 bits;
-shading is a table lookup per code.  Gradient magnitudes (for the
+shading is a table lookup per code (the post-classified path shades
+the exact normal of each interpolated gradient instead).  Gradient magnitudes (for the
 gradient opacity term) are quantised to 4096 levels; voxel opacities
 are kept as floats, not 8 bits.  Its error is in every row above; the
 "vs finest" column removes the sampling error but keeps this one.
@@ -361,7 +362,7 @@ if command -v gnuplot >/dev/null 2>&1; then
         echo "set ylabel 'RMSE (premultiplied RGBA, 0..1)'"
         echo "set logscale xy"
         echo "set grid"
-        echo "set key top right"
+        echo "set key bottom left font ',9'"
         panel all front "error vs reference ray caster (lines: Pareto fronts)"
         panel allself frontself \
             "error vs our finest configuration (lines: Pareto fronts)"
