@@ -458,6 +458,23 @@ static void render(master *m, web_shared *sh, const scene *r,
     static double times[64];
     static int ntimes;
 
+    static vp_ramp last_op;
+    static float last_min = -1;
+    char err[2400];
+    int redo = 0;
+
+    /* --rebalance: a new opacity ramp may call for new bricks (counted
+     * from the file: not for the drafts of a drag) */
+    if (m->o.rebalance > 0 && refined && (r->p.min_opacity != last_min
+        || memcmp(&r->p.opacity_scalar, &last_op, sizeof last_op) != 0)) {
+        if (last_min >= 0 && setup_rebalance(m, r, &redo, err, sizeof err))
+            master_die(m, "rebalancing for the page's transfer function: "
+                       "%s", err);
+        if (redo)
+            pvmrun_volume(m);
+        last_op = r->p.opacity_scalar;
+        last_min = r->p.min_opacity;
+    }
     /* the PEs compare what they get with what they hold (vp_params_set
      * rebuilds only what changed), so send everything every frame */
     pvmrun_frame(m, r, MSG_FR_VIEW | MSG_FR_TF, &img);

@@ -578,8 +578,10 @@ web_server *web_start(web_shared *sh, const char *host, int port,
     }
     info = MHD_get_daemon_info(w->d, MHD_DAEMON_INFO_BIND_PORT);
     w->port = info ? (int)info->port : port;
-    snprintf(w->url, sizeof w->url, "http://%s:%d/?token=%s", host, w->port,
-             w->token);
+    /* 0.0.0.0 is no address to browse to: name the machine instead */
+    snprintf(w->url, sizeof w->url, "http://%s:%d/?token=%s",
+             strcmp(host, "0.0.0.0") == 0 && w->myname[0] ? w->myname : host,
+             w->port, w->token);
     return w;
 }
 

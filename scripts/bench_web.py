@@ -1,4 +1,4 @@
-"""bench_web.py URL LABEL: interaction latency of a 'master --serve' page,
+"""bench_web.py URL LABEL [SHOT.png]: interaction latency of a 'master --serve' page,
 measured in the browser (headless Chromium).  Run by scripts/bench_web.sh.
 
   step:    one drag step (a real pointer move through WebDriver), then
@@ -10,6 +10,7 @@ measured in the browser (headless Chromium).  Run by scripts/bench_web.sh.
            (synthetic events): frames drawn per second and their latency
 
 Prints one line per measure: median, 10th and 90th percentile, count.
+With SHOT.png: only a screenshot of the page (the README's), then quit.
 """
 import os
 import statistics
@@ -38,10 +39,17 @@ def line(what, v, unit="ms"):
            len(v)), flush=True)
 
 
-d = browser.start()
+d = browser.start(*((980, 860) if len(sys.argv) > 3 else ()))
 try:
     d.get(URL)
     browser.wait_idle(d)
+    if len(sys.argv) > 3:
+        time.sleep(1)
+        d.save_screenshot(sys.argv[3])
+        d.execute_script("pvr.stopped = true; fetch('api/quit', "
+                         "{method: 'POST'})")
+        time.sleep(0.5)
+        sys.exit(0)
     cv = d.find_element(By.ID, "frame")
     steps, releases = [], []
     for i in range(STEPS):

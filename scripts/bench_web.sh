@@ -21,7 +21,7 @@ rm -rf "$out"
 mkdir -p "$out"
 r=1
 while [ $r -le "$ROUNDS" ]; do
-    for n in 256 512; do
+    for n in ${SIZES:-256 512}; do
         cat >"$out/scene$n.txt" <<EOF
 volume $vol
 image $n $n
