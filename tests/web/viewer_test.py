@@ -126,7 +126,43 @@ def check_refusals():
     say("refused requests changed nothing (state_seq %d)" % s1["state_seq"])
 
 
+def check_gimbal():
+    """A view at 90 degrees about y (where the three saved rotations are
+    degenerate) saves a scene that renders the same frame."""
+    st, body = req("POST", "/api/cmd?token=" + TOKEN,
+                   b"view reset\nrotate x 30\nrotate y 90\nrotate z 10")
+    if st != 200:
+        fail("gimbal view refused: %r" % body)
+    want, seq = int(body), 0
+    while True:
+        c = http.client.HTTPConnection("127.0.0.1", PORT, timeout=60)
+        c.request("GET", "/api/frame?after=%d&token=%s" % (seq, TOKEN))
+        r = c.getresponse()
+        r.read()
+        if r.status == 200:
+            f = [int(x) for x in r.getheader("X-Pvr-Frame").split()]
+            seq = f[0]
+            if f[1] >= want and f[4] == 1:
+                break
+        c.close()
+    paths = []
+    for what in ("scene", "frame"):
+        st, body = req("POST", "/api/save?what=%s&token=%s" % (what, TOKEN),
+                       b"")
+        if st != 200:
+            fail("save %s: %d %r" % (what, st, body))
+        paths.append(body.decode())
+    ref = os.path.join(OUT, "gimbal-%d.png")
+    subprocess.run([VPRENDER, "--quiet", "-o", ref, paths[0]], check=True)
+    md, psnr = browser.compare(VPRENDER, paths[1], ref % 0)
+    say("view at y 90 degrees: saved frame vs vprender of %s: max diff %d, "
+        "PSNR %.2f dB" % (os.path.basename(paths[0]), md, psnr))
+    if psnr < MIN_PSNR:
+        fail("gimbal view: PSNR %.2f dB < %.0f" % (psnr, MIN_PSNR))
+
+
 check_refusals()
+check_gimbal()
 
 # ---- in the browser ----
 
