@@ -24,6 +24,10 @@ if [ ! -r "$vol" ]; then
     echo "demo: $vol (VolPack's brainsmall.den is not installed)"
     "$BIN/vprender" --mkvol phantom 128 "$vol"
 fi
+# brainsmall.den carries no orientation: its index axes are the world axes
+# (x right, y up, z toward the viewer), and its y index runs from the top
+# of the head down, so "rotate x 180" stands the head upright (and shows
+# its other side); see "World frame" in the README.
 cat >"$out/scene.txt" <<EOS
 # demo scene: $vol
 volume $vol

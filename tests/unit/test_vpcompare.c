@@ -96,6 +96,8 @@ typedef struct scene_def {
     double deg[4];
     int rgb;            /* colour ramp instead of grey */
     int depthcue;
+    int readme;         /* VolPack gets rendervolume.c's own calls, we get
+                           the README scene (the rule converts them) */
 } scene_def;
 
 static const float ramp_col[3][4] = {
@@ -114,6 +116,12 @@ static void our_params(vp_params *p, const scene_def *sd)
     if (getenv("VPCOMPARE_LIGHT"))
         sscanf(getenv("VPCOMPARE_LIGHT"), "%f %f %f", &p->lights[0].dir[0],
                &p->lights[0].dir[1], &p->lights[0].dir[2]);
+    if (sd->readme) {
+        /* README rule: VolPack's light (lx, ly, lz) is ours (-lx, ly, lz) */
+        p->lights[0].dir[0] = -0.3f;
+        p->lights[0].dir[1] = 0.3f;
+        p->lights[0].dir[2] = 1.0f;
+    }
     p->depthcue = sd->depthcue;
     p->dc_front = 1.4f;
     p->dc_density = 1.5f;
@@ -297,7 +305,8 @@ static int volpack_render(const unsigned char *vol, const scene_def *sd,
     /* our light toward (0.3, 0.3, 1) in eye space; VolPack's direction
      * points from the light and lives in its world space, which is ours
      * turned by Rx(180): (-lx, ly, lz) */
-    vpSetLight(vpc, VP_LIGHT0, VP_DIRECTION, -0.3, 0.3, 1.0);
+    vpSetLight(vpc, VP_LIGHT0, VP_DIRECTION, sd->readme ? 0.3 : -0.3, 0.3,
+               1.0);
     vpSetLight(vpc, VP_LIGHT0, VP_COLOR, 1.0, 1.0, 1.0);
     vpEnable(vpc, VP_LIGHT0, 1);
     if (sd->depthcue) {
@@ -310,9 +319,14 @@ static int volpack_render(const unsigned char *vol, const scene_def *sd,
      * then undo our rotations' signs in reverse order */
     vpCurrentMatrix(vpc, VP_MODEL);
     vpIdentityMatrix(vpc);
-    if (!getenv("VPCOMPARE_VPRAW"))
+    if (sd->readme) {
+        /* exactly rendervolume.c's view */
+        vpSeti(vpc, VP_CONCAT_MODE, VP_CONCAT_LEFT);
+        vpRotate(vpc, VP_Y_AXIS, 130.0);
+        vpRotate(vpc, VP_X_AXIS, -15.0);
+    } else if (!getenv("VPCOMPARE_VPRAW"))
         vpRotate(vpc, VP_X_AXIS, -180.0);
-    for (int q = 0; q < sd->nrot; q++) {
+    for (int q = 0; q < sd->nrot && !sd->readme; q++) {
         int r = getenv("VPCOMPARE_VPRAW") ? q : sd->nrot - 1 - q;
         vpRotate(vpc, sd->axis[r] == 'x' ? VP_X_AXIS :
                       sd->axis[r] == 'y' ? VP_Y_AXIS : VP_Z_AXIS,
@@ -362,15 +376,20 @@ int main(void)
     if (vol && getenv("VPCOMPARE_SYNTH"))
         synth(vol);
     static const scene_def scenes[] = {
-        { 2, { 'y', 'x' }, { 130, -15 }, 0, 1 },   /* rendervolume */
-        { 2, { 'x', 'z' }, { 60, 25 }, 0, 1 },     /* a second view */
-        { 2, { 'y', 'x' }, { 130, -15 }, 1, 0 },   /* RGB colour ramp */
+        { 2, { 'y', 'x' }, { 130, -15 }, 0, 1, 0 },   /* rendervolume */
+        { 2, { 'x', 'z' }, { 60, 25 }, 0, 1, 0 },     /* a second view */
+        { 2, { 'y', 'x' }, { 130, -15 }, 1, 0, 0 },   /* RGB colour ramp */
+        /* README "VolPack rendervolume settings": rendervolume's
+         * vpRotate(Y, 130), vpRotate(X, -15) by the README's rule */
+        { 3, { 'y', 'x', 'x' }, { -130, 15, 180 }, 0, 1, 1 },
     };
     static const char *names[] = { "rendervolume view", "second view",
-                                   "RGB colour ramp" };
+                                   "RGB colour ramp",
+                                   "README scene vs rendervolume.c's own "
+                                   "view and light" };
     const char *dump = getenv("VPCOMPARE_DUMP");
     const char *rot = getenv("VPCOMPARE_ROT");   /* "y 130 x -15": scene 0 */
-    scene_def sc[3];
+    scene_def sc[4];
     memcpy(sc, scenes, sizeof sc);
     if (getenv("VPCOMPARE_NODC"))
         sc[0].depthcue = 0;
@@ -394,7 +413,7 @@ int main(void)
     tap_skip_one("VolPack (libvolpack1-dev) not installed",
                  "VolPack agreement");
 #else
-    for (int s = 0; s < 3; s++) {
+    for (int s = 0; s < 4; s++) {
         int nch = sc[s].rgb ? 3 : 1;
         size_t n = (size_t)IMG * IMG * nch;
         unsigned char *a = calloc(n, 1), *b = calloc(n, 1);
