@@ -134,14 +134,27 @@ static int tool_compare(const char *a, const char *b)
     se /= (double)n * 3;
     psnr = se > 0 ? 10 * log10(255.0 * 255.0 / se) : INFINITY;
     {
-        /* silhouettes: pixels more than 8/255 away (any channel) from
-         * the image's top-left pixel, the background */
+        /* silhouettes: alpha >= 1/2 when both images have an alpha
+         * channel (some alpha below 255), else pixels more than 8/255
+         * away (any channel) from the image's top-left pixel, the
+         * background */
         size_t in_a = 0, in_b = 0, both = 0;
+        int alpha = 0, ta = 0;
+        for (i = 0; i < n; i++) {
+            ta |= pa[i * 4 + 3] < 255;
+            alpha |= pb[i * 4 + 3] < 255;
+        }
+        alpha &= ta;
         for (i = 0; i < n; i++) {
             int sa = 0, sb = 0;
-            for (int c = 0; c < 4; c++) {
-                sa |= abs((int)pa[i * 4 + c] - (int)pa[c]) > 8;
-                sb |= abs((int)pb[i * 4 + c] - (int)pb[c]) > 8;
+            if (alpha) {
+                sa = pa[i * 4 + 3] >= 128;
+                sb = pb[i * 4 + 3] >= 128;
+            } else {
+                for (int c = 0; c < 4; c++) {
+                    sa |= abs((int)pa[i * 4 + c] - (int)pa[c]) > 8;
+                    sb |= abs((int)pb[i * 4 + c] - (int)pb[c]) > 8;
+                }
             }
             in_a += (size_t)sa;
             in_b += (size_t)sb;
