@@ -16,7 +16,11 @@
  * that neither renderer can composite one channel.
  *
  *   bench_vp [-s "1 2 4"] [-i "256 512 1024"] [-r RUNS] [-O VIEWS]
+ *   bench_vp -m ours|volpack -s SCALE
  *
+ * -m: peak memory of one renderer alone (this process: the volume, the
+ * classified copies of all three axes, one 512^2 frame), printed as
+ * "peak_bytes voxels".
  * -O VIEWS measures orbits instead (what an animation does): every frame
  * a new view, VIEWS views around the y axis, each renderer rebuilding
  * its view-dependent tables (our shading tables, VolPack's vpShadeTable)
@@ -25,6 +29,7 @@
  * frames and of the per-frame ratios, plus our shading-table time.
  */
 #include <math.h>
+#include <sys/resource.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -446,6 +451,7 @@ out_free:
 int main(int argc, char **argv)
 {
     int orbit = 0;
+    const char *memwho = NULL;
     const char *scales = "1 2", *imgs = "256 512 1024";
     int runs = 5, s, img, off, off2;
     size_t last_ne = 0;
@@ -457,6 +463,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "-i")) imgs = argv[i + 1];
         else if (!strcmp(argv[i], "-r")) runs = atoi(argv[i + 1]);
         else if (!strcmp(argv[i], "-O")) orbit = atoi(argv[i + 1]);
+        else if (!strcmp(argv[i], "-m")) memwho = argv[i + 1];
     }
     if (runs < 1) runs = 1;
     if (runs > 31) runs = 31;
@@ -473,6 +480,43 @@ int main(int argc, char **argv)
         if (w)
             measure(brain, bd, 256, 0, 0, 2, 1, w, &c1, &c2, &c3);
         free(w);
+    }
+    if (memwho) {
+        size_t dim[3] = { bd[0] * (size_t)atoi(scales), bd[1] *
+                          (size_t)atoi(scales), bd[2] * (size_t)atoi(scales) };
+        unsigned char *vol = brain;
+        float *out = malloc((size_t)512 * 512 * 4 * sizeof(float));
+        struct rusage ru;
+        char err[256];
+        result r;
+        side_ours o;
+        if (dim[0] != bd[0]) {
+            vol = malloc(dim[0] * dim[1] * dim[2]);
+            if (!vol || vp_volume_resample(vol, dim, brain, bd, VP_TYPE_UINT8,
+                                           err, sizeof err)) {
+                fprintf(stderr, "bench_vp: resample: %s\n", err);
+                return 1;
+            }
+            free(brain);
+        }
+        if (!strcmp(memwho, "ours")) {
+            if (ours_setup(&o, vol, dim, 512, 0, 0, out, &r))
+                return 1;
+            for (int k = 0; k < 4; k++)     /* every axis built */
+                orbit_frame_ours(&o, k, 4);
+        } else {
+#ifdef HAVE_VOLPACK
+            side_vp w;
+            if (volpack_setup(&w, vol, dim, 512, 0, 0))
+                return 1;
+#else
+            return 1;
+#endif
+        }
+        getrusage(RUSAGE_SELF, &ru);
+        printf("%.0f %zu\n", (double)ru.ru_maxrss * 1024.0,
+               dim[0] * dim[1] * dim[2]);
+        return 0;
     }
     if (orbit > 0) {
         printf("| volume | image | path | ours ms | VolPack ms | ratio | "

@@ -1,0 +1,185 @@
+#!/bin/sh
+# scripts/bench_orbit.sh: what users do, an orbit (a new view every
+# frame), end to end.  Prints the Markdown tables of the README's
+# benchmark section:
+#
+#  1. bin/master -n 1 against -n 2, end-to-end frames per second (the
+#     master's time per frame: send, render, composite, collect, warp,
+#     image to the master, waiting for the writer; PNG frames written),
+#     on brainsmall and its 2x, 4x (and 8x) upsampled copies at 512^2
+#     and 1024^2, in turns (P = 1 first in odd rounds, P = 2 first in
+#     even ones), medians over the rounds of the per-round ratio; and the
+#     worst frame after the first against the median (axis switches);
+#  2. our renderer against VolPack on the same orbit at VolPack's
+#     settings, frame by frame in turns (bench_vp -O);
+#  3. the same orbit through VTK's CPU ray caster (2 threads, offscreen
+#     under xvfb-run; skipped with a message when python3-vtk9 or xvfb
+#     is missing) next to VolPack and us;
+#  4. peak memory per voxel: ours (vprender, P = 1), VolPack, VTK.
+#
+#   sh scripts/bench_orbit.sh [quick]
+#
+# Environment: BENCH_FRAMES (orbit frames, default 36; quick 12),
+# BENCH_ROUNDS (default 3; quick 2), BENCH_8X=1 adds the 1024x1024x672
+# copy (built once, about 1 GB in build/volcache, 4 GB per run),
+# BENCH_SIZES (default "512 1024"; quick "512").  Upsampled copies are
+# cached in build/volcache (make clean removes them).
+set -eu
+TOP=$(cd "$(dirname "$0")/.." && pwd)
+BUILD=${BUILD:-build/release}
+BIN=${BENCH_BIN:-$TOP/bin}
+export PVM_ROOT=${PVM_ROOT:-/usr/lib/pvm3} PVM_ALLOW_ROOT=1
+quick=0
+[ "${1:-}" = quick ] && quick=1
+if [ $quick = 1 ]; then
+    FRAMES=${BENCH_FRAMES:-12} ROUNDS=${BENCH_ROUNDS:-2}
+    SIZES=${BENCH_SIZES:-512} SCALES="1 2"
+else
+    FRAMES=${BENCH_FRAMES:-36} ROUNDS=${BENCH_ROUNDS:-3}
+    SIZES=${BENCH_SIZES:-512 1024} SCALES="1 2 4"
+    [ "${BENCH_8X:-0}" = 1 ] && SCALES="$SCALES 8"
+fi
+BRAIN=/usr/share/doc/libvolpack1-dev/examples/brainsmall.den
+if [ ! -r "$BRAIN" ] || [ ! -x "$BIN/master" ]; then
+    echo "bench_orbit: needs $BRAIN (libvolpack1-dev) and bin/master; skipped" >&2
+    exit 0
+fi
+cache=$TOP/build/volcache
+work=$TOP/build/bench_orbit
+mkdir -p "$cache"
+rm -rf "$work"
+mkdir -p "$work"
+
+vol_of() {      # SCALE -> path (building the cached copy once)
+    if [ "$1" = 1 ]; then echo "$BRAIN"; return; fi
+    v=$cache/brain${1}x.nrrd
+    [ -f "$v" ] || "$BIN/vprender" --resample "$BRAIN" "$1" "$v" >&2
+    echo "$v"
+}
+dims_of() {
+    case $1 in 1) echo 128x128x84 ;; 2) echo 256x256x168 ;;
+        4) echo 512x512x336 ;; 8) echo 1024x1024x672 ;; esac
+}
+scene_of() {    # VOL SIZE: VolPack's rendervolume look, no render
+    printf 'volume %s\nimage %s %s\n' "$1" "$2" "$2"
+    printf 'opacity scalar 0 0 24 1 255 1\n'
+    printf 'opacity gradient 0 0 5 0 20 1 221 1\n'
+    printf 'min-opacity 0.05\nmax-ray-opacity 0.95\n'
+    printf 'shading phong 0.18 0.35 0.39 10\nlight 0.3 0.3 1\n'
+    printf 'depthcue 1.4 1.5\nrotate x -15\n'
+}
+sh "$TOP/scripts/orbit.sh" $((FRAMES + 1)) y >"$work/orbit.txt"
+
+# run P VOL SIZE TAG: one orbit through the master; prints "ms_per_frame
+# worst_over_median" from the timing CSV (frame 0, which classifies,
+# left out)
+run() {
+    d=$work/$4
+    mkdir -p "$d"
+    scene_of "$2" "$3" >"$d/scene.txt"
+    PVM_TMP=$(mktemp -d /tmp/pvmt.XXXXXX)
+    export PVM_TMP
+    if ! timeout 1200 "$BIN/master" -n "$1" --quiet -o "$d/f%04d.png" \
+        --timing "$d/t.csv" "$d/scene.txt" <"$work/orbit.txt" \
+        >"$d/out.txt" 2>"$d/err.txt"; then
+        echo "bench_orbit: run $4 failed:" >&2
+        cat "$d/err.txt" >&2
+        rm -rf "$PVM_TMP"
+        return 1
+    fi
+    rm -rf "$PVM_TMP"
+    awk -F, 'NR > 2 { t[++n] = $8; s += $8 }
+        END {
+            for (i = 2; i <= n; i++) { v = t[i]; for (j = i - 1; j >= 1 && t[j] > v; j--) t[j + 1] = t[j]; t[j + 1] = v }
+            m = n % 2 ? t[(n + 1) / 2] : (t[n / 2] + t[n / 2 + 1]) / 2
+            printf "%.3f %.2f\n", s / n, t[n] / m
+        }' "$d/t.csv"
+    rm -f "$d"/f*.png
+}
+med() { sort -g | awk '{ v[++n] = $1 } END { print n % 2 ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2 }'; }
+
+echo "## Orbits end to end: master -n 1 against -n 2 ($(nproc) CPUs)"
+echo
+echo "brainsmall and its upsampled copies, VolPack's rendervolume look,"
+echo "an orbit of $FRAMES frames around y (a new view every frame), PNG"
+echo "frames written; ms per frame = the master's time per frame after the"
+echo "first (the sum of these is the run's wall time), fps = 1000 / ms;"
+echo "medians over $ROUNDS rounds in turns; speed-up = median of the per-round"
+echo "ratio P=1 / P=2; worst = the slowest frame after the first over the median."
+echo
+echo "| volume | image | P=1 ms | P=1 fps | P=2 ms | P=2 fps | speed-up | worst/median P=1 | P=2 |"
+echo "|---|---|---|---|---|---|---|---|---|"
+for sc in $SCALES; do
+    v=$(vol_of $sc)
+    for size in $SIZES; do
+        : >"$work/r1" ; : >"$work/r2"; : >"$work/q"; : >"$work/w1"; : >"$work/w2"
+        r=1
+        while [ $r -le $ROUNDS ]; do
+            if [ $((r % 2)) = 1 ]; then order="1 2"; else order="2 1"; fi
+            for P in $order; do
+                set -- $(run $P "$v" $size "s${sc}i${size}p${P}r$r")
+                echo "$1" >>"$work/r$P"
+                echo "$2" >>"$work/w$P"
+            done
+            paste -d' ' "$work/r1" "$work/r2" | tail -1 | awk '{ printf "%.4f\n", $1 / $2 }' >>"$work/q"
+            r=$((r + 1))
+        done
+        a=$(med <"$work/r1") b=$(med <"$work/r2") q=$(med <"$work/q")
+        w1=$(med <"$work/w1") w2=$(med <"$work/w2")
+        echo "$sc $size $a $b" >>"$work/e2e"
+        awk -v d="$(dims_of $sc)" -v s=$size -v a=$a -v b=$b -v q=$q -v w1=$w1 -v w2=$w2 'BEGIN {
+            printf "| %s | %d^2 | %.1f | %.1f | %.1f | %.1f | %.2f | %.2f | %.2f |\n", d, s, a, 1000 / a, b, 1000 / b, q, w1, w2 }'
+    done
+done
+echo
+
+echo "## Orbit renders against VolPack (single-threaded, in turns)"
+echo
+echo "bench_vp -O $FRAMES: every frame a new view, each renderer rebuilding its"
+echo "view-dependent tables; medians over all frames of $ROUNDS orbits."
+echo
+sc_list=$(echo "$SCALES" | sed 's/ 8//')
+"$TOP/$BUILD/bench/bench_vp" -O "$FRAMES" -s "$sc_list" -i "256 512" -r "$ROUNDS"
+echo
+
+echo "## VTK 9.1 CPU ray caster on the same orbit (2 threads, 512^2)"
+echo
+vtk_ok=1
+if ! command -v xvfb-run >/dev/null 2>&1 || ! /usr/bin/python3 -c 'import vtk' 2>/dev/null; then
+    echo "(skipped: needs python3-vtk9 and xvfb: apt-get install python3-vtk9 xvfb)"
+    vtk_ok=0
+fi
+if [ $vtk_ok = 1 ]; then
+    echo "vtkFixedPointVolumeRayCastMapper, one sample per voxel, the same ramps and"
+    echo "Phong terms, median ms per frame of $FRAMES (render only, no file"
+    echo "written), next to master -n 2 end to end (table 1, PNG written)."
+    echo
+    echo "| volume | VTK ms | master -n 2 ms | VTK / ours |"
+    echo "|---|---|---|---|"
+    for sc in $SCALES; do
+        v=$(vol_of $sc)
+        set -- $(xvfb-run -a /usr/bin/python3 "$TOP/tests/bench/vtk_orbit.py" "$v" 512 "$FRAMES" 2 2>/dev/null)
+        echo "$sc vtk $2 $4 $5" >>"$work/vtk"
+        o=$(awk -v s=$sc '$1 == s && $2 == 512 { print $4 }' "$work/e2e")
+        awk -v d="$(dims_of $sc)" -v t=$2 -v o="${o:-0}" 'BEGIN {
+            r = (o > 0) ? sprintf("%.1f", t / o) : "-"
+            printf "| %s | %.1f | %.1f | %s |\n", d, t, o, r }'
+    done
+    echo
+fi
+
+echo "## Peak memory per voxel (one process, all three axis copies)"
+echo
+echo "| volume | ours (P = 1) B/voxel | VolPack B/voxel | VTK B/voxel |"
+echo "|---|---|---|---|"
+for sc in $(echo "$SCALES" | sed 's/ 8//'); do
+    set -- $("$TOP/$BUILD/bench/bench_vp" -m ours -s $sc)
+    o=$(awk -v a=$1 -v b=$2 'BEGIN { printf "%.2f", a / b }')
+    set -- $("$TOP/$BUILD/bench/bench_vp" -m volpack -s $sc 2>/dev/null || echo 0 1)
+    w=$(awk -v a=$1 -v b=$2 'BEGIN { printf "%.2f", a / b }')
+    t=-
+    if [ -f "$work/vtk" ]; then
+        t=$(awk -v s=$sc '$1 == s { printf "%.2f", $4 / $5 }' "$work/vtk")
+    fi
+    echo "| $(dims_of $sc) | $o | $w | ${t:--} |"
+done
