@@ -56,6 +56,18 @@ static void on_png_warning(png_structp png, png_const_charp text)
     (void)text;
 }
 
+/* zlib level of every PNG written after png_out_level_set (process-wide;
+ * set it before any writer thread starts) */
+static int png_level = 1;
+
+int png_out_level_set(int level)
+{
+    if (level < 0 || level > 9)
+        return -1;
+    png_level = level;
+    return 0;
+}
+
 /* Write rows of 8-bit pixels with `channels` channels to path through
  * outfile.c (a temporary file renamed into place, or in place for a
  * device or FIFO).  The one place with setjmp for writing. */
@@ -84,8 +96,9 @@ static int write_rows(const char *path, int w, int h, int channels,
         goto out_fail;
     }
     png_init_io(png, f);
-    png_set_compression_level(png, 1);
-    png_set_filter(png, 0, PNG_FILTER_SUB);
+    /* level 0: stored deflate blocks, nothing to gain from a filter */
+    png_set_compression_level(png, png_level);
+    png_set_filter(png, 0, png_level ? PNG_FILTER_SUB : PNG_FILTER_NONE);
     ctype = channels == 4   ? PNG_COLOR_TYPE_RGBA
             : channels == 3 ? PNG_COLOR_TYPE_RGB
                             : PNG_COLOR_TYPE_GRAY;

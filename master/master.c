@@ -29,6 +29,7 @@
 #include <unistd.h>
 
 #include "master.h"
+#include "png_out.h"
 #include "outfile.h"
 #include "web.h"
 
@@ -58,6 +59,11 @@ static const opt opts[] = {
       "%d): each frame replaces the one before" },
     { "--alpha", OPT_FLAG, 0, 1, "off", NULL, OFF(alpha),
       "write RGBA PNGs (default: RGB over the background)" },
+    { "--png-level", OPT_INT, 0, 9, "1", "N", OFF(png_level),
+      "zlib level of the PNG frames: 1 (Sub filter) measured best for "
+      "interactive frames, 0 writes them uncompressed (3-4x faster, 9x "
+      "larger on brainsmall; for batch runs that post-process), 9 "
+      "smallest and slowest" },
     { "--timing", OPT_STR, 0, 0, "none", "FILE.csv", OFF(timing),
       "write one CSV row of per-phase times (max over PEs) per frame" },
     { "--stats", OPT_FLAG, 0, 1, "off", NULL, OFF(stats),
@@ -479,9 +485,11 @@ int main(int argc, char **argv)
     m->o.pattern = "frame%04d.png";
     m->o.timeout_s = 600;
     m->o.frag_size = 1048576;
+    m->o.png_level = 1;
     catch_signals();
     parse_options(m, argc, argv);
     check_pattern(m);
+    png_out_level_set(m->o.png_level);
     if (geteuid() == 0 && getenv("PVM_ALLOW_ROOT") == NULL) {
         /* libpvm would print a banner and exit(1) in the first call */
         fprintf(stderr, "master: error: running as root needs "
