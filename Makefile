@@ -3,7 +3,7 @@
 #   make            build bin/master, bin/slave, bin/vprender, bin/refrender
 #   make check      unit tests (no PVM) then integration tests (private pvmd)
 #   make demo       render the default scene with the master and its slaves
-#   make bench      benchmarks against VolPack and across P
+#   make bench      benchmarks: orbits P = 1 vs 2, VolPack, VTK (QUICK=1: short)
 #   make bench-web  latency of the browser viewer (master --serve)
 #   make accuracy   accuracy-versus-time report in build/accuracy/
 #   make install PREFIX=/usr/local DESTDIR=
@@ -17,6 +17,7 @@ PVM_ROOT ?= /usr/lib/pvm3
 PVM_ARCH ?= LINUX64
 DEBUG    ?= 0
 V        ?= 0
+QUICK    ?= 0
 
 ifeq ($(CC),cc)
 CC := gcc
@@ -262,7 +263,7 @@ demo: all
 	@sh scripts/demo.sh
 
 bench: all tests
-	@BUILD=$(BUILD) sh scripts/bench.sh
+	@BUILD=$(BUILD) BENCH_QUICK=$(QUICK) sh scripts/bench.sh
 
 # Latency of the browser viewer (master --serve) in headless Chromium.
 bench-web: all
