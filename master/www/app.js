@@ -17,6 +17,7 @@ const pvr = {
   acked: 0,          // newest command id the master accepted
   lat: [],           // {ms, refined, id}: pointer event -> frame on screen
   drawn: 0,          // frames drawn
+  drafts: 0,         // of them drafts (a drag's cheaper quality)
   errors: 0,         // commands the master refused
   state: null,
 };
@@ -130,6 +131,7 @@ function draw(f, tm, buf) {
     }
     pvr.frame = { seq, applied, refined, w, h };
     pvr.drawn++;
+    if (!refined) pvr.drafts++;
     fpsTimes.push(now);
     fpsTimes = fpsTimes.filter((x) => x > now - 1000);
     $('timing').textContent =

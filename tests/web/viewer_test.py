@@ -207,6 +207,11 @@ try:
         a.move_by_offset(6, 2)
     a.release().perform()
     check("drag (rotate)")
+    drafts = d.execute_script("return pvr.drafts")
+    if drafts < 1:
+        fail("the drag drew no draft frame (expected one slice per voxel "
+             "while dragging at quality 2)")
+    say("the drag drew %d draft frame(s) before the refined one" % drafts)
 
     # shift-drag: pan
     from selenium.webdriver.common.keys import Keys
