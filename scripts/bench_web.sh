@@ -19,6 +19,8 @@ vol=/usr/share/doc/libvolpack1-dev/examples/brainsmall.den
 out=$TOP/build/bench-web
 rm -rf "$out"
 mkdir -p "$out"
+mpid=
+trap '[ -n "$mpid" ] && kill -INT $mpid 2>/dev/null || true' EXIT
 r=1
 while [ $r -le "$ROUNDS" ]; do
     for n in ${SIZES:-256 512}; do
@@ -46,6 +48,7 @@ EOF
         /usr/bin/python3 "$TOP/scripts/bench_web.py" "$url" "${n}^2" ||
             kill -INT $mpid 2>/dev/null || true
         wait $mpid || true
+        mpid=
         rm -rf "$PVM_TMP"
     done
     r=$((r + 1))

@@ -40,14 +40,22 @@ serve() {
     wait_for_line 60 url.txt 'viewer at http' ||
         { cat err.txt; fail "no URL printed"; }
     url=$(sed -n 's/^master: viewer at //p' url.txt)
+    # the master itself, not the timeout(1) around it (--verbose)
+    master=$(sed -n 's/^master: tid t[0-9a-f]* pid \([0-9]*\).*/\1/p' err.txt)
+    [ -n "$master" ] || { cat err.txt; fail "no master pid printed"; }
 }
+# whatever fails, a serving master (and its slaves, its pvmd) ends
+master=
+trap 'if [ -n "$master" ] && kill -INT $master 2>/dev/null; then sleep 1; fi
+      pvm_stop' EXIT
 
 serve --serve 127.0.0.1:0 -n 2 --verbose --render-delay 150 -o out/f%04d.png scene.txt
 pids=$(pe_pids err.txt)
 say "serving at $url, PEs $(echo $pids)"
 $PY "$TOP/tests/web/viewer_test.py" "$url" "$BIN" "$TRASH/out" ||
-    { tail -20 err.txt; kill -INT $mpid; fail "browser checks"; }
+    { tail -20 err.txt; fail "browser checks"; }
 wait $mpid; rc=$?
+master=
 [ $rc -eq 0 ] || { cat err.txt; fail "master after quit exited with $rc"; }
 wait_gone 10 $pids || fail "slaves alive after quit"
 n=$(pvm_ntasks)
@@ -66,11 +74,9 @@ pids=$(pe_pids err.txt)
 vmdir=$(sed -n 's/.*started a private pvmd in \([^,]*\),.*/\1/p' err.txt)
 pvmd=$(PVM_TMP=$vmdir pvm_pid_of_daemon || true)
 [ -n "$pvmd" ] || fail "no pvmd of the master's own"
-# the master itself, not the timeout(1) around it
-master=$(sed -n 's/^master: tid t[0-9a-f]* pid \([0-9]*\).*/\1/p' err.txt)
-[ -n "$master" ] || { cat err.txt; fail "no master pid printed"; }
 kill -INT $master
 wait $mpid; rc=$?
+master=
 [ $rc -ne 0 ] || fail "SIGINT: master exited 0"
 grep -q 'interrupted by signal' err.txt || { cat err.txt; fail "no message for SIGINT"; }
 wait_gone 10 $pids $pvmd || fail "SIGINT: slaves or pvmd left"
