@@ -218,17 +218,24 @@ fuzz-seeds: $(BUILD)/fuzz/mkseeds
 	mkdir -p tests/fuzz/corpus/msg
 	$(BUILD)/fuzz/mkseeds tests/fuzz/corpus/msg
 
-# libFuzzer builds (clang, ASan+UBSan), one binary per harness.
+# libFuzzer builds (clang, ASan+UBSan): the libraries once, then one
+# binary per harness.
 FUZZ_LIBSRC := $(COMMON_SRC) $(VP_SRC)
-fuzz-build: | $(DEPS_STAMP)
-	@mkdir -p $(FUZZ_DIR)
-	@for n in $(FUZZ_NAMES); do \
-	  echo "  FUZZCC  $(FUZZ_DIR)/fuzz_$$n"; \
-	  $(FUZZ_CC) -O1 -g -fsanitize=fuzzer,address,undefined \
-	    -fno-sanitize-recover=undefined $(CPPFLAGS) -Itests/fuzz \
-	    $(PKG_CFLAGS) -std=c11 -Wall -Wextra -o $(FUZZ_DIR)/fuzz_$$n \
-	    tests/fuzz/fuzz_$$n.c $(FUZZ_LIBSRC) $(LIBS) || exit 1; \
-	done
+FUZZ_CFLAGS := -O1 -g -fsanitize=fuzzer-no-link,address,undefined \
+               -fno-sanitize-recover=undefined -std=c11 -Wall -Wextra
+fobj = $(patsubst %.c,$(FUZZ_DIR)/obj/%.o,$(1))
+$(FUZZ_DIR)/obj/%.o: %.c | $(DEPS_STAMP) $(FUZZ_DIR)/.deps-ok
+	@mkdir -p $(dir $@)
+	@$(if $(Q),echo "  FUZZCC  $<")
+	$(Q)$(FUZZ_CC) $(FUZZ_CFLAGS) $(CPPFLAGS) -Itests/fuzz $(PKG_CFLAGS) -c -o $@ $<
+$(FUZZ_DIR)/fuzz_%: $(FUZZ_DIR)/obj/tests/fuzz/fuzz_%.o $(call fobj,$(FUZZ_LIBSRC))
+	@$(if $(Q),echo "  FUZZLD  $@")
+	$(Q)$(FUZZ_CC) -fsanitize=fuzzer,address,undefined -o $@ $^ $(LIBS)
+fuzz-build: $(FUZZ_DIR)/.deps-ok $(addprefix $(FUZZ_DIR)/fuzz_,$(FUZZ_NAMES))
+$(FUZZ_DIR)/.deps-ok: scripts/deps.sh
+	@mkdir -p $(dir $@)
+	@command -v $(FUZZ_CC) >/dev/null 2>&1 || sh scripts/deps.sh --fuzz
+	@touch $@
 
 # Each harness for FUZZ_TIME seconds (or FUZZ_EXECS inputs, if sooner)
 # from the committed corpus (new

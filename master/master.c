@@ -75,7 +75,8 @@ static const opt opts[] = {
       "compress collect pieces on PE 0's host too (costs more than it "
       "saves there: memory is faster than zlib)" },
     { "--no-direct", OPT_FLAG, 0, 1, "off", NULL, OFF(no_direct),
-      "route messages through the pvmds (default: PvmRouteDirect)" },
+      "route messages through the pvmds (default: PvmRouteDirect up to "
+      "128 PEs, through the pvmds above)" },
     { "--frag-size", OPT_INT, 4080, 1048576, "1048576", "BYTES",
       OFF(frag_size), "PvmFragSize for packed (small) messages; images "
       "are packed in place, one fragment each" },
@@ -496,6 +497,18 @@ int main(int argc, char **argv)
                 "PVM_ALLOW_ROOT=1 in the environment (PVM refuses root "
                 "otherwise): export PVM_ALLOW_ROOT=1\n");
         return 1;
+    }
+    /* Above MASTER_DIRECT_MAX PEs libpvm's direct routes fail to set up
+     * (each route listens with a backlog of 1; with 256 PEs connecting
+     * at once 'pvm_tc_conack() connect: Connection refused' and PE 0
+     * died in the collect in about half the runs), through the pvmds
+     * 256 PEs work: scripts/many_pes.sh */
+    if (m->o.npes > MASTER_DIRECT_MAX && !m->o.no_direct) {
+        m->o.no_direct = 1;
+        if (m->o.verbose)
+            fprintf(stderr, "master: %d PEs: messages go through the pvmds "
+                    "(direct routes only up to %d PEs)\n", m->o.npes,
+                    MASTER_DIRECT_MAX);
     }
     m->join = m->o.join || getenv("PVMEPID") != NULL
         || (getenv("PVR_JOIN") && strcmp(getenv("PVR_JOIN"), "1") == 0);

@@ -29,6 +29,7 @@
 #include "vp.h"
 
 #define MASTER_MAX_HOSTS 64
+#define MASTER_DIRECT_MAX 128   /* PEs with direct routes (master.c) */
 
 /* A repeatable string option (--host). */
 typedef struct master_strlist {

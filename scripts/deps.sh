@@ -17,6 +17,12 @@ set -eu
 # tests and the README), python3-vtk9 xvfb xauth (VTK's CPU ray caster,
 # offscreen under Xvfb, a peer on make accuracy's plot)
 PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config libmicrohttpd-dev libnifti2-dev gcc make libvolpack1-dev gnuplot-nox valgrind iproute2 chromium chromium-driver python3-selenium mricron-data python3-vtk9 xvfb xauth"
+# 'deps.sh --fuzz' (make fuzz): clang and its libFuzzer runtime only
+# (make check replays the fuzz corpus with gcc and needs neither)
+if [ "${1:-}" = "--fuzz" ]; then
+    PKGS="clang libclang-rt-14-dev"
+    shift
+fi
 
 missing=""
 for p in $PKGS; do
