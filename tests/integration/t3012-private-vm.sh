@@ -5,7 +5,8 @@
 # second).  After kill -9, SIGHUP, SIGQUIT or a second SIGINT of the
 # master, its pvmd, its slaves and its PVM_TMP directory are gone within
 # 10 s.  A stopped PE (SIGSTOP) is gone after --timeout fires.  --join
-# names a stale pvmd address file at once.
+# names a stale pvmd address file at once.  PVM's [tNNNN] BEGIN / EOF
+# lines are not printed without --verbose.
 . "$(dirname "$0")/../lib.sh"
 [ -x "$BIN/master" ] && [ -x "$BIN/slave" ] || skip_all "bin/master or bin/slave not built"
 [ -x "$PVM_ROOT/lib/pvmd" ] || skip_all "pvmd not installed"
@@ -26,6 +27,8 @@ wait $apid; arc=$?
 [ -f a5.png ] && [ -f b5.png ] || fail "two runs at once: frames missing"
 [ -z "$(ls "$PVM_TMP")" ] || fail "left in PVM_TMP: $(ls "$PVM_TMP")"
 say "ok: two runs at once with one PVM_TMP both finished"
+# quiet by default: PVM's task output markers only with --verbose
+grep -E '^\[t[0-9a-f]+\] (BEGIN|EOF)' a.err b.err && fail "PVM's task markers printed without --verbose"
 
 # ---- every way the master can end ----
 start_master() {    # a master waiting for frames on a FIFO; sets mpid vmdir dpid pids
@@ -87,3 +90,14 @@ echo "$stale/pvmtmp999999.0" >"$stale/pvmd.$(id -u)"
 PVM_TMP=$stale timeout 20 "$BIN/master" --join -n 1 two.txt </dev/null 2>err.txt && fail "joined a stale machine"
 grep -qF "stale pvmd address file '$stale/pvmd.$(id -u)'" err.txt || { cat err.txt; fail "stale file not named"; }
 say "ok: $(cat err.txt)"
+
+# ---- the progress line with frames from standard input ----
+if command -v script >/dev/null 2>&1; then
+    printf 'volume %s\nimage 32 32\nrender\n' "$vol" >one.txt
+    printf 'rotate y 10\nrender\nrender\nquit\n' |
+        PVM_TMP=$PVM_TMP timeout 60 script -qec "$BIN/master -n 1 -o p%d.png $TRASH/one.txt" /dev/null >tty.txt 2>&1
+    [ -f p2.png ] || { cat tty.txt; fail "progress: no third frame"; }
+    grep -q 'frame [23] of 1' tty.txt && { cat tty.txt; fail "progress: 'frame N of 1' past the scene's count"; }
+    grep -q 'frame 3, ' tty.txt || { cat tty.txt; fail "progress: no total-free line for frame 3"; }
+    say "ok: progress drops the total once stdin frames outrun the scene"
+fi
