@@ -246,7 +246,7 @@ lab_wait_empty 10 || fail "left behind: A: $(lab_pids A) B: $(lab_pids B)"
 lab_on A sh -c 'echo quit | timeout 20 pvm -npvmhostA' >/dev/null 2>&1
 [ -e "$LAB_TMP_A/pvmd.$(id -u)" ] || fail "cannot start a pvmd as pvmhostA"
 mkdir m6
-lab_on A timeout 60 "$BIN/master" -n 2 --host pvmhostB --host . -o m6/f%d.png small.txt \
+lab_on A timeout 60 "$BIN/master" --join -n 2 --host pvmhostB --host . -o m6/f%d.png small.txt \
     </dev/null >m6.out 2>m6.err || { cat m6.err; fail "master in a running machine failed"; }
 grep -q '^master: 2 PEs on 2 hosts: pe 0 on pvmhostB, pe 1 on pvmhostA$' m6.err ||
     { cat m6.err; fail "PEs not on both hosts of a running machine"; }
