@@ -1,5 +1,5 @@
 #!/bin/sh
-# t2007: local processes cannot delay or break the doorbell.  With
+# t2008: local processes cannot delay or break the doorbell.  With
 # --bell-delay the master shows PE 0's doorbell address and waits before
 # it connects; meanwhile 50 silent connections and 5 with a wrong cookie
 # are made to it (and kept open).  PE 0 serves all connections at once,
