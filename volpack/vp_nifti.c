@@ -57,12 +57,18 @@ typedef struct nii_hdr {
 static int nii_read_start(const char *path, void *buf, size_t n,
                           size_t *got, int *gz, char *err, size_t errlen)
 {
-    gzFile f = gzopen(path, "rb");
-    int r;
+    uint64_t size;
+    int fd = vpio_open_rd(path, &size, err, errlen, NULL), r;
+    gzFile f;
 
-    if (!f)
-        return vpio_fail(err, errlen, VP_ERR_IO, "cannot open '%s': %s",
-                         path, strerror(errno ? errno : ENOMEM));
+    if (fd < 0)                 /* the one open helper: regular files only */
+        return fd;
+    f = gzdopen(fd, "rb");      /* gzclose closes fd */
+    if (!f) {
+        close(fd);
+        return vpio_fail(err, errlen, VP_ERR_NOMEM, "cannot read '%s': out "
+                         "of memory", path);
+    }
     r = gzread(f, buf, (unsigned)n);
     *gz = !gzdirect(f);
     if (r < 0) {
