@@ -49,7 +49,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         int i;
         for (i = 0; i < 3; i++)
             dim[i] = size > (size_t)(2 + i) ? (size_t)data[1 + i] + 1 : 1;
-        rc = vp_volfile_raw(&vf, path, dim, size > 4 ? data[4] % 4 : 1,
+        rc = vp_volfile_raw(&vf, path, dim,
+                            size > 4 ? data[4] % VP_FTYPE_COUNT : 1,
                             size > 5 ? data[5] & 1 : 0,
                             size > 6 ? (uint64_t)data[6] << (data[6] & 63)
                                      : 0, err, sizeof err);
