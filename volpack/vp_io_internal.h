@@ -1,7 +1,7 @@
 /*
  * vp_io_internal.h: helpers shared by the volume file readers (vp_io.c:
- * .den, raw, NRRD and reading boxes; vp_nifti.c: NIfTI-1/-2; vp_meta.c:
- * MetaImage).  Not part of the public interface (vp.h).  Every function
+ * .den, raw and reading boxes; vp_nrrd.c: NRRD; vp_nifti.c: NIfTI-1/-2;
+ * vp_meta.c: MetaImage).  Not part of the public interface (vp.h).  Every function
  * returns 0 (or a descriptor) or VP_ERR_* with one message in (err,
  * errlen); nothing prints or exits.
  */
@@ -47,8 +47,17 @@ int vpio_check_gzip(int fd, uint64_t off, uint64_t fsize, uint64_t total,
                     const char *dpath, const char *what, char *err,
                     size_t errlen);
 
+/* The type vp_volfile_read delivers for data stored as ftype with the
+ * rescale (slope, inter): the stored type when the renderer has it and
+ * there is no rescale, else float32. */
+int vpio_delivered_type(int ftype, double slope, double inter);
+/* 1 when [off, off + n) lies inside a file of size bytes (no sum wraps). */
+int vpio_span_fits(uint64_t size, uint64_t off, uint64_t n);
+
 /* The readers behind vp_volfile_open (fd: the opened path, fsize its
  * size; vf->path set, everything else zero). */
+int vpio_nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
+                   size_t errlen);
 int vpio_nifti_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
                     size_t errlen);
 int vpio_meta_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
