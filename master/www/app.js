@@ -441,4 +441,4 @@ pvr.idle = () => !inflight && pending.size === 0 && busy === 0 &&
   pvr.frame.applied >= pvr.acked && pvr.frame.refined === 1;
 pvr.send = (line) => send('line', line, false);
 
-loadState(true).then(frameLoop);
+loadState(true).catch(() => setStatus("master not reachable")).finally(frameLoop);
