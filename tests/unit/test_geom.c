@@ -417,7 +417,7 @@ static void test_chord(int mode, int side)
     p.opacity_scalar.y[1] = a;
     p.min_opacity = 0;
     p.max_ray_opacity = 1;
-    p.mode = mode;
+    p.mode = mode < 0 ? VP_MODE_POST : mode;
     p.width = p.height = IMG;
     vp_view_identity(p.view);
     if (side)
@@ -425,7 +425,28 @@ static void test_chord(int mode, int side)
     xf_identity(xf);
     for (int d = 0; d < 3; d++)
         xf[d * 5] = sp[d];
-    img = render1(vol, VP_TYPE_FLOAT32, dim, xf, &p);
+    if (mode < 0) {
+        /* the reference ray caster with the same transform */
+        ref_opts o;
+        double *ri = malloc(sizeof(double) * IMG * IMG * 4);
+        char err[256];
+        ref_opts_default(&o);
+        memcpy(o.xform, xf, sizeof o.xform);
+        o.step = 0.25;
+        img = malloc(sizeof(float) * IMG * IMG * 4);
+        if (!ri || !img || ref_render_opts(ri, &p, vol, VP_TYPE_FLOAT32, dim,
+                                           &o, err, sizeof err)) {
+            tap_diag("reference: %s", err);
+            free(img);
+            img = NULL;
+        } else {
+            for (size_t i = 0; i < (size_t)IMG * IMG * 4; i++)
+                img[i] = (float)ri[i];
+        }
+        free(ri);
+    } else {
+        img = render1(vol, VP_TYPE_FLOAT32, dim, xf, &p);
+    }
     for (int row = 0; img && row < IMG; row++)
         for (int col = 0; col < IMG; col++) {
             double ex = (col + 0.5 - IMG / 2.0) / IMG * E;
@@ -437,7 +458,7 @@ static void test_chord(int mode, int side)
             A = 1 - pow(1 - a, chord);
             /* one sample spacing of chord (h world units along the ray)
              * plus rounding */
-            h = side ? sp[0] : sp[2];
+            h = mode < 0 ? 0.25 : side ? sp[0] : sp[2];
             tol = -log(1 - a) * (1 - A) * h + 0.004;
             err = fabs(img[(row * IMG + col) * 4 + 3] - A);
             if (err / tol > worst)
@@ -448,7 +469,8 @@ static void test_chord(int mode, int side)
     tap_ok(img && n > 100 && bad == 0, "chord: ball R %g on a %gx%gx%g grid "
            "(%s, rays along %c): %d pixels within one sample spacing of "
            "1 - (1 - a)^chord (worst %.2f of the bound)", R, sp[0], sp[1],
-           sp[2], mode_name[mode], side ? 'x' : 'z', n, worst);
+           sp[2], mode < 0 ? "reference" : mode_name[mode], side ? 'x' : 'z',
+           n, worst);
     free(img);
     free(vol);
 }
@@ -537,6 +559,34 @@ static void test_orient(void)
                    mode_name[p.mode], pw, po);
             free(with);
             free(without);
+        }
+        if (c == sizeof cs / sizeof cs[0] - 1) {
+            /* the reference ray caster: same world samples, so the two
+             * renders agree to double rounding */
+            ref_opts o;
+            double *r0 = malloc(sizeof(double) * IMG * IMG * 4);
+            double *r1 = malloc(sizeof(double) * IMG * IMG * 4);
+            double mx = 1;
+            char err[256];
+            ref_opts_default(&o);
+            o.step = 0.5;
+            p.mode = VP_MODE_POST;
+            if (r0 && r1 && !ref_render_opts(r0, &p, vol, VP_TYPE_UINT8, dim,
+                                             &o, err, sizeof err)) {
+                memcpy(o.xform, m, sizeof o.xform);
+                if (!ref_render_opts(r1, &p, nv, VP_TYPE_UINT8, nd, &o, err,
+                                     sizeof err)) {
+                    mx = 0;
+                    for (size_t i = 0; i < (size_t)IMG * IMG * 4; i++)
+                        if (fabs(r0[i] - r1[i]) > mx)
+                            mx = fabs(r0[i] - r1[i]);
+                }
+            }
+            tap_ok(mx < 1e-6, "orientation: %s in the reference ray caster: "
+                   "largest difference %.2g from the canonical data "
+                   "(< 1e-6)", cs[c].name, mx);
+            free(r0);
+            free(r1);
         }
         free(nv);
     }
@@ -781,9 +831,10 @@ int main(void)
         }
     }
     test_aniso_ref();
-    for (int m = 0; m < 2; m++)
+    for (int m = 0; m < 3; m++)
         for (int side = 0; side < 2; side++)
-            test_chord(m ? VP_MODE_POST : VP_MODE_CLASSIFIED, side);
+            test_chord(m == 2 ? -1 : m ? VP_MODE_POST : VP_MODE_CLASSIFIED,
+                       side);
     test_orient();
     test_grad_bounds();
     test_outlier(VP_MODE_CLASSIFIED);
