@@ -756,92 +756,108 @@ int scene_check_file(scene *s, const char *path)
     return renders;
 }
 
-static void put_ramp(char **b, size_t *len, const char *name,
-                     const vp_ramp *r)
+/* The view as scene lines: R = Rz(c) Ry(b) Rx(a), the order in which
+ * 'rotate x a', 'rotate y b', 'rotate z c' compose (vp_view_rotate). */
+static int put_view(char *b, size_t len, const vp_params *p)
 {
-    int i, k;
-    k = snprintf(*b, *len, "%s", name);
-    for (i = 0; i < r->n && k >= 0 && (size_t)k < *len; i++)
-        k += snprintf(*b + k, *len - (size_t)k, " %g %g", (double)r->x[i],
-                      (double)r->y[i]);
-    if (r->n == 0 && k >= 0 && (size_t)k < *len)
-        k += snprintf(*b + k, *len - (size_t)k, " off");
-    if (k >= 0 && (size_t)k < *len)
-        k += snprintf(*b + k, *len - (size_t)k, "\n");
-    if (k < 0 || (size_t)k >= *len)
-        k = (int)*len - 1;
-    *b += k;
-    *len -= (size_t)k;
+    const double *r = p->view;
+    double a, bb, c, cb = hypot(r[0], r[4]);
+
+    bb = atan2(-r[8], cb);
+    if (cb > 1e-9) {
+        a = atan2(r[9], r[10]);
+        c = atan2(r[4], r[0]);
+    } else {            /* b = +-90 degrees: only a - c or a + c counts */
+        a = atan2(-r[6], r[5]);
+        c = 0;
+    }
+    return snprintf(b, len, "view reset\nrotate x %.17g\nrotate y %.17g\n"
+                    "rotate z %.17g\nscale %.17g\ntranslate %.17g %.17g\n",
+                    a * 180 / M_PI, bb * 180 / M_PI, c * 180 / M_PI,
+                    p->zoom, p->tx, p->ty);
 }
 
-void scene_describe(const scene *s, char *buf, size_t len)
+static void put_ramp(char *b, size_t len, int *n, const char *name,
+                     const vp_ramp *r)
 {
-    const vp_params *p = &s->p;
-    char *b = buf;
-    int k, i;
+    int i;
+
+    *n += snprintf(b + *n, len - (size_t)*n, "%s", name);
+    for (i = 0; i < r->n && (size_t)*n < len; i++)
+        *n += snprintf(b + *n, len - (size_t)*n, " %.9g %.9g",
+                       (double)r->x[i], (double)r->y[i]);
+    if (r->n == 0 && (size_t)*n < len)
+        *n += snprintf(b + *n, len - (size_t)*n, " off");
+    if ((size_t)*n < len)
+        *n += snprintf(b + *n, len - (size_t)*n, "\n");
+}
+
+int scene_write(const scene *s, const char *volpath, char *b, size_t len)
+{
     static const char *modes[] = {"classified", "octree", "brute", "post"};
+    const vp_params *p = &s->p;
+    const char *abs = volpath ? volpath : s->vol.path;
+    int n = 0, i;
+
     if (len == 0)
-        return;
-    buf[0] = '\0';
-#define PUT(...)                                                         \
-    do {                                                                 \
-        k = snprintf(b, len, __VA_ARGS__);                               \
-        if (k < 0 || (size_t)k >= len)                                   \
-            return;                                                      \
-        b += k;                                                          \
-        len -= (size_t)k;                                                \
+        return -1;
+    b[0] = '\0';
+#define PUT(...)                                                        \
+    do {                                                                \
+        if ((size_t)n < len)                                            \
+            n += snprintf(b + n, len - (size_t)n, __VA_ARGS__);         \
     } while (0)
-    if (s->have_volume) {
-        if (s->vol.raw)
-            PUT("volume %s raw %zu %zu %zu %s %s %llu\n", s->vol.path,
-                s->vol.dim[0], s->vol.dim[1], s->vol.dim[2],
-                vp_ftype_name(s->vol.type), s->vol.big_endian ? "be" : "le",
-                (unsigned long long)s->vol.skip);
-        else
-            PUT("volume %s\n", s->vol.path);
-        if (s->vol.have_spacing)
-            PUT("spacing %.17g %.17g %.17g\n", s->vol.spacing[0],
-                s->vol.spacing[1], s->vol.spacing[2]);
-    }
+    if (s->have_volume && s->vol.raw)
+        PUT("volume %s raw %zu %zu %zu %s %s %llu\n", abs, s->vol.dim[0],
+            s->vol.dim[1], s->vol.dim[2], vp_ftype_name(s->vol.type),
+            s->vol.big_endian ? "be" : "le",
+            (unsigned long long)s->vol.skip);
+    else if (s->have_volume)
+        PUT("volume %s\n", abs);
+    if (s->have_volume && s->vol.have_spacing)
+        PUT("spacing %.17g %.17g %.17g\n", s->vol.spacing[0],
+            s->vol.spacing[1], s->vol.spacing[2]);
     PUT("image %d %d\n", p->width, p->height);
-    PUT("background %g %g %g\n", (double)p->background[0],
+    PUT("background %.9g %.9g %.9g\n", (double)p->background[0],
         (double)p->background[1], (double)p->background[2]);
-    put_ramp(&b, &len, "opacity scalar", &p->opacity_scalar);
-    put_ramp(&b, &len, "opacity gradient", &p->opacity_gradient);
+    if ((size_t)n < len)
+        put_ramp(b, len, &n, "opacity scalar", &p->opacity_scalar);
+    if ((size_t)n < len)
+        put_ramp(b, len, &n, "opacity gradient", &p->opacity_gradient);
     if (p->color.n == 0) {
         PUT("color off\n");
     } else {
         PUT("color");
         for (i = 0; i < p->color.n; i++)
-            PUT(" %g %g %g %g", (double)p->color.x[i],
+            PUT(" %.9g %.9g %.9g %.9g", (double)p->color.x[i],
                 (double)p->color.rgb[i][0], (double)p->color.rgb[i][1],
                 (double)p->color.rgb[i][2]);
         PUT("\n");
     }
-    PUT("min-opacity %g\nmax-ray-opacity %g\n", (double)p->min_opacity,
+    PUT("min-opacity %.9g\nmax-ray-opacity %.9g\n", (double)p->min_opacity,
         (double)p->max_ray_opacity);
     if (p->shading)
-        PUT("shading phong %g %g %g %g%s\n", (double)p->ambient,
+        PUT("shading phong %.9g %.9g %.9g %.9g%s\n", (double)p->ambient,
             (double)p->diffuse, (double)p->specular, (double)p->shininess,
             p->two_sided ? " two-sided" : "");
     else
         PUT("shading off\n");
     PUT("light clear\n");
     for (i = 0; i < p->nlights; i++)
-        PUT("light %g %g %g %g %g %g\n", (double)p->lights[i].dir[0],
-            (double)p->lights[i].dir[1], (double)p->lights[i].dir[2],
-            (double)p->lights[i].rgb[0], (double)p->lights[i].rgb[1],
-            (double)p->lights[i].rgb[2]);
+        PUT("light %.9g %.9g %.9g %.9g %.9g %.9g\n",
+            (double)p->lights[i].dir[0], (double)p->lights[i].dir[1],
+            (double)p->lights[i].dir[2], (double)p->lights[i].rgb[0],
+            (double)p->lights[i].rgb[1], (double)p->lights[i].rgb[2]);
     if (p->depthcue)
-        PUT("depthcue %g %g\n", (double)p->dc_front, (double)p->dc_density);
+        PUT("depthcue %.9g %.9g\n", (double)p->dc_front,
+            (double)p->dc_density);
     else
         PUT("depthcue off\n");
-    PUT("quality %d %g\n", p->slices_per_voxel, (double)p->image_scale);
+    PUT("quality %d %.9g\n", p->slices_per_voxel, (double)p->image_scale);
     PUT("mode %s\n", p->mode >= 0 && p->mode < 4 ? modes[p->mode] : "?");
-    PUT("# view matrix (world -> eye), zoom %g, translate %g %g\n", p->zoom,
-        p->tx, p->ty);
-    for (i = 0; i < 3; i++)
-        PUT("#   %9.6f %9.6f %9.6f\n", p->view[4 * i], p->view[4 * i + 1],
-            p->view[4 * i + 2]);
+    if ((size_t)n < len)
+        n += put_view(b + n, len - (size_t)n, p);
 #undef PUT
+    return (size_t)n < len ? 0 : -1;
 }
+

@@ -123,8 +123,11 @@ int scene_volume_open(const scene_volume *v, vp_volfile *vf, char *err,
  * spacing (to tell whether a loaded volume is still the scene's). */
 void scene_volume_key(const scene_volume *v, char *key, size_t len);
 
-/* Write a multi-line canonical dump of the full state (for --stats,
- * tests and debugging) into buf. */
-void scene_describe(const scene *s, char *buf, size_t len);
+/* Write the whole state as scene lines that reproduce it exactly
+ * (floats with 9 digits, doubles with 17; the view as 'view reset' and
+ * three rotations, zoom and shift), without 'render': what the viewer's
+ * "save scene" writes.  volpath replaces the volume's path when not
+ * NULL.  0, or -1 when buf is too small. */
+int scene_write(const scene *s, const char *volpath, char *buf, size_t len);
 
 #endif

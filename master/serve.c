@@ -21,6 +21,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "outfile.h"
 #include "png_out.h"
 #include "web.h"
 
@@ -260,150 +261,51 @@ static int next_name(const char *dir, const char *ext, char *out,
     return -1;
 }
 
-/* The view as scene lines: R = Rz(c) Ry(b) Rx(a), the order in which
- * 'rotate x a', 'rotate y b', 'rotate z c' compose (vp_view_rotate). */
-static int put_view(char *b, size_t len, const vp_params *p)
-{
-    const double *r = p->view;
-    double a, bb, c, cb = hypot(r[0], r[4]);
-
-    bb = atan2(-r[8], cb);
-    if (cb > 1e-9) {
-        a = atan2(r[9], r[10]);
-        c = atan2(r[4], r[0]);
-    } else {            /* b = +-90 degrees: only a - c or a + c counts */
-        a = atan2(-r[6], r[5]);
-        c = 0;
-    }
-    return snprintf(b, len, "view reset\nrotate x %.17g\nrotate y %.17g\n"
-                    "rotate z %.17g\nscale %.17g\ntranslate %.17g %.17g\n",
-                    a * 180 / M_PI, bb * 180 / M_PI, c * 180 / M_PI,
-                    p->zoom, p->tx, p->ty);
-}
-
-static void put_ramp(char *b, size_t len, int *n, const char *name,
-                     const vp_ramp *r)
-{
-    int i;
-
-    *n += snprintf(b + *n, len - (size_t)*n, "%s", name);
-    for (i = 0; i < r->n && (size_t)*n < len; i++)
-        *n += snprintf(b + *n, len - (size_t)*n, " %.9g %.9g",
-                       (double)r->x[i], (double)r->y[i]);
-    if (r->n == 0 && (size_t)*n < len)
-        *n += snprintf(b + *n, len - (size_t)*n, " off");
-    if ((size_t)*n < len)
-        *n += snprintf(b + *n, len - (size_t)*n, "\n");
-}
-
-/* The whole state as scene lines that reproduce it exactly (floats with
- * 9 digits, doubles with 17), ending with 'render'.  0 or -1 with err. */
+/* The whole state as scene lines that reproduce it exactly (the one
+ * writer, scene_write), with the volume's absolute path, ending with
+ * 'render'.  0 or -1 with err. */
 static int scene_text(const scene *s, char *b, size_t len, char *err,
                       size_t errlen)
 {
-    static const char *modes[] = {"classified", "octree", "brute", "post"};
-    const vp_params *p = &s->p;
     char *abs = realpath(s->vol.path, NULL);
-    int n = 0, i;
+    int n, rc;
 
     if (abs == NULL) {
         snprintf(err, errlen, "cannot resolve volume '%s': %s", s->vol.path,
                  strerror(errno));
         return -1;
     }
-#define PUT(...)                                                        \
-    do {                                                                \
-        if ((size_t)n < len)                                            \
-            n += snprintf(b + n, len - (size_t)n, __VA_ARGS__);         \
-    } while (0)
-    PUT("# saved by 'master --serve'; renders the frame the page showed\n");
-    if (s->vol.raw)
-        PUT("volume %s raw %zu %zu %zu %s %s %llu\n", abs, s->vol.dim[0],
-            s->vol.dim[1], s->vol.dim[2], vp_ftype_name(s->vol.type),
-            s->vol.big_endian ? "be" : "le",
-            (unsigned long long)s->vol.skip);
-    else
-        PUT("volume %s\n", abs);
-    if (s->vol.have_spacing)
-        PUT("spacing %.17g %.17g %.17g\n", s->vol.spacing[0],
-            s->vol.spacing[1], s->vol.spacing[2]);
+    n = snprintf(b, len, "# saved by 'master --serve'; renders the frame "
+                 "the page showed\n");
+    rc = n < 0 || (size_t)n >= len ||
+         scene_write(s, abs, b + n, len - (size_t)n) != 0;
     free(abs);
-    PUT("image %d %d\n", p->width, p->height);
-    PUT("background %.9g %.9g %.9g\n", (double)p->background[0],
-        (double)p->background[1], (double)p->background[2]);
-    if ((size_t)n < len)
-        put_ramp(b, len, &n, "opacity scalar", &p->opacity_scalar);
-    if ((size_t)n < len)
-        put_ramp(b, len, &n, "opacity gradient", &p->opacity_gradient);
-    if (p->color.n == 0) {
-        PUT("color off\n");
-    } else {
-        PUT("color");
-        for (i = 0; i < p->color.n; i++)
-            PUT(" %.9g %.9g %.9g %.9g", (double)p->color.x[i],
-                (double)p->color.rgb[i][0], (double)p->color.rgb[i][1],
-                (double)p->color.rgb[i][2]);
-        PUT("\n");
-    }
-    PUT("min-opacity %.9g\nmax-ray-opacity %.9g\n", (double)p->min_opacity,
-        (double)p->max_ray_opacity);
-    if (p->shading)
-        PUT("shading phong %.9g %.9g %.9g %.9g%s\n", (double)p->ambient,
-            (double)p->diffuse, (double)p->specular, (double)p->shininess,
-            p->two_sided ? " two-sided" : "");
-    else
-        PUT("shading off\n");
-    PUT("light clear\n");
-    for (i = 0; i < p->nlights; i++)
-        PUT("light %.9g %.9g %.9g %.9g %.9g %.9g\n",
-            (double)p->lights[i].dir[0], (double)p->lights[i].dir[1],
-            (double)p->lights[i].dir[2], (double)p->lights[i].rgb[0],
-            (double)p->lights[i].rgb[1], (double)p->lights[i].rgb[2]);
-    if (p->depthcue)
-        PUT("depthcue %.9g %.9g\n", (double)p->dc_front,
-            (double)p->dc_density);
-    else
-        PUT("depthcue off\n");
-    PUT("quality %d %.9g\n", p->slices_per_voxel, (double)p->image_scale);
-    PUT("mode %s\n", p->mode >= 0 && p->mode < 4 ? modes[p->mode] : "?");
-    if ((size_t)n < len)
-        n += put_view(b + n, len - (size_t)n, p);
-    PUT("render\n");
-#undef PUT
-    if ((size_t)n >= len) {
+    n = (int)strlen(b);
+    if (rc || (size_t)snprintf(b + n, len - (size_t)n, "render\n") >=
+                   len - (size_t)n) {
         snprintf(err, errlen, "scene text too long");
         return -1;
     }
     return 0;
 }
 
-/* Write text to path through a temporary file and a rename. */
+/* Write text to path as every output is written (outfile.h: exclusive
+ * temporary file in the same directory, renamed when complete). */
 static int write_text(const char *path, const char *text, char *err,
                       size_t errlen)
 {
-    char tmp[1300];
+    outfile of;
     FILE *f;
 
-    snprintf(tmp, sizeof tmp, "%s.tmp.%d", path, (int)getpid());
-    f = fopen(tmp, "w");
-    if (f == NULL) {
-        snprintf(err, errlen, "cannot write '%.900s': %s", tmp,
+    if (outfile_open(&of, &f, path, err, errlen) != 0)
+        return -1;
+    if (fputs(text, f) < 0) {
+        snprintf(err, errlen, "cannot write '%.900s': %s", path,
                  strerror(errno));
+        outfile_abort(&of, f);
         return -1;
     }
-    if (fputs(text, f) < 0 || fclose(f) != 0) {
-        snprintf(err, errlen, "cannot write '%.900s': %s", tmp,
-                 strerror(errno));
-        remove(tmp);
-        return -1;
-    }
-    if (rename(tmp, path) != 0) {
-        snprintf(err, errlen, "cannot rename '%.500s' to '%.500s': %s", tmp, path,
-                 strerror(errno));
-        remove(tmp);
-        return -1;
-    }
-    return 0;
+    return outfile_commit(&of, f, err, errlen);
 }
 
 /* ---- the loop ---- */

@@ -181,5 +181,53 @@ int main(void)
     for (i = 0; i < VP_MAX_LIGHTS; i++)
         feed("light 0 0 1");
     bad("light 0 0 1", "too many lights");
+    {
+        /* scene_write: the text parses back to the same state (floats
+         * exactly, the view matrix through its three rotations within
+         * 1e-12), also at b = 90 degrees where only a - c counts */
+        static const char *views[] = {"rotate y 130\nrotate x -15",
+                                      "rotate y 90\nrotate x 20",
+                                      "rotate z 33\nrotate y -90"};
+        for (int v = 0; v < 3; v++) {
+            static char text[16384], line[512];
+            scene A, B;
+            double worst = 0;
+            const char *t;
+            int ok = 1;
+            scene_init(&A);
+            scene_feed(&A, "w", 1, "volume /data/head.den");
+            scene_feed(&A, "w", 2, "opacity scalar 0 0 24.125 1 255 1");
+            scene_feed(&A, "w", 3, "color 0 1 0.5 0.25 255 0.1 0.2 0.3");
+            scene_feed(&A, "w", 4, "shading phong 0.18 0.35 0.39 10");
+            scene_feed(&A, "w", 5, "depthcue 1.4 1.5");
+            scene_feed(&A, "w", 6, "scale 1.7");
+            scene_feed(&A, "w", 7, "translate 0.1 -0.2");
+            for (t = views[v]; *t;) {
+                size_t k = strcspn(t, "\n");
+                snprintf(line, sizeof line, "%.*s", (int)k, t);
+                ok = ok && scene_feed(&A, "w", 8, line) == SCENE_NONE;
+                t += k + (t[k] == '\n');
+            }
+            ok = ok && scene_write(&A, NULL, text, sizeof text) == 0;
+            scene_init(&B);
+            for (t = text; ok && *t;) {
+                size_t k = strcspn(t, "\n");
+                snprintf(line, sizeof line, "%.*s", (int)k, t);
+                ok = scene_feed(&B, "w", 1, line) >= 0;
+                t += k + (t[k] == '\n');
+            }
+            for (i = 0; i < 16; i++)
+                worst = fmax(worst, fabs(A.p.view[i] - B.p.view[i]));
+            memcpy(B.p.view, A.p.view, sizeof A.p.view);
+            tap_ok(ok && worst < 1e-12 && B.p.zoom == A.p.zoom &&
+                       B.p.tx == A.p.tx &&
+                       memcmp(&A.p, &B.p, sizeof A.p) == 0 &&
+                       !strcmp(A.vol.path, B.vol.path),
+                   "scene_write round trip, view %d (view error %.1e)", v,
+                   worst);
+        }
+        tap_ok(scene_write(&S, NULL, (char[8]){0}, 8) == -1,
+               "scene_write refuses a buffer too small");
+    }
     return tap_done();
 }
