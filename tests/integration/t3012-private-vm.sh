@@ -55,7 +55,7 @@ for how in KILL HUP QUIT INT2; do
     wait_for_line 30 err.txt 'doorbell port' || fail "no doorbell line"
     i=0; while [ ! -f f0.png ] && [ $i -lt 100 ]; do sleep 0.1; i=$((i + 1)); done
     case $how in
-        INT2) kill -INT $mpid; kill -INT $mpid ;;
+        INT2) kill -INT $mpid; kill -INT $mpid 2>/dev/null || : ;;   # the first may already have ended it
         *) kill -$how $mpid ;;
     esac
     wait $mpid 2>/dev/null
