@@ -49,8 +49,30 @@ if mknod blk b 7 200 2>/dev/null; then
     [ -b blk ] || fail "the block device was replaced"
 fi
 mkfifo fifo
-cat fifo >from_fifo.png &
-catpid=$!
+# The reader must hold the FIFO open before vprender opens it (a FIFO
+# without a reader is an error, tested below): with python3 the reader
+# opens it read-write at once, says so, and reads up to PNG's IEND chunk;
+# a plain 'cat' may not have opened it yet on a loaded machine.
+if command -v python3 >/dev/null 2>&1; then
+    python3 -c '
+import os, sys
+fd = os.open(sys.argv[1], os.O_RDWR)
+open(sys.argv[3], "w").close()
+data = b""
+while not data.endswith(b"IEND\xaeB`\x82"):
+    chunk = os.read(fd, 65536)
+    if not chunk:
+        break
+    data += chunk
+open(sys.argv[2], "wb").write(data)
+' fifo from_fifo.png fifo_ready &
+    catpid=$!
+    i=0; while [ ! -e fifo_ready ] && [ $i -lt 200 ]; do sleep 0.05; i=$((i + 1)); done
+else
+    cat fifo >from_fifo.png &
+    catpid=$!
+    sleep 1
+fi
 timeout 20 "$BIN/vprender" --quiet -o fifo one.txt </dev/null || fail "vprender -o FIFO failed"
 wait $catpid
 [ -p fifo ] || fail "the FIFO at the output path was replaced"
