@@ -673,6 +673,11 @@ int scene_feed(scene *s, const char *file, int line, const char *text)
                       "spacing)");
         break;
     }
+    if (rc >= 0) {          /* the renderer's check, at this line */
+        char why[512];
+        if (vp_params_check(&tmp->p, why, sizeof why) != 0)
+            rc = fail(&c, "%s", why);
+    }
     if (rc < 0) {
         snprintf(s->err, sizeof s->err, "%s", tmp->err);
     } else {

@@ -472,6 +472,23 @@ static unsigned effects_of(const vp_params *p)
     return fx;
 }
 
+int vp_params_check(const vp_params *p, char *err, size_t errlen)
+{
+    vp_context *ctx = vp_context_new();
+    int rc;
+
+    if (!ctx) {
+        snprintf(err, errlen, "out of memory");
+        return VP_ERR_NOMEM;
+    }
+    rc = p ? check_params(ctx, p)
+           : vp__fail(ctx, VP_ERR_BAD_VALUE, "vp_params_check: null params");
+    if (rc && errlen > 0)
+        snprintf(err, errlen, "%s", ctx->msg);
+    vp_context_free(ctx);
+    return rc;
+}
+
 #define SAME(f) (memcmp(&o->f, &p->f, sizeof p->f) == 0)
 
 int vp_params_set(vp_context *ctx, const vp_params *p)

@@ -181,6 +181,9 @@ int main(void)
     for (i = 0; i < VP_MAX_LIGHTS; i++)
         feed("light 0 0 1");
     bad("light 0 0 1", "too many lights");
+    /* the renderer's own check runs at the line (one rule, vp_params_check) */
+    bad("quality 3 1", "bad value for 'slices_per_voxel': 3 (expected 1, 2 or 4)");
+    bad("quality 8 1", "expected 1, 2 or 4");
     {
         /* scene_write: the text parses back to the same state (floats
          * exactly, the view matrix through its three rotations within
