@@ -8,7 +8,7 @@
  * wanted source and tag OR a PvmTaskExit notification, so a PE blocked
  * on a partner that died wakes up at once instead of hanging.  Sends
  * pack large payloads with PvmDataInPlace (one fragment, no copy; see
- * PVM.md section 3: 8-25x faster than the default packing) and small
+ * common/pvm-notes.md §3: 8-25x faster than the default packing) and small
  * ones with PvmDataRaw.
  */
 #include <errno.h>
@@ -106,7 +106,7 @@ int commpvm_enroll_as(commpvm_self *self, int start_pvmd,
         setenv("PVM_ROOT", "/usr/lib/pvm3", 0);
     pvm_setopt(PvmAutoErr, 0);
     if (start_pvmd && !pvmd_file_exists()) {
-        /* one token: "-n", "name" as two fails (PVM.md 1.1) */
+        /* one token: "-n", "name" as two fails (common/pvm-notes.md §1.1) */
         char opt[300];
         char *argv[2];
         if (pvmd_name == NULL || pvmd_name[0] == '\0')

@@ -470,7 +470,7 @@ int main(int argc, char **argv)
     long ncpu;
     int quit = 0, renders = 0;
 
-    /* PVM.md 3.2: keep big message buffers out of mmap/munmap churn */
+    /* common/pvm-notes.md §3.2: keep big message buffers out of mmap/munmap churn */
     mallopt(M_MMAP_THRESHOLD, 256 << 20);
     mallopt(M_TRIM_THRESHOLD, 256 << 20);
     m = calloc(1, sizeof *m);

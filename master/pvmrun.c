@@ -244,7 +244,7 @@ static void add_hosts(master *m)
     }
     if (n > 0) {
         struct in_addr a;
-        /* PVM.md 7: a loopback master pvmd cannot add anything */
+        /* common/pvm-notes.md §7: a loopback master pvmd cannot add anything */
         if (hosts_resolve(local, &a) == 0 && hosts_is_loopback(a)) {
             hosts_loopback_hint(local, hint, sizeof hint);
             master_die(m, "cannot add host '%s': the master's pvmd runs as "

@@ -8,7 +8,7 @@
  * local processes delays the master's.  PE 0
  * sleeps in poll() on the connection, so it uses no CPU while the master
  * is idle; a byte may arrive before its PVM message, so PE 0 then calls
- * a blocking pvm_recv (PVM.md section 4.3).  EOF means the master died.
+ * a blocking pvm_recv (common/pvm-notes.md §4.3).  EOF means the master died.
  */
 #include <errno.h>
 #include <fcntl.h>

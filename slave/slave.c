@@ -151,7 +151,7 @@ int main(int argc, char **argv)
 
     (void)argc;
     (void)argv;
-    /* PVM.md 3.2: keep big message buffers out of mmap/munmap churn */
+    /* common/pvm-notes.md §3.2: keep big message buffers out of mmap/munmap churn */
     mallopt(M_MMAP_THRESHOLD, 256 << 20);
     mallopt(M_TRIM_THRESHOLD, 256 << 20);
     setvbuf(stdout, NULL, _IOLBF, 0);
