@@ -84,12 +84,43 @@ static int nii_read_start(const char *path, void *buf, size_t n,
     return 0;
 }
 
+/* The fields we use, from a NIfTI-1 or NIfTI-2 header struct x (same
+ * names, different widths) into h. */
+#define COPY_FIELDS(h, x)                                               \
+    do {                                                                \
+        int i_;                                                         \
+        (h)->onefile = (x).magic[1] == '+';                             \
+        for (i_ = 0; i_ < 8; i_++) {                                    \
+            (h)->dim[i_] = (x).dim[i_];                                 \
+            (h)->pixdim[i_] = (x).pixdim[i_];                           \
+        }                                                               \
+        (h)->datatype = (x).datatype;                                   \
+        (h)->bitpix = (x).bitpix;                                       \
+        (h)->intent = (x).intent_code;                                  \
+        (h)->vox_offset = (double)(x).vox_offset;                       \
+        (h)->slope = (x).scl_slope;                                     \
+        (h)->inter = (x).scl_inter;                                     \
+        (h)->qform_code = (x).qform_code;                               \
+        (h)->sform_code = (x).sform_code;                               \
+        (h)->xyzt_units = (x).xyzt_units;                               \
+        (h)->quat[0] = (x).quatern_b;                                   \
+        (h)->quat[1] = (x).quatern_c;                                   \
+        (h)->quat[2] = (x).quatern_d;                                   \
+        (h)->quat[3] = (x).qoffset_x;                                   \
+        (h)->quat[4] = (x).qoffset_y;                                   \
+        (h)->quat[5] = (x).qoffset_z;                                   \
+        for (i_ = 0; i_ < 4; i_++) {                                    \
+            (h)->srow[0][i_] = (x).srow_x[i_];                          \
+            (h)->srow[1][i_] = (x).srow_y[i_];                          \
+            (h)->srow[2][i_] = (x).srow_z[i_];                          \
+        }                                                               \
+    } while (0)
+
 /* Decode the header bytes b[0..n) into h. */
 static int nii_parse(nii_hdr *h, unsigned char *b, size_t n, const char *p,
                      char *err, size_t errlen)
 {
     int32_t sz;
-    int i;
 
     memset(h, 0, sizeof *h);
     if (n < 4)
@@ -123,31 +154,7 @@ static int nii_parse(nii_hdr *h, unsigned char *b, size_t n, const char *p,
                              "'%s': field 'magic' is '%.3s' (expected 'n+1' "
                              "or 'ni1'; Analyze 7.5 headers are not "
                              "supported)", p, x.magic);
-        h->onefile = x.magic[1] == '+';
-        for (i = 0; i < 8; i++) {
-            h->dim[i] = x.dim[i];
-            h->pixdim[i] = x.pixdim[i];
-        }
-        h->datatype = x.datatype;
-        h->bitpix = x.bitpix;
-        h->intent = x.intent_code;
-        h->vox_offset = x.vox_offset;
-        h->slope = x.scl_slope;
-        h->inter = x.scl_inter;
-        h->qform_code = x.qform_code;
-        h->sform_code = x.sform_code;
-        h->xyzt_units = x.xyzt_units;
-        h->quat[0] = x.quatern_b;
-        h->quat[1] = x.quatern_c;
-        h->quat[2] = x.quatern_d;
-        h->quat[3] = x.qoffset_x;
-        h->quat[4] = x.qoffset_y;
-        h->quat[5] = x.qoffset_z;
-        for (i = 0; i < 4; i++) {
-            h->srow[0][i] = x.srow_x[i];
-            h->srow[1][i] = x.srow_y[i];
-            h->srow[2][i] = x.srow_z[i];
-        }
+        COPY_FIELDS(h, x);
     } else {
         nifti_2_header x;
 
@@ -161,31 +168,7 @@ static int nii_parse(nii_hdr *h, unsigned char *b, size_t n, const char *p,
                              "'%s': field 'magic' is '%.3s' (expected 'n+2' "
                              "or 'ni2' followed by \\r\\n\\032\\n)", p,
                              x.magic);
-        h->onefile = x.magic[1] == '+';
-        for (i = 0; i < 8; i++) {
-            h->dim[i] = x.dim[i];
-            h->pixdim[i] = x.pixdim[i];
-        }
-        h->datatype = x.datatype;
-        h->bitpix = x.bitpix;
-        h->intent = x.intent_code;
-        h->vox_offset = (double)x.vox_offset;
-        h->slope = x.scl_slope;
-        h->inter = x.scl_inter;
-        h->qform_code = x.qform_code;
-        h->sform_code = x.sform_code;
-        h->xyzt_units = x.xyzt_units;
-        h->quat[0] = x.quatern_b;
-        h->quat[1] = x.quatern_c;
-        h->quat[2] = x.quatern_d;
-        h->quat[3] = x.qoffset_x;
-        h->quat[4] = x.qoffset_y;
-        h->quat[5] = x.qoffset_z;
-        for (i = 0; i < 4; i++) {
-            h->srow[0][i] = x.srow_x[i];
-            h->srow[1][i] = x.srow_y[i];
-            h->srow[2][i] = x.srow_z[i];
-        }
+        COPY_FIELDS(h, x);
     }
     return 0;
 }
