@@ -163,6 +163,26 @@ int vpio_delivered_type(int ftype, double slope, double inter)
     return VP_TYPE_FLOAT32;
 }
 
+int vpio_read_head(int fd, uint64_t fsize, size_t max, char **buf,
+                   size_t *got, const char *path, char *err, size_t errlen)
+{
+    size_t cap = fsize < max ? (size_t)fsize : max;
+
+    *got = 0;
+    *buf = malloc(cap + 1);
+    if (!*buf)
+        return vpio_fail(err, errlen, VP_ERR_NOMEM,
+                         "out of memory reading the header of '%s'", path);
+    if (vpio_pread_full(fd, *buf, cap, 0, got) < 0) {
+        free(*buf);
+        *buf = NULL;
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", path,
+                         strerror(errno));
+    }
+    (*buf)[*got] = '\0';
+    return 0;
+}
+
 /* Read n bytes at off into buf, retrying short reads and EINTR.  Returns
  * 0, or -1 with errno set, or 1 at end of file (*got says how far). */
 int vpio_pread_full(int fd, void *buf, size_t n, uint64_t off, size_t *got)

@@ -18,6 +18,11 @@ int vpio_fail(char *err, size_t errlen, int code, const char *fmt, ...)
 /* Read n bytes at off, retrying short reads and EINTR: 0, -1 with errno,
  * or 1 at end of file (*got says how far). */
 int vpio_pread_full(int fd, void *buf, size_t n, uint64_t off, size_t *got);
+/* Read the first min(fsize, max) bytes of a text header into a new
+ * NUL-terminated buffer *buf (caller frees), *got bytes; 0 or VP_ERR_*
+ * with err naming path. */
+int vpio_read_head(int fd, uint64_t fsize, size_t max, char **buf,
+                   size_t *got, const char *path, char *err, size_t errlen);
 /* Open path for reading (owner: the header that named it, or NULL);
  * returns the descriptor and its size, or VP_ERR_IO. */
 int vpio_open_rd(const char *path, uint64_t *size, char *err, size_t errlen,

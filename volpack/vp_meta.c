@@ -319,7 +319,6 @@ int vpio_meta_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
                    size_t errlen)
 {
     const char *p = vf->path;
-    size_t cap = fsize < META_HEADER_MAX ? (size_t)fsize : META_HEADER_MAX;
     size_t got = 0;
     char *buf;
     meta_hdr h;
@@ -327,16 +326,9 @@ int vpio_meta_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
     uint64_t dsize, nbytes, off;
     double hs = 0, cs = -1;
 
-    buf = malloc(cap + 1);
-    if (!buf)
-        return vpio_fail(err, errlen, VP_ERR_NOMEM,
-                         "out of memory reading the header of '%s'", p);
-    if (vpio_pread_full(fd, buf, cap, 0, &got) < 0) {
-        free(buf);
-        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", p,
-                         strerror(errno));
-    }
-    buf[got] = '\0';
+    if ((rc = vpio_read_head(fd, fsize, META_HEADER_MAX, &buf, &got, p, err,
+                             errlen)))
+        return rc;
     rc = meta_parse(&h, buf, got, p, err, errlen);
     free(buf);
     if (rc == 0)

@@ -481,7 +481,6 @@ int vpio_nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
                    size_t errlen)
 {
     const char *p = vf->path;
-    size_t cap = fsize < NRRD_HEADER_MAX ? (size_t)fsize : NRRD_HEADER_MAX;
     size_t got = 0;
     char *buf;
     nrrd_hdr h;
@@ -489,16 +488,9 @@ int vpio_nrrd_open(vp_volfile *vf, int fd, uint64_t fsize, char *err,
     int rc, n, i, dfd = -1;
     uint64_t dsize = fsize, off, nbytes;
 
-    buf = malloc(cap + 1);
-    if (!buf)
-        return vpio_fail(err, errlen, VP_ERR_NOMEM,
-                       "out of memory reading the header of '%s'", p);
-    if (vpio_pread_full(fd, buf, cap, 0, &got) < 0) {
-        free(buf);
-        return vpio_fail(err, errlen, VP_ERR_IO, "cannot read '%s': %s", p,
-                       strerror(errno));
-    }
-    buf[got] = '\0';
+    if ((rc = vpio_read_head(fd, fsize, NRRD_HEADER_MAX, &buf, &got, p, err,
+                             errlen)))
+        return rc;
     rc = nrrd_parse(&h, buf, got, got == fsize, p, err, errlen);
     free(buf);
     if (rc)
