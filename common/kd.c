@@ -56,25 +56,6 @@ void kd_grid_free(kd_grid *g)
     free(g);
 }
 
-float kd_ramp_eval(const vp_ramp *r, float v)
-{
-    int i;
-
-    if (r->n <= 0)
-        return 0;
-    if (v <= r->x[0])
-        return r->y[0];
-    if (v >= r->x[r->n - 1])
-        return r->y[r->n - 1];
-    for (i = 1; i < r->n; i++)
-        if (v <= r->x[i]) {
-            float dx = r->x[i] - r->x[i - 1];
-            float t = dx > 0 ? (v - r->x[i - 1]) / dx : 1;
-            return r->y[i - 1] + t * (r->y[i] - r->y[i - 1]);
-        }
-    return r->y[r->n - 1];
-}
-
 int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
                      int type, const vp_ramp *opacity, float min_opacity)
 {
@@ -95,7 +76,7 @@ int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
         if (lut == NULL)
             return KD_ERR_NOMEM;
         for (x = 0; x < lutn; x++)
-            lut[x] = kd_ramp_eval(opacity, (float)x) > min_opacity;
+            lut[x] = vp_ramp_eval(opacity, (float)x) > min_opacity;
     }
     for (z = z0; z < z1; z++) {
         uint64_t *plane = g->count + (z / g->cell) * g->g[0] * g->g[1];
@@ -108,7 +89,7 @@ int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
                 else if (type == VP_TYPE_UINT16)
                     on = lut[((const uint16_t *)voxels)[i]];
                 else
-                    on = kd_ramp_eval(opacity, ((const float *)voxels)[i])
+                    on = vp_ramp_eval(opacity, ((const float *)voxels)[i])
                         > min_opacity;
                 row[x / g->cell] += (uint64_t)on;
             }

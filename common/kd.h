@@ -41,13 +41,10 @@ typedef struct kd_grid {
 kd_grid *kd_grid_new(const size_t dim[3], size_t cell);
 void kd_grid_free(kd_grid *g);                  /* NULL-safe */
 
-/* Opacity of a scalar through the piecewise-linear ramp (clamped at the
- * ends; 0 if the ramp has no points). */
-float kd_ramp_eval(const vp_ramp *r, float v);
-
 /* Count the voxels of z-slices [z0, z1) (full x-y planes, x fastest, in
- * the given type) whose scalar opacity exceeds min_opacity and add them
- * to the grid.  Returns 0 or KD_ERR_ARG. */
+ * the given type) whose scalar opacity (vp_ramp_eval, the renderer's own
+ * evaluator) exceeds min_opacity and add them to the grid.  Returns 0 or
+ * KD_ERR_ARG. */
 int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
                      int type, const vp_ramp *opacity, float min_opacity);
 

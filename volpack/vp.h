@@ -257,6 +257,12 @@ typedef struct vp_params {
     float background[3];        /* for RGB output by the caller */
 } vp_params;
 
+/* Evaluate a ramp at x: piecewise linear between its points, clamped to
+ * the end values outside [x[0], x[n-1]]; 1 when the ramp has no points
+ * (an unset gradient ramp is no gradient term).  The one evaluator every
+ * render path and the k-d balance use (vp_classify.c). */
+float vp_ramp_eval(const vp_ramp *r, float x);
+
 /* Fill p with defaults: opacity ramp 0..max -> 0..1 linear over
  * [0, 255], no gradient term, white, min 0, max ray 1, shading off,
  * one white light (0,0,1), no depth cue, quality 1 1, classified,

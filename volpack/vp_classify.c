@@ -13,8 +13,8 @@
 
 #include "vp_internal.h"
 
-/* Piecewise-linear ramp, clamped to the end values outside [x0, xn-1]. */
-float vp__ramp_eval(const vp_ramp *r, float x)
+/* The ramp evaluator (vp.h). */
+float vp_ramp_eval(const vp_ramp *r, float x)
 {
     int i;
     if (r->n <= 0)
@@ -101,7 +101,7 @@ int vp__tf_update(vp_context *ctx)
         if (!ctx->op_s)
             return vp__fail(ctx, VP_ERR_NOMEM, "no memory for opacity table");
         for (size_t v = 0; v < n; v++)
-            ctx->op_s[v] = vp__ramp_eval(&p->opacity_scalar, (float)v);
+            ctx->op_s[v] = vp_ramp_eval(&p->opacity_scalar, (float)v);
         ctx->op_s_n = n;
     } else {
         n = VP_CLEVELS;

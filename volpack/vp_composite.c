@@ -145,7 +145,7 @@ void vp__post_free(vp_context *ctx)
 /* The largest value of ramp r over [lo, hi]: at an end or a breakpoint. */
 static float ramp_max(const vp_ramp *r, float lo, float hi)
 {
-    float m = vp__ramp_eval(r, lo), e = vp__ramp_eval(r, hi);
+    float m = vp_ramp_eval(r, lo), e = vp_ramp_eval(r, hi);
     if (e > m)
         m = e;
     for (int i = 0; i < r->n; i++)
@@ -727,7 +727,7 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
                             wx * wy0 * r10[li + 4 + q] +
                             wx0 * wy * r11[li + q] + wx * wy * r11[li + 4 + q]);
         }
-        al = vp__ramp_eval(&p->opacity_scalar, c[0]);
+        al = vp_ramp_eval(&p->opacity_scalar, c[0]);
         if (al <= minop)
             continue;
         /* in double: float squares of gradients beyond 1e19 or below
@@ -737,7 +737,7 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
                  (double)c[3] * c[3]);
         if (ctx->need_grad && p->opacity_gradient.n > 0) {
             /* the ramp itself at the interpolated world magnitude */
-            al *= vp__ramp_eval(&p->opacity_gradient, (float)m);
+            al *= vp_ramp_eval(&p->opacity_gradient, (float)m);
             if (al <= minop)
                 continue;
         }

@@ -305,7 +305,6 @@ void vp__gradient_vec(const vp_context *ctx, size_t x, size_t y, size_t z,
 /* classification from value, gradient level, normal code */
 int vp__classify_from(const vp_context *ctx, float val, unsigned gq,
                       unsigned nc, vp_cvox *cv);
-float vp__ramp_eval(const vp_ramp *r, float x);
 /* Build the gradient cache over the need-box (once per volume, when the
  * parameters need gradients).  Errors: VP_ERR_NOMEM. */
 int vp__grad_build(vp_context *ctx);
@@ -343,7 +342,7 @@ static inline float vp__scalar_opacity(const vp_context *ctx, float val)
 {
     if (ctx->op_s)
         return ctx->op_s[(size_t)val];
-    return vp__ramp_eval(&ctx->p.opacity_scalar, val);
+    return vp_ramp_eval(&ctx->p.opacity_scalar, val);
 }
 
 /* Colour table index of a scalar. */

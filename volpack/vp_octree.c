@@ -91,7 +91,7 @@ out_nomem:
  * the maximum is at an end or a ramp point inside. */
 static float ramp_max(const vp_ramp *r, float lo, float hi)
 {
-    float m = vp__ramp_eval(r, lo), e = vp__ramp_eval(r, hi);
+    float m = vp_ramp_eval(r, lo), e = vp_ramp_eval(r, hi);
     if (e > m)
         m = e;
     for (int i = 0; i < r->n; i++)

@@ -95,8 +95,8 @@ int main(void)
     ramp.n = 2;
     ramp.x[0] = 0, ramp.y[0] = 0;
     ramp.x[1] = 255, ramp.y[1] = 1;
-    tap_ok(fabsf(kd_ramp_eval(&ramp, 51) - 0.2f) < 1e-6f
-           && kd_ramp_eval(&ramp, -5) == 0 && kd_ramp_eval(&ramp, 300) == 1,
+    tap_ok(fabsf(vp_ramp_eval(&ramp, 51) - 0.2f) < 1e-6f
+           && vp_ramp_eval(&ramp, -5) == 0 && vp_ramp_eval(&ramp, 300) == 1,
            "ramp evaluation (linear, clamped)");
 
     fill_ball(v, d, 40, 20, 15, 12);
