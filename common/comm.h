@@ -72,8 +72,11 @@ void comm_loop_free(comm_loop *lp);             /* NULL-safe */
 /* The endpoint of rank (0..size-1 or COMM_MASTER); owned by lp. */
 comm *comm_loop_get(comm_loop *lp, int rank);
 /* Run fn(comm, arg_i) for every rank 0..size-1 in its own thread and
- * wait for all; args[i] is passed to rank i (args may be NULL).  Returns
- * 0 if every fn returned 0, else the first non-zero result. */
+ * wait for all; args[i] is passed to rank i (args may be NULL).  When an
+ * fn returns non-zero, every receive that finds no message from then on
+ * returns COMM_ERR_PEER_DIED (as a PVM task exit would), so the other
+ * ranks end too.  Returns 0 if every fn returned 0, else the first
+ * non-zero result. */
 int comm_loop_run(comm_loop *lp, int (*fn)(comm *c, void *arg),
                   void **args);
 

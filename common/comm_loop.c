@@ -28,6 +28,8 @@ typedef struct loop_box {
     pthread_mutex_t mu;
     pthread_cond_t cv;
     loop_msg *head, *tail;      /* owned queue */
+    int dead;                   /* a rank's thread failed: receives that
+                                   find nothing return PEER_DIED */
 } loop_box;
 
 typedef struct loop_ep {
@@ -131,13 +133,20 @@ static int loop_recv(comm *c, int src, int tag, int timeout_ms, void **buf,
     }
     pthread_mutex_lock(&b->mu);
     while ((m = box_take(b, src, tag)) == NULL && rc == 0) {
-        if (timeout_ms < 0)
+        if (b->dead)
+            rc = COMM_ERR_PEER_DIED;
+        else if (timeout_ms < 0)
             pthread_cond_wait(&b->cv, &b->mu);
         else if (pthread_cond_timedwait(&b->cv, &b->mu, &until)
                  == ETIMEDOUT)
             rc = COMM_ERR_TIMEOUT;
     }
     pthread_mutex_unlock(&b->mu);
+    if (m == NULL && rc == COMM_ERR_PEER_DIED) {
+        snprintf(c->err, sizeof c->err, "recv: a rank failed while "
+                 "waiting for %d with tag %d", src, tag);
+        return rc;
+    }
     if (m == NULL) {
         snprintf(c->err, sizeof c->err,
                  "recv: nothing from %d with tag %d within %d ms", src,
@@ -218,14 +227,27 @@ comm *comm_loop_get(comm_loop *lp, int rank)
 typedef struct loop_job {
     int (*fn)(comm *c, void *arg);
     comm *c;
+    comm_loop *lp;
     void *arg;
     int rc;
 } loop_job;
 
+/* A rank that fails wakes every blocked receive with PEER_DIED, as PVM's
+ * task-exit notification does, so the others do not wait forever. */
 static void *loop_thread(void *p)
 {
     loop_job *j = p;
+    int i;
+
     j->rc = j->fn(j->c, j->arg);
+    if (j->rc != 0)
+        for (i = 0; i <= j->lp->size; i++) {
+            loop_box *b = &j->lp->box[i];
+            pthread_mutex_lock(&b->mu);
+            b->dead = 1;
+            pthread_cond_broadcast(&b->cv);
+            pthread_mutex_unlock(&b->mu);
+        }
     return NULL;
 }
 
@@ -246,6 +268,7 @@ int comm_loop_run(comm_loop *lp, int (*fn)(comm *c, void *arg),
     for (i = 0; i < lp->size; i++) {
         jobs[i].fn = fn;
         jobs[i].c = &lp->ep[i].c;
+        jobs[i].lp = lp;
         jobs[i].arg = args ? args[i] : NULL;
         if (pthread_create(&th[i], NULL, loop_thread, &jobs[i]) != 0) {
             rc = COMM_ERR_SYS;

@@ -9,7 +9,8 @@
  * loop: PE 0 sleeps on the doorbell and receives each message from the
  * master; every PE passes each message on to its children in a
  * binomial tree over direct routes, then acts on it: VOLUME (read my
- * brick), FRAME (render, binary-swap, collect), QUIT.
+ * brick), FRAME (render, binary-swap, collect), QUIT: what a PE does
+ * with each message is common/pe.c, which knows nothing of PVM.
  */
 #include <malloc.h>
 #include <stdarg.h>
@@ -69,33 +70,15 @@ static void next_message(slave *s, int src, void **buf, size_t *len,
                    s->c->err);
 }
 
-/* Pass a message on down the tree, then act on it; returns 1 on QUIT. */
+/* Pass a message on down the tree, then act on it (common/pe.c);
+ * returns 1 on QUIT, and ends the PE on an error. */
 static int handle(slave *s, int tag, const void *buf, size_t len)
 {
-    char err[256];
-    int rc;
+    int rc = pe_handle(&s->pe, tag, buf, len);
 
-    s->bcast_bytes = 0;
-    rc = collect_tree_forward(s->c, tag, buf, len, &s->bcast_bytes);
-    if (rc)
-        slave_fail(s, "rebroadcast of a %s message: %s", msg_tag_name(tag),
-                   s->c->err);
-    switch (tag) {
-    case MSG_TAG_VOLUME:
-        render_volume(s, buf, len);
-        return 0;
-    case MSG_TAG_FRAME:
-        render_frame(s, buf, len);
-        return 0;
-    case MSG_TAG_QUIT:
-        if (msg_unpack_quit(buf, len, err, sizeof err))
-            slave_fail(s, "%s", err);
-        return 1;
-    default:
-        slave_fail(s, "unexpected message tag %d ('%s') in the event loop "
-                   "(expected volume, frame or quit)", tag,
-                   msg_tag_name(tag));
-    }
+    if (rc < 0)
+        slave_fail(s, "%s", s->pe.err);
+    return rc == PE_QUIT;
 }
 
 static void setup(slave *s, const commpvm_self *self)
@@ -174,11 +157,21 @@ int main(int argc, char **argv)
         snprintf(s.host, sizeof s.host, "?");
     s.host[sizeof s.host - 1] = '\0';
     setup(&s, &self);
-    /* on PE 0's host a piece crosses memory, faster than zlib packs it */
-    s.zlib = (s.init.flags & MSG_F_ZLIB) && s.init.rank != 0
-        && ((s.init.flags & MSG_F_ZLIB_LOCAL)
-            || !commpvm_same_host(self.tid, s.init.tids[0]));
-    render_init(&s);
+    {
+        pe_opts o;
+
+        memset(&o, 0, sizeof o);
+        /* on PE 0's host a piece crosses memory, faster than zlib
+         * packs it */
+        o.zlib = (s.init.flags & MSG_F_ZLIB) && s.init.rank != 0
+            && ((s.init.flags & MSG_F_ZLIB_LOCAL)
+                || !commpvm_same_host(self.tid, s.init.tids[0]));
+        o.delay_ms = s.init.delay_ms;
+        o.remote = s.remote;
+        snprintf(o.host, sizeof o.host, "%s", s.host);
+        if (pe_init(&s.pe, s.c, &o))
+            slave_fail(&s, "%s", s.pe.err);
+    }
 
     if (s.init.rank == 0) {
         msg_buf b;
@@ -231,7 +224,7 @@ int main(int argc, char **argv)
     }
     if (bfd >= 0)
         close(bfd);
-    render_free(&s);
+    pe_free(&s.pe);
     commpvm_comm_free(s.c);
     commpvm_exit();
     return 0;

@@ -5,8 +5,10 @@
  *             waits on the doorbell, the others on their tree parent),
  *             rebroadcast through the tree, error reports to the master
  *   bell.c    the socket doorbell PE 0 listens on
- *   render.c  brick loading, rendering (volpack), binary-swap, collect,
- *             warp at PE 0 and the image message to the master
+ *
+ * What a PE does with each message (brick, render, binary-swap,
+ * collect, warp) is common/pe.c, transport-neutral and unit-tested over
+ * threads; this program is only its PVM event loop.
  */
 #ifndef SLAVE_H
 #define SLAVE_H
@@ -14,33 +16,15 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "bswap.h"
-#include "collect.h"
 #include "comm.h"
 #include "msg.h"
-#include "vp.h"
+#include "pe.h"
 
 typedef struct slave {
     comm *c;                /* owned (commpvm_comm_new) */
     msg_init init;          /* from the master */
-    msg_volume *vol;        /* owned, NULL until the first volume */
-    vp_context *ctx;        /* owned */
-    void *voxels;           /* owned: my brick plus ghost border */
-    vp_params p;            /* current parameters */
-    float *img;             /* owned: my intermediate image copy */
-    size_t img_cap;         /* floats */
-    float *full;            /* owned, PE 0: assembled intermediate */
-    size_t full_cap;
-    float *final;           /* owned, PE 0: warped image */
-    size_t final_cap;
-    bswap bs;
-    collect col;
-    msg_buf sb;             /* image message, PE 0 */
-    msg_timing times[MSG_MAX_PES];
-    uint64_t bcast_bytes;   /* rebroadcast bytes of this frame */
+    pe pe;                  /* my brick and frame state (common/pe.h) */
     int remote;             /* on another host than the master */
-    int zlib;               /* compress my collect piece (another host
-                               than PE 0's, or --zlib) */
     char host[256];         /* my host's name in the virtual machine */
 } slave;
 
@@ -64,14 +48,5 @@ int bell_accept(int lfd, const unsigned char *cookie, int timeout_ms,
 /* Block (no polling) until the bell rings; returns the number of rings
  * (>= 1), 0 on EOF (the master is gone), -1 on error. */
 int bell_wait(int fd);
-
-/* render.c */
-void render_init(slave *s);
-void render_free(slave *s);
-/* Handle a volume message (payload of MSG_TAG_VOLUME): read my brick. */
-void render_volume(slave *s, const void *buf, size_t len);
-/* Handle a frame message: render, composite, collect (PE 0: warp and
- * send the image to the master). */
-void render_frame(slave *s, const void *buf, size_t len);
 
 #endif

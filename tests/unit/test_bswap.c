@@ -1,6 +1,7 @@
 /*
  * test_bswap.c: binary-swap (common/bswap.c), the rebroadcast tree and
- * the zlib collect (common/collect.c) over the in-process communicator,
+ * the zlib collect (common/collect.c), run as the slave runs them
+ * (pe_composite, common/pe.c), over the in-process communicator,
  * for P = 1..8 and odd image sizes (IceT-style sweeps).  Each PE holds a
  * synthetic layer (random premultiplied colours inside a random box,
  * sometimes empty); the gathered image must match a serial front-to-back
@@ -18,6 +19,7 @@
 #include "collect.h"
 #include "comm.h"
 #include "msg.h"
+#include "pe.h"
 #include "tap.h"
 
 typedef struct setup {
@@ -41,41 +43,34 @@ static float frand(void)
     return (float)rng() / (float)0x1000000;
 }
 
+/* One PE: the slave's own composite step (pe_composite: binary-swap,
+ * then collect at PE 0) on its synthetic layer. */
 static int pe_main(comm *c, void *arg)
 {
     setup *s = arg;
-    bswap b;
-    collect k;
-    bswap_rect bb = s->box[c->rank], reg;
-    float *img;
-    msg_timing t;
+    pe p;
+    bswap_rect bb = s->box[c->rank];
+    pe_opts o;
     int rc;
 
-    img = malloc((size_t)s->w * s->h * 16);
-    if (img == NULL)
-        return -1;
-    memcpy(img, s->layer[c->rank], (size_t)s->w * s->h * 16);
-    bswap_init(&b, MSG_TAG_FOLD, MSG_TAG_SWAP);
-    collect_init(&k);
-    memset(&t, 0, sizeof t);
-    rc = bswap_run(&b, c, s->order, img, s->w, s->h, &bb, &reg);
-    if (rc) {
-        fprintf(stderr, "pe %d: %s\n", c->rank, b.err);
-        goto out;
+    memset(&o, 0, sizeof o);
+    o.zlib = s->use_zlib;
+    rc = pe_init(&p, c, &o);
+    if (rc == 0)
+        rc = pe_image_reserve(&p, s->w, s->h);
+    if (rc == 0) {
+        memcpy(p.img, s->layer[c->rank], (size_t)s->w * s->h * 16);
+        rc = pe_composite(&p, 1, s->order, s->w, s->h, &bb);
     }
-    s->bytes[c->rank] = b.bytes_sent;
-    s->region[c->rank] = reg;
-    if (c->rank == 0)
-        rc = collect_gather(&k, c, 1, img, &bb, s->result, s->w, s->h,
-                            NULL);
-    else
-        rc = collect_send(&k, c, 1, img, s->w, &bb, s->use_zlib, &t);
+    if (rc == 0) {
+        s->bytes[c->rank] = p.bs.bytes_sent;
+        s->region[c->rank] = p.region;
+        if (c->rank == 0)
+            memcpy(s->result, p.full, (size_t)s->w * s->h * 16);
+    }
     if (rc)
-        fprintf(stderr, "pe %d: %s\n", c->rank, k.err);
-out:
-    bswap_free(&b);
-    collect_free(&k);
-    free(img);
+        fprintf(stderr, "pe %d: %s\n", c->rank, p.err);
+    pe_free(&p);
     return rc;
 }
 

@@ -1,0 +1,378 @@
+/*
+ * pe.c: one PE's brick and its part of a frame (see pe.h): brick loading,
+ * rendering (volpack), binary-swap, collect, the single warp at PE 0 and
+ * the image message to the master.
+ */
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "kd.h"
+#include "pe.h"
+
+static double mono_ms(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
+}
+
+static double real_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_REALTIME, &t);
+    return (double)t.tv_sec + t.tv_nsec / 1e9;
+}
+
+static double dmax(double a, double b)
+{
+    return a > b ? a : b;
+}
+
+/* Keep the first message of an error in p->err; returns code. */
+static int fail(pe *p, int code, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static int fail(pe *p, int code, const char *fmt, ...)
+{
+    va_list ap;
+
+    va_start(ap, fmt);
+    vsnprintf(p->err, sizeof p->err, fmt, ap);
+    va_end(ap);
+    return code;
+}
+
+int pe_init(pe *p, comm *c, const pe_opts *o)
+{
+    memset(p, 0, sizeof *p);
+    p->c = c;
+    if (o)
+        p->o = *o;
+    vp_params_default(&p->p);
+    bswap_init(&p->bs, MSG_TAG_FOLD, MSG_TAG_SWAP);
+    collect_init(&p->col);
+    msg_buf_init(&p->sb);
+    p->ctx = vp_context_new();
+    if (p->ctx == NULL)
+        return fail(p, PE_ERR_NOMEM, "out of memory for a renderer context");
+    return 0;
+}
+
+void pe_free(pe *p)
+{
+    if (p == NULL)
+        return;
+    vp_context_free(p->ctx);
+    free(p->vol);
+    free(p->voxels);
+    free(p->img);
+    free(p->full);
+    free(p->final);
+    bswap_free(&p->bs);
+    collect_free(&p->col);
+    msg_buf_free(&p->sb);
+    memset(p, 0, sizeof *p);
+}
+
+/* Make *f hold at least n floats (grow only); 0 or PE_ERR_NOMEM. */
+static int reserve(pe *p, float **f, size_t *cap, size_t n)
+{
+    if (n <= *cap)
+        return 0;
+    free(*f);
+    *cap = 0;
+    *f = malloc(n * sizeof(float));
+    if (*f == NULL)
+        return fail(p, PE_ERR_NOMEM, "out of memory for %zu floats", n);
+    *cap = n;
+    return 0;
+}
+
+int pe_image_reserve(pe *p, int w, int h)
+{
+    size_t n = (size_t)w * (size_t)h * 4;
+
+    return reserve(p, &p->img, &p->img_cap, n ? n : 4);
+}
+
+int pe_volume(pe *p, const void *buf, size_t len)
+{
+    char err[1200];
+    vp_brick b;
+    size_t n = 1, ts;
+    int a, me = p->c->rank;
+    double m[12];
+
+    if (p->vol == NULL) {
+        p->vol = malloc(sizeof *p->vol);
+        if (p->vol == NULL)
+            return fail(p, PE_ERR_NOMEM, "out of memory");
+    }
+    if (msg_unpack_volume(p->vol, buf, len, err, sizeof err))
+        return fail(p, PE_ERR_MSG, "%s", err);
+    if (p->vol->nbricks != p->c->size)
+        return fail(p, PE_ERR_MSG, "volume message: %d bricks for %d PEs",
+                    p->vol->nbricks, p->c->size);
+    memset(&b, 0, sizeof b);
+    for (a = 0; a < 3; a++) {
+        size_t g = (size_t)p->vol->ghost;
+        b.dim[a] = p->vol->vf.dim[a];
+        b.lo[a] = p->vol->lo[me][a];
+        b.hi[a] = p->vol->hi[me][a];
+        b.glo[a] = b.lo[a] > g ? b.lo[a] - g : 0;
+        b.ghi[a] = b.hi[a] + g < b.dim[a] ? b.hi[a] + g : b.dim[a];
+        n *= b.ghi[a] - b.glo[a];
+    }
+    ts = vp_type_size(p->vol->vf.type);
+    free(p->voxels);
+    p->voxels = malloc(n * ts);
+    if (p->voxels == NULL)
+        return fail(p, PE_ERR_NOMEM, "out of memory for a brick of %zu "
+                    "voxels", n);
+    /* only my brick and its ghost border are read from the file */
+    if (vp_volfile_read(&p->vol->vf, b.glo, b.ghi, p->voxels, err,
+                        sizeof err) < 0) {
+        if (p->o.remote)    /* the master read it on its host */
+            return fail(p, PE_ERR_VOLUME, "on host %s: %s (every host "
+                        "needs the volume file at the same path)",
+                        p->o.host, err);
+        return fail(p, PE_ERR_VOLUME, "%s", err);
+    }
+    if (vp_volume_set(p->ctx, &b, p->vol->vf.type, p->voxels) < 0)
+        return fail(p, PE_ERR_VOLUME, "volume '%s': %s", p->vol->vf.path,
+                    vp_error(p->ctx));
+    vp_volfile_xform(&p->vol->vf, m);
+    if (vp_volume_xform_set(p->ctx, m) < 0)
+        return fail(p, PE_ERR_VOLUME, "volume '%s': %s", p->vol->vf.path,
+                    vp_error(p->ctx));
+    return 0;
+}
+
+/* Visibility order of the PEs' bricks for the current view: walk the
+ * k-d tree viewer-side first (kd_visibility_order).  The split stays in
+ * index space, so the direction to the viewer is taken in voxel
+ * coordinates, through the volume's index-to-world transform
+ * (vp_view_toward). */
+static int brick_order(pe *p, int *order)
+{
+    double d[3];
+
+    if (vp_view_toward(p->ctx, d) < 0)
+        return fail(p, PE_ERR_RENDER, "view: %s", vp_error(p->ctx));
+    if (kd_visibility_order(order, (const size_t (*)[3])p->vol->lo,
+                            (const size_t (*)[3])p->vol->hi, p->c->size,
+                            d) != 0)
+        return fail(p, PE_ERR_MSG, "the bricks of the volume message are "
+                    "not a k-d split in leaf order");
+    return 0;
+}
+
+static void fill_stats(pe *p, msg_timing *t)
+{
+    vp_stats st;
+
+    vp_stats_get(p->ctx, &st);
+    t->classify_ms = st.classify_ms;
+    t->shade_ms = st.shade_ms;
+    t->vp_composite_ms = st.composite_ms;
+    t->warp_ms = st.warp_ms;
+    t->classified_bytes = st.classified_bytes;
+    t->nonempty_voxels = st.nonempty_voxels;
+    t->bytes_per_voxel = st.bytes_per_voxel;
+    t->rebuilt = st.rebuilt;
+    t->effects = st.effects;
+}
+
+/* PE 0: the maximum over PEs of each phase, sums of bytes. */
+static void reduce_times(const pe *p, msg_timing *mx)
+{
+    int i;
+
+    *mx = p->times[0];
+    mx->composite_bytes = 0;
+    mx->collect_bytes = 0;
+    mx->nonempty_voxels = 0;
+    mx->classified_bytes = 0;
+    for (i = 0; i < p->c->size; i++) {
+        const msg_timing *t = &p->times[i];
+        mx->setup_ms = dmax(mx->setup_ms, t->setup_ms);
+        mx->render_ms = dmax(mx->render_ms, t->render_ms);
+        mx->composite_ms = dmax(mx->composite_ms, t->composite_ms);
+        mx->collect_ms = dmax(mx->collect_ms, t->collect_ms);
+        mx->classify_ms = dmax(mx->classify_ms, t->classify_ms);
+        mx->shade_ms = dmax(mx->shade_ms, t->shade_ms);
+        mx->vp_composite_ms = dmax(mx->vp_composite_ms, t->vp_composite_ms);
+        mx->composite_bytes += t->composite_bytes;
+        mx->collect_bytes += t->collect_bytes;
+        mx->nonempty_voxels += t->nonempty_voxels;
+        mx->classified_bytes += t->classified_bytes;
+        mx->rebuilt |= t->rebuilt;
+        mx->effects |= t->effects;
+    }
+}
+
+/* This frame's load balance: the renderer's own count of non-empty
+ * voxels per brick, max over mean. */
+static double imbalance(const pe *p)
+{
+    uint64_t mxv = 0, sum = 0;
+    int i;
+
+    for (i = 0; i < p->c->size; i++) {
+        sum += p->times[i].nonempty_voxels;
+        if (p->times[i].nonempty_voxels > mxv)
+            mxv = p->times[i].nonempty_voxels;
+    }
+    return sum ? (double)mxv * p->c->size / (double)sum : 1.0;
+}
+
+int pe_composite(pe *p, int frame, const int *order, int w, int h,
+                 bswap_rect *bbox)
+{
+    msg_timing *t = &p->times[p->c->rank];
+    size_t n = (size_t)w * (size_t)h * 4;
+    double t0;
+    int rc;
+
+    t0 = mono_ms();
+    rc = bswap_run(&p->bs, p->c, order, p->img, w, h, bbox, &p->region);
+    if (rc)
+        return fail(p, PE_ERR_COMM, "frame %d: %s", frame, p->bs.err);
+    t->composite_ms = mono_ms() - t0;
+    t->composite_bytes = p->bs.bytes_sent;
+
+    if (p->c->rank != 0) {
+        rc = collect_send(&p->col, p->c, frame, p->img, w, bbox, p->o.zlib,
+                          t);
+        if (rc)
+            return fail(p, PE_ERR_COMM, "frame %d: %s", frame, p->col.err);
+        return 0;
+    }
+    t0 = mono_ms();
+    if (reserve(p, &p->full, &p->full_cap, n ? n : 4))
+        return PE_ERR_NOMEM;
+    rc = collect_gather(&p->col, p->c, frame, p->img, bbox, p->full, w, h,
+                        p->times);
+    if (rc)
+        return fail(p, PE_ERR_COMM, "frame %d: %s", frame, p->col.err);
+    /* collect ends when the intermediate image is assembled; the single
+     * warp is timed on its own */
+    t->collect_ms = mono_ms() - t0;
+    return 0;
+}
+
+/* PE 0: warp the assembled intermediate image once and send the final
+ * image with the frame's timing to the master. */
+static int warp_send(pe *p, int frame, int w, int h)
+{
+    msg_timing *t = &p->times[0];
+    size_t fn = (size_t)p->p.width * (size_t)p->p.height * 4;
+    msg_image mi;
+    double t0;
+    int rc;
+
+    if (reserve(p, &p->final, &p->final_cap, fn))
+        return PE_ERR_NOMEM;
+    t0 = mono_ms();
+    if (vp_warp(p->ctx, p->full, w, h, p->final) < 0)
+        return fail(p, PE_ERR_RENDER, "frame %d: warp: %s", frame,
+                    vp_error(p->ctx));
+    t->warp_ms = mono_ms() - t0;
+    memset(&mi, 0, sizeof mi);
+    reduce_times(p, &mi.tmax);
+    mi.frame = frame;
+    mi.width = p->p.width;
+    mi.height = p->p.height;
+    mi.t0 = *t;
+    mi.imbalance = imbalance(p);
+    if (msg_pack_image(&p->sb, &mi, p->final))
+        return fail(p, PE_ERR_NOMEM, "out of memory for the image message");
+    rc = comm_send(p->c, COMM_MASTER, MSG_TAG_IMAGE, p->sb.p, p->sb.len);
+    if (rc)
+        return fail(p, PE_ERR_COMM, "frame %d: send image: %s", frame,
+                    p->c->err);
+    return 0;
+}
+
+int pe_frame(pe *p, const void *buf, size_t len)
+{
+    char err[512];
+    msg_frame f;
+    msg_timing *t = &p->times[p->c->rank];
+    vp_interm im;
+    bswap_rect bbox;
+    int order[MSG_MAX_PES], y, rc;
+    double t0;
+    size_t n, rw;
+
+    if (p->vol == NULL)
+        return fail(p, PE_ERR_MSG, "frame message before the volume");
+    if (msg_unpack_frame(&f, &p->p, buf, len, err, sizeof err))
+        return fail(p, PE_ERR_MSG, "%s", err);
+    if (vp_params_set(p->ctx, &p->p) < 0)
+        return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
+                    vp_error(p->ctx));
+    memset(t, 0, sizeof *t);
+    /* setup: from the master's send to here (one host: same clock) */
+    t->setup_ms = dmax(0, (real_s() - f.t_sent) * 1e3);
+    if (p->o.delay_ms > 0)
+        usleep((useconds_t)p->o.delay_ms * 1000u);
+
+    t0 = mono_ms();
+    if (vp_render_interm(p->ctx, &im) < 0)
+        return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
+                    vp_error(p->ctx));
+    t->render_ms = mono_ms() - t0;
+    fill_stats(p, t);
+
+    /* my copy of the intermediate image: zero outside the bbox */
+    n = (size_t)im.w * (size_t)im.h * 4;
+    if (pe_image_reserve(p, im.w, im.h))
+        return PE_ERR_NOMEM;
+    memset(p->img, 0, n * sizeof(float));
+    bbox.x0 = im.x0, bbox.y0 = im.y0, bbox.x1 = im.x1, bbox.y1 = im.y1;
+    if (!bswap_rect_empty(&bbox)) {
+        rw = (size_t)(bbox.x1 - bbox.x0) * 4;
+        for (y = bbox.y0; y < bbox.y1; y++) {
+            size_t off = ((size_t)y * (size_t)im.w + (size_t)bbox.x0) * 4;
+            memcpy(p->img + off, im.rgba + off, rw * sizeof(float));
+        }
+    }
+
+    rc = brick_order(p, order);
+    if (rc)
+        return rc;
+    rc = pe_composite(p, f.frame, order, im.w, im.h, &bbox);
+    if (rc || p->c->rank != 0)
+        return rc;
+    return warp_send(p, f.frame, im.w, im.h);
+}
+
+int pe_handle(pe *p, int tag, const void *buf, size_t len)
+{
+    char err[256];
+    int rc;
+
+    p->bcast_bytes = 0;
+    rc = collect_tree_forward(p->c, tag, buf, len, &p->bcast_bytes);
+    if (rc)
+        return fail(p, PE_ERR_COMM, "rebroadcast of a %s message: %s",
+                    msg_tag_name(tag), p->c->err);
+    switch (tag) {
+    case MSG_TAG_VOLUME:
+        return pe_volume(p, buf, len);
+    case MSG_TAG_FRAME:
+        return pe_frame(p, buf, len);
+    case MSG_TAG_QUIT:
+        if (msg_unpack_quit(buf, len, err, sizeof err))
+            return fail(p, PE_ERR_MSG, "%s", err);
+        return PE_QUIT;
+    default:
+        return fail(p, PE_ERR_MSG, "unexpected message tag %d ('%s') in "
+                    "the event loop (expected volume, frame or quit)", tag,
+                    msg_tag_name(tag));
+    }
+}

@@ -1,0 +1,107 @@
+/*
+ * pe.h: one PE of the parallel renderer, transport-neutral: its brick of
+ * the volume and its part of every frame.  A PE reads only its own k-d
+ * brick plus a ghost border from the volume file, renders it with the
+ * shear-warp library into the intermediate image shared by all bricks of
+ * the view (Lacroute & Levoy 1994), binary-swap composites in visibility
+ * order (Ma et al. 1994), and the pieces are collected at PE 0, which
+ * warps the assembled intermediate image once and sends the final image
+ * to the master.  Compositing in the shared sheared space and warping
+ * once is what makes the result independent of P up to float rounding.
+ *
+ * Everything goes through the communicator table (comm.h), so the same
+ * code runs as bin/slave over PVM and as threads over comm_loop in
+ * tests/unit/test_pe.c.  The caller owns the event loop: it receives a
+ * message (PE 0 from the master, the others from their tree parent,
+ * collect_tree_parent) and hands it to pe_handle.
+ *
+ * Who calls it: slave/slave.c, tests/unit/test_pe.c, test_bswap.c.
+ * Library code: returns errors (message in p->err), never prints or
+ * exits.
+ */
+#ifndef PE_H
+#define PE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "bswap.h"
+#include "collect.h"
+#include "comm.h"
+#include "msg.h"
+#include "vp.h"
+
+enum {
+    PE_OK = 0,
+    PE_QUIT = 1,            /* pe_handle: the master said quit */
+    PE_ERR_NOMEM = -1,      /* allocation failed */
+    PE_ERR_MSG = -2,        /* a message is malformed or out of order */
+    PE_ERR_VOLUME = -3,     /* the brick cannot be read or set */
+    PE_ERR_RENDER = -4,     /* the renderer refused (parameters, view) */
+    PE_ERR_COMM = -5        /* the transport failed (binary-swap, ...) */
+};
+
+/* How this PE runs (from the master's INIT message and where it runs). */
+typedef struct pe_opts {
+    int zlib;               /* compress my collect piece */
+    int delay_ms;           /* test hook: sleep this long before render */
+    int remote;             /* on another host than the master */
+    char host[256];         /* my host's name, for errors when remote */
+} pe_opts;
+
+/* State of one PE; reused across frames (buffers grow only). */
+typedef struct pe {
+    comm *c;                /* borrowed: rank, size, the transport */
+    pe_opts o;              /* copied */
+    msg_volume *vol;        /* owned, NULL until the first volume */
+    vp_context *ctx;        /* owned */
+    void *voxels;           /* owned: my brick plus ghost border */
+    vp_params p;            /* current parameters */
+    float *img;             /* owned: my intermediate image copy */
+    size_t img_cap;         /* floats */
+    float *full;            /* owned, PE 0: assembled intermediate */
+    size_t full_cap;
+    float *final;           /* owned, PE 0: warped image */
+    size_t final_cap;
+    bswap bs;
+    collect col;
+    msg_buf sb;             /* image message, PE 0 */
+    msg_timing times[MSG_MAX_PES];  /* this frame's, per PE (PE 0) */
+    bswap_rect region;      /* last pe_composite: the region I own */
+    uint64_t bcast_bytes;   /* rebroadcast bytes of the last message */
+    char err[1400];         /* message of the last error */
+} pe;
+
+/* Set up p for the endpoint c (borrowed, must outlive p).  Returns 0 or
+ * PE_ERR_NOMEM; p can be freed either way. */
+int pe_init(pe *p, comm *c, const pe_opts *o);
+void pe_free(pe *p);                            /* NULL-safe */
+
+/* Pass a message from the master on down the rebroadcast tree, then act
+ * on it: VOLUME (pe_volume), FRAME (pe_frame), QUIT.  Returns 0,
+ * PE_QUIT, or a negative PE_ERR_* with the message in p->err. */
+int pe_handle(pe *p, int tag, const void *buf, size_t len);
+
+/* A volume message (payload of MSG_TAG_VOLUME): read my brick and its
+ * ghost border.  0 or a negative PE_ERR_*. */
+int pe_volume(pe *p, const void *buf, size_t len);
+
+/* A frame message: render my brick, composite, collect; PE 0 also warps
+ * and sends the image (MSG_TAG_IMAGE) to COMM_MASTER.  0 or a negative
+ * PE_ERR_*. */
+int pe_frame(pe *p, const void *buf, size_t len);
+
+/* Make p->img hold a w x h RGBA float image (contents undefined).
+ * 0 or PE_ERR_NOMEM. */
+int pe_image_reserve(pe *p, int w, int h);
+
+/* Composite p->img (w x h, *bbox its non-empty rectangle) with the other
+ * PEs' by binary-swap in visibility order (order[k] = rank at position k,
+ * the same on every PE), then collect: PE 0 assembles the intermediate
+ * image in p->full, the others send their piece with p->times[rank].
+ * Sets p->region, and the composite/collect fields of p->times[rank].
+ * 0 or PE_ERR_COMM / PE_ERR_NOMEM. */
+int pe_composite(pe *p, int frame, const int *order, int w, int h,
+                 bswap_rect *bbox);
+
+#endif
