@@ -16,7 +16,8 @@
  * composites what it receives in front of or behind its own pixels.
  * Each PE ends owning one region of 1/P2 of the image.
  *
- * Who calls it: slave/, tests/unit/test_bswap.c.  No printing, no exit.
+ * Who calls it: common/pe.c (a slave's frame), tests/unit/test_bswap.c.
+ * No printing, no exit.
  */
 #ifndef BSWAP_H
 #define BSWAP_H

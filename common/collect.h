@@ -9,7 +9,8 @@
  *    collect) and sends it to PE 0, which assembles the whole
  *    intermediate image.
  *
- * Who calls it: slave/, tests/unit/test_bswap.c.  No printing, no exit.
+ * Who calls it: common/pe.c (a slave's frame), tests/unit/test_bswap.c.
+ * No printing, no exit.
  */
 #ifndef COLLECT_H
 #define COLLECT_H

@@ -22,7 +22,7 @@
 
 #include <pvm3.h>
 
-#include "comm.h"
+#include "comm_pvm.h"
 
 #define INPLACE_MIN 16384   /* bytes: below this Raw packing is faster */
 

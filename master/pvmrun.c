@@ -22,6 +22,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "comm_pvm.h"
 #include "master.h"
 
 static double real_s(void)

@@ -20,6 +20,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "comm_pvm.h"
 #include "master.h"
 
 struct master_writer {

@@ -19,6 +19,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "comm_pvm.h"
 #include "slave.h"
 
 static void report(slave *s, int code, const char *text)

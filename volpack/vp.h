@@ -8,7 +8,7 @@
  * warp; slices are composited front to back into an intermediate image in
  * sheared space, which is then warped once to the final image.
  *
- * Who calls it: the slaves (slave/render.c), the single-process renderer
+ * Who calls it: the slaves (common/pe.c), the single-process renderer
  * (master/vprender.c), tests and benchmarks.  No PVM, no libpng here.
  *
  * Conventions (every module relies on them):
