@@ -14,7 +14,8 @@
  * what changed to PE 0 and writes the image it gets back (frames.c).
  *
  * The options live in one table (name, type, min, max, default, help)
- * that drives parsing, --help and the range checks.
+ * that drives parsing (common/opt.h: "--timing FILE" or
+ * "--timing=FILE", as vprender), --help and the range checks.
  */
 #include <errno.h>
 #include <limits.h>
@@ -33,17 +34,7 @@
 #include "outfile.h"
 #include "web.h"
 
-enum opt_type { OPT_FLAG, OPT_INT, OPT_STR, OPT_LIST };
-
-typedef struct opt {
-    const char *name;       /* "-n", "--timing" */
-    int type;               /* enum opt_type */
-    long min, max;          /* OPT_INT range */
-    const char *def;        /* default as text (for --help) */
-    const char *arg;        /* argument name in --help */
-    size_t off;             /* field in master_opts */
-    const char *help;
-} opt;
+typedef opt_def opt;
 
 #define OFF(f) offsetof(master_opts, f)
 
@@ -126,7 +117,9 @@ static const opt opts[] = {
     { "--verbose", OPT_FLAG, 0, 1, "off", NULL, OFF(verbose),
       "print the bricks, the hosts added, the PEs' task ids, pids and "
       "hosts, and the doorbell's addresses" },
-    { "--help", OPT_FLAG, 0, 1, "", NULL, (size_t)-1, "this text" },
+    { "--help", OPT_ACTION, 0, 0, "", NULL, 0, "this text" },
+    { "--version", OPT_ACTION, 0, 0, "", NULL, 0,
+      "print the version and exit" },
 };
 #define NOPTS (sizeof opts / sizeof opts[0])
 
@@ -192,82 +185,46 @@ void master_die(master *m, const char *fmt, ...)
 
 static void usage(FILE *f)
 {
+    char line[1024];
     size_t i;
 
     fprintf(f, "usage: master [options] [SCENE | -]\n"
             "Renders the frames of a scene with P slaves over PVM "
             "(binary-swap, shear-warp).\nFrame commands come from SCENE, "
             "then from standard input ('-': standard input only).\n"
-            "options:\n");
+            "options (--name VALUE or --name=VALUE):\n");
     for (i = 0; i < NOPTS; i++) {
-        char lhs[40];
-        snprintf(lhs, sizeof lhs, "%s%s%s", opts[i].name,
-                 opts[i].arg ? " " : "", opts[i].arg ? opts[i].arg : "");
-        fprintf(f, "  %-20s %s", lhs, opts[i].help);
-        if (opts[i].type == OPT_INT)
-            fprintf(f, " (%ld..%ld, default %s)", opts[i].min, opts[i].max,
-                    opts[i].def);
-        else if (opts[i].def[0] && strcmp(opts[i].def, "off") != 0)
-            fprintf(f, " (default %s)", opts[i].def);
-        fputc('\n', f);
+        opt_help_line(&opts[i], line, sizeof line);
+        fprintf(f, "%s\n", line);
     }
 }
 
 static void parse_options(master *m, int argc, char **argv)
 {
-    int i;
-    size_t k;
+    opt_parser p;
+    const opt *o = NULL;
+    const char *word = NULL, *args[OPT_ACTION_MAX];
+    char err[1200];
+    int rc;
 
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const opt *o = NULL;
-
-        if (a[0] != '-' || strcmp(a, "-") == 0) {
+    opt_begin(&p, argc, argv);
+    while ((rc = opt_next(&p, opts, NOPTS, &m->o, &o, &word, args, err,
+                          sizeof err)) != OPT_END) {
+        if (rc < 0)
+            master_die(m, "%s (see 'master --help')", err);
+        if (rc == OPT_WORD) {
             if (m->scene_path)
                 master_die(m, "more than one scene given ('%s' and '%s')",
-                           m->scene_path, a);
-            m->scene_path = a;
-            continue;
-        }
-        for (k = 0; k < NOPTS; k++)
-            if (strcmp(a, opts[k].name) == 0)
-                o = &opts[k];
-        if (o == NULL)
-            master_die(m, "unknown option '%s' (see 'master --help')", a);
-        if (o->off == (size_t)-1) {
+                           m->scene_path, word);
+            m->scene_path = word;
+        } else if (rc == OPT_DO && !strcmp(o->name, "--help")) {
             usage(stdout);
             exit(0);
-        }
-        if (o->type == OPT_FLAG) {
-            *(int *)((char *)&m->o + o->off) = 1;
-            continue;
-        }
-        if (++i >= argc)
-            master_die(m, "option '%s' needs a value (%s)", a, o->arg);
-        if (o->type == OPT_LIST) {
-            master_strlist *l = (master_strlist *)((char *)&m->o + o->off);
-            if (argv[i][0] == '\0')
-                master_die(m, "bad value for '%s': '' (expected %s)", a,
-                           o->arg);
-            if (l->n >= MASTER_MAX_HOSTS)
-                master_die(m, "too many '%s' options (at most %d)", a,
-                           MASTER_MAX_HOSTS);
-            l->v[l->n++] = argv[i];
-        } else if (o->type == OPT_STR) {
-            if (argv[i][0] == '\0')
-                master_die(m, "bad value for '%s': '' (expected %s)", a,
-                           o->arg);
-            *(const char **)((char *)&m->o + o->off) = argv[i];
-        } else {
-            char *end;
-            long v;
-            errno = 0;
-            v = strtol(argv[i], &end, 10);
-            if (errno || end == argv[i] || *end || v < o->min
-                || v > o->max)
-                master_die(m, "bad value for '%s': '%s' (expected an "
-                           "integer %ld..%ld)", a, argv[i], o->min, o->max);
-            *(int *)((char *)&m->o + o->off) = (int)v;
+        } else if (rc == OPT_DO) {
+            const char *name = strrchr(argv[0], '/');
+            opt_version_line(name ? name + 1 : argv[0], err, sizeof err);
+            printf("%s\n", err);
+            exit(0);
         }
     }
 }

@@ -25,17 +25,15 @@
 #include "comm.h"
 #include "kd.h"
 #include "msg.h"
+#include "opt.h"
 #include "scene.h"
 #include "vp.h"
 
-#define MASTER_MAX_HOSTS 64
+#define MASTER_MAX_HOSTS OPT_LIST_MAX
 #define MASTER_DIRECT_MAX 128   /* PEs with direct routes (master.c) */
 
 /* A repeatable string option (--host). */
-typedef struct master_strlist {
-    const char *v[MASTER_MAX_HOSTS];
-    int n;
-} master_strlist;
+typedef opt_strlist master_strlist;
 
 /* Option values (filled from the options table). */
 typedef struct master_opts {

@@ -15,12 +15,14 @@
 #include <math.h>
 #include <signal.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
 
+#include "opt.h"
 #include "outfile.h"
 #include "png_out.h"
 #include "scene.h"
@@ -70,41 +72,55 @@ static double now_ms(void)
     return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
 }
 
-/* ---- options (one table drives parsing and --help) ---- */
-struct opt {
-    const char *name;
-    const char *arg;        /* NULL: a flag */
-    const char *help;
+/* ---- options (one table drives parsing and --help; common/opt.h
+ * parses them as the master's: "--timing FILE" or "--timing=FILE") ---- */
+struct vopts {
+    const char *pattern, *timing;
+    int same_name, alpha, stats, quiet, repeat;
 };
-static const struct opt opts[] = {
-    {"-o", "PATTERN", "output frame names, printf-style (default "
-                      "frame%04d.png)"},
-    {"--same-name", NULL, "allow several frames under one output name (a "
-                          "pattern without %d)"},
-    {"--alpha", NULL, "write RGBA PNGs (default: RGB over the background)"},
-    {"--stats", NULL, "print renderer statistics per frame on stderr"},
-    {"--timing", "FILE.csv", "write per-frame times as CSV"},
-    {"--repeat", "N", "render each frame N times, report the median (1..1000)"},
-    {"--quiet", NULL, "no progress output"},
-    {"--mkvol", "KIND N OUT", "write a test volume: sphere, ml, phantom, ramp"},
-    {"--resample", "IN F OUT", "write IN resampled trilinearly by F or "
-                               "FX,FY,FZ (0.1..8 each) as OUT.nrrd, spacing "
-                               "and origin following the new grid"},
-    {"--decimate", "IN K OUT", "write every K-th (or KX,KY,KZ-th) voxel of "
-                               "IN (exact, 1..64) as OUT.nrrd, spacing times "
-                               "K"},
-    {"--compare", "A B", "print max abs channel difference, PSNR and "
-                         "silhouette IoU of 2 PNGs"},
-    {"--help", NULL, "this text"},
+#define VOFF(f) offsetof(struct vopts, f)
+static const opt_def opts[] = {
+    {"-o", OPT_STR, 0, 0, "frame%04d.png", "PATTERN", VOFF(pattern),
+     "output frame names, one %d (frame index from 0)"},
+    {"--same-name", OPT_FLAG, 0, 1, "off", NULL, VOFF(same_name),
+     "allow several frames under one output name (a pattern without %d)"},
+    {"--alpha", OPT_FLAG, 0, 1, "off", NULL, VOFF(alpha),
+     "write RGBA PNGs (default: RGB over the background)"},
+    {"--stats", OPT_FLAG, 0, 1, "off", NULL, VOFF(stats),
+     "print renderer statistics per frame on stderr"},
+    {"--timing", OPT_STR, 0, 0, "none", "FILE.csv", VOFF(timing),
+     "write per-frame times as CSV"},
+    {"--repeat", OPT_INT, 1, 1000, "1", "N", VOFF(repeat),
+     "render each frame N times, report the median"},
+    {"--quiet", OPT_FLAG, 0, 1, "off", NULL, VOFF(quiet),
+     "no progress output"},
+    {"--mkvol", OPT_ACTION, 3, 0, "", "KIND N OUT", 0,
+     "write a test volume: sphere, ml, phantom, ramp"},
+    {"--resample", OPT_ACTION, 3, 0, "", "IN F OUT", 0,
+     "write IN resampled trilinearly by F or FX,FY,FZ (0.1..8 each) as "
+     "OUT.nrrd, spacing and origin following the new grid"},
+    {"--decimate", OPT_ACTION, 3, 0, "", "IN K OUT", 0,
+     "write every K-th (or KX,KY,KZ-th) voxel of IN (exact, 1..64) as "
+     "OUT.nrrd, spacing times K"},
+    {"--compare", OPT_ACTION, 2, 0, "", "A B", 0,
+     "print max abs channel difference, PSNR and silhouette IoU of 2 PNGs"},
+    {"--help", OPT_ACTION, 0, 0, "", NULL, 0, "this text"},
+    {"-h", OPT_ACTION, 0, 0, "", NULL, 0, "this text"},
+    {"--version", OPT_ACTION, 0, 0, "", NULL, 0,
+     "print the version and exit"},
 };
+#define NOPTS (sizeof opts / sizeof opts[0])
 
 static void usage(FILE *f)
 {
+    char line[1024];
     size_t i;
-    fprintf(f, "usage: %s [options] SCENE|-\n", prog);
-    for (i = 0; i < sizeof opts / sizeof opts[0]; i++)
-        fprintf(f, "  %-10s %-14s %s\n", opts[i].name,
-                opts[i].arg ? opts[i].arg : "", opts[i].help);
+    fprintf(f, "usage: %s [options] SCENE|-\n"
+            "options (--name VALUE or --name=VALUE):\n", prog);
+    for (i = 0; i < NOPTS; i++) {
+        opt_help_line(&opts[i], line, sizeof line);
+        fprintf(f, "%s\n", line);
+    }
 }
 
 /* ---- tools ---- */
@@ -481,63 +497,54 @@ int main(int argc, char **argv)
     struct run r;
     scene *s;
     const char *scene_path = NULL, *timing_path = NULL;
-    int i;
 
     memset(&r, 0, sizeof r);
-    r.pattern = "frame%04d.png";
-    r.repeat = 1;
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            usage(stdout);
-            return 0;
-        } else if (!strcmp(a, "--compare")) {
-            if (i + 2 >= argc)
-                die("'--compare' needs two PNG files");
-            return tool_compare(argv[i + 1], argv[i + 2]);
-        } else if (!strcmp(a, "--mkvol")) {
-            if (i + 3 >= argc)
-                die("'--mkvol' needs KIND N OUT.nrrd");
-            return tool_mkvol(argv[i + 1], argv[i + 2], argv[i + 3]);
-        } else if (!strcmp(a, "--resample") || !strcmp(a, "--decimate")) {
-            if (i + 3 >= argc)
-                die("'%s' needs IN FACTOR OUT.nrrd", a);
-            return tool_resample(argv[i + 1], argv[i + 2], argv[i + 3],
-                                 a[2] == 'd');
-        } else if (!strcmp(a, "-o")) {
-            if (++i >= argc)
-                die("'-o' needs a PATTERN");
-            r.pattern = argv[i];
-        } else if (!strcmp(a, "--same-name")) {
-            r.same_name = 1;
-        } else if (!strcmp(a, "--alpha")) {
-            r.alpha = 1;
-        } else if (!strcmp(a, "--stats")) {
-            r.stats = 1;
-        } else if (!strcmp(a, "--quiet")) {
-            r.quiet = 1;
-        } else if (!strcmp(a, "--timing")) {
-            if (++i >= argc)
-                die("'--timing' needs FILE.csv");
-            timing_path = argv[i];
-        } else if (!strcmp(a, "--repeat")) {
-            char *end;
-            long n;
-            if (++i >= argc)
-                die("'--repeat' needs N");
-            n = strtol(argv[i], &end, 10);
-            if (*end || n < 1 || n > 1000)
-                die("bad value for '--repeat': '%s' (expected 1..1000)",
-                    argv[i]);
-            r.repeat = (int)n;
-        } else if (a[0] == '-' && a[1]) {
-            usage(stderr);
-            die("unknown option '%s'", a);
-        } else if (!scene_path) {
-            scene_path = a;
-        } else {
-            die("more than one scene given ('%s' and '%s')", scene_path, a);
+    {
+        struct vopts o = {"frame%04d.png", NULL, 0, 0, 0, 0, 1};
+        opt_parser p;
+        const opt_def *d = NULL;
+        const char *word = NULL, *args[OPT_ACTION_MAX];
+        char err[1200];
+        int rc;
+
+        opt_begin(&p, argc, argv);
+        while ((rc = opt_next(&p, opts, NOPTS, &o, &d, &word, args, err,
+                              sizeof err)) != OPT_END) {
+            if (rc < 0)
+                die("%s (see '%s --help')", err, prog);
+            if (rc == OPT_WORD) {
+                if (scene_path)
+                    die("more than one scene given ('%s' and '%s')",
+                        scene_path, word);
+                scene_path = word;
+            } else if (rc == OPT_DO) {
+                const char *n = d->name;
+                if (!strcmp(n, "--help") || !strcmp(n, "-h")) {
+                    usage(stdout);
+                    return 0;
+                }
+                if (!strcmp(n, "--version")) {
+                    const char *name = strrchr(argv[0], '/');
+                    opt_version_line(name ? name + 1 : argv[0], err,
+                                     sizeof err);
+                    printf("%s\n", err);
+                    return 0;
+                }
+                if (!strcmp(n, "--compare"))
+                    return tool_compare(args[0], args[1]);
+                if (!strcmp(n, "--mkvol"))
+                    return tool_mkvol(args[0], args[1], args[2]);
+                return tool_resample(args[0], args[1], args[2],
+                                     !strcmp(n, "--decimate"));
+            }
         }
+        r.pattern = o.pattern;
+        r.same_name = o.same_name;
+        r.alpha = o.alpha;
+        r.stats = o.stats;
+        r.quiet = o.quiet;
+        r.repeat = o.repeat;
+        timing_path = o.timing;
     }
     if (!scene_path) {
         usage(stderr);

@@ -27,6 +27,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "opt.h"
 #include "png_out.h"
 #include "ref.h"
 #include "scene.h"
@@ -244,6 +245,11 @@ int main(int argc, char **argv)
         } else if (strcmp(argv[i], "-h") == 0 ||
                    strcmp(argv[i], "--help") == 0) {
             usage(stdout);
+            return 0;
+        } else if (strcmp(argv[i], "--version") == 0) {
+            char v[128];
+            opt_version_line("refrender", v, sizeof v);
+            printf("%s\n", v);
             return 0;
         } else if (argv[i][0] == '-' && argv[i][1]) {
             fprintf(stderr, "refrender: error: unknown option '%s'\n",
