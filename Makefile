@@ -6,7 +6,8 @@
 #   make bench      benchmarks: orbits P = 1 vs 2, VolPack, VTK (QUICK=1: short)
 #   make bench-web  latency of the browser viewer (master --serve)
 #   make accuracy   accuracy-versus-time report in build/accuracy/
-#   make install PREFIX=/usr/local DESTDIR=
+#   make install PREFIX=/usr/local DESTDIR=   (and make uninstall, same args)
+#   make deb        a Debian package in build/ (dpkg-deb)
 #   V=1 shows commands; DEBUG=1 builds -O0 -g with ASan+UBSan.
 
 # ---- user settings ----
@@ -118,10 +119,11 @@ FUZZ_DIR   := build/fuzz
 
 .SECONDARY:
 .PHONY: all deps check check-unit check-integration demo bench bench-web accuracy \
-        install clean distclean tests
+        install uninstall deb clean distclean tests
 all: $(BINS)
 	@mkdir -p bin
-	@for p in $(PROGS); do ln -sfn ../$(BINDIR)/$$p bin/$$p; done
+	@for p in $(PROGS); do [ "$$(readlink bin/$$p)" = ../$(BINDIR)/$$p ] \
+	  || ln -sfn ../$(BINDIR)/$$p bin/$$p; done
 
 # Install missing Debian packages (idempotent; prints the apt line if not
 # root) before anything compiles: every object has the stamp as an
@@ -279,13 +281,55 @@ bench-web: all
 accuracy: all tests
 	@BUILD=$(BUILD) sh scripts/accuracy.sh
 
+# ---- install (everything under $(DESTDIR)$(PREFIX), nothing else) ----
+# Installed names do not clash with other packages: pvr-master,
+# pvr-render (bin/vprender), and the slave in a private directory,
+# $(PREFIX)/libexec/pvr/pvr-slave, where pvr-master looks for it
+# relative to its own executable (master/pvmrun.c), so a DESTDIR or
+# relocated install works as well.  bin/refrender is a test program and
+# is not installed.  The renderer library is not installed (see README,
+# "Installing"), hence no pkg-config file.
+VERSION    := $(shell sed -n 's/^\#define PVR_VERSION "\(.*\)"/\1/p' common/version.h)
+I_BIN      := $(DESTDIR)$(PREFIX)/bin
+I_LIBEXEC  := $(DESTDIR)$(PREFIX)/libexec/pvr
+I_MAN      := $(DESTDIR)$(PREFIX)/share/man
+I_SHARE    := $(DESTDIR)$(PREFIX)/share/pvr
+I_DOC      := $(DESTDIR)$(PREFIX)/share/doc/pvr
+MAN_PAGES  := $(wildcard man/*.[1-9])
+INSTALLED  := $(I_BIN)/pvr-master $(I_BIN)/pvr-render $(I_LIBEXEC)/pvr-slave \
+              $(I_SHARE)/demo.scene $(I_DOC)/README.md $(I_DOC)/LICENSE \
+              $(foreach m,$(MAN_PAGES),$(I_MAN)/man$(subst .,,$(suffix $(m)))/$(notdir $(m)))
+
 install: all
-	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/man/man1
-	install -m 755 $(BINS) $(DESTDIR)$(PREFIX)/bin/
-	@if [ -f $(BINDIR)/slave ]; then \
-	  install -d $(DESTDIR)$(PVM_ROOT)/bin/$(PVM_ARCH); \
-	  ln -sf $(PREFIX)/bin/slave $(DESTDIR)$(PVM_ROOT)/bin/$(PVM_ARCH)/slave; fi
-	@for m in $(wildcard master/*.1); do install -m 644 $$m $(DESTDIR)$(PREFIX)/share/man/man1/; done
+	install -d $(I_BIN) $(I_LIBEXEC) $(I_SHARE) $(I_DOC) $(I_MAN)/man1 $(I_MAN)/man5
+	install -m 755 $(BINDIR)/master $(I_BIN)/pvr-master
+	install -m 755 $(BINDIR)/vprender $(I_BIN)/pvr-render
+	install -m 755 $(BINDIR)/slave $(I_LIBEXEC)/pvr-slave
+	install -m 644 scripts/demo.scene $(I_SHARE)/demo.scene
+	install -m 644 README.md LICENSE $(I_DOC)/
+	@for m in $(MAN_PAGES); do \
+	  s=$${m##*.}; echo "install -m 644 $$m $(I_MAN)/man$$s/"; \
+	  install -m 644 $$m $(I_MAN)/man$$s/ || exit 1; done
+
+# Removes exactly the files 'make install' writes (same PREFIX and
+# DESTDIR), then the private directories if they are empty.
+uninstall:
+	rm -f $(INSTALLED)
+	-rmdir $(I_LIBEXEC) $(I_SHARE) $(I_DOC) 2>/dev/null
+
+# A Debian package (dpkg-deb, no debhelper): the files of
+# 'make install PREFIX=/usr' plus a link in PVM's executable search
+# path, /usr/lib/pvm3/bin/LINUX64/pvr-master (that path belongs to the
+# package manager, so only the package adds it; the console's
+# 'spawn -> pvr-master' finds it there).  Depends: the packages of the
+# shared libraries the programs link (found with dpkg -S) and pvm (the
+# pvmd).  Writes build/pvr_$(VERSION)_ARCH.deb.
+DEB_ROOT := build/deb/debian/pvr
+deb: all
+	@rm -rf build/deb && mkdir -p $(DEB_ROOT)
+	$(Q)$(MAKE) -s install DESTDIR=$(CURDIR)/$(DEB_ROOT) PREFIX=/usr >/dev/null
+	$(Q)BUILD=$(BUILD) VERSION=$(VERSION) PVM_ARCH=$(PVM_ARCH) \
+	  sh scripts/mkdeb.sh $(DEB_ROOT) build
 
 clean:
 	rm -rf build bin

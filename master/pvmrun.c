@@ -32,7 +32,15 @@ static double real_s(void)
     return (double)t.tv_sec + t.tv_nsec / 1e9;
 }
 
-/* The slave executable: --slave, else 'slave' next to /proc/self/exe. */
+/* The slave executable: --slave; else, from the master's own directory
+ * (/proc/self/exe, so a link to the master in PVM's ep path changes
+ * nothing), the installed layout's ../libexec/pvr/pvr-slave (make
+ * install: PREFIX/bin/pvr-master beside PREFIX/libexec/pvr/pvr-slave,
+ * relative, so a DESTDIR or moved install works) when it exists, else
+ * the build tree's 'slave' beside it (bin/master).  The private path
+ * comes first: an installed master must never pick up some other
+ * package's PREFIX/bin/slave. */
+#define SLAVE_INSTALLED "../libexec/pvr/pvr-slave"
 static void slave_path(const master *m, char *out, size_t len)
 {
     char exe[PATH_MAX];
@@ -52,6 +60,9 @@ static void slave_path(const master *m, char *out, size_t len)
     slash = strrchr(exe, '/');
     if (slash)
         *slash = '\0';
+    snprintf(out, len, "%s/" SLAVE_INSTALLED, exe);
+    if (access(out, X_OK) == 0)
+        return;
     snprintf(out, len, "%s/slave", exe);
 }
 
@@ -150,7 +161,7 @@ static void connect_bell(master *m, const char *host, int port,
 
 void pvmrun_check(master *m)
 {
-    char prog[PATH_MAX + 16], err[2400], name[256];
+    char prog[PATH_MAX + 32], err[2400], name[256];
 
     if (hosts_load(m, err, sizeof err))
         master_die(m, "%s", err);
@@ -167,9 +178,10 @@ void pvmrun_check(master *m)
         master_die(m, "bad value for '--slave': '%s' (expected an absolute "
                    "path; pvmd does not search $PATH)", prog);
     if (access(prog, X_OK) != 0)
-        master_die(m, "cannot find the slave executable '%s': %s (install "
-                   "it next to master or give --slave PATH)", prog,
-                   strerror(errno));
+        master_die(m, "cannot find the slave executable '%s': %s (expected "
+                   "'slave' beside the master or, installed, "
+                   SLAVE_INSTALLED " from the master's directory; or give "
+                   "--slave PATH)", prog, strerror(errno));
 }
 
 /* The VM name of host h: "." is the master's; a host already in the
@@ -359,7 +371,7 @@ static void report_hosts(master *m)
 void pvmrun_start(master *m)
 {
     commpvm_self self;
-    char err[2400], prog[PATH_MAX + 16];
+    char err[2400], prog[PATH_MAX + 32];
     msg_init in;
     void *buf;
     size_t len;

@@ -24,25 +24,9 @@ if [ ! -r "$vol" ]; then
     echo "demo: $vol (VolPack's brainsmall.den is not installed)"
     "$BIN/vprender" --mkvol phantom 128 "$vol"
 fi
-# brainsmall.den carries no orientation: its index axes are the world axes
-# (x right, y up, z toward the viewer), and its y index runs from the top
-# of the head down, so "rotate x 180" stands the head upright (and shows
-# its other side); see "World frame" in the README.
-cat >"$out/scene.txt" <<EOS
-# demo scene: $vol
-volume $vol
-image 384 384
-background 0.05 0.05 0.1
-opacity scalar 0 0 30 0 70 0.6 255 1
-opacity gradient 0 0 5 0 20 1 221 1
-color 0 0.9 0.6 0.45 100 0.95 0.75 0.6 255 1 1 1
-shading phong 0.15 0.7 0.35 20
-light 0.4 0.6 1
-min-opacity 0.02
-max-ray-opacity 0.98
-quality 2 1.5
-rotate x 180
-EOS
+# the look lives in scripts/demo.scene (also installed as
+# share/pvr/demo.scene); the volume comes first
+{ echo "# demo scene: $vol"; echo "volume $vol"; cat "$TOP/scripts/demo.scene"; } >"$out/scene.txt"
 sh "$TOP/scripts/orbit.sh" "$N" y >"$out/orbit.txt"
 PVM_TMP=$(mktemp -d /tmp/pvmt.XXXXXX)
 export PVM_TMP

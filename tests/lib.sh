@@ -41,7 +41,8 @@ pvm_start() {
     [ -x "$PVM_ROOT/lib/pvmd" ] || skip_all "pvmd not installed in $PVM_ROOT/lib"
     PVM_TMP=$(mktemp -d /tmp/pvmt.XXXXXX)
     export PVM_TMP
-    export PVM_PATH=$BIN:$PVM_ROOT/lib
+    # the pvmd's executable search path (ep=); a test may give its own
+    export PVM_PATH=${TEST_PVM_PATH:-$BIN:$PVM_ROOT/lib}
     export PVM_WD=$TRASH
     PVM_STARTED=1
     # the masters of this test join this machine (as --join) instead of
