@@ -1,7 +1,8 @@
 /*
- * frames.c: what the master does with each finished image: names it
- * (the -o pattern or the 'render FILE' argument; relative names under
- * the scene's directory when started from the pvm console), writes it
+ * frames.c: what the master does with each finished image (named by the
+ * frame loop, common/frameloop.c: the -o pattern or the 'render FILE'
+ * argument; relative names under the scene's directory when started
+ * from the pvm console), writes it
  * as PNG through a temporary file and a rename (common/png_out.c),
  * appends a timing row (per-phase maximum over PEs, as the paper's
  * Tables 1 and 2), shows progress on a terminal, and prints the median
@@ -17,21 +18,6 @@
 #include "master.h"
 #include "outfile.h"
 #include "png_out.h"
-
-void frames_output_name(const master *m, const scene *s, int index,
-                        char *out, size_t len)
-{
-    char name[1100];
-
-    if (s->render_file[0])
-        snprintf(name, sizeof name, "%s", s->render_file);
-    else
-        outfile_pattern_format(name, sizeof name, m->o.pattern, index);
-    if (name[0] != '/' && m->out_dir[0])
-        snprintf(out, len, "%s/%s", m->out_dir, name);
-    else
-        snprintf(out, len, "%s", name);
-}
 
 int frames_write(master *m, const char *name, const msg_image *img,
                  const scene *s, char *err, size_t errlen)

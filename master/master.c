@@ -229,33 +229,18 @@ static void parse_options(master *m, int argc, char **argv)
     }
 }
 
-/* The output pattern: at most one integer conversion (outfile.h). */
+/* The output pattern: at most one integer conversion (outfile.h); and
+ * the frame loop's output names (common/frameloop.h) from the options. */
 static void check_pattern(master *m)
 {
     char err[1200];
 
-    if (outfile_pattern_check(m->o.pattern, &m->pattern_nconv, err,
+    if (outfile_pattern_check(m->o.pattern, &m->fl.nconv, err,
                               sizeof err))
         master_die(m, "%s", err);
-}
-
-/* Before anything is spawned: the directory of the frame's output name
- * exists (made if missing), and a pattern without a conversion names at
- * most one frame unless --same-name.  Dies naming where. */
-static void check_output(master *m, const scene *s, int index,
-                         const char *where)
-{
-    char name[2100], err[4400];
-
-    if (!s->render_file[0] && m->pattern_nconv == 0 && !m->o.same_name
-        && m->pattern_frames++ > 0)
-        master_die(m, "%s'render': a second frame for output '%s' (the "
-                   "'-o' pattern has no %%d; give one, name each frame "
-                   "with 'render FILE', or allow it with --same-name)",
-                   where, m->o.pattern);
-    frames_output_name(m, s, index, name, sizeof name);
-    if (outfile_dir_prepare(name, err, sizeof err))
-        master_die(m, "%s%s", where, err);
+    m->fl.pattern = m->o.pattern;
+    m->fl.same_name = m->o.same_name;
+    m->fl.out_dir = m->out_dir;
 }
 
 /* Directory part of path into out ("" if none). */
@@ -272,51 +257,57 @@ static void dir_of(const char *path, char *out, size_t len)
         snprintf(out, len, "%.*s", (int)(slash - path), path);
 }
 
+/* The pre-check's frame: the volume header (at the first render and
+ * when the volume changes) and the output name, nothing rendered. */
+typedef struct precheck {
+    master *m;
+    int renders;
+} precheck;
+
+static int check_render(frameloop *fl, scene *s, const char *file,
+                        int lineno)
+{
+    precheck *pc = fl->arg;
+    char err[2400], where[1200], name[2100];
+
+    if (pc->renders == 0 || (s->changed & SCENE_CH_VOLUME)) {
+        vp_volfile vf;
+        if (setup_volfile(s, &vf, err, sizeof err)) {
+            snprintf(fl->err, sizeof fl->err, "%s:%d: 'render': %s", file,
+                     lineno, err);
+            return -1;
+        }
+    }
+    snprintf(where, sizeof where, "%s:%d: ", file, lineno);
+    if (frameloop_output(fl, s, pc->renders, where, name, sizeof name))
+        return -1;
+    pc->renders++;
+    return 0;
+}
+
 /* Check every line of the scene file and every volume header it names,
- * before anything is spawned.  Returns the number of renders. */
+ * before anything is spawned: the frame loop on a copy of the scene.
+ * Returns the number of renders. */
 static int check_scene_file(master *m, const scene *init)
 {
     scene *s = malloc(sizeof *s);
-    FILE *f;
-    char line[8192], err[2400], where[1200];
-    int lineno = 0, renders = 0, rc;
+    frameloop *fl = malloc(sizeof *fl);
+    precheck pc = { m, 0 };
 
-    if (s == NULL)
+    if (s == NULL || fl == NULL)
         master_die(m, "out of memory");
     *s = *init;
-    f = fopen(m->scene_path, "r");
-    if (f == NULL)
-        master_die(m, "cannot open scene '%s': %s", m->scene_path,
-                   strerror(errno));
-    while ((rc = scene_read_line(s, f, m->scene_path, lineno + 1, line,
-                                 sizeof line)) != 0) {
-        lineno++;
-        if (rc > 0)
-            rc = scene_feed(s, m->scene_path, lineno, line);
-        if (rc < 0)
-            master_die(m, "%s", s->err);
-        if (rc == SCENE_QUIT)
-            break;
-        if (rc == SCENE_RENDER) {
-            if (renders == 0 || (s->changed & SCENE_CH_VOLUME)) {
-                vp_volfile vf;
-                if (setup_volfile(s, &vf, err, sizeof err))
-                    master_die(m, "%s:%d: 'render': %s", m->scene_path,
-                               lineno, err);
-            }
-            snprintf(where, sizeof where, "%s:%d: ", m->scene_path, lineno);
-            check_output(m, s, renders, where);
-            renders++;
-            scene_rendered(s);
-        }
-    }
-    m->pattern_frames = 0;      /* counted again as frames are written */
-    if (ferror(f))
-        master_die(m, "cannot read scene '%s': %s", m->scene_path,
-                   strerror(errno));
-    fclose(f);
+    *fl = m->fl;                /* its own count of pattern frames */
+    fl->render = check_render;
+    fl->line_error = NULL;
+    fl->on_terminal = NULL;
+    fl->stop = NULL;
+    fl->arg = &pc;
+    if (frameloop_file(fl, s, m->scene_path) == FRAMELOOP_ERR)
+        master_die(m, "%s", fl->err);
+    free(fl);
     free(s);
-    return renders;
+    return pc.renders;
 }
 
 /* Is the volume of s the one the PEs hold? */
@@ -325,15 +316,20 @@ static void volume_key(const scene *s, char *key, size_t len)
     scene_volume_key(&s->vol, key, len);
 }
 
-static void do_render(master *m, scene *s, const char *file, int lineno)
+/* One frame of the run: the volume to the PEs if it changed (spawning
+ * them at the first frame), what changed of the scene to PE 0, the
+ * image back to the writer thread.  Dies on failure. */
+static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
 {
+    master *m = fl->arg;
     char err[2400], key[1100], name[2100], where[1200];
     unsigned what = 0;
     msg_image img;
     double t0;
 
     snprintf(where, sizeof where, "%s:%d: ", file, lineno);
-    check_output(m, s, m->frame, where);
+    if (frameloop_output(fl, s, m->frame, where, name, sizeof name))
+        master_die(m, "%s", fl->err);
     volume_key(s, key, sizeof key);
     if (m->started && strcmp(key, m->volkey) == 0 && m->o.rebalance > 0
         && (s->changed & SCENE_CH_TF)) {
@@ -365,7 +361,6 @@ static void do_render(master *m, scene *s, const char *file, int lineno)
         what |= MSG_FR_TF;
     t0 = master_now_ms();
     pvmrun_frame(m, s, what, &img);
-    frames_output_name(m, s, m->frame - 1, name, sizeof name);
     if (m->o.stats) {
         char fx[128], built[128];
         vp_effects_names(img.tmax.effects, fx, sizeof fx);
@@ -385,39 +380,42 @@ static void do_render(master *m, scene *s, const char *file, int lineno)
     }
     /* the writer writes this frame while the PEs render the next one */
     writer_submit(m, name, &img, s, t0);
+    return 0;
 }
 
-/* Feed a stream of lines; returns 1 after 'quit'.  A bad line ends the
- * run, except on a terminal, where it is reported and the session goes
- * on. */
-static int run_stream(master *m, scene *s, FILE *f, const char *fname)
+static void line_error(frameloop *fl, const char *msg)
 {
-    char line[8192];
-    int lineno = 0, rc, tty = f == stdin && isatty(0);
+    (void)fl;
+    fprintf(stderr, "master: error: %s\n", msg);
+}
 
-    while (!got_signal
-           && (rc = scene_read_line(s, f, fname, lineno + 1, line,
-                                    sizeof line)) != 0) {
-        lineno++;
-        if (rc > 0)
-            rc = scene_feed(s, fname, lineno, line);
-        if (rc < 0 && tty) {
-            fprintf(stderr, "master: error: %s\n", s->err);
-            continue;
-        }
-        if (rc < 0)
-            master_die(m, "%s", s->err);
-        if (rc == SCENE_QUIT)
-            return 1;
-        if (rc == SCENE_RENDER) {
-            do_render(m, s, fname, lineno);
-            scene_rendered(s);
-        }
-    }
-    if (got_signal)
+static void on_terminal(frameloop *fl)
+{
+    master *m = fl->arg;
+
+    if (!m->o.quiet)
+        fprintf(stderr, "master: reading frame commands from the terminal "
+                "(end with 'quit' or Ctrl-D)\n");
+}
+
+/* The frames of the run: the scene file, then standard input (a bad line
+ * typed on a terminal is reported and the session goes on). */
+static void run_frames(master *m, scene *s)
+{
+    m->fl.render = do_render;
+    m->fl.line_error = line_error;
+    m->fl.on_terminal = on_terminal;
+    m->fl.stop = &got_signal;
+    m->fl.arg = m;
+    switch (frameloop_run(&m->fl, s, m->scene_path)) {
+    case FRAMELOOP_ERR:
+        master_die(m, "%s", m->fl.err);
+    case FRAMELOOP_STOP:
         master_die(m, "interrupted by signal %d after %d frames",
                    (int)got_signal, m->frame);
-    return 0;
+    default:
+        break;
+    }
 }
 
 int main(int argc, char **argv)
@@ -425,7 +423,7 @@ int main(int argc, char **argv)
     master *m;
     scene *s;
     long ncpu;
-    int quit = 0, renders = 0;
+    int renders = 0;
 
     /* common/pvm-notes.md §3.2: keep big message buffers out of mmap/munmap churn */
     mallopt(M_MMAP_THRESHOLD, 256 << 20);
@@ -489,24 +487,10 @@ int main(int argc, char **argv)
     frames_timing_open(m);
     msg_buf_init(&m->sb);
 
-    if (m->o.serve) {
+    if (m->o.serve)
         serve_run(m, s);        /* returns after 'quit' from the page */
-        quit = 1;
-    } else if (m->scene_path) {
-        FILE *f = fopen(m->scene_path, "r");
-        if (f == NULL)
-            master_die(m, "cannot open scene '%s': %s", m->scene_path,
-                       strerror(errno));
-        quit = run_stream(m, s, f, m->scene_path);
-        fclose(f);
-        /* frame commands continue on standard input */
-        scene_set_dir(s, NULL);
-    }
-    if (!quit && isatty(0) && !m->o.quiet)
-        fprintf(stderr, "master: reading frame commands from the terminal "
-                "(end with 'quit' or Ctrl-D)\n");
-    if (!quit)
-        run_stream(m, s, stdin, "-");
+    else
+        run_frames(m, s);
     writer_flush(m);
     writer_stop(m);
     if (m->started)

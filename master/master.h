@@ -2,7 +2,8 @@
  * master.h: internals of bin/master, the master process of the parallel
  * renderer (the T3D paper's host program, over PVM 3).
  *
- *   master.c   options table, scene validation, the frame loop
+ *   master.c   options table, scene validation, what a frame is (the
+ *              loop itself: common/frameloop.c, shared with vprender)
  *   setup.c    volume header checks and the k-d decomposition
  *   pvmrun.c   the virtual machine: pvmd, spawn, INIT, doorbell, volume,
  *              frames, quit, and what happens when a PE dies
@@ -23,6 +24,7 @@
 #include <stdint.h>
 
 #include "comm.h"
+#include "frameloop.h"
 #include "kd.h"
 #include "msg.h"
 #include "opt.h"
@@ -88,8 +90,7 @@ typedef struct master_writer master_writer;
 typedef struct master {
     master_opts o;
     const char *scene_path;     /* NULL for stdin only */
-    int pattern_nconv;          /* conversions in -o: 0 or 1 */
-    int pattern_frames;         /* frames named by a 0-conversion -o */
+    frameloop fl;               /* the frame loop and output names */
     char out_dir[1024];         /* base for relative output names, "" */
     /* VM */
     int started;                /* slaves running */
@@ -186,8 +187,6 @@ void pvmrun_quit(master *m);                   /* orderly end */
 void pvmrun_abort(master *m);                  /* kill slaves, halt */
 
 /* frames.c */
-void frames_output_name(const master *m, const scene *s, int index,
-                        char *out, size_t len);
 /* Write the frame as PNG (temp file + rename); 0 or -1 with err. */
 int frames_write(master *m, const char *name, const msg_image *img,
                  const scene *s, char *err, size_t errlen);

@@ -235,7 +235,8 @@ static void out_dir(const master *m, const scene *s, char *dir, size_t len)
 {
     char name[2100], *slash;
 
-    frames_output_name(m, s, 0, name, sizeof name);
+    if (frameloop_name(&m->fl, s, 0, name, sizeof name))
+        name[0] = '\0';       /* too long: the working directory */
     slash = strrchr(name, '/');
     if (slash == NULL)
         snprintf(dir, len, ".");

@@ -22,6 +22,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "frameloop.h"
 #include "opt.h"
 #include "outfile.h"
 #include "png_out.h"
@@ -338,7 +339,7 @@ struct run {
     const char *pattern;
     int nconv;              /* integer conversions in pattern: 0 or 1 */
     int same_name;          /* --same-name */
-    int pattern_frames;     /* frames named by the pattern so far */
+    frameloop fl;           /* the frame loop (common/frameloop.h) */
     int alpha, stats, quiet, repeat;
     FILE *timing;
     vp_context *ctx;
@@ -386,39 +387,20 @@ static void load_volume(struct run *r, const scene *s)
     snprintf(r->volkey, sizeof r->volkey, "%s", key);
 }
 
-/* The frame's output name; dies when a pattern without a conversion
- * would name a second frame (unless --same-name) or the directory
- * cannot be made. */
-static void frame_name(struct run *r, const scene *s, char *out,
-                       size_t len)
+/* One frame: render the scene in this process, write it, time it. */
+static int render_frame(frameloop *fl, scene *s, const char *file,
+                        int lineno)
 {
-    char err[4400];
-
-    if (s->render_file[0]) {
-        snprintf(out, len, "%s", s->render_file);
-    } else {
-        if (r->nconv == 0 && !r->same_name && r->pattern_frames++ > 0)
-            die("frame %d: a second frame for output '%s' (the '-o' "
-                "pattern has no %%d; give one, name each frame with "
-                "'render FILE', or allow it with --same-name)", r->frame,
-                r->pattern);
-        if (outfile_pattern_format(out, len, r->pattern, r->frame) != 0)
-            die("frame %d: output name from '%s' is too long", r->frame,
-                r->pattern);
-    }
-    if (outfile_dir_prepare(out, err, sizeof err) != 0)
-        die("frame %d: %s", r->frame, err);
-}
-
-static void render_frame(struct run *r, scene *s)
-{
-    char err[2400], name[1100], fx[128], built[128];
+    struct run *r = fl->arg;
+    char err[2400], name[2100], where[1200], fx[128], built[128];
     double t0, t1, times[1000], wt;
     size_t need = (size_t)s->p.width * s->p.height * 4;
     int i;
     vp_stats st;
 
-    frame_name(r, s, name, sizeof name);
+    snprintf(where, sizeof where, "%s:%d: ", file, lineno);
+    if (frameloop_output(fl, s, r->frame, where, name, sizeof name))
+        die("%s", fl->err);
     load_volume(r, s);
     if (vp_params_set(r->ctx, &s->p) < 0)
         die("frame %d: %s", r->frame, vp_error(r->ctx));
@@ -464,32 +446,38 @@ static void render_frame(struct run *r, scene *s)
         fprintf(stderr, "\rframe %d: %s (%.1f ms)   ", r->frame, name,
                 times[r->repeat / 2]);
     r->frame++;
+    return 0;
 }
 
-static int run_stream(struct run *r, scene *s, FILE *f, const char *fname)
+static void line_error(frameloop *fl, const char *msg)
 {
-    char line[8192];
-    int lineno = 0, rc, tty = f == stdin && isatty(0);
-    /* a bad line ends the run, except on a terminal: reported, go on */
-    while ((rc = scene_read_line(s, f, fname, lineno + 1, line,
-                                 sizeof line)) != 0) {
-        lineno++;
-        if (rc > 0)
-            rc = scene_feed(s, fname, lineno, line);
-        if (rc < 0 && tty) {
-            fprintf(stderr, "%s: error: %s\n", prog, s->err);
-            continue;
-        }
-        if (rc < 0)
-            die("%s", s->err);
-        if (rc == SCENE_RENDER) {
-            render_frame(r, s);
-            scene_rendered(s);
-        } else if (rc == SCENE_QUIT) {
-            return 1;
-        }
-    }
-    return 0;
+    (void)fl;
+    fprintf(stderr, "%s: error: %s\n", prog, msg);
+}
+
+static void on_terminal(frameloop *fl)
+{
+    struct run *r = fl->arg;
+
+    if (!r->quiet)
+        fprintf(stderr, "%s: reading frame commands from the terminal "
+                "(end with 'quit' or Ctrl-D)\n", prog);
+}
+
+/* Frame commands: the scene file, then standard input (as the master
+ * does), so batch scripts can pipe frames in. */
+static void run_frames(struct run *r, scene *s, const char *scene_path)
+{
+    r->fl.render = render_frame;
+    r->fl.line_error = line_error;
+    r->fl.on_terminal = on_terminal;
+    r->fl.arg = r;
+    r->fl.pattern = r->pattern;
+    r->fl.nconv = r->nconv;
+    r->fl.same_name = r->same_name;
+    if (frameloop_run(&r->fl, s, strcmp(scene_path, "-") != 0 ? scene_path
+                      : NULL) == FRAMELOOP_ERR)
+        die("%s", r->fl.err);
 }
 
 int main(int argc, char **argv)
@@ -593,24 +581,7 @@ int main(int argc, char **argv)
                 "classify_ms,vp_composite_ms,warp_ms,nonempty_voxels,"
                 "bytes_per_voxel,effects,rebuilt\n");
     }
-    {   /* frame commands: the scene file, then standard input (as the
-         * master does), so batch scripts can pipe frames in */
-        int quit = 0;
-        if (strcmp(scene_path, "-") != 0) {
-            FILE *f = fopen(scene_path, "r");
-            if (!f)
-                die("cannot open scene '%s': %s", scene_path,
-                    strerror(errno));
-            quit = run_stream(&r, s, f, scene_path);
-            fclose(f);
-            scene_set_dir(s, NULL);
-        }
-        if (!quit && isatty(0) && !r.quiet)
-            fprintf(stderr, "%s: reading frame commands from the terminal "
-                    "(end with 'quit' or Ctrl-D)\n", prog);
-        if (!quit)
-            run_stream(&r, s, stdin, "-");
-    }
+    run_frames(&r, s, scene_path);
     if (!r.quiet && !r.stats && isatty(2) && r.frame)
         fputc('\n', stderr);
     if (r.timing && fclose(r.timing) != 0)

@@ -1,0 +1,130 @@
+/*
+ * frameloop.c: the frame loop of bin/master and bin/vprender (see
+ * frameloop.h): scene lines in, one render call per 'render' line, and
+ * the frames' output names.
+ */
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "frameloop.h"
+#include "outfile.h"
+
+static int stopped(const frameloop *fl)
+{
+    return fl->stop != NULL && *fl->stop != 0;
+}
+
+int frameloop_stream(frameloop *fl, scene *s, FILE *f, const char *fname)
+{
+    char line[8192];
+    int lineno = 0, rc;
+    /* a bad line ends the run, except on a terminal: reported, go on */
+    int tty = f == stdin && isatty(0) && fl->line_error != NULL;
+
+    while (!stopped(fl)
+           && (rc = scene_read_line(s, f, fname, lineno + 1, line,
+                                    sizeof line)) != 0) {
+        lineno++;
+        if (rc > 0)
+            rc = scene_feed(s, fname, lineno, line);
+        if (rc < 0 && tty) {
+            fl->line_error(fl, s->err);
+            continue;
+        }
+        if (rc < 0) {
+            snprintf(fl->err, sizeof fl->err, "%s", s->err);
+            return FRAMELOOP_ERR;
+        }
+        if (rc == SCENE_QUIT)
+            return FRAMELOOP_QUIT;
+        if (rc == SCENE_RENDER) {
+            if (fl->render(fl, s, fname, lineno) != 0)
+                return FRAMELOOP_ERR;
+            scene_rendered(s);
+        }
+    }
+    if (stopped(fl))
+        return FRAMELOOP_STOP;
+    if (ferror(f)) {
+        snprintf(fl->err, sizeof fl->err, "cannot read scene '%s': %s",
+                 fname, strerror(errno));
+        return FRAMELOOP_ERR;
+    }
+    return FRAMELOOP_END;
+}
+
+int frameloop_file(frameloop *fl, scene *s, const char *path)
+{
+    FILE *f = fopen(path, "r");
+    int rc;
+
+    if (f == NULL) {
+        snprintf(fl->err, sizeof fl->err, "cannot open scene '%s': %s",
+                 path, strerror(errno));
+        return FRAMELOOP_ERR;
+    }
+    rc = frameloop_stream(fl, s, f, path);
+    fclose(f);
+    return rc;
+}
+
+int frameloop_run(frameloop *fl, scene *s, const char *path)
+{
+    int rc;
+
+    if (path != NULL) {
+        rc = frameloop_file(fl, s, path);
+        if (rc != FRAMELOOP_END)
+            return rc;
+        /* frame commands continue on standard input */
+        scene_set_dir(s, NULL);
+    }
+    if (isatty(0) && fl->on_terminal != NULL)
+        fl->on_terminal(fl);
+    return frameloop_stream(fl, s, stdin, "-");
+}
+
+int frameloop_name(const frameloop *fl, const scene *s, int index,
+                   char *out, size_t len)
+{
+    char name[1100];
+    int n;
+
+    if (s->render_file[0])
+        snprintf(name, sizeof name, "%s", s->render_file);
+    else if (outfile_pattern_format(name, sizeof name, fl->pattern, index))
+        return -1;
+    if (name[0] != '/' && fl->out_dir != NULL && fl->out_dir[0])
+        n = snprintf(out, len, "%s/%s", fl->out_dir, name);
+    else
+        n = snprintf(out, len, "%s", name);
+    return n < 0 || (size_t)n >= len ? -1 : 0;
+}
+
+int frameloop_output(frameloop *fl, const scene *s, int index,
+                     const char *where, char *out, size_t len)
+{
+    char err[4400];
+
+    if (!s->render_file[0] && fl->nconv == 0 && !fl->same_name
+        && fl->pattern_frames++ > 0) {
+        snprintf(fl->err, sizeof fl->err, "%s'render': a second frame for "
+                 "output '%s' (the '-o' pattern has no %%d; give one, name "
+                 "each frame with 'render FILE', or allow it with "
+                 "--same-name)", where, fl->pattern);
+        return -1;
+    }
+    if (frameloop_name(fl, s, index, out, len)) {
+        snprintf(fl->err, sizeof fl->err, "%s'render': output name from "
+                 "'%s' is too long", where,
+                 s->render_file[0] ? s->render_file : fl->pattern);
+        return -1;
+    }
+    if (outfile_dir_prepare(out, err, sizeof err)) {
+        snprintf(fl->err, sizeof fl->err, "%s%s", where, err);
+        return -1;
+    }
+    return 0;
+}
