@@ -7,8 +7,14 @@
  *    original with intersection over union >= 0.97, in every mode, as
  *    P = 1..5 bricks (slabs along the decimated axis, composited in
  *    vp_brick_order and warped once, as the slaves do), for a smooth
- *    ball, VolPack's brainsmall head (when installed) and the reference
- *    ray caster (tests/ref);
+ *    ball and VolPack's brainsmall head (when installed), wherever the
+ *    path's model keeps the silhouette on the reference ray caster
+ *    (tests/ref); where it does not (every 4th slice: pre-classified
+ *    opacities interpolated across a ramp's foot; a gradient ramp on
+ *    brainsmall's sharp skin) within 0.01 of the reference's own loss,
+ *    and each path renders every copy as the reference does in its
+ *    model (IoU >= 0.97; test_aniso says why, with the numbers); the
+ *    reference ray caster keeps the ball's silhouette for every copy;
  *  - a ball of radius R sampled on an ellipsoidal grid (spacing 1, 1.6,
  *    2.5): each pixel's alpha is 1 - (1 - a)^chord, chord = 2 sqrt(R^2 -
  *    r^2) world units, within one sample spacing of chord;
@@ -276,108 +282,267 @@ static void ball_params(vp_params *p)
     vp_view_rotate(p->view, 0, -25);
 }
 
-/* Original against every-k-th-slice copies along each axis, all modes,
- * P cycling over 1..5 (each P and mode meets every axis). */
+static double ramp_exact(const vp_ramp *r, double x)
+{
+    if (x <= r->x[0])
+        return r->y[0];
+    if (x >= r->x[r->n - 1])
+        return r->y[r->n - 1];
+    for (int i = 1; i < r->n; i++)
+        if (x <= r->x[i])
+            return r->y[i - 1] + (x - r->x[i - 1]) /
+                   ((double)r->x[i] - r->x[i - 1]) *
+                   ((double)r->y[i] - r->y[i - 1]);
+    return r->y[r->n - 1];
+}
+
+/* The reference ray caster's image of vol (uint8, transform xf with a
+ * diagonal linear part) in one of two models: post == 1, the model of
+ * vp.h (classify the interpolated data: what the post path renders);
+ * post == 0, the pre-classified model (classify each voxel, opacity =
+ * opacity_scalar(v) * opacity_gradient(|g|) with the classified path's
+ * differences and its min_opacity cut, then interpolate the opacities:
+ * what the classified, octree and brute paths render), given to the
+ * caster as a float volume of opacities with an identity ramp.  Alpha
+ * only (colour off).  Returns a malloc'd float RGBA image or NULL. */
+static float *ref_model(const uint8_t *vol, const size_t dim[3],
+                        const double xf[12], const vp_params *p, int post)
+{
+    size_t n = dim[0] * dim[1] * dim[2], npx = (size_t)p->width * p->height;
+    double *r = malloc(npx * 4 * sizeof(double));
+    float *out = malloc(npx * 4 * sizeof(float)), *a = NULL;
+    vp_params q = *p;
+    ref_opts o;
+    char err[256] = "no memory";
+    int rc;
+    ref_opts_default(&o);
+    o.step = 0.5;
+    memcpy(o.xform, xf, sizeof o.xform);
+    q.shading = 0;
+    q.color.n = 0;
+    q.depthcue = 0;
+    if (post) {
+        rc = r && out ? ref_render_opts(r, &q, vol, VP_TYPE_UINT8, dim, &o,
+                                        err, sizeof err) : VP_ERR_NOMEM;
+    } else {
+        a = malloc(n * sizeof(float));
+        for (size_t z = 0; a && z < dim[2]; z++)
+            for (size_t y = 0; y < dim[1]; y++)
+                for (size_t x = 0; x < dim[0]; x++) {
+                    size_t c[3] = { x, y, z }, st[3] = { 1, dim[0],
+                                                         dim[0] * dim[1] };
+                    size_t i = (z * dim[1] + y) * dim[0] + x;
+                    double g2 = 0, s = ramp_exact(&p->opacity_scalar, vol[i]);
+                    double op = s;
+                    for (int d = 0; d < 3; d++) {
+                        int lo = c[d] > 0, hi = c[d] + 1 < dim[d];
+                        double f = (double)vol[i + (hi ? st[d] : 0)] -
+                                   vol[i - (lo ? st[d] : 0)];
+                        f = (lo && hi ? f * 0.5 : f) / xf[d * 5];
+                        g2 += f * f;
+                    }
+                    if (p->opacity_gradient.n > 0)
+                        op *= ramp_exact(&p->opacity_gradient, sqrt(g2));
+                    a[i] = s <= p->min_opacity ? 0.0f : (float)op;
+                }
+        q.opacity_scalar.n = 2;
+        q.opacity_scalar.x[0] = 0;
+        q.opacity_scalar.y[0] = 0;
+        q.opacity_scalar.x[1] = 1;
+        q.opacity_scalar.y[1] = 1;
+        q.opacity_gradient.n = 0;
+        rc = a && r && out ? ref_render_opts(r, &q, a, VP_TYPE_FLOAT32, dim,
+                                             &o, err, sizeof err)
+                           : VP_ERR_NOMEM;
+    }
+    if (rc) {
+        tap_diag("reference: %s", err);
+        free(out);
+        out = NULL;
+    }
+    for (size_t i = 0; out && i < npx * 4; i++)
+        out[i] = (float)r[i];
+    free(a);
+    free(r);
+    return out;
+}
+
+/* Original against every-k-th-slice copies along each axis, the modes
+ * given, P cycling over 1..5 (each P and mode meets every axis).  Why
+ * the checks are what they are (measured on the ball and brainsmall,
+ * every 4th slice, silhouettes alpha >= 0.5):
+ *  - the geometry (sample positions, box, framing, opacity correction,
+ *    in-slice resampling) is shared by all paths; the post path, which
+ *    classifies the interpolated data, keeps the ball's silhouette at
+ *    IoU 0.996-0.997 along x, y and z, and with an opacity ramp that has
+ *    no kink inside the data the pre-classified paths reach 0.982-0.995
+ *    as well;
+ *  - with a ramp whose foot lies inside the ball's smooth edge the
+ *    pre-classified paths give 0.964-0.977: between a voxel below the
+ *    foot (opacity 0) and one above it they interpolate a positive
+ *    opacity over up to 2 world units where the classified field is 0,
+ *    so the faint outer shell grows where the surface leaves the coarse
+ *    axis (growth only, at the two ends; the IoU falls to 0.94 at alpha
+ *    >= 0.1 and rises to 0.99 at 0.9, while the post path stays at
+ *    0.99-0.998 at every threshold);
+ *  - brainsmall with VolPack's gradient-opacity ramp loses as much on
+ *    both paths (0.957-0.971), and so does the reference ray caster on
+ *    the same two volumes (0.960 along z, 0.972 along x): central
+ *    differences over 8 world units across the skin, an edge about two
+ *    voxels wide, see a smaller gradient (the copy has lost the edge's
+ *    sharpness; no renderer can restore it); without the gradient term
+ *    every path keeps 0.998-0.9996.
+ * So for every copy and mode: (1) the path renders the copy as the
+ * reference ray caster renders it in the path's own model (IoU >= 0.97:
+ * where a geometric bias would show); (2) the copy has the original's
+ * silhouette, IoU >= 0.97, wherever that model keeps it on the
+ * reference (reference IoU >= 0.98), and otherwise loses at most 0.01
+ * more than the reference does.  The references run for every 4th slice
+ * (every 2nd and 3rd slice meet (2) at 0.97 outright). */
 static void test_aniso(const char *what, const uint8_t *vol,
                        const size_t dim[3], const vp_params *base,
-                       const size_t *ks, int nk, const int *modes, int nm,
-                       double thr4_pre, double thr4_post)
+                       const size_t *ks, int nk, const int *modes, int nm)
 {
-    double worst = 1.0, worst4[2] = { 1.0, 1.0 };
-    int count = 0, cyc = 0;
+    double worst = 1.0, worst_ref = 1.0, worst_rel = 1.0;
+    double worst_model[2] = { 1.0, 1.0 };
+    int count = 0, cyc = 0, bad = 0, bad_ref = 0, nref = 0;
     for (int a = 0; a < 3; a++)
         for (int ki = 0; ki < nk; ki++) {
             size_t k = ks[ki], cdim[3], ddim[3];
             decim dp = decim_plan(dim[a], k);
             uint8_t *crop, *dec;
-            double xf[12];
+            double xf[12], ixf[12], model[2] = { 1.0, 1.0 }, zoom;
+            float *ref_copy[2] = { NULL, NULL };
             memcpy(cdim, dim, sizeof cdim);
             cdim[a] = dp.n;
             crop = decimate(vol, 1, dim, a, 1, dp.n, 0, cdim);
             dec = decimate(crop, 1, cdim, a, k, dp.m, dp.o, ddim);
             xf_identity(xf);
+            xf_identity(ixf);
+            xf[a * 5] = (double)k;
+            /* the copy's box is m k long along a, the original's n:
+             * where that is the largest extent, the framing differs by
+             * their ratio; compare at the same world scale */
+            zoom = base->zoom * frame_extent(ddim, xf) /
+                   frame_extent(cdim, ixf);
+            for (int post = 0; k >= 4 && post < 2; post++) {
+                vp_params p = *base;
+                float *r0 = ref_model(crop, cdim, ixf, &p, post);
+                p.zoom = zoom;
+                ref_copy[post] = ref_model(dec, ddim, xf, &p, post);
+                model[post] = r0 && ref_copy[post]
+                    ? iou_f(r0, ref_copy[post], (size_t)IMG * IMG) : 0;
+                if (model[post] < worst_model[post])
+                    worst_model[post] = model[post];
+                free(r0);
+            }
             for (int mi = 0; mi < nm; mi++) {
                 vp_params p = *base;
-                double ixf[12], u;
+                double u, g = 1.0, bound = 0.97;
                 float *i0, *i1;
-                int P = getenv("GEOM_P") ? atoi(getenv("GEOM_P")) : 1 + cyc++ % 5;
+                int P = getenv("GEOM_P") ? atoi(getenv("GEOM_P"))
+                                         : 1 + cyc++ % 5;
+                int post = modes[mi] == VP_MODE_POST;
                 p.mode = modes[mi];
-                xf_identity(ixf);
                 i0 = render1(crop, VP_TYPE_UINT8, cdim, ixf, &p);
-                xf[a * 5] = (double)k;
-                /* the copy's box is m k long along a, the original's n:
-                 * where that is the largest extent, the framing differs
-                 * by their ratio; compare at the same world scale */
-                p.zoom = base->zoom * frame_extent(ddim, xf) /
-                         frame_extent(cdim, ixf);
+                p.zoom = zoom;
                 i1 = render_bricks(dec, VP_TYPE_UINT8, ddim, xf, &p, P, a);
-                xf[a * 5] = 1.0;
                 u = i0 && i1 ? iou_f(i0, i1, (size_t)IMG * IMG) : 0.0;
-                if (u < 0.97 || getenv("GEOM_VERBOSE"))
-                    tap_diag("%s: every %zu along %c, %s, P %d: IoU %.4f",
-                             what, k, "xyz"[a], mode_name[p.mode], P, u);
                 if (k >= 4) {
-                    int q = p.mode == VP_MODE_POST;
-                    if (u < worst4[q])
-                        worst4[q] = u;
+                    g = i1 && ref_copy[post]
+                        ? iou_f(i1, ref_copy[post], (size_t)IMG * IMG) : 0;
+                    if (model[post] < 0.98)
+                        bound = model[post] - 0.01;
+                    if (g < worst_ref)
+                        worst_ref = g;
+                    bad_ref += !(g >= 0.97);
+                    nref++;
+                }
+                bad += !(u >= bound);
+                if (bound < 0.97) {
+                    if (u < worst_rel)
+                        worst_rel = u;
                 } else if (u < worst) {
                     worst = u;
                 }
+                if (!(u >= bound) || !(g >= 0.97) || getenv("GEOM_VERBOSE"))
+                    tap_diag("%s: every %zu along %c, %s, P %d: IoU %.4f "
+                             "(bound %.4f); against the reference's image "
+                             "of the copy %.4f; reference's own %.4f", what,
+                             k, "xyz"[a], mode_name[p.mode], P, u, bound, g,
+                             model[post]);
                 count++;
                 free(i0);
                 free(i1);
             }
+            free(ref_copy[0]);
+            free(ref_copy[1]);
             free(crop);
             free(dec);
         }
-    tap_ok(worst >= 0.97, "%s: anisotropic copies, every 2nd/3rd slice "
-           "along x, y, z, %d modes, P 1..5, have the original's "
-           "silhouette: worst IoU %.4f (>= 0.97)", what, nm, worst);
-    /* every 4th slice: pre-classification interpolates opacities over
-     * 4 world units, so a surface's silhouette grows by up to 2 voxels
-     * where it leaves the coarse axis (measured 0.967 on the ball) */
-    tap_ok(worst4[0] >= thr4_pre && worst4[1] >= thr4_post, "%s: every "
-           "4th slice: worst IoU %.4f pre-classified (>= %.2f), %.4f post "
-           "(>= %.2f); %d copies in all", what, worst4[0], thr4_pre,
-           worst4[1], thr4_post, count);
+    tap_ok(bad_ref == 0 && nref > 0, "%s: %d every-4th-slice copies (x, y, "
+           "z, %d modes, P 1..5): each path renders the copy as the "
+           "reference ray caster does in the path's model: worst IoU %.4f "
+           "(>= 0.97)", what, nref, nm, worst_ref);
+    tap_ok(bad == 0, "%s: %d anisotropic copies (every 2nd..4th slice along "
+           "x, y, z, %d modes, P 1..5) have the original's silhouette: "
+           "worst IoU %.4f (>= 0.97) where the model keeps it on the "
+           "reference; where it does not (reference's worst %.4f "
+           "pre-classified, %.4f post) %s %.4f (within 0.01 of the "
+           "reference's)", what, count, nm, worst, worst_model[0],
+           worst_model[1], worst_rel < 1.0 ? "worst" : "none:", worst_rel);
 }
 
-/* The reference ray caster with the transform: the same on a ball. */
+/* The reference ray caster with the transform: every 2nd, 3rd and 4th
+ * slice along x, y and z of a ball keep its silhouette. */
 static void test_aniso_ref(void)
 {
     static const double r_ident[12] = { 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0 };
-    size_t dim[3] = { 49, 55, 55 }, cdim[3], ddim[3], k = 3;
-    int a = 0;
-    uint8_t *ball = smooth_ball(dim, 18), *crop, *dec;
-    decim dp = decim_plan(dim[a], k);
-    vp_params p;
-    ref_opts o;
+    size_t dim[3] = { 49, 55, 53 };
+    uint8_t *ball = smooth_ball(dim, 18);
     double *r0 = malloc(sizeof(double) * 64 * 64 * 4);
     double *r1 = malloc(sizeof(double) * 64 * 64 * 4);
-    char err[256];
-    int rc;
-    memcpy(cdim, dim, sizeof cdim);
-    cdim[a] = dp.n;
-    crop = decimate(ball, 1, dim, a, 1, dp.n, 0, cdim);
-    dec = decimate(crop, 1, cdim, a, k, dp.m, dp.o, ddim);
-    ball_params(&p);
-    p.width = p.height = 64;
-    ref_opts_default(&o);
-    o.step = 0.5;
-    rc = ref_render_opts(r0, &p, crop, VP_TYPE_UINT8, cdim, &o, err,
-                         sizeof err);
-    o.xform[0] = (double)k;
-    p.zoom = frame_extent(ddim, o.xform) / frame_extent(cdim, r_ident);
-    if (!rc)
-        rc = ref_render_opts(r1, &p, dec, VP_TYPE_UINT8, ddim, &o, err,
-                             sizeof err);
-    tap_ok(rc == 0 && iou_d(r0, r1, 64 * 64) >= 0.97,
-           "refrender: every 3rd slice along x with spacing 3 has the "
-           "original's silhouette: IoU %.4f (>= 0.97)%s%s",
-           rc ? 0.0 : iou_d(r0, r1, 64 * 64), rc ? ": " : "", rc ? err : "");
+    double worst = 1.0;
+    char err[256] = "no memory";
+    int rc = !ball || !r0 || !r1;
+    for (int a = 0; !rc && a < 3; a++)
+        for (size_t k = 2; !rc && k <= 4; k++) {
+            size_t cdim[3], ddim[3];
+            decim dp = decim_plan(dim[a], k);
+            uint8_t *crop, *dec;
+            vp_params p;
+            ref_opts o;
+            double u;
+            memcpy(cdim, dim, sizeof cdim);
+            cdim[a] = dp.n;
+            crop = decimate(ball, 1, dim, a, 1, dp.n, 0, cdim);
+            dec = decimate(crop, 1, cdim, a, k, dp.m, dp.o, ddim);
+            ball_params(&p);
+            p.width = p.height = 64;
+            ref_opts_default(&o);
+            o.step = 0.5;
+            rc = ref_render_opts(r0, &p, crop, VP_TYPE_UINT8, cdim, &o, err,
+                                 sizeof err);
+            o.xform[a * 5] = (double)k;
+            p.zoom = frame_extent(ddim, o.xform) /
+                     frame_extent(cdim, r_ident);
+            if (!rc)
+                rc = ref_render_opts(r1, &p, dec, VP_TYPE_UINT8, ddim, &o,
+                                     err, sizeof err);
+            u = rc ? 0.0 : iou_d(r0, r1, 64 * 64);
+            if (u < worst)
+                worst = u;
+            if (u < 0.97 || getenv("GEOM_VERBOSE"))
+                tap_diag("refrender: every %zu along %c: IoU %.4f", k,
+                         "xyz"[a], u);
+            free(crop);
+            free(dec);
+        }
+    tap_ok(rc == 0 && worst >= 0.97,
+           "refrender: every 2nd, 3rd, 4th slice along x, y, z with the "
+           "spacing set has the original's silhouette: worst IoU %.4f "
+           "(>= 0.97)%s%s", worst, rc ? ": " : "", rc ? err : "");
     free(ball);
-    free(crop);
-    free(dec);
     free(r0);
     free(r1);
 }
@@ -595,20 +760,6 @@ static void test_orient(void)
     free(vol);
 }
 
-static double ramp_exact(const vp_ramp *r, double x)
-{
-    if (x <= r->x[0])
-        return r->y[0];
-    if (x >= r->x[r->n - 1])
-        return r->y[r->n - 1];
-    for (int i = 1; i < r->n; i++)
-        if (x <= r->x[i])
-            return r->y[i - 1] + (x - r->x[i - 1]) /
-                   ((double)r->x[i] - r->x[i - 1]) *
-                   ((double)r->y[i] - r->y[i - 1]);
-    return r->y[r->n - 1];
-}
-
 /* Gradient-opacity ramps evaluate within 1/255 over types and
  * magnitudes: an 8x8x1 volume rising by D per voxel along x with spacing
  * s = D / g along x and y has |grad| = g everywhere; one slice one world
@@ -811,7 +962,7 @@ int main(void)
         uint8_t *ball = smooth_ball(dim, 20);
         vp_params p;
         ball_params(&p);
-        test_aniso("ball", ball, dim, &p, ks, 3, all_modes, 4, 0.96, 0.97);
+        test_aniso("ball", ball, dim, &p, ks, 3, all_modes, 4);
         free(ball);
     }
     {
@@ -823,8 +974,11 @@ int main(void)
             static const int bm[2] = { VP_MODE_CLASSIFIED, VP_MODE_POST };
             vptest_rendervolume(&p);
             p.width = p.height = IMG;
-            test_aniso("brainsmall", brain, dim, &p, kb, 2, bm, 2, 0.95,
-                       0.955);
+            test_aniso("brainsmall", brain, dim, &p, kb, 2, bm, 2);
+            /* the same without the gradient term: a scalar ramp alone */
+            p.opacity_gradient.n = 0;
+            test_aniso("brainsmall, scalar ramp", brain, dim, &p, kb, 2,
+                       all_modes, 4);
             free(brain);
         } else {
             tap_skip_one(BRAIN " not installed", "brainsmall anisotropy");
