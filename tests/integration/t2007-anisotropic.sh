@@ -1,88 +1,127 @@
 #!/bin/sh
-# t2007: voxel spacing through the master.  A 65^3 ball and its copies
-# holding every 2nd slice along z, every 4th along z and every 2nd along
-# y (detached NRRD headers with 'spacings' set to the slice step, the
-# data cut out with perl) render the ball's silhouette (alpha >= 1/2,
-# intersection over union from 'vprender --compare') at P = 1..5 in all
-# four modes, and in bin/refrender.  The copies' boxes are k*m voxels long
-# (66 or 68 against 65), so their scenes 'scale' by (k*m)/65 to compare
-# at the same world scale.  Bounds (as test_geom): 0.97, and for every
-# 4th slice on the pre-classified paths 0.95 (opacities interpolated over
-# 4 world units widen the silhouette where it leaves the coarse axis).
+# t2007: voxel spacing through the master, along every axis, on a ball
+# and on real MRI data.  Copies made by 'vprender --decimate' (every k-th
+# voxel, spacing times k, origin kept): of a 65^3 ball, every 4th slice
+# along x, every 2nd along y, every 2nd and 4th along z; of the ch2 MRI
+# template (mricron-data) at 2 mm (every 2nd voxel of the 1 mm file,
+# 91x109x91), every 2nd along x, 4th along y, 3rd along z.  Each copy's
+# voxel centres span its original's (64 and 90/108 divide by k), so only
+# the framing differs where the copy's box (k*m cells) is the largest
+# extent: those scenes 'scale' by that box over the original's.
+#
+# Checked at P = 1..5, two modes a P so that each mode meets every copy
+# at two or three P (the brick-level P x mode x axis grid is test_geom's):
+#  - the copy's silhouette (alpha >= 1/2, IoU from 'vprender --compare')
+#    matches the original's, IoU >= 0.97, except for every 4th slice on
+#    the pre-classified paths: there the pre-classified model itself
+#    loses silhouette (classified opacities interpolated over 4 world
+#    units across a ramp's foot; test_geom measures the same loss on the
+#    reference ray caster), so the bound is vprender's own IoU for that
+#    pair minus 0.01: the master and its bricks add nothing to it;
+#  - every frame has the silhouette of vprender's frame of the same scene
+#    (IoU >= 0.99: the bricks, ghosts and the k-d split honour spacing).
+# bin/refrender: the ball's every 2nd slice along z and every 4th along
+# x keep the silhouette (>= 0.97).
 . "$(dirname "$0")/../lib.sh"
 [ -x "$BIN/master" ] && [ -x "$BIN/slave" ] || skip_all "bin/master or bin/slave not built"
-# a ball with a smooth edge: a 33^3 sphere resampled (trilinear) to 65^3
+CH2=/usr/share/mricron/templates/ch2.nii.gz
+[ -r "$CH2" ] || skip_all "$CH2 not installed (mricron-data, scripts/deps.sh)"
+# a ball with a smooth edge: a 33^3 sphere resampled (trilinear) to 65^3,
+# given spacing 1 by a detached header
 "$BIN/vprender" --mkvol sphere 33 s33.nrrd >/dev/null &&
-    "$BIN/vprender" --resample s33.nrrd 1.97 ball.nrrd >/dev/null || fail "mkvol failed"
-hdr=$(sed '/^$/q' ball.nrrd | wc -c)
-tail -c +$((hdr + 1)) ball.nrrd >ball.raw
+    "$BIN/vprender" --resample s33.nrrd 1.97 s65.nrrd >/dev/null || fail "mkvol failed"
+hdr=$(sed '/^$/q' s65.nrrd | wc -c)
+tail -c +$((hdr + 1)) s65.nrrd >ball.raw
 [ "$(wc -c <ball.raw)" -eq $((65 * 65 * 65)) ] || fail "ball.raw has the wrong size"
-nhdr() {    # name sizes... spacings...
-    printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: %s %s %s\nspacings: %s %s %s\nencoding: raw\ndata file: %s.raw\n\n' \
-        "$2" "$3" "$4" "$5" "$6" "$7" "$1" >"$1.nhdr"
-}
-nhdr ball 65 65 65 1 1 1
-# every k-th slice along axis a of the 65^3 raw volume (perl-base is
-# essential on Debian)
-decimate() {    # axis k out
-    perl -e 'my ($a, $k) = @ARGV; local $/; binmode STDIN; binmode STDOUT;
-        my $v = <STDIN>; my $n = 65; my $o = "";
-        for (my $z = 0; $z < $n; $z += ($a == 2 ? $k : 1)) {
-            for (my $y = 0; $y < $n; $y += ($a == 1 ? $k : 1)) {
-                $o .= substr($v, ($z * $n + $y) * $n, $n);
-            }
-        }
-        print $o;' "$1" "$2" <ball.raw >"$3" || fail "decimate $1 $2 failed"
-}
-for k in 2 4; do
-    decimate 2 $k z$k.raw
-    nhdr z$k 65 65 $((64 / k + 1)) 1 1 $k
+printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 65 65 65\nspacings: 1 1 1\nencoding: raw\ndata file: ball.raw\n\n' >ball.nhdr
+"$BIN/vprender" --decimate "$CH2" 2 ch2.nrrd >/dev/null || fail "decimate $CH2 failed"
+# name source factors scale (scale: the copy's largest box extent over
+# the original's: ball 65, ch2 at 2 mm 218 mm along y)
+copies="bx4:ball.nhdr:4,1,1:1.046154 by2:ball.nhdr:1,2,1:1.015385
+bz2:ball.nhdr:1,1,2:1.015385 bz4:ball.nhdr:1,1,4:1.046154
+cx2:ch2.nrrd:2,1,1:1 cy4:ch2.nrrd:1,4,1:1.027523 cz3:ch2.nrrd:1,1,3:1"
+for c in $copies; do
+    IFS=: read -r name src f sc <<EOF
+$c
+EOF
+    "$BIN/vprender" --decimate "$src" "$f" "$name.nrrd" >/dev/null || fail "decimate $src $f failed"
 done
-decimate 1 2 y2.raw
-nhdr y2 65 33 65 1 2 1
-{
-    for v in ball:1 z2:1.015385 z4:1.046154 y2:1.015385; do
-        name=${v%%:*} sc=${v#*:}
-        for m in classified octree brute post; do
-            cat <<EOS
-volume $name.nhdr
+# one frame: volume mode scale name
+frame() {
+    case $1 in
+        ball.nhdr|b*) tf="opacity scalar 0 0 90 0 110 0.4 255 0.4" ;;
+        *) tf="opacity scalar 0 0 30 0 60 0.5 255 0.5" ;;
+    esac
+    cat <<EOS
+volume $1
 image 96 96
-opacity scalar 0 0 90 0 110 0.4 255 0.4
+$tf
 shading phong 0.2 0.7 0.3 10
-mode $m
+mode $2
 view reset
 rotate y 35
 rotate x -25
-scale $sc
-render $name-$m.png
+scale $3
+render $4-$2.png
 EOS
+}
+modes="classified octree brute post"
+mode_at() { echo $modes | cut -d' ' -f$(( ($1 - 1) % 4 + 1 )); }
+all() {     # the scene of every volume in the given modes
+    for m in "$@"; do
+        frame ball.nhdr "$m" 1 ball
+        frame ch2.nrrd "$m" 1 ch2
+        for c in $copies; do
+            name=${c%%:*} sc=${c##*:}
+            frame "$name.nrrd" "$m" "$sc" "$name"
         done
     done
-} >scene.txt
+}
+# vprender's frames of every scene: the single-process reference
+mkdir vp
+all $modes >scene-vp.txt
+(cd vp && timeout 300 "$BIN/vprender" --alpha --quiet ../scene-vp.txt >/dev/null 2>err.txt) ||
+    { cat vp/err.txt; fail "vprender failed"; }
+iou() { "$BIN/vprender" --compare "$1" "$2" | awk '{print $6}'; }
+ge() { awk -v a="$1" -v b="$2" 'BEGIN { exit !(a >= b) }'; }
 pvm_start
-worst=1
+worst=1 worst_vp=1 worst4=1
 for P in 1 2 3 4 5; do
+    m1=$(mode_at $P) m2=$(mode_at $((P + 1)))
     mkdir p$P
-    (cd p$P && timeout 120 "$BIN/master" -n $P --quiet --alpha ../scene.txt </dev/null >out.txt 2>err.txt) ||
+    all "$m1" "$m2" >scene-p$P.txt
+    (cd p$P && timeout 300 "$BIN/master" -n $P --quiet --alpha ../scene-p$P.txt </dev/null >out.txt 2>err.txt) ||
         { cat p$P/err.txt; fail "master -n $P failed"; }
-    for c in z2 z4 y2; do
-        for m in classified octree brute post; do
-            iou=$("$BIN/vprender" --compare p$P/ball-$m.png p$P/$c-$m.png | awk '{print $6}')
+    for m in $m1 $m2; do
+        for c in $copies; do
+            name=${c%%:*}
+            case $name in b*) orig=ball ;; *) orig=ch2 ;; esac
+            u=$(iou p$P/$orig-$m.png p$P/$name-$m.png)
             bound=0.97
-            [ $c = z4 ] && [ $m != post ] && bound=0.95
-            awk -v a="$iou" -v b="$bound" 'BEGIN { exit !(a >= b) }' ||
-                fail "P=$P $c $m: IoU $iou < $bound"
-            worst=$(awk -v a="$iou" -v w="$worst" 'BEGIN { print (a < w) ? a : w }')
+            case $name:$m in
+                *4:post) ;;
+                *4:*) bound=$(awk -v v="$(iou vp/$orig-$m.png vp/$name-$m.png)" 'BEGIN { print v - 0.01 }')
+                      worst4=$(awk -v a="$u" -v w="$worst4" 'BEGIN { print (a < w) ? a : w }') ;;
+            esac
+            ge "$u" "$bound" || fail "P=$P $name $m: IoU $u against the original < $bound"
+            case $bound in 0.97) worst=$(awk -v a="$u" -v w="$worst" 'BEGIN { print (a < w) ? a : w }') ;; esac
+        done
+        for name in ball ch2 $(for c in $copies; do echo "${c%%:*}"; done); do
+            v=$(iou vp/$name-$m.png p$P/$name-$m.png)
+            ge "$v" 0.99 || fail "P=$P $name $m: IoU $v against vprender's frame < 0.99"
+            worst_vp=$(awk -v a="$v" -v w="$worst_vp" 'BEGIN { print (a < w) ? a : w }')
         done
     done
 done
-say "master P=1..5, 4 modes, 3 copies: worst IoU $worst"
+say "master P=1..5, 4 modes, 7 copies (ball x4 y2 z2 z4, ch2 x2 y4 z3): worst IoU against the original $worst (>= 0.97), every 4th slice pre-classified $worst4 (vprender's own - 0.01), against vprender's frames $worst_vp (>= 0.99)"
 # the reference ray caster reads the same headers (RGB PNGs: silhouettes
 # from the background pixel)
-for c in ball:1 z2:1.015385; do
-    name=${c%%:*} sc=${c#*:}
+for c in ball:ball.nhdr:1 bz2:bz2.nrrd:1.015385 bx4:bx4.nrrd:1.046154; do
+    IFS=: read -r name vol sc <<EOF
+$c
+EOF
     cat >ref-$name.txt <<EOS
-volume $name.nhdr
+volume $vol
 image 64 64
 opacity scalar 0 0 90 0 110 0.4 255 0.4
 rotate y 35
@@ -92,6 +131,8 @@ render ref-$name.png
 EOS
     "$BIN/refrender" --step 0.5 ref-$name.txt >/dev/null 2>ref.err || { cat ref.err; fail "refrender failed"; }
 done
-iou=$("$BIN/vprender" --compare ref-ball.png ref-z2.png | awk '{print $6}')
-awk -v a="$iou" 'BEGIN { exit !(a >= 0.97) }' || fail "refrender z2: IoU $iou < 0.97"
-say "refrender every 2nd slice along z: IoU $iou"
+for name in bz2 bx4; do
+    u=$(iou ref-ball.png ref-$name.png)
+    ge "$u" 0.97 || fail "refrender $name: IoU $u < 0.97"
+    say "refrender $name: IoU $u"
+done
