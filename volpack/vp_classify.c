@@ -216,6 +216,54 @@ static double diff_axis(const vp_context *ctx, int d, size_t x, size_t y,
     }
 }
 
+/* Smallest positive gap between the data values of consecutive points
+ * of a ramp (n points at x) where its value (the m floats of each point
+ * at y, stride m) changes, 0 if none. */
+static double ramp_finest(int n, const float *x, const float *y, int m)
+{
+    double f = 0.0;
+    for (int i = 1; i < n; i++) {
+        double d = (double)x[i] - x[i - 1];
+        int moves = memcmp(&y[i * m], &y[(i - 1) * m],
+                           (size_t)m * sizeof *y) != 0;
+        if (moves && d > 0 && (f == 0.0 || d < f))
+            f = d;
+    }
+    return f;
+}
+
+/* The normal of a gradient is its direction only where there is one:
+ * the post path fades the directional terms to ambient below a gradient
+ * eps, so that a sample moving off a voxel of zero gradient does not
+ * jump to a fully lit normal.  eps is a 512th of the finest data
+ * interval the transfer function resolves (opacity ramp, else colour
+ * ramp) per voxel of the finest axis: set by the transfer function, so
+ * it scales with the data and the ramps together (the image is scale
+ * invariant), and is the same in every brick, whatever one voxel holds
+ * (a -9999 fill voxel used to stretch the data range and with it the
+ * fade of every sample in its brick).  Only a transfer function with no
+ * step at all falls back to the data range (float) or type range. */
+double vp__fade_gradient(const vp_context *ctx)
+{
+    const vp_ramp *o = &ctx->p.opacity_scalar;
+    const vp_color_ramp *c = &ctx->p.color;
+    double gain = 0.0, s = ramp_finest(o->n, o->x, o->y, 1);
+    if (s == 0.0)
+        s = ramp_finest(c->n, c->x, &c->rgb[0][0], 3);
+    if (s == 0.0)
+        s = (double)ctx->vmax - ctx->vmin;
+    /* per voxel of the finest axis: the largest index-to-world gradient
+     * gain */
+    for (int r = 0; r < 3; r++) {
+        double g = sqrt(ctx->gw[r][0] * ctx->gw[r][0] +
+                        ctx->gw[r][1] * ctx->gw[r][1] +
+                        ctx->gw[r][2] * ctx->gw[r][2]);
+        if (g > gain)
+            gain = g;
+    }
+    return gain * s / 512.0;
+}
+
 void vp__gradient_vec(const vp_context *ctx, size_t x, size_t y, size_t z,
                       double g[3])
 {

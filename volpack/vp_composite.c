@@ -674,17 +674,9 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
     float wy0 = 1.0f - wy, t0w = 1.0f - t, minop = p->min_opacity;
     float maxop = p->max_ray_opacity;
     uint64_t *ob = &ctx->opq[(size_t)b * ctx->opq_wpr];
-    double lt[VP_MAX_LIGHTS][3], hv[VP_MAX_LIGHTS][3], geps = 0;
-    /* the gradient below which normals fade (world units: the largest
-     * index-to-world gradient gain) */
-    for (int r = 0; r < 3; r++) {
-        double g = sqrt(ctx->gw[r][0] * ctx->gw[r][0] +
-                        ctx->gw[r][1] * ctx->gw[r][1] +
-                        ctx->gw[r][2] * ctx->gw[r][2]);
-        if (g > geps)
-            geps = g;
-    }
-    geps *= ((double)ctx->vmax - ctx->vmin) / 4096.0;
+    double lt[VP_MAX_LIGHTS][3], hv[VP_MAX_LIGHTS][3];
+    /* the gradient below which normals fade */
+    double geps = vp__fade_gradient(ctx);
     /* unit light and halfway vectors (eye space, viewer at +z) */
     for (int l = 0; l < p->nlights; l++) {
         double ll = 0, hl = 0;
@@ -754,11 +746,9 @@ static void post_span(vp_context *ctx, float *row, long b, long x0, long x1,
              * normal codes: a code's cell would switch under a rotation
              * of 1e-6 degrees wherever normals lie on a cell boundary, as
              * the axis-aligned normals of integer data do), not turned
-             * toward the viewer, as the reference shades.  A normal is
-             * the direction of the gradient only where there is one:
-             * below a 4096th of the data range per voxel the directional
-             * terms fade to ambient, so that a sample moving off a voxel
-             * of zero gradient does not jump to a fully lit normal. */
+             * toward the viewer, as the reference shades.  Below geps
+             * (vp__fade_gradient) the directional terms fade to ambient
+             * (no jump to a lit normal off a zero-gradient voxel). */
             const float *tc = &ctx->ctab[(size_t)cv.c * 3];
             double ne[3], len, dif[3] = { 0, 0, 0 }, spe[3] = { 0, 0, 0 };
             lw = geps > 0 ? m / geps : (double)(m > 0);

@@ -305,6 +305,11 @@ void vp__gradient_vec(const vp_context *ctx, size_t x, size_t y, size_t z,
 /* classification from value, gradient level, normal code */
 int vp__classify_from(const vp_context *ctx, float val, unsigned gq,
                       unsigned nc, vp_cvox *cv);
+/* The gradient magnitude (data units per world unit) below which the
+ * post path fades the directional shading terms to ambient: a 512th of
+ * the transfer function's finest data interval per voxel (vp_classify.c
+ * says why). */
+double vp__fade_gradient(const vp_context *ctx);
 /* Build the gradient cache over the need-box (once per volume, when the
  * parameters need gradients).  Errors: VP_ERR_NOMEM. */
 int vp__grad_build(vp_context *ctx);

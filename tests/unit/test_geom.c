@@ -26,7 +26,9 @@
  *    float32 (int16 data is read as float32), on the classified and post
  *    paths (a linear ramp of slope D per voxel with spacing D / g);
  *  - one outlier voxel (-9999 in float data) changes no pixel farther
- *    than 4 voxels from its projection.
+ *    than 4 voxels from its projection by more than 1e-6, in every mode,
+ *    whole and as 3 bricks (the post path's shading fade used to scale
+ *    with each brick's data range: 3.6e-4 there).
  */
 #include <math.h>
 #include <stdint.h>
@@ -858,7 +860,7 @@ static void test_grad_bounds(void)
 }
 
 /* An outlier voxel changes the image only near its projection. */
-static void test_outlier(int mode)
+static void test_outlier(int mode, int P)
 {
     size_t dim[3] = { 48, 48, 48 }, n = 48 * 48 * 48;
     float *vol = malloc(n * sizeof(float)), *i0, *i1;
@@ -907,9 +909,9 @@ static void test_outlier(int mode)
     p.width = p.height = IMG;
     vp_view_identity(p.view);
     xf_identity(xf);
-    i0 = render1(vol, VP_TYPE_FLOAT32, dim, xf, &p);
+    i0 = render_bricks(vol, VP_TYPE_FLOAT32, dim, xf, &p, P, 2);
     vol[(oz * 48 + oy) * 48 + ox] = -9999.0f;
-    i1 = render1(vol, VP_TYPE_FLOAT32, dim, xf, &p);
+    i1 = render_bricks(vol, VP_TYPE_FLOAT32, dim, xf, &p, P, 2);
     for (int row = 0; i0 && i1 && row < IMG; row++)
         for (int col = 0; col < IMG; col++) {
             /* identity view: pixel centre -> voxel x, y */
@@ -925,10 +927,10 @@ static void test_outlier(int mode)
                     changed_near = 1;
             }
         }
-    tap_ok(i0 && i1 && far <= 1.0 / 255 && changed_near, "outlier: one "
-           "voxel at -9999 in float data (%s) changes no pixel farther than "
-           "4 voxels from it (largest change there %.2g <= 1/255) and does "
-           "change pixels near it", mode_name[mode], far);
+    tap_ok(i0 && i1 && far <= 1e-6 && changed_near, "outlier: one voxel "
+           "at -9999 in float data (%s, P %d) changes no pixel farther than "
+           "4 voxels from it (largest change there %.2g <= 1e-6) and does "
+           "change pixels near it", mode_name[mode], P, far);
     free(i0);
     free(i1);
     free(vol);
@@ -991,7 +993,8 @@ int main(void)
                        side);
     test_orient();
     test_grad_bounds();
-    test_outlier(VP_MODE_CLASSIFIED);
-    test_outlier(VP_MODE_POST);
+    for (int m = 0; m < VP_MODE_COUNT; m++)
+        for (int P = 1; P <= 3; P += 2)
+            test_outlier(all_modes[m], P);
     return tap_done();
 }
