@@ -5,11 +5,15 @@
 # values in a float32 NRRD, within 1/255 per channel; so does a NIfTI
 # int16 with scl_slope/scl_inter (stored 2v + 40, slope 0.5, inter -20)
 # and signed data with a transfer function over negative values.  The
-# files come from a small writer in Python (standard library only).
+# files come from a small writer in Python (standard library only;
+# the NIfTI-1 part is tests/niftiw.py).
 . "$(dirname "$0")/../lib.sh"
 command -v python3 >/dev/null 2>&1 || skip_all "python3 is not installed"
-python3 - <<'EOF' || fail "the file writer failed"
-import struct, gzip, zlib, math
+TESTS=$TOP/tests python3 - <<'EOF' || fail "the file writer failed"
+import struct, gzip, zlib, math, os, sys
+sys.path.insert(0, os.environ['TESTS'])
+import niftiw
+from niftiw import T, pack
 N = 20
 def ball(off):
     # a smooth ball, values 0..100 (integers: every type holds them)
@@ -20,18 +24,6 @@ def ball(off):
                 r = math.sqrt((x - 9.5) ** 2 + (y - 8.7) ** 2 + (z - 10.2) ** 2)
                 v.append(int(max(0, min(100, 100 * (8.5 - r) / 3.0))) + off)
     return v
-T = {  # our name: (struct code, NRRD name, NIfTI datatype, MetaImage name)
-    'int8': ('b', 'signed char', 256, 'MET_CHAR'),
-    'uint8': ('B', 'uchar', 2, 'MET_UCHAR'),
-    'int16': ('h', 'short', 4, 'MET_SHORT'),
-    'uint16': ('H', 'ushort', 512, 'MET_USHORT'),
-    'int32': ('i', 'int', 8, 'MET_INT'),
-    'uint32': ('I', 'uint', 768, 'MET_UINT'),
-    'float32': ('f', 'float', 16, 'MET_FLOAT'),
-    'float64': ('d', 'double', 64, 'MET_DOUBLE'),
-}
-def pack(vals, code, be):
-    return struct.pack(('>' if be else '<') + code * len(vals), *vals)
 def nrrd(path, vals, t, be):
     code, name = T[t][0], T[t][1]
     with open(path, 'wb') as f:
@@ -39,17 +31,8 @@ def nrrd(path, vals, t, be):
                  'endian: %s\nencoding: raw\n\n' % (name, N, N, N,
                  'big' if be else 'little')).encode())
         f.write(pack(vals, code, be))
-def nifti1(vals, t, be, magic=b'n+1', off=352.0, slope=0.0, inter=0.0):
-    e = '>' if be else '<'
-    code, dt = T[t][0], T[t][2]
-    h = bytearray(352)
-    struct.pack_into(e + 'i', h, 0, 348)
-    struct.pack_into(e + '8h', h, 40, 3, N, N, N, 1, 1, 1, 1)
-    struct.pack_into(e + 'hh', h, 70, dt, 8 * struct.calcsize(code))
-    struct.pack_into(e + '8f', h, 76, 1, 1, 1, 1, 1, 1, 1, 1)
-    struct.pack_into(e + 'fff', h, 108, off, slope, inter)
-    h[344:348] = magic + b'\0'
-    return bytes(h), pack(vals, code, be)
+def nifti1(vals, t, be, **kw):
+    return niftiw.nifti1(vals, t, be, (N, N, N), **kw)
 def nifti2(vals, t, be):
     e = '>' if be else '<'
     code, dt = T[t][0], T[t][2]
