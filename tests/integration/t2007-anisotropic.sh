@@ -21,7 +21,7 @@
 #  - every frame has the silhouette of vprender's frame of the same scene
 #    (IoU >= 0.99: the bricks, ghosts and the k-d split honour spacing).
 # bin/refrender: the ball's every 2nd slice along z and every 4th along
-# x keep the silhouette (>= 0.97).
+# x, and ch2's every 4th along y, keep the silhouette (>= 0.97).
 . "$(dirname "$0")/../lib.sh"
 [ -x "$BIN/master" ] && [ -x "$BIN/slave" ] || skip_all "bin/master or bin/slave not built"
 CH2=/usr/share/mricron/templates/ch2.nii.gz
@@ -113,17 +113,22 @@ for P in 1 2 3 4 5; do
         done
     done
 done
-say "master P=1..5, 4 modes, 7 copies (ball x4 y2 z2 z4, ch2 x2 y4 z3): worst IoU against the original $worst (>= 0.97), every 4th slice pre-classified $worst4 (vprender's own - 0.01), against vprender's frames $worst_vp (>= 0.99)"
+say "master P=1..5, 4 modes, 7 copies (ball x4 y2 z2 z4, ch2 x2 y4 z3): worst IoU against the original $worst (>= 0.97), every 4th slice pre-classified $worst4 (bound: vprender's IoU for the same pair - 0.01), against vprender's frames $worst_vp (>= 0.99)"
 # the reference ray caster reads the same headers (RGB PNGs: silhouettes
 # from the background pixel)
-for c in ball:ball.nhdr:1 bz2:bz2.nrrd:1.015385 bx4:bx4.nrrd:1.046154; do
+for c in ball:ball.nhdr:1 bz2:bz2.nrrd:1.015385 bx4:bx4.nrrd:1.046154 \
+         ch2:ch2.nrrd:1 cy4:cy4.nrrd:1.027523; do
     IFS=: read -r name vol sc <<EOF
 $c
 EOF
+    case $name in
+        c*) tf="opacity scalar 0 0 30 0 60 0.5 255 0.5" ;;
+        *) tf="opacity scalar 0 0 90 0 110 0.4 255 0.4" ;;
+    esac
     cat >ref-$name.txt <<EOS
 volume $vol
 image 64 64
-opacity scalar 0 0 90 0 110 0.4 255 0.4
+$tf
 rotate y 35
 rotate x -25
 scale $sc
@@ -131,8 +136,9 @@ render ref-$name.png
 EOS
     "$BIN/refrender" --step 0.5 ref-$name.txt >/dev/null 2>ref.err || { cat ref.err; fail "refrender failed"; }
 done
-for name in bz2 bx4; do
-    u=$(iou ref-ball.png ref-$name.png)
+for name in bz2 bx4 cy4; do
+    case $name in c*) orig=ch2 ;; *) orig=ball ;; esac
+    u=$(iou ref-$orig.png ref-$name.png)
     ge "$u" 0.97 || fail "refrender $name: IoU $u < 0.97"
     say "refrender $name: IoU $u"
 done
