@@ -2,6 +2,7 @@
 #
 #   make            build bin/master, bin/slave, bin/vprender, bin/refrender
 #   make check      unit tests (no PVM) then integration tests (private pvmd)
+#   make check-unit the unit tests without the slow ones (seconds)
 #   make demo       render the default scene with the master and its slaves
 #   make bench      benchmarks: orbits P = 1 vs 2, VolPack, VTK (QUICK=1: short)
 #   make bench-web  latency of the browser viewer (master --serve)
@@ -262,8 +263,11 @@ fuzz: fuzz-build
 check: all tests
 	@BUILD=$(BUILD) sh tests/run.sh
 
-check-unit: tests
-	@BUILD=$(BUILD) sh tests/run.sh unit
+# The fast loop while editing: the unit tests without the slow ones
+# (UNIT_SLOW, a minute and more); 'make check' runs them all.
+UNIT_SLOW := test_big test_geom
+check-unit: $(UNIT_BINS)
+	@BUILD=$(BUILD) UNIT_SKIP="$(UNIT_SLOW)" sh tests/run.sh unit
 
 check-integration: all tests
 	@BUILD=$(BUILD) sh tests/run.sh integration

@@ -7,6 +7,7 @@
 # scripts (tests/integration/t*.sh) count as one test each: exit 0 passes,
 # exit 77 skips (the reason is the script's last stdout line), anything
 # else fails.  Usage: run.sh [unit|integration] [PATTERN]
+# UNIT_SKIP="test_a test_b" leaves those unit binaries out (make check-unit).
 set -u
 BUILD=${BUILD:-build/release}
 which=${1:-all}
@@ -26,6 +27,7 @@ run_unit() {
         case "$t" in *.o|*.d) continue ;; esac
         name=$(basename "$t")
         [ -n "$pat" ] && case "$name" in *$pat*) ;; *) continue ;; esac
+        case " ${UNIT_SKIP:-} " in *" $name "*) continue ;; esac
         found=$((found + 1))
         log=$logdir/$name.log
         (cd "$top" && timeout 600 "$t") >"$log" 2>&1
