@@ -86,7 +86,7 @@ png_maxdiff() {
     "$BIN/vprender" --compare "$1" "$2"
 }
 
-# ---- helpers for the master/slave tests (engineer p) ----
+# ---- helpers for the master/slave tests ----
 
 # A volume for tests: VolPack's brainsmall.den when installed, else a
 # 64^3 phantom made by vprender.  Prints its absolute path.

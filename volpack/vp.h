@@ -366,7 +366,7 @@ int vp_render(vp_context *ctx, float *out);
  * key lies in front of one with a larger key.  Defined for bricks from a
  * k-d split: for two disjoint boxes it orders them front to back along
  * the principal viewing axis and the shear direction. */
-/* (r1:) exact for two boxes that share their extents on the other two
+/* Exact for two boxes that share their extents on the other two
  * axes, i.e. the two halves of a k-d split node; for the leaves of a
  * deeper k-d tree, order by traversing the tree and putting, at every
  * node, the child with the smaller key in front (a single sort of the
