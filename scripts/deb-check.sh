@@ -18,6 +18,8 @@ for f in /usr/bin/pvr-master /usr/bin/pvr-render /usr/libexec/pvr/pvr-slave \
     [ -e "$f" ] || { echo "deb-check: $f not installed" >&2; exit 1; }
 done
 dir=$(mktemp -d)
+# the installed programs only: nothing of a build tree on PATH
+(
 cd "$dir"
 PATH=/usr/bin:/bin
 pvr-master --version
@@ -29,6 +31,7 @@ cmp=$(pvr-render --compare demo.png ref.png)
 echo "deb-check: pvr-master's frame against pvr-render's: $cmp"
 echo "$cmp" | awk '{ if ($6 < 0.99) exit 1 }' ||
     { echo "deb-check: the frames disagree" >&2; exit 1; }
+)
 cd /
 rm -rf "$dir"
 dpkg --purge pvr
