@@ -5,6 +5,7 @@
  */
 #include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
@@ -84,6 +85,55 @@ int frameloop_run(frameloop *fl, scene *s, const char *path)
     if (isatty(0) && fl->on_terminal != NULL)
         fl->on_terminal(fl);
     return frameloop_stream(fl, s, stdin, "-");
+}
+
+/* frameloop_check_file's frame: the header and the name, no render. */
+typedef struct check_state {
+    int renders;
+} check_state;
+
+static int check_render(frameloop *fl, scene *s, const char *file,
+                        int lineno)
+{
+    check_state *c = fl->arg;
+    char err[2400], where[1200], name[2100];
+
+    if (c->renders == 0 || (s->changed & SCENE_CH_VOLUME)) {
+        vp_volfile vf;
+        if (scene_volume_open(&s->vol, &vf, err, sizeof err) < 0) {
+            snprintf(fl->err, sizeof fl->err, "%s:%d: 'render': %s", file,
+                     lineno, err);
+            return -1;
+        }
+    }
+    snprintf(where, sizeof where, "%s:%d: ", file, lineno);
+    if (frameloop_output(fl, s, c->renders, where, name, sizeof name))
+        return -1;
+    c->renders++;
+    return 0;
+}
+
+int frameloop_check_file(frameloop *fl, scene *s, const char *path)
+{
+    frameloop *chk = malloc(sizeof *chk);
+    check_state c = { 0 };
+    int rc;
+
+    if (chk == NULL) {
+        snprintf(fl->err, sizeof fl->err, "out of memory");
+        return -1;
+    }
+    *chk = *fl;                 /* the output settings and their count */
+    chk->render = check_render;
+    chk->line_error = NULL;
+    chk->on_terminal = NULL;
+    chk->stop = NULL;
+    chk->arg = &c;
+    rc = frameloop_file(chk, s, path);
+    if (rc == FRAMELOOP_ERR)
+        snprintf(fl->err, sizeof fl->err, "%s", chk->err);
+    free(chk);
+    return rc == FRAMELOOP_ERR ? -1 : c.renders;
 }
 
 int frameloop_name(const frameloop *fl, const scene *s, int index,

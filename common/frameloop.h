@@ -9,7 +9,7 @@
  * What stays with each program is what differs between them: how a
  * frame is made (send it to PE 0 and take the image back, or render it
  * in-process), and the checks the master makes before it spawns
- * anything (which use this loop too, on a copy of the scene).
+ * anything beyond frameloop_check_file.
  *
  * Who calls it: master/master.c, master/vprender.c.  Library code:
  * returns errors with the message in fl->err; never prints or exits (a
@@ -71,6 +71,15 @@ int frameloop_file(frameloop *fl, scene *s, const char *path);
  * none), then standard input, whose relative volume paths are taken from
  * the working directory.  Returns as frameloop_stream. */
 int frameloop_run(frameloop *fl, scene *s, const char *path);
+
+/* Check a scene file before anything is rendered or spawned: every
+ * line, the volume header at the first render and whenever the volume
+ * changes (scene_volume_open), and every frame's output name
+ * (frameloop_output, on its own count: fl->pattern_frames is left
+ * alone).  Nothing is rendered; fl's callbacks are not called.  s ends
+ * in the state after the last line (pass a copy to keep the start).
+ * Returns the number of renders, or -1 with fl->err. */
+int frameloop_check_file(frameloop *fl, scene *s, const char *path);
 
 /* The output name of frame index (from 0) for s: 'render FILE', else the
  * pattern expanded with index; relative names under fl->out_dir.  0, or

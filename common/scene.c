@@ -722,45 +722,6 @@ int scene_read_line(scene *s, FILE *f, const char *file, int lineno,
     return 1;
 }
 
-int scene_check_file(scene *s, const char *path)
-{
-    FILE *f = fopen(path, "r");
-    char line[8192];
-    int lineno = 0, renders = 0, rc;
-    if (!f) {
-        snprintf(s->err, sizeof s->err, "cannot open scene '%s': %s", path,
-                 strerror(errno));
-        return -1;
-    }
-    while ((rc = scene_read_line(s, f, path, lineno + 1, line,
-                                 sizeof line)) != 0) {
-        lineno++;
-        if (rc < 0) {
-            fclose(f);
-            return -1;
-        }
-        rc = scene_feed(s, path, lineno, line);
-        if (rc < 0) {
-            fclose(f);
-            return -1;
-        }
-        if (rc == SCENE_RENDER) {
-            renders++;
-            scene_rendered(s);
-        }
-        if (rc == SCENE_QUIT)
-            break;
-    }
-    if (ferror(f)) {
-        snprintf(s->err, sizeof s->err, "cannot read scene '%s': %s", path,
-                 strerror(errno));
-        fclose(f);
-        return -1;
-    }
-    fclose(f);
-    return renders;
-}
-
 /* The view as scene lines: R = Rz(c) Ry(b) Rx(a), the order in which
  * 'rotate x a', 'rotate y b', 'rotate z c' compose (vp_view_rotate). */
 static int put_view(char *b, size_t len, const vp_params *p)

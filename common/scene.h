@@ -107,12 +107,6 @@ int scene_feed(scene *s, const char *file, int line, const char *text);
 /* Clear s->changed and s->render_file after a frame was handled. */
 void scene_rendered(scene *s);
 
-/* Parse a whole file (every line, stopping at the first error) without
- * rendering; used to validate a scene before anything is spawned.  Leaves
- * s in the state after the last line.  Returns the number of render
- * lines, or -1 with s->err set. */
-int scene_check_file(scene *s, const char *path);
-
 /* Open the volume v describes (raw layout or header) into vf and apply
  * the scene's 'spacing' override (the axis directions and origin stay
  * the file's).  Returns 0, or VP_ERR_* with the reader's message. */

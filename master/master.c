@@ -257,57 +257,22 @@ static void dir_of(const char *path, char *out, size_t len)
         snprintf(out, len, "%.*s", (int)(slash - path), path);
 }
 
-/* The pre-check's frame: the volume header (at the first render and
- * when the volume changes) and the output name, nothing rendered. */
-typedef struct precheck {
-    master *m;
-    int renders;
-} precheck;
-
-static int check_render(frameloop *fl, scene *s, const char *file,
-                        int lineno)
-{
-    precheck *pc = fl->arg;
-    char err[2400], where[1200], name[2100];
-
-    if (pc->renders == 0 || (s->changed & SCENE_CH_VOLUME)) {
-        vp_volfile vf;
-        if (setup_volfile(s, &vf, err, sizeof err)) {
-            snprintf(fl->err, sizeof fl->err, "%s:%d: 'render': %s", file,
-                     lineno, err);
-            return -1;
-        }
-    }
-    snprintf(where, sizeof where, "%s:%d: ", file, lineno);
-    if (frameloop_output(fl, s, pc->renders, where, name, sizeof name))
-        return -1;
-    pc->renders++;
-    return 0;
-}
-
-/* Check every line of the scene file and every volume header it names,
- * before anything is spawned: the frame loop on a copy of the scene.
- * Returns the number of renders. */
+/* Check every line of the scene file, every volume header it names and
+ * every output name, before anything is spawned (on a copy of the
+ * scene).  Returns the number of renders. */
 static int check_scene_file(master *m, const scene *init)
 {
     scene *s = malloc(sizeof *s);
-    frameloop *fl = malloc(sizeof *fl);
-    precheck pc = { m, 0 };
+    int renders;
 
-    if (s == NULL || fl == NULL)
+    if (s == NULL)
         master_die(m, "out of memory");
     *s = *init;
-    *fl = m->fl;                /* its own count of pattern frames */
-    fl->render = check_render;
-    fl->line_error = NULL;
-    fl->on_terminal = NULL;
-    fl->stop = NULL;
-    fl->arg = &pc;
-    if (frameloop_file(fl, s, m->scene_path) == FRAMELOOP_ERR)
-        master_die(m, "%s", fl->err);
-    free(fl);
+    renders = frameloop_check_file(&m->fl, s, m->scene_path);
+    if (renders < 0)
+        master_die(m, "%s", m->fl.err);
     free(s);
-    return pc.renders;
+    return renders;
 }
 
 /* Is the volume of s the one the PEs hold? */

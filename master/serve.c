@@ -464,8 +464,8 @@ void serve_run(master *m, scene *s)
         master_die(m, "%s", err);
     /* the scene file's last state is the start; its renders write no
      * frames (main has checked every line and volume already) */
-    if (scene_check_file(s, m->scene_path) < 0)
-        master_die(m, "%s", s->err);
+    if (frameloop_check_file(&m->fl, s, m->scene_path) < 0)
+        master_die(m, "%s", m->fl.err);
     if (!s->have_volume)
         master_die(m, "%s: no 'volume' line (expected the volume to view)",
                    m->scene_path);

@@ -464,6 +464,25 @@ static void on_terminal(frameloop *fl)
                 "(end with 'quit' or Ctrl-D)\n", prog);
 }
 
+/* Every line of the scene file, every volume header and output name it
+ * names, before anything is rendered (as the master checks them before
+ * it spawns), on a copy of the scene. */
+static void check_scene_file(struct run *r, const scene *init,
+                             const char *path)
+{
+    scene *chk = malloc(sizeof *chk);
+
+    if (!chk)
+        die("out of memory");
+    *chk = *init;
+    r->fl.pattern = r->pattern;
+    r->fl.nconv = r->nconv;
+    r->fl.same_name = r->same_name;
+    if (frameloop_check_file(&r->fl, chk, path) < 0)
+        die("%s", r->fl.err);
+    free(chk);
+}
+
 /* Frame commands: the scene file, then standard input (as the master
  * does), so batch scripts can pipe frames in. */
 static void run_frames(struct run *r, scene *s, const char *scene_path)
@@ -559,15 +578,7 @@ int main(int argc, char **argv)
             *slash = '\0';
             scene_set_dir(s, dir[0] ? dir : "/");
         }
-        {
-            scene *chk = malloc(sizeof *chk);
-            if (!chk)
-                die("out of memory");
-            *chk = *s;
-            if (scene_check_file(chk, scene_path) < 0)
-                die("%s", chk->err);
-            free(chk);
-        }
+        check_scene_file(&r, s, scene_path);
     }
     r.ctx = vp_context_new();
     if (!r.ctx)

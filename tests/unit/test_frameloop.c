@@ -155,6 +155,41 @@ int main(void)
            && strcmp(v.name[2], "same.png") == 0,
            "'render FILE' frames do not count against it (rc %d)", rc);
 
+    {   /* the check before anything renders: counts, headers, names */
+        char text[512], spath[128];
+        scene *s = malloc(sizeof *s);
+        FILE *sf;
+
+        snprintf(spath, sizeof spath, "%s/t.scene", dir);
+        snprintf(text, sizeof text, "%srender\nrender\nvolume %s/none.nrrd"
+                 "\nimage 9 9\nrender\n", volume_line, dir);
+        sf = fopen(spath, "w");
+        fputs(text, sf);
+        fclose(sf);
+        memset(&fl, 0, sizeof fl);
+        fl.pattern = "c%d.png";
+        fl.nconv = 1;
+        scene_init(s);
+        rc = frameloop_check_file(&fl, s, spath);
+        tap_ok(rc == -1 && strstr(fl.err, "t.scene:6: 'render': ")
+               && strstr(fl.err, "none.nrrd"),
+               "check: a missing volume is found at its render line "
+               "before any frame: %s", fl.err);
+        sf = fopen(spath, "w");
+        fprintf(sf, "%srender\nimage 9 7\nrender x.png\nquit\nrender\n",
+                volume_line);
+        fclose(sf);
+        scene_init(s);
+        fl.pattern = "same.png";
+        fl.nconv = 0;
+        rc = frameloop_check_file(&fl, s, spath);
+        tap_ok(rc == 2 && s->p.width == 9 && s->p.height == 7
+               && fl.pattern_frames == 0,
+               "check: 2 renders before 'quit', the scene in its last "
+               "state, the caller's frame count untouched (rc %d)", rc);
+        unlink(spath);
+        free(s);
+    }
     {
         scene *s = malloc(sizeof *s);
         char out[64];
