@@ -269,6 +269,76 @@ float vp_ramp_eval(const vp_ramp *r, float x);
  * identity view, zoom 1, 256x256, black. */
 void vp_params_default(vp_params *p);
 
+/* ---- the settings table (vp_settings.c) ---- */
+/* Every field of vp_params is one entry: its name, type, valid range,
+ * default, the derived data a change invalidates and the part of a frame
+ * it belongs to.  The renderer's check (vp_params_check, vp_params_set),
+ * the scene parser's ranges (common/scene.c) and the frame message's
+ * encoding and check (common/msg.c) all read this table, so a range is
+ * written once.  tests/unit/test_settings.c walks it. */
+enum vp_set_type {
+    VP_SET_INT = 0,             /* int[count] */
+    VP_SET_FLOAT,               /* float[count] */
+    VP_SET_DOUBLE,              /* double[count] */
+    VP_SET_RAMP,                /* vp_ramp; min..max = point count */
+    VP_SET_COLOR_RAMP,          /* vp_color_ramp; min..max = point count */
+    VP_SET_LIGHTS,              /* nlights + lights[]; min..max = count */
+    VP_SET_VIEW,                /* double[16], finite, nonsingular */
+    VP_SET_TYPE_COUNT
+};
+
+enum {                          /* vp_setting.flags */
+    VP_SET_MIN_OPEN = 1u << 0,  /* min itself is out of range */
+    VP_SET_MAX_OPEN = 1u << 1,  /* max itself is out of range */
+    VP_SET_POW2 = 1u << 2       /* only powers of two in min..max */
+};
+
+enum {                          /* vp_setting.stages */
+    VP_STAGE_CLASSIFY = 1u << 0,    /* classification tables, classified
+                                       volumes, octree leaves */
+    VP_STAGE_SHADE = 1u << 1,       /* the shading table */
+    VP_STAGE_VIEW = 1u << 2         /* factored view, intermediate image */
+};
+
+enum {                          /* vp_setting.part */
+    VP_PART_VIEW = 1u << 0,     /* where the frame is seen from, its size */
+    VP_PART_TF = 1u << 1        /* classification, shading, quality, path */
+};
+
+typedef struct vp_setting {
+    const char *name;           /* the vp_params field ("slices_per_voxel") */
+    int type;                   /* enum vp_set_type */
+    size_t offset;              /* offsetof(vp_params, field) */
+    size_t size;                /* bytes of the field (compared for
+                                   changes) */
+    int count;                  /* values of a numeric field (3: an RGB) */
+    double min, max;            /* valid range (a count for the compound
+                                   types) */
+    unsigned flags;             /* VP_SET_MIN_OPEN | MAX_OPEN | POW2 */
+    double def;                 /* default of a numeric field */
+    const char *const *words;   /* NULL, or the names of values 0..max
+                                   (the scene's words for an enum) */
+    unsigned stages;            /* VP_STAGE_* a change invalidates (0: read
+                                   by compositing or the caller only) */
+    unsigned part;              /* VP_PART_* */
+} vp_setting;
+
+/* The table; *n receives its length. */
+const vp_setting *vp_settings(size_t *n);
+/* The entry of a field name, NULL if none. */
+const vp_setting *vp_setting_find(const char *name);
+/* Value i (< count) of a numeric entry in p, as a double. */
+double vp_setting_get(const vp_setting *s, const vp_params *p, int i);
+/* Store v (converted to the field's type) as value i of p. */
+void vp_setting_put(const vp_setting *s, vp_params *p, int i, double v);
+/* The valid values as text: "1..8192", "(0, 1]", "1, 2 or 4",
+ * "classified, octree, brute or post". */
+void vp_setting_expect(const vp_setting *s, char *buf, size_t len);
+/* 0 if v is a valid value of the numeric entry s; otherwise
+ * VP_ERR_BAD_VALUE and "bad value for 'NAME': V (expected ...)" in err. */
+int vp_setting_check(const vp_setting *s, double v, char *err,
+                     size_t errlen);
+
 /* ---- the context ---- */
 typedef struct vp_context vp_context;
 

@@ -70,36 +70,6 @@ size_t vp__tsize(int type)
     }
 }
 
-void vp_params_default(vp_params *p)
-{
-    memset(p, 0, sizeof *p);
-    p->opacity_scalar.n = 2;
-    p->opacity_scalar.x[0] = 0.0f;
-    p->opacity_scalar.y[0] = 0.0f;
-    p->opacity_scalar.x[1] = 255.0f;
-    p->opacity_scalar.y[1] = 1.0f;
-    p->min_opacity = 0.0f;
-    p->max_ray_opacity = 1.0f;
-    p->shading = 0;
-    p->ambient = 0.1f;      /* VolPack's material defaults */
-    p->diffuse = 0.4f;
-    p->specular = 0.5f;
-    p->shininess = 10.0f;
-    p->nlights = 1;
-    p->lights[0].dir[2] = 1.0f;
-    p->lights[0].rgb[0] = p->lights[0].rgb[1] = p->lights[0].rgb[2] = 1.0f;
-    p->dc_front = 1.0f;
-    p->dc_density = 0.0f;
-    p->slices_per_voxel = 1;
-    p->image_scale = 1.0f;
-    p->mode = VP_MODE_CLASSIFIED;
-    for (int i = 0; i < 4; i++)
-        p->view[i * 5] = 1.0;
-    p->zoom = 1.0;
-    p->width = 256;
-    p->height = 256;
-}
-
 static void xform_identity(vp_context *ctx)
 {
     memset(ctx->xf, 0, sizeof ctx->xf);
@@ -310,145 +280,6 @@ int vp_volume_xform_set(vp_context *ctx, const double m[12])
 
 /* ---- parameters ---- */
 
-static int check_ramp(vp_context *ctx, const char *name, const vp_ramp *r,
-                      int minpts)
-{
-    if (r->n < minpts || r->n > VP_MAX_RAMP || (r->n == 1))
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for '%s.n': %d (expected %s2..%d)", name,
-                        r->n, minpts == 0 ? "0 or " : "", VP_MAX_RAMP);
-    for (int i = 0; i < r->n; i++) {
-        if (!isfinite(r->x[i]) || !isfinite(r->y[i]) || r->y[i] < 0.0f ||
-            r->y[i] > 1.0f)
-            return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                            "bad value for '%s' point %d: (%g, %g) "
-                            "(expected finite x, y in 0..1)", name, i,
-                            (double)r->x[i], (double)r->y[i]);
-        if (i > 0 && !(r->x[i] > r->x[i - 1]))
-            return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                            "bad value for '%s' point %d: x %g after %g "
-                            "(expected increasing x)", name, i,
-                            (double)r->x[i], (double)r->x[i - 1]);
-    }
-    return VP_OK;
-}
-
-static int check_params(vp_context *ctx, const vp_params *p)
-{
-    int rc;
-    double det;
-    const double *m = p->view;
-    if ((rc = check_ramp(ctx, "opacity_scalar", &p->opacity_scalar, 2)))
-        return rc;
-    if ((rc = check_ramp(ctx, "opacity_gradient", &p->opacity_gradient, 0)))
-        return rc;
-    if (p->color.n < 0 || p->color.n > VP_MAX_RAMP)
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'color.n': %d (expected 0..%d)",
-                        p->color.n, VP_MAX_RAMP);
-    for (int i = 0; i < p->color.n; i++) {
-        if (!isfinite(p->color.x[i]) ||
-            (i > 0 && !(p->color.x[i] > p->color.x[i - 1])))
-            return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                            "bad value for 'color' point %d: x %g "
-                            "(expected finite, increasing)", i,
-                            (double)p->color.x[i]);
-        for (int c = 0; c < 3; c++)
-            if (!(p->color.rgb[i][c] >= 0.0f && p->color.rgb[i][c] <= 1.0f))
-                return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                                "bad value for 'color' point %d: component "
-                                "%g (expected 0..1)", i,
-                                (double)p->color.rgb[i][c]);
-    }
-    if (!(p->min_opacity >= 0.0f && p->min_opacity < 1.0f))
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'min_opacity': %g (expected 0..1)",
-                        (double)p->min_opacity);
-    if (!(p->max_ray_opacity > 0.0f && p->max_ray_opacity <= 1.0f))
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'max_ray_opacity': %g (expected "
-                        "(0, 1])", (double)p->max_ray_opacity);
-    if (p->shading != 0 && p->shading != 1)
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'shading': %d (expected 0 or 1)",
-                        p->shading);
-    if (!(p->ambient >= 0 && p->ambient <= 100 && p->diffuse >= 0 &&
-          p->diffuse <= 100 && p->specular >= 0 && p->specular <= 100 &&
-          p->shininess >= 0 && p->shininess <= 1e4))
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'phong': %g %g %g %g (expected "
-                        "coefficients 0..100, shininess 0..10000)",
-                        (double)p->ambient, (double)p->diffuse,
-                        (double)p->specular, (double)p->shininess);
-    if (p->nlights < 0 || p->nlights > VP_MAX_LIGHTS)
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'nlights': %d (expected 0..%d)",
-                        p->nlights, VP_MAX_LIGHTS);
-    for (int l = 0; l < p->nlights; l++) {
-        const vp_light *L = &p->lights[l];
-        double len = (double)L->dir[0] * L->dir[0] +
-                     (double)L->dir[1] * L->dir[1] +
-                     (double)L->dir[2] * L->dir[2];
-        if (!(len > 1e-20 && isfinite(len)))
-            return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                            "bad value for 'light %d' direction: (%g, %g, "
-                            "%g) (expected a nonzero finite vector)", l,
-                            (double)L->dir[0], (double)L->dir[1],
-                            (double)L->dir[2]);
-        for (int c = 0; c < 3; c++)
-            if (!(L->rgb[c] >= 0.0f && L->rgb[c] <= 1.0f))
-                return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                                "bad value for 'light %d' colour: %g "
-                                "(expected 0..1)", l, (double)L->rgb[c]);
-    }
-    if (p->depthcue && !(p->dc_front > 0.0f && p->dc_front <= 100.0f &&
-                         p->dc_density >= 0.0f && p->dc_density <= 100.0f))
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'depthcue': %g %g (expected front "
-                        "in (0, 100], density 0..100)",
-                        (double)p->dc_front, (double)p->dc_density);
-    if (p->slices_per_voxel != 1 && p->slices_per_voxel != 2 &&
-        p->slices_per_voxel != 4)
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'slices_per_voxel': %d (expected 1, "
-                        "2 or 4)", p->slices_per_voxel);
-    if (!(p->image_scale >= 0.125f && p->image_scale <= 16.0f))
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'image_scale': %g (expected "
-                        "0.125..16)", (double)p->image_scale);
-    if (p->mode < 0 || p->mode >= VP_MODE_COUNT)
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'mode': %d (expected 0..%d)", p->mode,
-                        VP_MODE_COUNT - 1);
-    for (int i = 0; i < 16; i++)
-        if (!isfinite(p->view[i]))
-            return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                            "bad value for 'view[%d]': %g (expected finite)",
-                            i, p->view[i]);
-    det = m[0] * (m[5] * m[10] - m[6] * m[9]) -
-          m[1] * (m[4] * m[10] - m[6] * m[8]) +
-          m[2] * (m[4] * m[9] - m[5] * m[8]);
-    if (!(fabs(det) > 1e-12))
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'view': determinant %g (expected a "
-                        "nonsingular matrix)", det);
-    if (!(p->zoom > 1e-6 && p->zoom < 1e6))
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'zoom': %g (expected 1e-6..1e6)",
-                        p->zoom);
-    if (!isfinite(p->tx) || !isfinite(p->ty) || fabs(p->tx) > 1e6 ||
-        fabs(p->ty) > 1e6)
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'translate': %g %g (expected finite)",
-                        p->tx, p->ty);
-    if (p->width < 1 || p->width > 8192 || p->height < 1 ||
-        p->height > 8192)
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "bad value for 'image': %dx%d (expected 1..8192)",
-                        p->width, p->height);
-    return VP_OK;
-}
-
 /* Which effects the parameters call for (VP_FX_*). */
 static unsigned effects_of(const vp_params *p)
 {
@@ -472,45 +303,27 @@ static unsigned effects_of(const vp_params *p)
     return fx;
 }
 
-int vp_params_check(const vp_params *p, char *err, size_t errlen)
-{
-    vp_context *ctx = vp_context_new();
-    int rc;
-
-    if (!ctx) {
-        snprintf(err, errlen, "out of memory");
-        return VP_ERR_NOMEM;
-    }
-    rc = p ? check_params(ctx, p)
-           : vp__fail(ctx, VP_ERR_BAD_VALUE, "vp_params_check: null params");
-    if (rc && errlen > 0)
-        snprintf(err, errlen, "%s", ctx->msg);
-    vp_context_free(ctx);
-    return rc;
-}
-
-#define SAME(f) (memcmp(&o->f, &p->f, sizeof p->f) == 0)
-
 int vp_params_set(vp_context *ctx, const vp_params *p)
 {
     vp__begin(ctx);
     const vp_params *o = &ctx->p;
+    const vp_setting *set;
+    size_t n, i;
+    unsigned stages = ~0u;
+    char why[256];
     int rc;
     if (!p)
         return vp__fail(ctx, VP_ERR_BAD_VALUE, "vp_params_set: null params");
-    if ((rc = check_params(ctx, p)))
-        return rc;
+    if ((rc = vp_params_check(p, why, sizeof why)))
+        return vp__fail(ctx, rc, "%s", why);
     if (ctx->have_params) {
-        int tf = !(SAME(opacity_scalar) && SAME(opacity_gradient) &&
-                   SAME(color) && SAME(min_opacity));
-        int shade_on = !SAME(shading);
-        int light = !(SAME(ambient) && SAME(diffuse) && SAME(specular) &&
-                      SAME(shininess) && SAME(two_sided) && SAME(nlights) &&
-                      SAME(lights) && SAME(depthcue) && SAME(dc_front) &&
-                      SAME(dc_density));
-        int view = !(SAME(view) && SAME(zoom) && SAME(tx) && SAME(ty) &&
-                     SAME(width) && SAME(height) && SAME(image_scale) &&
-                     SAME(slices_per_voxel));
+        /* the stages the changed settings touch (the table says which) */
+        set = vp_settings(&n);
+        stages = 0;
+        for (i = 0; i < n; i++)
+            if (memcmp((const char *)o + set[i].offset,
+                       (const char *)p + set[i].offset, set[i].size) != 0)
+                stages |= set[i].stages;
         /* the gradient levels are set on the gradient ramp's points */
         if (o->opacity_gradient.n != p->opacity_gradient.n ||
             memcmp(o->opacity_gradient.x, p->opacity_gradient.x,
@@ -519,20 +332,16 @@ int vp_params_set(vp_context *ctx, const vp_params *p)
             vp__octree_free(ctx);
             vp__grad_free(ctx);
         }
-        if (tf || shade_on) {
-            ctx->tf_valid = 0;
-            ctx->rle_valid = 0;
-            ctx->oct.open_valid = 0;
-        }
-        if (light || view || shade_on)
-            ctx->shade_valid = 0;
-        if (view)
-            ctx->view_valid = 0;
-    } else {
-        ctx->tf_valid = ctx->rle_valid = 0;
-        ctx->oct.open_valid = 0;
-        ctx->view_valid = ctx->shade_valid = 0;
     }
+    if (stages & VP_STAGE_CLASSIFY) {
+        ctx->tf_valid = 0;
+        ctx->rle_valid = 0;
+        ctx->oct.open_valid = 0;
+    }
+    if (stages & VP_STAGE_SHADE)
+        ctx->shade_valid = 0;
+    if (stages & VP_STAGE_VIEW)
+        ctx->view_valid = 0;
     ctx->p = *p;
     ctx->have_params = 1;
     ctx->fx = effects_of(p);
