@@ -278,14 +278,6 @@ static int bad_int(char *err, size_t errlen, const char *what,
     return -1;
 }
 
-static int bad_float(char *err, size_t errlen, const char *what,
-                     const char *field, double v, const char *range)
-{
-    snprintf(err, errlen, "%s message: bad '%s': %g (expected %s)", what,
-             field, v, range);
-    return -1;
-}
-
 static int check_end(msg_rd *r, const char *what, char *err, size_t errlen)
 {
     if (r->err) {
@@ -528,79 +520,144 @@ int msg_unpack_volume(msg_volume *m, const void *buf, size_t len,
 
 /* ---- frame ---- */
 
-static void put_ramp(msg_buf *b, const vp_ramp *rp)
+/* The frame's sections carry the settings of the renderer's table (vp.h)
+ * in table order: MSG_FR_VIEW the entries of VP_PART_VIEW, MSG_FR_TF
+ * those of VP_PART_TF.  Numbers go as their type (int32, float32,
+ * float64) times the entry's count, a ramp as its point count then the
+ * x and the y (or rgb) values, the lights as their count then direction
+ * and colour each. */
+
+static int clamp_count(int n, int max)
 {
-    int n = rp->n < 0 ? 0 : rp->n > VP_MAX_RAMP ? VP_MAX_RAMP : rp->n;
-    msg_put_i32(b, n);
-    msg_put_floats(b, rp->x, (size_t)n);
-    msg_put_floats(b, rp->y, (size_t)n);
+    return n < 0 ? 0 : n > max ? max : n;
 }
 
-static int get_ramp(msg_rd *r, vp_ramp *rp, const char *field, char *err,
-                    size_t errlen)
+static void put_setting(msg_buf *b, const vp_setting *s, const vp_params *p)
 {
-    int n = msg_get_i32(r);
+    const void *f = (const char *)p + s->offset;
+    int i, n;
+
+    switch (s->type) {
+    case VP_SET_INT:
+        for (i = 0; i < s->count; i++)
+            msg_put_i32(b, ((const int *)f)[i]);
+        break;
+    case VP_SET_FLOAT:
+        msg_put_floats(b, f, (size_t)s->count);
+        break;
+    case VP_SET_DOUBLE:
+    case VP_SET_VIEW:
+        for (i = 0; i < s->count; i++)
+            msg_put_f64(b, ((const double *)f)[i]);
+        break;
+    case VP_SET_RAMP: {
+        const vp_ramp *r = f;
+        n = clamp_count(r->n, VP_MAX_RAMP);
+        msg_put_i32(b, n);
+        msg_put_floats(b, r->x, (size_t)n);
+        msg_put_floats(b, r->y, (size_t)n);
+        break;
+    }
+    case VP_SET_COLOR_RAMP: {
+        const vp_color_ramp *r = f;
+        n = clamp_count(r->n, VP_MAX_RAMP);
+        msg_put_i32(b, n);
+        msg_put_floats(b, r->x, (size_t)n);
+        for (i = 0; i < n; i++)
+            msg_put_floats(b, r->rgb[i], 3);
+        break;
+    }
+    case VP_SET_LIGHTS:
+        n = clamp_count(p->nlights, VP_MAX_LIGHTS);
+        msg_put_i32(b, n);
+        for (i = 0; i < n; i++) {
+            msg_put_floats(b, p->lights[i].dir, 3);
+            msg_put_floats(b, p->lights[i].rgb, 3);
+        }
+        break;
+    default:
+        break;
+    }
+}
+
+/* Read one setting into p; a count out of range is refused before the
+ * values are read.  0, or -1 with err. */
+static int get_setting(msg_rd *r, const vp_setting *s, vp_params *p,
+                       char *err, size_t errlen)
+{
+    void *f = (char *)p + s->offset;
+    int i, n;
+
+    switch (s->type) {
+    case VP_SET_INT:
+        for (i = 0; i < s->count; i++)
+            ((int *)f)[i] = msg_get_i32(r);
+        return 0;
+    case VP_SET_FLOAT:
+        msg_get_floats(r, f, (size_t)s->count);
+        return 0;
+    case VP_SET_DOUBLE:
+    case VP_SET_VIEW:
+        for (i = 0; i < s->count; i++)
+            ((double *)f)[i] = msg_get_f64(r);
+        return 0;
+    default:
+        break;
+    }
+    n = msg_get_i32(r);
     if (r->err)
         return 0;
-    if (n < 0 || n > VP_MAX_RAMP)
-        return bad_int(err, errlen, "frame", field, n, 0, VP_MAX_RAMP);
-    memset(rp, 0, sizeof *rp);
-    rp->n = n;
-    msg_get_floats(r, rp->x, (size_t)n);
-    msg_get_floats(r, rp->y, (size_t)n);
+    if (n < 0 || n > (s->type == VP_SET_LIGHTS ? VP_MAX_LIGHTS
+                      : VP_MAX_RAMP))
+        return bad_int(err, errlen, "frame", s->name, n, 0,
+                       s->type == VP_SET_LIGHTS ? VP_MAX_LIGHTS
+                       : VP_MAX_RAMP);
+    if (s->type == VP_SET_RAMP) {
+        vp_ramp *rp = f;
+        memset(rp, 0, sizeof *rp);
+        rp->n = n;
+        msg_get_floats(r, rp->x, (size_t)n);
+        msg_get_floats(r, rp->y, (size_t)n);
+    } else if (s->type == VP_SET_COLOR_RAMP) {
+        vp_color_ramp *cr = f;
+        memset(cr, 0, sizeof *cr);
+        cr->n = n;
+        msg_get_floats(r, cr->x, (size_t)n);
+        for (i = 0; i < n; i++)
+            msg_get_floats(r, cr->rgb[i], 3);
+    } else {
+        memset(p->lights, 0, sizeof p->lights);
+        p->nlights = n;
+        for (i = 0; i < n; i++) {
+            msg_get_floats(r, p->lights[i].dir, 3);
+            msg_get_floats(r, p->lights[i].rgb, 3);
+        }
+    }
     return 0;
+}
+
+/* The table's part of a frame section. */
+static unsigned part_of(unsigned what)
+{
+    return (what & MSG_FR_VIEW ? VP_PART_VIEW : 0u)
+        | (what & MSG_FR_TF ? VP_PART_TF : 0u);
 }
 
 int msg_pack_frame(msg_buf *b, const msg_frame *f, const vp_params *p)
 {
-    int i, n;
+    const vp_setting *set;
+    size_t n, i;
+    unsigned part = part_of(f->what);
 
     msg_buf_reset(b);
     msg_put_header(b, MSG_TAG_FRAME);
     msg_put_i32(b, f->frame);
     msg_put_u32(b, f->what);
     msg_put_f64(b, f->t_sent);
-    if (f->what & MSG_FR_VIEW) {
-        for (i = 0; i < 16; i++)
-            msg_put_f64(b, p->view[i]);
-        msg_put_f64(b, p->zoom);
-        msg_put_f64(b, p->tx);
-        msg_put_f64(b, p->ty);
-        msg_put_i32(b, p->width);
-        msg_put_i32(b, p->height);
-        msg_put_floats(b, p->background, 3);
-    }
-    if (f->what & MSG_FR_TF) {
-        put_ramp(b, &p->opacity_scalar);
-        put_ramp(b, &p->opacity_gradient);
-        n = p->color.n < 0 ? 0 : p->color.n > VP_MAX_RAMP ? VP_MAX_RAMP
-            : p->color.n;
-        msg_put_i32(b, n);
-        msg_put_floats(b, p->color.x, (size_t)n);
-        for (i = 0; i < n; i++)
-            msg_put_floats(b, p->color.rgb[i], 3);
-        msg_put_f32(b, p->min_opacity);
-        msg_put_f32(b, p->max_ray_opacity);
-        msg_put_i32(b, p->shading);
-        msg_put_f32(b, p->ambient);
-        msg_put_f32(b, p->diffuse);
-        msg_put_f32(b, p->specular);
-        msg_put_f32(b, p->shininess);
-        msg_put_i32(b, p->two_sided);
-        n = p->nlights < 0 ? 0 : p->nlights > VP_MAX_LIGHTS ? VP_MAX_LIGHTS
-            : p->nlights;
-        msg_put_i32(b, n);
-        for (i = 0; i < n; i++) {
-            msg_put_floats(b, p->lights[i].dir, 3);
-            msg_put_floats(b, p->lights[i].rgb, 3);
-        }
-        msg_put_i32(b, p->depthcue);
-        msg_put_f32(b, p->dc_front);
-        msg_put_f32(b, p->dc_density);
-        msg_put_i32(b, p->slices_per_voxel);
-        msg_put_f32(b, p->image_scale);
-        msg_put_i32(b, p->mode);
-    }
+    set = vp_settings(&n);
+    for (i = 0; i < n; i++)
+        if (set[i].part & part)
+            put_setting(b, &set[i], p);
     return finish(b);
 }
 
@@ -608,8 +665,10 @@ int msg_unpack_frame(msg_frame *f, vp_params *out, const void *buf,
                      size_t len, char *err, size_t errlen)
 {
     vp_params p = *out;
+    const vp_setting *set;
+    char why[256];
     msg_rd r;
-    int i, n;
+    size_t n, i;
 
     msg_rd_init(&r, buf, len);
     if (msg_get_header(&r, MSG_TAG_FRAME, err, errlen))
@@ -624,95 +683,18 @@ int msg_unpack_frame(msg_frame *f, vp_params *out, const void *buf,
                        2147483647L);
     if (f->what & ~(unsigned)(MSG_FR_VIEW | MSG_FR_TF))
         return bad_int(err, errlen, "frame", "what", (long)f->what, 0, 3);
-    if (f->what & MSG_FR_VIEW) {
-        for (i = 0; i < 16; i++)
-            p.view[i] = msg_get_f64(&r);
-        p.zoom = msg_get_f64(&r);
-        p.tx = msg_get_f64(&r);
-        p.ty = msg_get_f64(&r);
-        p.width = msg_get_i32(&r);
-        p.height = msg_get_i32(&r);
-        msg_get_floats(&r, p.background, 3);
-        if (r.err)
-            return check_end(&r, "frame", err, errlen);
-        for (i = 0; i < 16; i++)
-            if (!isfinite(p.view[i]))
-                return bad_float(err, errlen, "frame", "view", p.view[i],
-                                 "a finite number");
-        if (!(p.zoom > 0) || !isfinite(p.zoom))
-            return bad_float(err, errlen, "frame", "zoom", p.zoom,
-                             "a finite number > 0");
-        if (!isfinite(p.tx) || !isfinite(p.ty))
-            return bad_float(err, errlen, "frame", "translate", p.tx,
-                             "finite numbers");
-        if (p.width < 1 || p.width > 8192)
-            return bad_int(err, errlen, "frame", "width", p.width, 1, 8192);
-        if (p.height < 1 || p.height > 8192)
-            return bad_int(err, errlen, "frame", "height", p.height, 1,
-                           8192);
-    }
-    if (f->what & MSG_FR_TF) {
-        if (get_ramp(&r, &p.opacity_scalar, "opacity scalar points", err,
-                     errlen)
-            || get_ramp(&r, &p.opacity_gradient, "opacity gradient points",
-                        err, errlen))
+    set = vp_settings(&n);
+    for (i = 0; i < n && !r.err; i++)
+        if ((set[i].part & part_of(f->what))
+            && get_setting(&r, &set[i], &p, err, errlen))
             return -1;
-        n = msg_get_i32(&r);
-        if (r.err)
-            return check_end(&r, "frame", err, errlen);
-        if (n < 0 || n > VP_MAX_RAMP)
-            return bad_int(err, errlen, "frame", "color points", n, 0,
-                           VP_MAX_RAMP);
-        memset(&p.color, 0, sizeof p.color);
-        p.color.n = n;
-        msg_get_floats(&r, p.color.x, (size_t)n);
-        for (i = 0; i < n; i++)
-            msg_get_floats(&r, p.color.rgb[i], 3);
-        p.min_opacity = msg_get_f32(&r);
-        p.max_ray_opacity = msg_get_f32(&r);
-        p.shading = msg_get_i32(&r);
-        p.ambient = msg_get_f32(&r);
-        p.diffuse = msg_get_f32(&r);
-        p.specular = msg_get_f32(&r);
-        p.shininess = msg_get_f32(&r);
-        p.two_sided = msg_get_i32(&r);
-        n = msg_get_i32(&r);
-        if (r.err)
-            return check_end(&r, "frame", err, errlen);
-        if (n < 0 || n > VP_MAX_LIGHTS)
-            return bad_int(err, errlen, "frame", "lights", n, 0,
-                           VP_MAX_LIGHTS);
-        p.nlights = n;
-        for (i = 0; i < n; i++) {
-            msg_get_floats(&r, p.lights[i].dir, 3);
-            msg_get_floats(&r, p.lights[i].rgb, 3);
-        }
-        p.depthcue = msg_get_i32(&r);
-        p.dc_front = msg_get_f32(&r);
-        p.dc_density = msg_get_f32(&r);
-        p.slices_per_voxel = msg_get_i32(&r);
-        p.image_scale = msg_get_f32(&r);
-        p.mode = msg_get_i32(&r);
-        if (r.err)
-            return check_end(&r, "frame", err, errlen);
-        if (!(p.max_ray_opacity > 0 && p.max_ray_opacity <= 1))
-            return bad_float(err, errlen, "frame", "max_ray_opacity",
-                             p.max_ray_opacity, "(0, 1]");
-        if (!(p.min_opacity >= 0 && p.min_opacity <= 1))
-            return bad_float(err, errlen, "frame", "min_opacity",
-                             p.min_opacity, "[0, 1]");
-        if (p.mode < 0 || p.mode >= VP_MODE_COUNT)
-            return bad_int(err, errlen, "frame", "mode", p.mode, 0,
-                           VP_MODE_COUNT - 1);
-        if (p.slices_per_voxel < 1 || p.slices_per_voxel > 4)
-            return bad_int(err, errlen, "frame", "slices_per_voxel",
-                           p.slices_per_voxel, 1, 4);
-        if (!(p.image_scale > 0 && p.image_scale <= 16))
-            return bad_float(err, errlen, "frame", "image_scale",
-                             p.image_scale, "(0, 16]");
-    }
     if (check_end(&r, "frame", err, errlen))
         return -1;
+    /* the renderer's own check of the whole set (the settings table) */
+    if (vp_params_check(&p, why, sizeof why) != 0) {
+        snprintf(err, errlen, "frame message: %s", why);
+        return -1;
+    }
     *out = p;
     return 0;
 }

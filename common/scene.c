@@ -94,6 +94,66 @@ static int is(const char *a, const char *b)
     return strcmp(a, b) == 0;
 }
 
+/* Store v as value k of the setting name (an entry of the renderer's
+ * settings table, vp.h), refusing what the table refuses.  word and tok
+ * are the grammar's name of the word and the text it came from; when v
+ * is not the word's own value (scale multiplies, translate adds) the
+ * message says what the word would make the setting. */
+static int set_value(struct line_ctx *c, const char *word, const char *tok,
+                     const char *name, int k, double v)
+{
+    const vp_setting *s = vp_setting_find(name);
+    char why[256], expect[128];
+
+    if (s == NULL)
+        return fail(c, "no setting '%s'", name);
+    if (vp_setting_check(s, v, why, sizeof why) != 0) {
+        vp_setting_expect(s, expect, sizeof expect);
+        if (s->type == VP_SET_INT && v != floor(v))
+            return fail(c, "%s %s out of range for '%s' (expected an "
+                           "integer in %s)", word, tok, name, expect);
+        if (strtod(tok, NULL) != v)
+            return fail(c, "%s %s makes '%s' %.9g, out of range (expected "
+                           "%s)", word, tok, name, v, expect);
+        return fail(c, "%s %s out of range for '%s' (expected %s)", word,
+                    tok, name, expect);
+    }
+    vp_setting_put(s, &c->s->p, k, v);
+    return 0;
+}
+
+/* Parse token i (the grammar's word) as a number for the setting name:
+ * 0 with *v, or -1 naming the word, the setting and its valid range. */
+static int word_num(struct line_ctx *c, int i, const char *word,
+                    const char *name, double *v)
+{
+    const vp_setting *s = vp_setting_find(name);
+    char expect[128], *end;
+
+    if (s == NULL)
+        return fail(c, "no setting '%s'", name);
+    vp_setting_expect(s, expect, sizeof expect);
+    if (i >= c->ntok)
+        return fail(c, "missing %s for '%s' (expected %s)", word, name,
+                    expect);
+    errno = 0;
+    *v = strtod(c->tok[i], &end);
+    if (end == c->tok[i] || *end != '\0' || errno == ERANGE || !isfinite(*v))
+        return fail(c, "bad %s '%s' for '%s' (expected %s)", word,
+                    c->tok[i], name, expect);
+    return 0;
+}
+
+/* Token i is the word for value k of the setting name. */
+static int set_word(struct line_ctx *c, int i, const char *word,
+                    const char *name, int k)
+{
+    double v;
+    if (word_num(c, i, word, name, &v) < 0)
+        return -1;
+    return set_value(c, word, c->tok[i], name, k, v);
+}
+
 /* ---- matrices (row-major 4x4) ---- */
 
 /* ---- commands ---- */
@@ -153,7 +213,7 @@ static int cmd_volume(struct line_ctx *c)
     if (c->ntok == 2) {
         v.raw = 0;
     } else {
-        long d;
+        long d = 0;
         int i;
         const char *t;
         if (!is(c->tok[2], "raw"))
@@ -258,27 +318,22 @@ void scene_volume_key(const scene_volume *v, char *key, size_t len)
 
 static int cmd_image(struct line_ctx *c)
 {
-    long w, h;
-    if (nargs(c, 2, 2, "W H") < 0 || integer(c, 1, 1, 8192, "W", &w) < 0 ||
-        integer(c, 2, 1, 8192, "H", &h) < 0)
+    if (nargs(c, 2, 2, "W H") < 0 || set_word(c, 1, "W", "width", 0) < 0 ||
+        set_word(c, 2, "H", "height", 0) < 0)
         return -1;
-    c->s->p.width = (int)w;
-    c->s->p.height = (int)h;
     c->s->changed |= SCENE_CH_IMAGE;
     return 0;
 }
 
 static int cmd_background(struct line_ctx *c)
 {
-    double v[3];
     int i;
     if (nargs(c, 3, 3, "R G B, each 0..1") < 0)
         return -1;
     for (i = 0; i < 3; i++)
-        if (num(c, 1 + i, 0, 1, i == 0 ? "R" : i == 1 ? "G" : "B", &v[i]) < 0)
+        if (set_word(c, 1 + i, i == 0 ? "R" : i == 1 ? "G" : "B",
+                     "background", i) < 0)
             return -1;
-    for (i = 0; i < 3; i++)
-        c->s->p.background[i] = (float)v[i];
     c->s->changed |= SCENE_CH_IMAGE;
     return 0;
 }
@@ -343,21 +398,18 @@ static int cmd_color(struct line_ctx *c)
 
 static int cmd_min_opacity(struct line_ctx *c)
 {
-    double a;
-    if (nargs(c, 1, 1, "A in 0..1") < 0 ||
-        num(c, 1, 0, 0.999999, "A", &a) < 0)
+    if (nargs(c, 1, 1, "A in [0, 1)") < 0 ||
+        set_word(c, 1, "A", "min_opacity", 0) < 0)
         return -1;
-    c->s->p.min_opacity = (float)a;
     c->s->changed |= SCENE_CH_TF;
     return 0;
 }
 
 static int cmd_max_ray(struct line_ctx *c)
 {
-    double a;
-    if (nargs(c, 1, 1, "A in 0.001..1") < 0 || num(c, 1, 0.001, 1, "A", &a) < 0)
+    if (nargs(c, 1, 1, "A in (0, 1]") < 0 ||
+        set_word(c, 1, "A", "max_ray_opacity", 0) < 0)
         return -1;
-    c->s->p.max_ray_opacity = (float)a;
     c->s->changed |= SCENE_CH_TF;
     return 0;
 }
@@ -365,7 +417,6 @@ static int cmd_max_ray(struct line_ctx *c)
 static int cmd_shading(struct line_ctx *c)
 {
     vp_params *p = &c->s->p;
-    double a, d, sp, n;
     if (c->ntok == 2 && is(c->tok[1], "off")) {
         p->shading = 0;
         c->s->changed |= SCENE_CH_SHADE;
@@ -376,18 +427,14 @@ static int cmd_shading(struct line_ctx *c)
                        "SHININESS [two-sided]'");
     if (nargs(c, 5, 6, "phong AMBIENT DIFFUSE SPECULAR SHININESS "
                        "[two-sided]") < 0 ||
-        num(c, 2, 0, 100, "AMBIENT", &a) < 0 ||
-        num(c, 3, 0, 100, "DIFFUSE", &d) < 0 ||
-        num(c, 4, 0, 100, "SPECULAR", &sp) < 0 ||
-        num(c, 5, 0, 100000, "SHININESS", &n) < 0)
+        set_word(c, 2, "AMBIENT", "ambient", 0) < 0 ||
+        set_word(c, 3, "DIFFUSE", "diffuse", 0) < 0 ||
+        set_word(c, 4, "SPECULAR", "specular", 0) < 0 ||
+        set_word(c, 5, "SHININESS", "shininess", 0) < 0)
         return -1;
     if (c->ntok == 7 && !is(c->tok[6], "two-sided"))
         return fail(c, "unknown flag '%s' (expected 'two-sided')", c->tok[6]);
     p->shading = 1;
-    p->ambient = (float)a;
-    p->diffuse = (float)d;
-    p->specular = (float)sp;
-    p->shininess = (float)n;
     p->two_sided = c->ntok == 7;
     c->s->changed |= SCENE_CH_SHADE;
     return 0;
@@ -433,54 +480,45 @@ static int cmd_light(struct line_ctx *c, int *user_lights)
 static int cmd_depthcue(struct line_ctx *c)
 {
     vp_params *p = &c->s->p;
-    double f, d;
     if (c->ntok == 2 && is(c->tok[1], "off")) {
         p->depthcue = 0;
         c->s->changed |= SCENE_CH_SHADE;
         return 0;
     }
     if (nargs(c, 2, 2, "'off' or FRONT DENSITY") < 0 ||
-        num(c, 1, 1e-6, 1e6, "FRONT", &f) < 0 ||
-        num(c, 2, 0, 1e4, "DENSITY", &d) < 0)
+        set_word(c, 1, "FRONT", "dc_front", 0) < 0 ||
+        set_word(c, 2, "DENSITY", "dc_density", 0) < 0)
         return -1;
     p->depthcue = 1;
-    p->dc_front = (float)f;
-    p->dc_density = (float)d;
     c->s->changed |= SCENE_CH_SHADE;
     return 0;
 }
 
 static int cmd_quality(struct line_ctx *c)
 {
-    long spv;
-    double sc;
     if (nargs(c, 2, 2, "SLICES_PER_VOXEL IMAGE_SCALE") < 0 ||
-        integer(c, 1, 1, 8, "SLICES_PER_VOXEL", &spv) < 0 ||
-        num(c, 2, 0.0625, 16, "IMAGE_SCALE", &sc) < 0)
+        set_word(c, 1, "SLICES_PER_VOXEL", "slices_per_voxel", 0) < 0 ||
+        set_word(c, 2, "IMAGE_SCALE", "image_scale", 0) < 0)
         return -1;
-    c->s->p.slices_per_voxel = (int)spv;
-    c->s->p.image_scale = (float)sc;
     c->s->changed |= SCENE_CH_QUALITY;
     return 0;
 }
 
 static int cmd_mode(struct line_ctx *c)
 {
-    const char *m;
-    if (nargs(c, 1, 1, "classified, octree, brute or post") < 0)
+    const vp_setting *set = vp_setting_find("mode");
+    char expect[128];
+    int i;
+
+    vp_setting_expect(set, expect, sizeof expect);
+    if (nargs(c, 1, 1, expect) < 0)
         return -1;
-    m = c->tok[1];
-    if (is(m, "classified"))
-        c->s->p.mode = VP_MODE_CLASSIFIED;
-    else if (is(m, "octree"))
-        c->s->p.mode = VP_MODE_OCTREE;
-    else if (is(m, "brute"))
-        c->s->p.mode = VP_MODE_BRUTE;
-    else if (is(m, "post"))
-        c->s->p.mode = VP_MODE_POST;
-    else
-        return fail(c, "unknown mode '%s' (expected classified, octree, "
-                       "brute or post)", m);
+    for (i = 0; set->words[i] && !is(c->tok[1], set->words[i]); i++)
+        ;
+    if (!set->words[i])
+        return fail(c, "unknown mode '%s' for 'mode' (expected %s)",
+                    c->tok[1], expect);
+    vp_setting_put(set, &c->s->p, 0, i);
     c->s->changed |= SCENE_CH_QUALITY;
     return 0;
 }
@@ -524,12 +562,9 @@ static int cmd_rotate(struct line_ctx *c)
 static int cmd_scale(struct line_ctx *c)
 {
     double s;
-    if (nargs(c, 1, 1, "S > 0") < 0 || num(c, 1, 1e-6, 1e6, "S", &s) < 0)
+    if (nargs(c, 1, 1, "S > 0") < 0 || word_num(c, 1, "S", "zoom", &s) < 0 ||
+        set_value(c, "S", c->tok[1], "zoom", 0, c->s->p.zoom * s) < 0)
         return -1;
-    if (c->s->p.zoom * s < 1e-6 || c->s->p.zoom * s > 1e6)
-        return fail(c, "zoom %g out of range (expected 1e-06..1e+06)",
-                    c->s->p.zoom * s);
-    c->s->p.zoom *= s;
     c->s->changed |= SCENE_CH_VIEW;
     return 0;
 }
@@ -537,11 +572,11 @@ static int cmd_scale(struct line_ctx *c)
 static int cmd_translate(struct line_ctx *c)
 {
     double x, y;
-    if (nargs(c, 2, 2, "TX TY") < 0 || num(c, 1, -1e4, 1e4, "TX", &x) < 0 ||
-        num(c, 2, -1e4, 1e4, "TY", &y) < 0)
+    if (nargs(c, 2, 2, "TX TY") < 0 || word_num(c, 1, "TX", "tx", &x) < 0 ||
+        word_num(c, 2, "TY", "ty", &y) < 0 ||
+        set_value(c, "TX", c->tok[1], "tx", 0, c->s->p.tx + x) < 0 ||
+        set_value(c, "TY", c->tok[2], "ty", 0, c->s->p.ty + y) < 0)
         return -1;
-    c->s->p.tx += x;
-    c->s->p.ty += y;
     c->s->changed |= SCENE_CH_VIEW;
     return 0;
 }
@@ -760,7 +795,7 @@ static void put_ramp(char *b, size_t len, int *n, const char *name,
 
 int scene_write(const scene *s, const char *volpath, char *b, size_t len)
 {
-    static const char *modes[] = {"classified", "octree", "brute", "post"};
+    const char *const *modes = vp_setting_find("mode")->words;
     const vp_params *p = &s->p;
     const char *abs = volpath ? volpath : s->vol.path;
     int n = 0, i;
@@ -820,7 +855,8 @@ int scene_write(const scene *s, const char *volpath, char *b, size_t len)
     else
         PUT("depthcue off\n");
     PUT("quality %d %.9g\n", p->slices_per_voxel, (double)p->image_scale);
-    PUT("mode %s\n", p->mode >= 0 && p->mode < 4 ? modes[p->mode] : "?");
+    PUT("mode %s\n", p->mode >= 0 && p->mode < VP_MODE_COUNT ? modes[p->mode]
+        : "?");
     if ((size_t)n < len)
         n += put_view(b + n, len - (size_t)n, p);
 #undef PUT

@@ -30,7 +30,22 @@ static const char *const mode_words[] = {"classified", "octree", "brute",
 
 static const vp_setting table[] = {
     /* name, type, field, count, min, max, flags, default, words,
-     * stages, part */
+     * stages, part; in the order of the frame message's fields (view
+     * part first) */
+    {"view", VP_SET_VIEW, FIELD(view), 16, 0, 0, 0, 0, NULL, VW | SH,
+     VP_PART_VIEW},
+    {"zoom", VP_SET_DOUBLE, FIELD(zoom), 1, 1e-6, 1e6, 0, 1, NULL, VW | SH,
+     VP_PART_VIEW},
+    {"tx", VP_SET_DOUBLE, FIELD(tx), 1, -1e6, 1e6, 0, 0, NULL, VW | SH,
+     VP_PART_VIEW},
+    {"ty", VP_SET_DOUBLE, FIELD(ty), 1, -1e6, 1e6, 0, 0, NULL, VW | SH,
+     VP_PART_VIEW},
+    {"width", VP_SET_INT, FIELD(width), 1, 1, 8192, 0, 256, NULL, VW | SH,
+     VP_PART_VIEW},
+    {"height", VP_SET_INT, FIELD(height), 1, 1, 8192, 0, 256, NULL,
+     VW | SH, VP_PART_VIEW},
+    {"background", VP_SET_FLOAT, FIELD(background), 3, 0, 1, 0, 0, NULL, 0,
+     VP_PART_VIEW},
     {"opacity_scalar", VP_SET_RAMP, FIELD(opacity_scalar), 1, 2,
      VP_MAX_RAMP, 0, 0, NULL, CL, VP_PART_TF},
     {"opacity_gradient", VP_SET_RAMP, FIELD(opacity_gradient), 1, 0,
@@ -69,20 +84,6 @@ static const vp_setting table[] = {
      NULL, VW | SH, VP_PART_TF},
     {"mode", VP_SET_INT, FIELD(mode), 1, 0, VP_MODE_COUNT - 1, 0,
      VP_MODE_CLASSIFIED, mode_words, 0, VP_PART_TF},
-    {"view", VP_SET_VIEW, FIELD(view), 16, 0, 0, 0, 0, NULL, VW | SH,
-     VP_PART_VIEW},
-    {"zoom", VP_SET_DOUBLE, FIELD(zoom), 1, 1e-6, 1e6, 0, 1, NULL, VW | SH,
-     VP_PART_VIEW},
-    {"tx", VP_SET_DOUBLE, FIELD(tx), 1, -1e6, 1e6, 0, 0, NULL, VW | SH,
-     VP_PART_VIEW},
-    {"ty", VP_SET_DOUBLE, FIELD(ty), 1, -1e6, 1e6, 0, 0, NULL, VW | SH,
-     VP_PART_VIEW},
-    {"width", VP_SET_INT, FIELD(width), 1, 1, 8192, 0, 256, NULL, VW | SH,
-     VP_PART_VIEW},
-    {"height", VP_SET_INT, FIELD(height), 1, 1, 8192, 0, 256, NULL,
-     VW | SH, VP_PART_VIEW},
-    {"background", VP_SET_FLOAT, FIELD(background), 3, 0, 1, 0, 0, NULL, 0,
-     VP_PART_VIEW},
 };
 
 #undef CL
@@ -155,8 +156,6 @@ void vp_setting_expect(const vp_setting *s, char *buf, size_t len)
         snprintf(buf, len, "%c%g, %g%c",
                  s->flags & VP_SET_MIN_OPEN ? '(' : '[', s->min, s->max,
                  s->flags & VP_SET_MAX_OPEN ? ')' : ']');
-    } else if (s->type == VP_SET_INT) {
-        snprintf(buf, len, "an integer in %g..%g", s->min, s->max);
     } else {
         snprintf(buf, len, "%g..%g", s->min, s->max);
     }
@@ -172,8 +171,12 @@ int vp_setting_check(const vp_setting *s, double v, char *err,
         ok = 0;
     if (ok && (s->flags & VP_SET_MAX_OPEN) && v == s->max)
         ok = 0;
-    if (ok && s->type == VP_SET_INT && v != floor(v))
-        ok = 0;
+    if (ok && s->type == VP_SET_INT && v != floor(v)) {
+        vp_setting_expect(s, expect, sizeof expect);
+        snprintf(err, errlen, "bad value for '%s': %.9g (expected an "
+                 "integer in %s)", s->name, v, expect);
+        return VP_ERR_BAD_VALUE;
+    }
     if (ok && (s->flags & VP_SET_POW2)) {
         double q = s->min;
         while (q < v)

@@ -92,23 +92,26 @@ static void test_frame(void)
     vp_params p, q, r;
     msg_frame f = { 7, MSG_FR_VIEW | MSG_FR_TF, 1234.5 }, g;
     char err[256];
-    int rc, i;
+    int rc;
 
     msg_buf_init(&b);
     memset(&p, 0, sizeof p);
     vp_params_default(&p);
     p.opacity_scalar.n = 3;
+    p.opacity_scalar.x[1] = 128;
     p.opacity_scalar.x[2] = 255;
     p.opacity_scalar.y[2] = 0.75f;
     p.color.n = 2;
+    p.color.x[1] = 100;
     p.color.rgb[1][2] = 0.5f;
     p.nlights = 2;
     p.lights[1].dir[0] = -1;
     p.zoom = 1.25;
     p.width = 320;
     p.height = 200;
-    for (i = 0; i < 16; i++)
-        p.view[i] = i * 0.1;
+    /* a view the renderer accepts (the unpack runs its check) */
+    vp_view_rotate(p.view, 1, 30);
+    vp_view_rotate(p.view, 0, -20);
     msg_pack_frame(&b, &f, &p);
     memset(&q, 0, sizeof q);
     vp_params_default(&q);

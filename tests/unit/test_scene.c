@@ -150,7 +150,10 @@ int main(void)
 
     /* bad input: message names file, line, command, expected form */
     bad("frobnicate 1", "'frobnicate': unknown command");
-    bad("image 0 10", "'image': W 0 out of range (expected 1..8192)");
+    bad("image 0 10", "'image': W 0 out of range for 'width' (expected "
+        "1..8192)");
+    bad("image 10.5 10", "W 10.5 out of range for 'width' (expected an "
+        "integer in 1..8192)");
     bad("image 10", "expected W H");
     bad("image ten 10", "bad W 'ten'");
     bad("opacity scalar 0 0 50 1 40 1", "ramp out of order");
@@ -181,8 +184,9 @@ int main(void)
     for (i = 0; i < VP_MAX_LIGHTS; i++)
         feed("light 0 0 1");
     bad("light 0 0 1", "too many lights");
-    /* the renderer's own check runs at the line (one rule, vp_params_check) */
-    bad("quality 3 1", "bad value for 'slices_per_voxel': 3 (expected 1, 2 or 4)");
+    /* the renderer's own ranges (the settings table), at the line */
+    bad("quality 3 1", "'quality': SLICES_PER_VOXEL 3 out of range for "
+        "'slices_per_voxel' (expected 1, 2 or 4)");
     bad("quality 8 1", "expected 1, 2 or 4");
     {
         /* scene_write: the text parses back to the same state (floats

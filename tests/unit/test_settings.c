@@ -1,0 +1,368 @@
+/*
+ * test_settings.c: walks the renderer's settings table (vp.h,
+ * volpack/vp_settings.c) and checks that the three readers of a setting
+ * agree with it: for every entry, a scene line just outside its range is
+ * refused at its line (the message names file:line and the setting, the
+ * state is kept) and values inside are accepted and stored; the renderer
+ * (vp_params_check, vp_params_set) refuses the same outside values; and
+ * the frame message carries the entry in its part and only there.
+ * A new setting without a scene line here fails the walk.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "msg.h"
+#include "scene.h"
+#include "tap.h"
+#include "vp.h"
+
+/* The scene line of each numeric setting: "%s" is the value under test,
+ * {NAME} the table's default of another setting on the same line.  A
+ * NULL line: the scene sets it by words only (a flag), or not at all. */
+static const struct {
+    const char *name;
+    const char *line;
+} lines[] = {
+    {"zoom", "scale %s"},
+    {"tx", "translate %s {ty}"},
+    {"ty", "translate {tx} %s"},
+    {"width", "image %s {height}"},
+    {"height", "image {width} %s"},
+    {"background", "background %s {background} {background}"},
+    {"min_opacity", "min-opacity %s"},
+    {"max_ray_opacity", "max-ray-opacity %s"},
+    {"shading", NULL},          /* 'shading off' / 'shading phong ...' */
+    {"ambient", "shading phong %s {diffuse} {specular} {shininess}"},
+    {"diffuse", "shading phong {ambient} %s {specular} {shininess}"},
+    {"specular", "shading phong {ambient} {diffuse} %s {shininess}"},
+    {"shininess", "shading phong {ambient} {diffuse} {specular} %s"},
+    {"two_sided", NULL},        /* the word 'two-sided' */
+    {"depthcue", NULL},         /* 'depthcue off' / 'depthcue F D' */
+    {"dc_front", "depthcue %s {dc_density}"},
+    {"dc_density", "depthcue {dc_front} %s"},
+    {"slices_per_voxel", "quality %s {image_scale}"},
+    {"image_scale", "quality {slices_per_voxel} %s"},
+    {"mode", "mode %s"},
+};
+
+/* Compound settings: a scene line with a bad value and a good one. */
+static const struct {
+    const char *name;
+    const char *bad, *good;
+} compound[] = {
+    {"opacity_scalar", "opacity scalar 0 0 255 1.5", "opacity scalar 0 0 "
+     "100 0.5 255 1"},
+    {"opacity_gradient", "opacity gradient 0 0 100 2", "opacity gradient 0 "
+     "0 100 1"},
+    {"color", "color 0 0 0 0 255 1 1 2", "color 0 0 0 0 255 1 0.5 1"},
+    {"lights", "light 0 0 1 1 2 1", "light 0 1 1 1 0.5 1"},
+    {"view", NULL, "rotate y 30"},     /* rotations keep it orthonormal */
+};
+
+static scene S;
+
+static const char *line_of(const char *name, int *found)
+{
+    size_t i;
+    *found = 0;
+    for (i = 0; i < sizeof lines / sizeof lines[0]; i++)
+        if (!strcmp(lines[i].name, name)) {
+            *found = 1;
+            return lines[i].line;
+        }
+    for (i = 0; i < sizeof compound / sizeof compound[0]; i++)
+        if (!strcmp(compound[i].name, name)) {
+            *found = 2;
+            return NULL;
+        }
+    return NULL;
+}
+
+/* Expand a line template with value in place of %s. */
+static void expand(char *out, size_t len, const char *tmpl,
+                   const char *value)
+{
+    vp_params d;
+    size_t n = 0;
+    const char *p = tmpl;
+
+    vp_params_default(&d);
+    out[0] = '\0';
+    while (*p && n + 1 < len) {
+        if (p[0] == '%' && p[1] == 's') {
+            n += (size_t)snprintf(out + n, len - n, "%s", value);
+            p += 2;
+        } else if (*p == '{') {
+            char name[64];
+            const char *e = strchr(p, '}');
+            size_t k = (size_t)(e - p - 1);
+            memcpy(name, p + 1, k);
+            name[k] = '\0';
+            n += (size_t)snprintf(out + n, len - n, "%.9g",
+                                  vp_setting_get(vp_setting_find(name), &d,
+                                                 0));
+            p = e + 1;
+        } else {
+            out[n++] = *p++;
+            out[n] = '\0';
+        }
+    }
+}
+
+/* The line must be refused at t.scene:9 naming the setting (or, for a
+ * compound one, the command), leaving the state as it was. */
+static void refused(const char *line, const char *name)
+{
+    scene before;
+    char quoted[80];
+    int rc;
+
+    scene_init(&S);
+    before = S;
+    rc = scene_feed(&S, "t.scene", 9, line);
+    snprintf(quoted, sizeof quoted, "'%s'", name);
+    tap_ok(rc == -1 && strstr(S.err, "t.scene:9: ") == S.err
+               && strstr(S.err, quoted)
+               && memcmp(&before.p, &S.p, sizeof S.p) == 0,
+           "%s: '%s' refused at its line: %s", name, line, S.err);
+}
+
+static void accepted(const vp_setting *s, const char *line, double v)
+{
+    int rc;
+    double got;
+
+    scene_init(&S);
+    rc = scene_feed(&S, "t.scene", 9, line);
+    got = vp_setting_get(s, &S.p, 0);
+    tap_ok(rc == SCENE_NONE && fabs(got - v) <= 1e-6 * fmax(1, fabs(v)),
+           "%s: '%s' accepted, stored %.9g%s%s", s->name, line, got,
+           rc ? ": " : "", rc ? S.err : "");
+}
+
+/* The renderer refuses v as value 0 of s, naming the setting. */
+static void renderer_refuses(const vp_setting *s, double v)
+{
+    vp_params p;
+    vp_context *ctx = vp_context_new();
+    char err[256], quoted[80];
+    int rc1, rc2;
+
+    vp_params_default(&p);
+    vp_setting_put(s, &p, 0, v);
+    rc1 = vp_params_check(&p, err, sizeof err);
+    rc2 = vp_params_set(ctx, &p);
+    snprintf(quoted, sizeof quoted, "'%s'", s->name);
+    tap_ok(rc1 == VP_ERR_BAD_VALUE && rc2 == VP_ERR_BAD_VALUE
+               && strstr(err, quoted) && strstr(vp_error(ctx), quoted),
+           "%s: renderer refuses %.9g: %s", s->name, v, err);
+    vp_context_free(ctx);
+}
+
+/* Values just outside and inside a numeric entry. */
+static int outside(const vp_setting *s, double out[3])
+{
+    int n = 0;
+    double step = s->type == VP_SET_INT ? 1 : 1e-3 * fmax(1, fabs(s->max));
+    out[n++] = s->flags & VP_SET_MIN_OPEN ? s->min
+        : s->min - (s->type == VP_SET_INT ? 1 : 1e-3 * fmax(1, fabs(s->min)));
+    out[n++] = s->flags & VP_SET_MAX_OPEN ? s->max : s->max + step;
+    if (s->flags & VP_SET_POW2)
+        out[n++] = s->min * 2 + 1;      /* between two powers */
+    else if (s->type == VP_SET_INT && s->max > s->min)
+        out[n++] = s->min + 0.5;
+    return n;
+}
+
+static int inside(const vp_setting *s, double in[3])
+{
+    int n = 0;
+    if (!(s->flags & VP_SET_MIN_OPEN))
+        in[n++] = s->min;
+    if (!(s->flags & VP_SET_MAX_OPEN))
+        in[n++] = s->max;
+    in[n++] = s->flags & VP_SET_POW2 ? s->min * 2
+        : s->type == VP_SET_INT ? floor((s->min + s->max) / 2)
+        : (s->min + s->max) / 2;
+    return n;
+}
+
+static void walk_scene(const vp_setting *s)
+{
+    char line[256], val[64];
+    double v[3];
+    int n, i, found;
+    const char *tmpl = line_of(s->name, &found);
+
+    if (!tap_ok(found, "%s: the walk knows its scene line", s->name))
+        return;
+    if (found == 2) {
+        for (i = 0; i < (int)(sizeof compound / sizeof compound[0]); i++)
+            if (!strcmp(compound[i].name, s->name)) {
+                char cmd[32];
+                sscanf(compound[i].good, "%31s", cmd);
+                if (compound[i].bad)
+                    refused(compound[i].bad, cmd);
+                scene_init(&S);
+                tap_ok(scene_feed(&S, "t.scene", 9, compound[i].good)
+                           == SCENE_NONE, "%s: '%s' accepted", s->name,
+                       compound[i].good);
+            }
+        return;
+    }
+    if (tmpl == NULL) {         /* a flag the scene sets by words */
+        tap_ok(s->type == VP_SET_INT && s->min == 0 && s->max == 1,
+               "%s: set by words only, a flag 0..1", s->name);
+        return;
+    }
+    if (s->words) {             /* an enum: its words, and an unknown one */
+        for (i = 0; s->words[i]; i++) {
+            expand(line, sizeof line, tmpl, s->words[i]);
+            accepted(s, line, i);
+        }
+        expand(line, sizeof line, tmpl, "nosuch");
+        refused(line, s->name);
+        return;
+    }
+    n = outside(s, v);
+    for (i = 0; i < n; i++) {
+        snprintf(val, sizeof val, "%.9g", v[i]);
+        expand(line, sizeof line, tmpl, val);
+        refused(line, s->name);
+        if (s->type != VP_SET_INT || v[i] == floor(v[i]))
+            renderer_refuses(s, v[i]);  /* an int field holds no 1.5 */
+    }
+    n = inside(s, v);
+    for (i = 0; i < n; i++) {
+        snprintf(val, sizeof val, "%.9g", v[i]);
+        expand(line, sizeof line, tmpl, val);
+        accepted(s, line, v[i]);
+    }
+}
+
+/* A valid value of s in p unlike the default. */
+static void change(const vp_setting *s, vp_params *p)
+{
+    double in[3];
+    int k;
+    switch (s->type) {
+    case VP_SET_RAMP: {
+        vp_ramp *r = (vp_ramp *)((char *)p + s->offset);
+        r->n = 3;
+        r->x[0] = 1, r->y[0] = 0.25f;
+        r->x[1] = 7, r->y[1] = 0.5f;
+        r->x[2] = 90, r->y[2] = 0.75f;
+        break;
+    }
+    case VP_SET_COLOR_RAMP:
+        p->color.n = 2;
+        p->color.x[1] = 200;
+        p->color.rgb[0][1] = 0.25f;
+        p->color.rgb[1][0] = 1;
+        break;
+    case VP_SET_LIGHTS:
+        p->nlights = 2;
+        p->lights[1].dir[0] = -1;
+        p->lights[1].rgb[2] = 0.5f;
+        break;
+    case VP_SET_VIEW:
+        vp_view_rotate(p->view, 2, 40);
+        break;
+    default:
+        inside(s, in);
+        for (k = 0; k < s->count; k++) {
+            double v = in[0] != vp_setting_get(s, p, k) ? in[0] : in[1];
+            vp_setting_put(s, p, k, v);
+        }
+        break;
+    }
+}
+
+static void walk_msg(const vp_setting *s)
+{
+    vp_params d, p, q;
+    msg_frame f = {3, 0, 0}, g;
+    msg_buf b;
+    char err[256];
+    int rc;
+    unsigned other;
+
+    vp_params_default(&d);
+    p = d;
+    change(s, &p);
+    msg_buf_init(&b);
+    f.what = s->part == VP_PART_VIEW ? MSG_FR_VIEW : MSG_FR_TF;
+    other = f.what ^ (MSG_FR_VIEW | MSG_FR_TF);
+    msg_pack_frame(&b, &f, &p);
+    q = d;
+    rc = msg_unpack_frame(&g, &q, b.p, b.len, err, sizeof err);
+    tap_ok(rc == 0
+               && memcmp((char *)&p + s->offset, (char *)&d + s->offset,
+                         s->size) != 0
+               && memcmp((char *)&p + s->offset, (char *)&q + s->offset,
+                         s->size) == 0,
+           "%s: frame message round trip in its part%s%s", s->name,
+           rc ? ": " : "", rc ? err : "");
+    f.what = other;
+    msg_pack_frame(&b, &f, &p);
+    q = d;
+    rc = msg_unpack_frame(&g, &q, b.p, b.len, err, sizeof err);
+    tap_ok(rc == 0 && memcmp((char *)&d + s->offset,
+                             (char *)&q + s->offset, s->size) == 0,
+           "%s: not in the other part", s->name);
+    msg_buf_free(&b);
+}
+
+int main(void)
+{
+    size_t n, i, j;
+    const vp_setting *set = vp_settings(&n);
+    vp_params d;
+    char err[256];
+
+    vp_params_default(&d);
+    tap_ok(vp_params_check(&d, err, sizeof err) == 0,
+           "the defaults pass the check");
+    /* the table covers vp_params: its fields' sizes add up to the
+     * struct's (up to padding between fields) and do not overlap */
+    {
+        size_t sum = 0;
+        int overlap = 0;
+        for (i = 0; i < n; i++) {
+            sum += set[i].size;
+            for (j = 0; j < n; j++)
+                if (i != j && set[j].offset > set[i].offset
+                    && set[j].offset < set[i].offset + set[i].size)
+                    overlap = 1;
+        }
+        tap_ok(!overlap && sum <= sizeof(vp_params)
+                   && sum + 8 * n >= sizeof(vp_params),
+               "the table covers vp_params (%zu of %zu bytes)", sum,
+               sizeof(vp_params));
+    }
+    for (i = 0; i < n; i++) {
+        walk_scene(&set[i]);
+        walk_msg(&set[i]);
+        if (set[i].type <= VP_SET_DOUBLE) {
+            int k, ok = 1;
+            for (k = 0; k < set[i].count; k++)
+                ok &= vp_setting_get(&set[i], &d, k)
+                    == (set[i].type == VP_SET_FLOAT ? (double)(float)set[i].def
+                        : set[i].def);
+            tap_ok(ok && vp_setting_check(&set[i], set[i].def, err,
+                                          sizeof err) == 0,
+                   "%s: default %g is the table's and valid", set[i].name,
+                   set[i].def);
+        }
+    }
+    /* the must-show case, as a user writes it */
+    scene_init(&S);
+    tap_ok(scene_feed(&S, "ch2.scene", 12, "quality 3 1") == -1
+               && !strcmp(S.err, "ch2.scene:12: 'quality': SLICES_PER_VOXEL"
+                          " 3 out of range for 'slices_per_voxel' "
+                          "(expected 1, 2 or 4)"),
+           "quality 3 1: %s", S.err);
+    return tap_done();
+}
