@@ -29,6 +29,9 @@ printf 'volume %s\nimage 64 64\nrotate w 10\nrender\n' "$vol" >bad.txt
 expect_error "bad.txt:3: 'rotate'" "$BIN/master" -n 2 bad.txt
 printf 'volume %s\nimage 64 64\nrender\nopacity scalar 0 0 255\n' "$vol" >bad2.txt
 expect_error "bad2.txt:4: 'opacity'" "$BIN/master" -n 2 bad2.txt
+# a setting the renderer refuses (the settings table) at its line
+printf 'volume %s\nimage 64 64\nquality 3 1\nrender\n' "$vol" >bad3.txt
+expect_error "bad3.txt:3: 'quality': SLICES_PER_VOXEL 3 out of range for 'slices_per_voxel' (expected 1, 2 or 4)" "$BIN/master" -n 2 bad3.txt
 printf 'volume %s\nimage 64 64\nrender\n' "$vol" >good.txt
 expect_error "bad value for '-n': '0' (expected an integer 1..256)" "$BIN/master" -n 0 good.txt
 expect_error "bad value for '--timeout': 'soon'" "$BIN/master" --timeout soon good.txt
