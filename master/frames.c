@@ -18,6 +18,7 @@
 #include "master.h"
 #include "outfile.h"
 #include "png_out.h"
+#include "timing.h"
 
 int frames_write(master *m, const char *name, const msg_image *img,
                  const scene *s, char *err, size_t errlen)
@@ -31,15 +32,11 @@ void frames_timing_open(master *m)
 {
     if (m->o.timing == NULL)
         return;
-    m->timing = fopen(m->o.timing, "w");
+    char err[1200];
+
+    m->timing = timing_open(m->o.timing, err, sizeof err);
     if (m->timing == NULL)
-        master_die(m, "cannot write '%s': %s", m->o.timing,
-                   strerror(errno));
-    fprintf(m->timing, "frame,pes,setup_ms,render_ms,composite_ms,"
-            "collect_ms,write_ms,total_ms,composite_bytes,collect_bytes,"
-            "imbalance,classify_ms,shade_ms,warp_ms,nonempty_voxels,"
-            "bytes_per_voxel,effects,rebuilt\n");
-    fflush(m->timing);
+        master_die(m, "%s", err);
 }
 
 void frames_record(master *m, const msg_image *img, double write_ms,
@@ -66,22 +63,30 @@ void frames_record(master *m, const msg_image *img, double write_ms,
     r->composite_bytes = img->tmax.composite_bytes;
     r->collect_bytes = img->tmax.collect_bytes;
     if (m->timing) {
-        char fx[128], built[128];
-        vp_effects_names(img->tmax.effects, fx, sizeof fx);
-        vp_built_names(img->tmax.rebuilt, built, sizeof built);
-        fprintf(m->timing, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%llu,%llu,"
-                "%.4f,%.3f,%.3f,%.3f,%llu,%.3f,%s,%s\n", r->frame, m->o.npes,
-                r->setup,
-                r->render, r->composite, r->collect, r->write, r->total,
-                (unsigned long long)r->composite_bytes,
-                (unsigned long long)r->collect_bytes, img->imbalance,
-                img->tmax.classify_ms, img->tmax.shade_ms, img->t0.warp_ms,
-                (unsigned long long)img->tmax.nonempty_voxels,
-                img->tmax.nonempty_voxels
-                    ? (double)img->tmax.classified_bytes
-                          / (double)img->tmax.nonempty_voxels : 0.0,
-                fx, built);
-        if (fflush(m->timing) != 0)
+        timing_row t;
+        memset(&t, 0, sizeof t);
+        t.frame = r->frame;
+        t.pes = m->o.npes;
+        t.setup_ms = r->setup;
+        t.render_ms = r->render;
+        t.composite_ms = r->composite;
+        t.collect_ms = r->collect;
+        t.write_ms = r->write;
+        t.total_ms = r->total;
+        t.composite_bytes = r->composite_bytes;
+        t.collect_bytes = r->collect_bytes;
+        t.imbalance = img->imbalance;
+        t.classify_ms = img->tmax.classify_ms;
+        t.shade_ms = img->tmax.shade_ms;
+        t.vp_composite_ms = img->tmax.vp_composite_ms;
+        t.warp_ms = img->t0.warp_ms;
+        t.nonempty_voxels = img->tmax.nonempty_voxels;
+        t.bytes_per_voxel = img->tmax.nonempty_voxels
+            ? (double)img->tmax.classified_bytes
+                  / (double)img->tmax.nonempty_voxels : 0.0;
+        t.effects = img->tmax.effects;
+        t.rebuilt = img->tmax.rebuilt;
+        if (timing_write(m->timing, &t) != 0)
             master_die(m, "cannot write '%s': %s", m->o.timing,
                        strerror(errno));
     }

@@ -27,6 +27,7 @@
 #include "outfile.h"
 #include "png_out.h"
 #include "scene.h"
+#include "timing.h"
 #include "vp.h"
 
 static const char *prog = "vprender";
@@ -342,6 +343,7 @@ struct run {
     frameloop fl;           /* the frame loop (common/frameloop.h) */
     int alpha, stats, quiet, repeat;
     FILE *timing;
+    const char *timing_path;
     vp_context *ctx;
     vp_volfile vf;
     void *voxels;           /* owned */
@@ -428,12 +430,27 @@ static int render_frame(frameloop *fl, scene *s, const char *file,
     wt = t1 - t0;
     vp_effects_names(st.effects, fx, sizeof fx);
     vp_built_names(st.rebuilt, built, sizeof built);
-    if (r->timing)
-        fprintf(r->timing, "%d,1,0,%.3f,0,0,%.3f,%.3f,0,0,%.3f,%.3f,%.3f,"
-                "%zu,%.3f,%s,%s\n", r->frame, times[r->repeat / 2], wt,
-                times[r->repeat / 2] + wt, st.classify_ms, st.composite_ms,
-                st.warp_ms, st.nonempty_voxels, st.bytes_per_voxel, fx,
-                built);
+    if (r->timing) {
+        timing_row t;
+        memset(&t, 0, sizeof t);
+        t.frame = r->frame;
+        t.pes = 1;
+        t.render_ms = times[r->repeat / 2];
+        t.write_ms = wt;
+        t.total_ms = times[r->repeat / 2] + wt;
+        t.imbalance = 1;
+        t.classify_ms = st.classify_ms;
+        t.shade_ms = st.shade_ms;
+        t.vp_composite_ms = st.composite_ms;
+        t.warp_ms = st.warp_ms;
+        t.nonempty_voxels = st.nonempty_voxels;
+        t.bytes_per_voxel = st.bytes_per_voxel;
+        t.effects = st.effects;
+        t.rebuilt = st.rebuilt;
+        if (timing_write(r->timing, &t) != 0)
+            die("frame %d: cannot write '%s': %s", r->frame, r->timing_path,
+                strerror(errno));
+    }
     if (r->stats)
         fprintf(stderr, "frame %d: %s render %.3f ms (median of %d) "
                 "classify %.3f shade %.3f composite %.3f warp %.3f ms; "
@@ -584,13 +601,11 @@ int main(int argc, char **argv)
     if (!r.ctx)
         die("out of memory");
     if (timing_path) {
-        r.timing = fopen(timing_path, "w");
+        char err[1200];
+        r.timing = timing_open(timing_path, err, sizeof err);
         if (!r.timing)
-            die("cannot write '%s': %s", timing_path, strerror(errno));
-        fprintf(r.timing, "frame,pes,setup_ms,render_ms,composite_ms,"
-                "collect_ms,write_ms,total_ms,composite_bytes,collect_bytes,"
-                "classify_ms,vp_composite_ms,warp_ms,nonempty_voxels,"
-                "bytes_per_voxel,effects,rebuilt\n");
+            die("%s", err);
+        r.timing_path = timing_path;
     }
     run_frames(&r, s, scene_path);
     if (!r.quiet && !r.stats && isatty(2) && r.frame)

@@ -5,7 +5,8 @@
 # builds only the classified volume; changing a light while shading is
 # off rebuilds nothing and changes no pixel; switching shading on builds
 # gradients, normals and the shade table; a light change then rebuilds
-# only the shade table.
+# only the shade table.  Both write one schema (common/timing.c): the
+# same header, every row with as many fields.
 . "$(dirname "$0")/../lib.sh"
 [ -x "$BIN/master" ] && [ -x "$BIN/slave" ] || skip_all "bin/master or bin/slave not built"
 "$BIN/vprender" --mkvol ml 32 ml.nrrd || fail "mkvol"
@@ -28,8 +29,12 @@ timeout 60 "$BIN/master" -n 2 --quiet -o m%d.png --timing m.csv s.scene </dev/nu
     fail "master failed"
 timeout 60 "$BIN/vprender" --quiet -o v%d.png --timing v.csv s.scene </dev/null ||
     fail "vprender failed"
+[ "$(head -1 m.csv)" = "$(head -1 v.csv)" ] ||
+    fail "master and vprender CSV headers differ: $(head -1 m.csv) / $(head -1 v.csv)"
 for f in m.csv v.csv; do
     cat "$f"
+    awk -F, 'NR == 1 { n = NF } NF != n { exit 1 }' "$f" ||
+        fail "$f: a row with another number of fields than the header"
     head -1 "$f" | grep -q ',bytes_per_voxel,effects,rebuilt$' || fail "$f: header lacks the effect columns"
     col() { awk -F, -v r="$1" -v c="$2" 'NR == r + 2 { print $(NF - 2 + c) }' "$f"; }
     [ "$(col 0 1)" = none ] || fail "$f frame 0: effects '$(col 0 1)', expected none"

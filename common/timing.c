@@ -1,0 +1,50 @@
+/*
+ * timing.c: the timing CSV (timing.h).
+ */
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "timing.h"
+#include "vp.h"
+
+FILE *timing_open(const char *path, char *err, size_t errlen)
+{
+    FILE *f = fopen(path, "w");
+
+    if (f == NULL) {
+        snprintf(err, errlen, "cannot write '%s': %s", path,
+                 strerror(errno));
+        return NULL;
+    }
+    if (fprintf(f, "frame,pes,setup_ms,render_ms,composite_ms,collect_ms,"
+                "write_ms,total_ms,composite_bytes,collect_bytes,imbalance,"
+                "classify_ms,shade_ms,vp_composite_ms,warp_ms,"
+                "nonempty_voxels,bytes_per_voxel,effects,rebuilt\n") < 0
+        || fflush(f) != 0) {
+        snprintf(err, errlen, "cannot write '%s': %s", path,
+                 strerror(errno));
+        fclose(f);
+        return NULL;
+    }
+    return f;
+}
+
+int timing_write(FILE *f, const timing_row *r)
+{
+    char fx[128], built[128];
+
+    vp_effects_names(r->effects, fx, sizeof fx);
+    vp_built_names(r->rebuilt, built, sizeof built);
+    if (fprintf(f, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%llu,%llu,%.4f,"
+                "%.3f,%.3f,%.3f,%.3f,%llu,%.3f,%s,%s\n", r->frame, r->pes,
+                r->setup_ms, r->render_ms, r->composite_ms, r->collect_ms,
+                r->write_ms, r->total_ms,
+                (unsigned long long)r->composite_bytes,
+                (unsigned long long)r->collect_bytes, r->imbalance,
+                r->classify_ms, r->shade_ms, r->vp_composite_ms, r->warp_ms,
+                (unsigned long long)r->nonempty_voxels, r->bytes_per_voxel,
+                fx, built) < 0)
+        return -1;
+    return fflush(f) != 0 ? -1 : 0;
+}

@@ -1,0 +1,48 @@
+/*
+ * timing.h: the per-frame timing CSV that '--timing FILE.csv' writes,
+ * one schema for the master (P PEs) and vprender (one process): the
+ * header names the columns (README, "Timing CSV"), each frame appends one
+ * row and flushes it, so a run that stops early leaves whole rows.
+ *
+ * Who calls it: master/frames.c, master/vprender.c.  Library code: never
+ * prints or exits.
+ */
+#ifndef TIMING_H
+#define TIMING_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+/* One frame's row.  Times in ms; the phases are the maximum over PEs
+ * (a single process: its own times, the parallel phases 0). */
+typedef struct timing_row {
+    int frame;                  /* 0-based, as in the output file names */
+    int pes;                    /* P; 1 for vprender */
+    double setup_ms;            /* frame message sent -> render starts */
+    double render_ms;           /* the renderer (vp_render[_interm]) */
+    double composite_ms;        /* binary-swap */
+    double collect_ms;          /* compress, send, assemble, warp */
+    double write_ms;            /* the PNG */
+    double total_ms;            /* the whole frame as the caller saw it */
+    uint64_t composite_bytes;   /* sent during binary-swap, all PEs */
+    uint64_t collect_bytes;     /* sent during collect, all PEs */
+    double imbalance;           /* max/mean non-empty voxels per PE, >= 1 */
+    double classify_ms;         /* renderer stages (vp_stats) */
+    double shade_ms;
+    double vp_composite_ms;
+    double warp_ms;
+    uint64_t nonempty_voxels;   /* classified non-empty voxels */
+    double bytes_per_voxel;     /* classified bytes per non-empty voxel */
+    unsigned effects;           /* VP_FX_* (written as names) */
+    unsigned rebuilt;           /* VP_BUILT_* (written as names) */
+} timing_row;
+
+/* Create path and write the header.  Returns the stream, or NULL with
+ * "cannot write 'PATH': reason" in err. */
+FILE *timing_open(const char *path, char *err, size_t errlen);
+
+/* Append r and flush.  0, or -1 (errno set) when the write failed. */
+int timing_write(FILE *f, const timing_row *r);
+
+#endif
