@@ -125,6 +125,71 @@ uint64_t kd_grid_sum(const kd_grid *g, const size_t lo[3],
     return s;
 }
 
+/* Voxels of cell c (cells at the far faces may be cut short). */
+static uint64_t cell_voxels(const kd_grid *g, const size_t c[3])
+{
+    uint64_t w = 1;
+    int b;
+
+    for (b = 0; b < 3; b++) {
+        size_t v0 = c[b] * g->cell, v1 = v0 + g->cell;
+        if (v1 > g->dim[b])
+            v1 = g->dim[b];
+        w *= v1 - v0;
+    }
+    return w;
+}
+
+int kd_grid_weigh(kd_grid *g, int P, const size_t (*lo)[3],
+                  const size_t (*hi)[3], const double *cost, char *err,
+                  size_t errlen)
+{
+    double total = 0;
+    int i;
+
+    if (P < 1) {
+        snprintf(err, errlen, "kd weigh: bad number of bricks %d "
+                 "(expected >= 1)", P);
+        return KD_ERR_ARG;
+    }
+    for (i = 0; i < P; i++) {
+        if (!(cost[i] >= 0) || !isfinite(cost[i])) {
+            snprintf(err, errlen, "kd weigh: bad cost of brick %d: %g "
+                     "(expected a finite time >= 0)", i, cost[i]);
+            return KD_ERR_ARG;
+        }
+        total += cost[i];
+    }
+    if (!(total > 0)) {
+        snprintf(err, errlen, "kd weigh: all %d bricks cost 0 (expected "
+                 "a measured time)", P);
+        return KD_ERR_ARG;
+    }
+    for (i = 0; i < P; i++) {
+        size_t clo[3], chi[3], c[3];
+        uint64_t sum = kd_grid_sum(g, lo[i], hi[i]), vox = 0;
+        double share = cost[i] / total * 1099511627776.0, f;  /* 2^40 */
+
+        cell_range(g, lo[i], hi[i], clo, chi);
+        if (sum == 0)
+            for (c[2] = clo[2]; c[2] < chi[2]; c[2]++)
+                for (c[1] = clo[1]; c[1] < chi[1]; c[1]++)
+                    for (c[0] = clo[0]; c[0] < chi[0]; c[0]++)
+                        vox += cell_voxels(g, c);
+        f = share / (double)(sum ? sum : vox ? vox : 1);
+        for (c[2] = clo[2]; c[2] < chi[2]; c[2]++)
+            for (c[1] = clo[1]; c[1] < chi[1]; c[1]++)
+                for (c[0] = clo[0]; c[0] < chi[0]; c[0]++) {
+                    uint64_t *w = &g->count[(c[2] * g->g[1] + c[1])
+                                                * g->g[0] + c[0]];
+                    *w = (uint64_t)llround((double)(sum ? *w
+                                                    : cell_voxels(g, c))
+                                           * f);
+                }
+    }
+    return 0;
+}
+
 typedef struct kd_job {
     const kd_grid *g;
     size_t (*lo)[3];
@@ -153,20 +218,8 @@ static uint64_t profile(kd_job *j, const size_t clo[3], const size_t chi[3],
     for (c[2] = clo[2]; c[2] < chi[2]; c[2]++)
         for (c[1] = clo[1]; c[1] < chi[1]; c[1]++)
             for (c[0] = clo[0]; c[0] < chi[0]; c[0]++) {
-                uint64_t w;
-                if (by_volume) {
-                    int b;
-                    w = 1;
-                    for (b = 0; b < 3; b++) {
-                        size_t v0 = c[b] * g->cell;
-                        size_t v1 = v0 + g->cell;
-                        if (v1 > g->dim[b])
-                            v1 = g->dim[b];
-                        w *= v1 - v0;
-                    }
-                } else {
-                    w = g->count[(c[2] * g->g[1] + c[1]) * g->g[0] + c[0]];
-                }
+                uint64_t w = by_volume ? cell_voxels(g, c)
+                    : g->count[(c[2] * g->g[1] + c[1]) * g->g[0] + c[0]];
                 k = c[a] - clo[a];
                 j->prof[k] += w;
                 tot += w;

@@ -60,6 +60,18 @@ uint64_t kd_grid_sum(const kd_grid *g, const size_t lo[3],
 int kd_split(const kd_grid *g, int P, size_t (*lo)[3], size_t (*hi)[3],
              uint64_t *counts, double *imbalance, char *err, size_t errlen);
 
+/* Balance on measured time: re-weigh the cells of g so that each brick
+ * [lo[i], hi[i]) of a split of g (bricks cover the volume, cell-aligned
+ * except at the far faces) carries a total proportional to cost[i] (its
+ * measured render time), spread over its cells in proportion to their
+ * counts (by voxel volume in a brick with no count).  A kd_split of the
+ * re-weighed grid then balances the predicted times.  The total weight
+ * becomes about 2^40 whatever the counts.  Returns 0, or KD_ERR_ARG (P
+ * < 1, a negative or non-finite cost, all costs 0, message in err). */
+int kd_grid_weigh(kd_grid *g, int P, const size_t (*lo)[3],
+                  const size_t (*hi)[3], const double *cost, char *err,
+                  size_t errlen);
+
 /* Front-to-back visibility order of the P bricks of kd_split (in its
  * leaf order) for parallel rays: toward_viewer is the direction to the
  * viewer in voxel coordinates.  The k-d tree is rebuilt from the leaf

@@ -681,8 +681,8 @@ int msg_unpack_frame(msg_frame *f, vp_params *out, const void *buf,
     if (f->frame < 1)
         return bad_int(err, errlen, "frame", "frame", f->frame, 1,
                        2147483647L);
-    if (f->what & ~(unsigned)(MSG_FR_VIEW | MSG_FR_TF))
-        return bad_int(err, errlen, "frame", "what", (long)f->what, 0, 3);
+    if (f->what & ~(unsigned)(MSG_FR_VIEW | MSG_FR_TF | MSG_FR_CALIBRATE))
+        return bad_int(err, errlen, "frame", "what", (long)f->what, 0, 7);
     set = vp_settings(&n);
     for (i = 0; i < n && !r.err; i++)
         if ((set[i].part & part_of(f->what))
@@ -833,6 +833,8 @@ int msg_unpack_piece(msg_piece *m, const void *buf, size_t len, char *err,
 
 int msg_pack_image(msg_buf *b, const msg_image *m, const float *rgba)
 {
+    int i;
+
     msg_buf_reset(b);
     msg_put_header(b, MSG_TAG_IMAGE);
     msg_put_i32(b, m->frame);
@@ -841,6 +843,9 @@ int msg_pack_image(msg_buf *b, const msg_image *m, const float *rgba)
     put_timing(b, &m->tmax);
     put_timing(b, &m->t0);
     msg_put_f64(b, m->imbalance);
+    msg_put_i32(b, m->npes);
+    for (i = 0; i < m->npes && i < MSG_MAX_PES; i++)
+        msg_put_f64(b, m->pe_ms[i]);
     msg_put_floats(b, rgba, (size_t)m->width * (size_t)m->height * 4);
     return finish(b);
 }
@@ -850,6 +855,7 @@ int msg_unpack_image(msg_image *m, const void *buf, size_t len, char *err,
 {
     msg_rd r;
     size_t n;
+    int i;
 
     memset(m, 0, sizeof *m);
     msg_rd_init(&r, buf, len);
@@ -861,6 +867,14 @@ int msg_unpack_image(msg_image *m, const void *buf, size_t len, char *err,
     get_timing(&r, &m->tmax);
     get_timing(&r, &m->t0);
     m->imbalance = msg_get_f64(&r);
+    m->npes = msg_get_i32(&r);
+    if (r.err)
+        return check_end(&r, "image", err, errlen);
+    if (m->npes < 1 || m->npes > MSG_MAX_PES)
+        return bad_int(err, errlen, "image", "npes", m->npes, 1,
+                       MSG_MAX_PES);
+    for (i = 0; i < m->npes; i++)
+        m->pe_ms[i] = msg_get_f64(&r);
     if (r.err)
         return check_end(&r, "image", err, errlen);
     if (m->width < 1 || m->width > 8192)

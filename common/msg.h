@@ -47,7 +47,11 @@ enum {                      /* msg_init.flags */
 
 enum {                      /* msg_frame.what */
     MSG_FR_VIEW = 1u << 0,  /* view, zoom, shift, image size, background */
-    MSG_FR_TF = 1u << 1     /* classification, shading, quality, mode */
+    MSG_FR_TF = 1u << 1,    /* classification, shading, quality, mode */
+    MSG_FR_CALIBRATE = 1u << 2  /* a measuring frame for the k-d split
+                                   (its image is not kept): classify only
+                                   the view's principal axis, since the
+                                   bricks may be re-split after it */
 };
 
 /* ---- growable writer and bounded reader ---- */
@@ -167,6 +171,10 @@ typedef struct msg_image {
     msg_timing tmax;            /* max over PEs (bytes: sums over PEs) */
     msg_timing t0;              /* PE 0's own values (stats) */
     double imbalance;           /* max/mean non-empty voxels, >= 1 */
+    int npes;                   /* entries of pe_ms, 1..MSG_MAX_PES */
+    double pe_ms[MSG_MAX_PES];  /* each PE's render time without its
+                                   classification (what balancing on
+                                   measured time splits by) */
     const float *rgba;          /* borrowed: width*height*4 floats */
 } msg_image;
 

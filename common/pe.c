@@ -272,7 +272,7 @@ static int warp_send(pe *p, int frame, int w, int h)
     size_t fn = (size_t)p->p.width * (size_t)p->p.height * 4;
     msg_image mi;
     double t0;
-    int rc;
+    int rc, i;
 
     if (reserve(p, &p->final, &p->final_cap, fn))
         return PE_ERR_NOMEM;
@@ -288,6 +288,11 @@ static int warp_send(pe *p, int frame, int w, int h)
     mi.height = p->p.height;
     mi.t0 = *t;
     mi.imbalance = imbalance(p);
+    /* what the master balances on measured time */
+    mi.npes = p->c->size;
+    for (i = 0; i < p->c->size; i++)
+        mi.pe_ms[i] = dmax(0, p->times[i].render_ms
+                                  - p->times[i].classify_ms);
     if (msg_pack_image(&p->sb, &mi, p->final))
         return fail(p, PE_ERR_NOMEM, "out of memory for the image message");
     rc = comm_send(p->c, COMM_MASTER, MSG_TAG_IMAGE, p->sb.p, p->sb.len);
@@ -315,6 +320,9 @@ int pe_frame(pe *p, const void *buf, size_t len)
     if (vp_params_set(p->ctx, &p->p) < 0)
         return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
                     vp_error(p->ctx));
+    /* a measuring frame before a re-split classifies one axis copy
+     * only; the copies a later view needs are built when it does */
+    vp_classify_axes_set(p->ctx, !(f.what & MSG_FR_CALIBRATE));
     memset(t, 0, sizeof *t);
     /* setup: from the master's send to here (one host: same clock) */
     t->setup_ms = dmax(0, (real_s() - f.t_sent) * 1e3);

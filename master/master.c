@@ -81,6 +81,13 @@ static const opt opts[] = {
       "when the transfer function changes, redo the k-d decomposition "
       "(the PEs re-read their bricks) if the bricks' imbalance under it "
       "exceeds 1 + PCT/100; 0 never" },
+    { "--balance-time", OPT_INT, 0, 10000, "5", "PCT", OFF(balance_time),
+      "with P > 1, render the first frame of a volume once to measure "
+      "(classifying one axis copy), and if the PEs' render times are more "
+      "than PCT % out of balance, re-split the bricks with each brick's "
+      "share weighed by its measured time (the PEs re-read them) before "
+      "rendering it for real; 0 never (bricks balanced on non-empty "
+      "voxels only)" },
     { "--join", OPT_FLAG, 0, 1, "off", NULL, OFF(join),
       "join the virtual machine running under $PVM_TMP (or /tmp) instead "
       "of starting a private one for this run (also PVR_JOIN=1; a master "
@@ -291,6 +298,7 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
     unsigned what = 0;
     msg_image img;
     double t0;
+    int calibrate = 0;
 
     snprintf(where, sizeof where, "%s:%d: ", file, lineno);
     if (frameloop_output(fl, s, m->frame, where, name, sizeof name))
@@ -317,6 +325,7 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
         pvmrun_volume(m);
         snprintf(m->volkey, sizeof m->volkey, "%s", key);
         what = MSG_FR_VIEW | MSG_FR_TF;
+        calibrate = m->o.npes > 1 && m->o.balance_time > 0;
     }
     if (m->frame == 0)
         what = MSG_FR_VIEW | MSG_FR_TF;
@@ -325,6 +334,19 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
     if (s->changed & (SCENE_CH_TF | SCENE_CH_SHADE | SCENE_CH_QUALITY))
         what |= MSG_FR_TF;
     t0 = master_now_ms();
+    if (calibrate) {
+        /* measure how long each brick takes, re-split on that, then
+         * render the frame for real (it builds the other axis copies
+         * either way); the measuring frame keeps no number */
+        int redo;
+        pvmrun_frame(m, s, what | MSG_FR_CALIBRATE, &img);
+        m->frame--;
+        if (setup_balance_time(m, img.pe_ms, &redo, err, sizeof err))
+            master_die(m, "%s:%d: 'render': %s", file, lineno, err);
+        if (redo)
+            pvmrun_volume(m);
+        what = MSG_FR_VIEW | MSG_FR_TF;
+    }
     pvmrun_frame(m, s, what, &img);
     if (m->o.stats) {
         char fx[128], built[128];
@@ -407,6 +429,7 @@ int main(int argc, char **argv)
     m->o.timeout_s = 600;
     m->o.frag_size = 1048576;
     m->o.png_level = 1;
+    m->o.balance_time = 5;
     catch_signals();
     parse_options(m, argc, argv);
     check_pattern(m);
@@ -463,6 +486,7 @@ int main(int argc, char **argv)
     frames_summary(m);
     msg_buf_free(&m->sb);
     free(m->vol);
+    kd_grid_free(m->grid);
     free(m->rows);
     free(s);
     free(m);

@@ -58,6 +58,7 @@ typedef struct master_opts {
     int verbose;            /* --verbose */
     int frames_hint;        /* --frames N for the progress line */
     int rebalance;          /* --rebalance PCT, 0 = never */
+    int balance_time;       /* --balance-time PCT, 0 = never */
     const char *hosts_file; /* --hosts FILE */
     master_strlist host_arg;/* --host NAME, repeated */
     const char *pvmd_name;  /* --pvmd-name NAME */
@@ -116,6 +117,7 @@ typedef struct master {
     char volkey[1100];          /* the volume last sent */
     uint64_t counts[MSG_MAX_PES];
     double imbalance;           /* of the decomposition when made */
+    kd_grid *grid;              /* owned: the non-empty counts it split */
     /* frames */
     int frame;                  /* frames sent so far */
     vp_params sent;             /* parameters the PEs hold */
@@ -149,6 +151,14 @@ int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
  * 0 or -1 with err. */
 int setup_rebalance(master *m, const scene *s, int *redo, char *err,
                     size_t errlen);
+
+/* With --balance-time: the PEs' measured render times pe_ms[0..P) of
+ * the current bricks are pe_ms (one frame); if their max/mean exceeds
+ * 1 + PCT/100, re-split with each brick's cells weighed by its measured
+ * time per count (kd_grid_weigh) and set *redo = 1 (send the volume
+ * again) when that predicts a real improvement.  0 or -1 with err. */
+int setup_balance_time(master *m, const double *pe_ms, int *redo,
+                       char *err, size_t errlen);
 
 /* hosts.c */
 /* Read --hosts FILE and --host NAME into m->hosts and check every entry

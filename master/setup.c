@@ -131,9 +131,12 @@ int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
         return -1;
     rc = kd_split(g, P, m->vol->lo, m->vol->hi, m->counts, &m->imbalance,
                   err, errlen);
-    kd_grid_free(g);
-    if (rc)
+    if (rc) {
+        kd_grid_free(g);
         return -1;
+    }
+    kd_grid_free(m->grid);
+    m->grid = g;        /* kept for balancing on measured time */
     m->vol->vf = *vf;
     m->vol->nbricks = P;
     /* 2, not 1: a sample between the last owned voxel and the ghost
@@ -180,6 +183,9 @@ int setup_rebalance(master *m, const scene *s, int *redo, char *err,
             memcpy(m->vol->hi, hi, sizeof hi);
             memcpy(m->counts, cnt, sizeof cnt);
             m->imbalance = imb2;
+            kd_grid_free(m->grid);
+            m->grid = g;
+            g = NULL;
             *redo = 1;
             if (!m->o.quiet)
                 fprintf(stderr, "master: frame %d: the new transfer "
@@ -189,5 +195,68 @@ int setup_rebalance(master *m, const scene *s, int *redo, char *err,
         }
     }
     kd_grid_free(g);
+    return 0;
+}
+
+int setup_balance_time(master *m, const double *pe_ms, int *redo,
+                       char *err, size_t errlen)
+{
+    static size_t lo[MSG_MAX_PES][3], hi[MSG_MAX_PES][3];
+    int i, P = m->vol->nbricks;
+    double mx = 0, sum = 0, imb, pred;
+    kd_grid *w;
+
+    *redo = 0;
+    for (i = 0; i < P; i++) {
+        sum += pe_ms[i];
+        if (pe_ms[i] > mx)
+            mx = pe_ms[i];
+    }
+    imb = sum > 0 ? mx * P / sum : 1.0;
+    if (P < 2 || m->grid == NULL || imb <= 1 + m->o.balance_time / 100.0)
+        return 0;
+    /* a copy of the counts, re-weighed by each brick's time per count */
+    w = kd_grid_new(m->grid->dim, m->grid->cell);
+    if (w == NULL) {
+        snprintf(err, errlen, "out of memory for the k-d weights");
+        return -1;
+    }
+    memcpy(w->count, m->grid->count, m->grid->g[0] * m->grid->g[1]
+                                         * m->grid->g[2] * sizeof *w->count);
+    if (kd_grid_weigh(w, P, (const size_t (*)[3])m->vol->lo,
+                      (const size_t (*)[3])m->vol->hi, pe_ms, err, errlen)
+        || kd_split(w, P, lo, hi, NULL, &pred, err, errlen)) {
+        kd_grid_free(w);
+        return -1;
+    }
+    kd_grid_free(w);
+    /* re-reading and reclassifying the bricks pays for itself only if
+     * the frames get faster by a margin */
+    if (pred > 0.97 * imb) {
+        if (!m->o.quiet)
+            fprintf(stderr, "master: measured render times %.3f out of "
+                    "balance (max/mean); a re-split predicts %.3f: kept\n",
+                    imb, pred);
+        return 0;
+    }
+    memcpy(m->vol->lo, lo, sizeof lo);
+    memcpy(m->vol->hi, hi, sizeof hi);
+    for (i = 0; i < P; i++)
+        m->counts[i] = kd_grid_sum(m->grid, lo[i], hi[i]);
+    {
+        uint64_t cmx = 0, csum = 0;
+        for (i = 0; i < P; i++) {
+            csum += m->counts[i];
+            if (m->counts[i] > cmx)
+                cmx = m->counts[i];
+        }
+        m->imbalance = csum ? (double)cmx * P / (double)csum : 1.0;
+    }
+    *redo = 1;
+    if (!m->o.quiet)
+        fprintf(stderr, "master: measured render times %.3f out of balance "
+                "(max/mean); re-split on measured time, predicted %.3f\n",
+                imb, pred);
+    report_bricks(m, "re-split on measured time: ");
     return 0;
 }

@@ -93,6 +93,7 @@ int main(int argc, char **argv)
     im.frame = 1;
     im.width = im.height = 4;
     im.imbalance = 1;
+    im.npes = 1;
     msg_pack_image(&b, &im, px);
     put(dir, "image", 6, &b);
     memset(&e, 0, sizeof e);

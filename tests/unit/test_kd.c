@@ -195,6 +195,59 @@ int main(void)
                "P=0 rejected: %s", err);
         kd_grid_free(g);
     }
+    {   /* balancing on measured time: a uniform slab 8x8x48, split at
+         * z = 24, where the far brick took 3x as long: the re-weighed
+         * split must put the cut where the predicted times are equal,
+         * 24 + 24/3 = 32 (closed form: the near brick's 1 plus a third
+         * of the far brick's 3 is half of 4) */
+        size_t t[3] = { 8, 8, 48 }, cut[2][3], cuth[2][3], z;
+        uint8_t *u = malloc(8 * 8 * 48);
+        double cost[2] = { 1.0, 3.0 }, bad[2] = { -1.0, 1.0 };
+        double zero[2] = { 0, 0 };
+        vp_ramp r;
+        memset(&r, 0, sizeof r);
+        r.n = 2, r.x[0] = 0, r.x[1] = 255, r.y[0] = 0, r.y[1] = 1;
+        memset(u, 200, 8 * 8 * 48);
+        g = kd_grid_new(t, 1);
+        kd_grid_add_slab(g, 0, 48, u, VP_TYPE_UINT8, &r, 0.05f);
+        for (z = 0; z < 2; z++) {
+            cut[z][0] = cut[z][1] = 0, cuth[z][0] = cuth[z][1] = 8;
+            cut[z][2] = z ? 24 : 0, cuth[z][2] = z ? 48 : 24;
+        }
+        rc = kd_grid_weigh(g, 2, (const size_t (*)[3])cut,
+                           (const size_t (*)[3])cuth, cost, err,
+                           sizeof err);
+        if (rc == 0)
+            rc = kd_split(g, 2, lo, hi, cnt, &imb, err, sizeof err);
+        tap_ok(rc == 0 && hi[0][2] == 32 && lo[1][2] == 32 && imb < 1.001,
+               "time-weighed split: cut at z = %zu (expected 32), "
+               "predicted imbalance %.4f", hi[0][2], imb);
+        rc = kd_grid_weigh(g, 2, (const size_t (*)[3])cut,
+                           (const size_t (*)[3])cuth, bad, err, sizeof err);
+        tap_ok(rc == KD_ERR_ARG && strstr(err, "brick 0: -1") != NULL,
+               "negative cost rejected: %s", err);
+        rc = kd_grid_weigh(g, 2, (const size_t (*)[3])cut,
+                           (const size_t (*)[3])cuth, zero, err,
+                           sizeof err);
+        tap_ok(rc == KD_ERR_ARG && strstr(err, "cost 0") != NULL,
+               "all-zero costs rejected: %s", err);
+        kd_grid_free(g);
+        /* an empty brick's time is spread by volume: all-empty volume,
+         * costs 1 and 3 -> the same cut at 32 */
+        memset(u, 0, 8 * 8 * 48);
+        g = kd_grid_new(t, 1);
+        kd_grid_add_slab(g, 0, 48, u, VP_TYPE_UINT8, &r, 0.05f);
+        rc = kd_grid_weigh(g, 2, (const size_t (*)[3])cut,
+                           (const size_t (*)[3])cuth, cost, err,
+                           sizeof err);
+        if (rc == 0)
+            rc = kd_split(g, 2, lo, hi, cnt, &imb, err, sizeof err);
+        tap_ok(rc == 0 && hi[0][2] == 32,
+               "time-weighed split of an empty volume: cut at z = %zu "
+               "(expected 32)", hi[0][2]);
+        kd_grid_free(g);
+        free(u);
+    }
     free(v);
     return tap_done();
 }

@@ -196,11 +196,21 @@ static void test_piece_image_error(void)
     im.height = 2;
     im.tmax.collect_ms = 3.25;
     im.imbalance = 1.07;
+    im.npes = 3;
+    im.pe_ms[0] = 1.5, im.pe_ms[1] = 2.25, im.pe_ms[2] = 40;
     msg_pack_image(&b, &im, img);
     rc = msg_unpack_image(&iz, b.p, b.len, err, sizeof err);
     tap_ok(rc == 0 && iz.width == 4 && iz.tmax.collect_ms == 3.25
-           && iz.imbalance == 1.07 && memcmp(iz.rgba, img, sizeof img) == 0,
+           && iz.imbalance == 1.07 && iz.npes == 3 && iz.pe_ms[1] == 2.25
+           && iz.pe_ms[2] == 40 && memcmp(iz.rgba, img, sizeof img) == 0,
            "image round trip");
+    im.npes = 0;
+    msg_pack_image(&b, &im, img);
+    rc = msg_unpack_image(&iz, b.p, b.len, err, sizeof err);
+    tap_ok(rc == -1 && strstr(err, "'npes': 0") != NULL,
+           "image without per-PE times rejected: %s", err);
+    im.npes = 3;
+    msg_pack_image(&b, &im, img);
     rc = msg_unpack_image(&iz, b.p, b.len - 4, err, sizeof err);
     tap_ok(rc == -1, "truncated image rejected: %s", err);
 
