@@ -96,9 +96,14 @@ static int write_rows(const char *path, int w, int h, int channels,
         goto out_fail;
     }
     png_init_io(png, f);
-    /* level 0: stored deflate blocks, nothing to gain from a filter */
+    /* level 0: stored deflate blocks, nothing to gain from a filter.
+     * Else the Up filter: measured against None, Sub, Paeth and all
+     * five on rendered frames (brainsmall and its 4x copy at 512^2 and
+     * 1024^2, CPU time of the encode, level 1): as fast as Sub and
+     * 9-15 % smaller; Paeth 20 % slower; Z_RLE 8 % faster but 25 %
+     * larger (README, "PNG frames") */
     png_set_compression_level(png, png_level);
-    png_set_filter(png, 0, png_level ? PNG_FILTER_SUB : PNG_FILTER_NONE);
+    png_set_filter(png, 0, png_level ? PNG_FILTER_UP : PNG_FILTER_NONE);
     ctype = channels == 4   ? PNG_COLOR_TYPE_RGBA
             : channels == 3 ? PNG_COLOR_TYPE_RGB
                             : PNG_COLOR_TYPE_GRAY;

@@ -20,7 +20,7 @@ int png_out_write(const char *path, int w, int h, const float *rgba,
                   const float bg[3], int keep_alpha, char *err, size_t errlen);
 
 /* zlib level for every PNG written from now on (0..9, default 1: the
- * Sub filter with level 1; 0 stores the pixels unfiltered and
+ * Up filter with level 1; 0 stores the pixels unfiltered and
  * uncompressed, the fastest for frames that are post-processed).  Call
  * before writing starts (not thread-safe).  Returns 0 or -1 for a level
  * out of range. */

@@ -51,7 +51,7 @@ static const opt opts[] = {
     { "--alpha", OPT_FLAG, 0, 1, "off", NULL, OFF(alpha),
       "write RGBA PNGs (default: RGB over the background)" },
     { "--png-level", OPT_INT, 0, 9, "1", "N", OFF(png_level),
-      "zlib level of the PNG frames: 1 (Sub filter) measured best for "
+      "zlib level of the PNG frames: 1 (Up filter) measured best for "
       "interactive frames, 0 writes them uncompressed (3-4x faster, 9x "
       "larger on brainsmall; for batch runs that post-process), 9 "
       "smallest and slowest" },
