@@ -737,6 +737,7 @@ static void put_timing(msg_buf *b, const msg_timing *t)
     msg_put_f64(b, t->bytes_per_voxel);
     msg_put_u32(b, t->rebuilt);
     msg_put_u32(b, t->effects);
+    msg_put_f64(b, t->balance_ms);
 }
 
 static void get_timing(msg_rd *r, msg_timing *t)
@@ -756,6 +757,7 @@ static void get_timing(msg_rd *r, msg_timing *t)
     t->bytes_per_voxel = msg_get_f64(r);
     t->rebuilt = msg_get_u32(r);
     t->effects = msg_get_u32(r);
+    t->balance_ms = msg_get_f64(r);
 }
 
 /* ---- piece ---- */

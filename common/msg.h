@@ -148,6 +148,10 @@ typedef struct msg_timing {
     uint64_t nonempty_voxels;
     double bytes_per_voxel;
     unsigned rebuilt, effects;
+    double balance_ms;          /* the time the k-d split balances on: in
+                                   a measuring frame the CPU time of the
+                                   view rendered again (classification
+                                   done), else render less classify */
 } msg_timing;
 
 /* PE -> PE 0 after binary-swap: the non-empty part of its final piece.
@@ -172,9 +176,7 @@ typedef struct msg_image {
     msg_timing t0;              /* PE 0's own values (stats) */
     double imbalance;           /* max/mean non-empty voxels, >= 1 */
     int npes;                   /* entries of pe_ms, 1..MSG_MAX_PES */
-    double pe_ms[MSG_MAX_PES];  /* each PE's render time without its
-                                   classification (what balancing on
-                                   measured time splits by) */
+    double pe_ms[MSG_MAX_PES];  /* each PE's balance_ms */
     const float *rgba;          /* borrowed: width*height*4 floats */
 } msg_image;
 

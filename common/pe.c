@@ -20,6 +20,13 @@ static double mono_ms(void)
     return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
 }
 
+static double cpu_ms(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
+}
+
 static double real_s(void)
 {
     struct timespec t;
@@ -82,6 +89,10 @@ static int reserve(pe *p, float **f, size_t *cap, size_t n)
 {
     if (n <= *cap)
         return 0;
+    /* a quarter more: over an orbit the intermediate image grows by a
+     * few pixels at a time, and each fresh block is paid for by first
+     * touches (common/pvm-notes.md §3.2) */
+    n += n / 4;
     free(*f);
     *cap = 0;
     *f = malloc(n * sizeof(float));
@@ -291,8 +302,7 @@ static int warp_send(pe *p, int frame, int w, int h)
     /* what the master balances on measured time */
     mi.npes = p->c->size;
     for (i = 0; i < p->c->size; i++)
-        mi.pe_ms[i] = dmax(0, p->times[i].render_ms
-                                  - p->times[i].classify_ms);
+        mi.pe_ms[i] = p->times[i].balance_ms;
     if (msg_pack_image(&p->sb, &mi, p->final))
         return fail(p, PE_ERR_NOMEM, "out of memory for the image message");
     rc = comm_send(p->c, COMM_MASTER, MSG_TAG_IMAGE, p->sb.p, p->sb.len);
@@ -335,6 +345,16 @@ int pe_frame(pe *p, const void *buf, size_t len)
                     vp_error(p->ctx));
     t->render_ms = mono_ms() - t0;
     fill_stats(p, t);
+    t->balance_ms = dmax(0, t->render_ms - t->classify_ms);
+    if (f.what & MSG_FR_CALIBRATE) {
+        /* the work of this brick for this view, without the
+         * classification and unaffected by other processes' load */
+        t0 = cpu_ms();
+        if (vp_render_interm(p->ctx, &im) < 0)
+            return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
+                        vp_error(p->ctx));
+        t->balance_ms = cpu_ms() - t0;
+    }
 
     /* my copy of the intermediate image: zero outside the bbox */
     n = (size_t)im.w * (size_t)im.h * 4;
