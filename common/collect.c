@@ -51,12 +51,15 @@ void collect_free(collect *k)
     memset(k, 0, sizeof *k);
 }
 
-/* Grow a scratch buffer; 0 or -1. */
+/* Grow a scratch buffer, by a quarter more than asked: pieces change
+ * size with the view, and every fresh page costs a first touch
+ * (common/pvm-notes.md §3.2); 0 or -1. */
 static int grow(void **p, size_t *cap, size_t need)
 {
     void *q;
     if (need <= *cap)
         return 0;
+    need += need / 4;
     q = realloc(*p, need);
     if (q == NULL)
         return -1;

@@ -127,6 +127,20 @@ void writer_submit(master *m, const char *name, msg_image *img,
     master_writer *w = writer_get(m);
 
     writer_flush(m);
+    if (w->buf == NULL) {
+        /* the first frame: the next receive would go to a fresh buffer,
+         * and a first touch costs about 20 us a page here
+         * (common/pvm-notes.md §3.2): frame 1 waited 30 ms longer than
+         * the median at 512^2, 77 ms at 1024^2.  Touch it now, in the
+         * first frame, which classifies and takes seconds anyway. */
+        size_t cap = (size_t)img->width * (size_t)img->height * 16 + 4096;
+        w->buf = malloc(cap);
+        if (w->buf == NULL)
+            master_die(m, "out of memory for a %zu-byte receive buffer",
+                       cap);
+        memset(w->buf, 0, cap);
+        w->cap = cap;
+    }
     /* the writer takes the bytes img points into; the next receive goes
      * to the buffer of the frame just written */
     commpvm_buf_swap(m->c, &w->buf, &w->cap);
