@@ -22,7 +22,9 @@
 # Environment: BENCH_FRAMES (orbit frames, default 36; quick 12),
 # BENCH_ROUNDS (default 3; quick 2), BENCH_8X=1 adds the 1024x1024x672
 # copy (built once, about 1 GB in build/volcache, 4 GB per run),
-# BENCH_SIZES (default "512 1024"; quick "512").  Upsampled copies are
+# BENCH_SIZES (default "512 1024"; quick "512"), BENCH_SCALES (the
+# volumes by upsampling factor, default "1 2 4", quick "1 2"; overrides
+# BENCH_8X), BENCH_E2E_ONLY=1 stops after table 1.  Upsampled copies are
 # cached in build/volcache (make clean removes them).
 set -eu
 TOP=$(cd "$(dirname "$0")/.." && pwd)
@@ -39,6 +41,7 @@ else
     SIZES=${BENCH_SIZES:-512 1024} SCALES="1 2 4"
     [ "${BENCH_8X:-0}" = 1 ] && SCALES="$SCALES 8"
 fi
+SCALES=${BENCH_SCALES:-$SCALES}
 BRAIN=/usr/share/doc/libvolpack1-dev/examples/brainsmall.den
 if [ ! -r "$BRAIN" ] || [ ! -x "$BIN/master" ]; then
     echo "bench_orbit: needs $BRAIN (libvolpack1-dev) and bin/master; skipped" >&2
@@ -132,6 +135,7 @@ for sc in $SCALES; do
     done
 done
 echo
+[ "${BENCH_E2E_ONLY:-0}" = 1 ] && exit 0
 
 echo "## Orbit renders against VolPack (single-threaded, in turns)"
 echo
