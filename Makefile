@@ -304,7 +304,8 @@ INSTALLED  := $(I_BIN)/pvr-master $(I_BIN)/pvr-render $(I_LIBEXEC)/pvr-slave \
               $(I_SHARE)/demo.scene $(I_DOC)/README.md $(I_DOC)/LICENSE \
               $(foreach m,$(MAN_PAGES),$(I_MAN)/man$(subst .,,$(suffix $(m)))/$(notdir $(m)))
 
-install: all
+# (from $(BINDIR), whatever bin/ points to; bin/ is not touched)
+install: $(BINDIR)/master $(BINDIR)/vprender $(BINDIR)/slave
 	install -d $(I_BIN) $(I_LIBEXEC) $(I_SHARE) $(I_DOC) $(I_MAN)/man1 $(I_MAN)/man5
 	install -m 755 $(BINDIR)/master $(I_BIN)/pvr-master
 	install -m 755 $(BINDIR)/vprender $(I_BIN)/pvr-render
