@@ -89,10 +89,11 @@ static int reserve(pe *p, float **f, size_t *cap, size_t n)
 {
     if (n <= *cap)
         return 0;
-    /* a quarter more: over an orbit the intermediate image grows by a
-     * few pixels at a time, and each fresh block is paid for by first
-     * touches (common/pvm-notes.md §3.2) */
-    n += n / 4;
+    /* half again, from the first block on: over an orbit the
+     * intermediate image grows by a few pixels at a time, and each
+     * fresh block is paid for by first touches (common/pvm-notes.md
+     * §3.2) */
+    n += n / 2;
     free(*f);
     *cap = 0;
     *f = malloc(n * sizeof(float));

@@ -38,10 +38,10 @@ double vp__now_ms(void)
 
 /* Grow *ptr to hold want elements of elem bytes; returns the (possibly
  * moved) block or NULL on no memory (the old block is then freed).  A
- * block that has to grow gets a quarter more than asked: over an orbit
- * the intermediate image grows a few pixels a view, and each new block
- * is paid for by first touches of its pages (about 20 us a page on the
- * machines measured). */
+ * new block gets half again what is asked, from the first on: over an
+ * orbit the intermediate image grows a few pixels a view, and each new
+ * block is paid for by first touches of its pages (about 20 us a page
+ * on the machines measured). */
 void *vp__grow(void *ptr, size_t *cap, size_t want, size_t elem)
 {
     void *np;
@@ -49,8 +49,8 @@ void *vp__grow(void *ptr, size_t *cap, size_t want, size_t elem)
         return ptr;
     if (want == 0)
         want = 1;
-    if (ptr && want < (size_t)-1 / 2)
-        want += want / 4;
+    if (want < (size_t)-1 / 2)
+        want += want / 2;
     if (want > (size_t)-1 / elem) {
         free(ptr);
         *cap = 0;
