@@ -314,18 +314,15 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
             what = MSG_FR_VIEW | MSG_FR_TF;
         }
     }
-    if (!m->started || strcmp(key, m->volkey) != 0) {
-        vp_volfile vf;
-        if (setup_volfile(s, &vf, err, sizeof err))
-            master_die(m, "%s:%d: 'render': %s", file, lineno, err);
-        if (setup_bricks(m, s, &vf, err, sizeof err))
-            master_die(m, "%s:%d: 'render': %s", file, lineno, err);
-        if (!m->started)
-            pvmrun_start(m);
-        pvmrun_volume(m);
-        snprintf(m->volkey, sizeof m->volkey, "%s", key);
+    switch (pvmrun_volume_for(m, s, err, sizeof err)) {
+    case -1:
+        master_die(m, "%s:%d: 'render': %s", file, lineno, err);
+    case 1:                     /* new bricks: the PEs need everything */
         what = MSG_FR_VIEW | MSG_FR_TF;
         calibrate = m->o.npes > 1 && m->o.balance_time > 0;
+        break;
+    default:
+        break;
     }
     if (m->frame == 0)
         what = MSG_FR_VIEW | MSG_FR_TF;

@@ -190,6 +190,11 @@ int guard_check_join(char *err, size_t errlen);
 void pvmrun_check(master *m);                  /* slave executable */
 void pvmrun_start(master *m);                  /* dies on failure */
 void pvmrun_volume(master *m);                 /* send m->vol */
+/* Make the PEs hold the volume of s: unless they hold it already, check
+ * its header, split it into bricks, start the virtual machine and the
+ * PEs at the first call, and send it.  Returns 1 when it was sent, 0
+ * when the PEs hold it already, -1 with err (dies on PVM failures). */
+int pvmrun_volume_for(master *m, const scene *s, char *err, size_t errlen);
 /* Send one frame; receive the image; returns the image message. */
 void pvmrun_frame(master *m, const scene *s, unsigned what,
                   msg_image *img);

@@ -484,6 +484,24 @@ void pvmrun_volume(master *m)
     send_pe0(m, MSG_TAG_VOLUME, "volume");
 }
 
+int pvmrun_volume_for(master *m, const scene *s, char *err, size_t errlen)
+{
+    char key[1100];
+    vp_volfile vf;
+
+    scene_volume_key(&s->vol, key, sizeof key);
+    if (m->started && strcmp(key, m->volkey) == 0)
+        return 0;
+    if (setup_volfile(s, &vf, err, errlen)
+        || setup_bricks(m, s, &vf, err, errlen))
+        return -1;
+    if (!m->started)
+        pvmrun_start(m);
+    pvmrun_volume(m);
+    snprintf(m->volkey, sizeof m->volkey, "%s", key);
+    return 1;
+}
+
 void pvmrun_frame(master *m, const scene *s, unsigned what, msg_image *img)
 {
     msg_frame f;

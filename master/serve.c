@@ -431,18 +431,6 @@ static void render(master *m, web_shared *sh, const scene *r,
     pthread_mutex_unlock(&sh->mu);
 }
 
-static void start_vm(master *m, const scene *s)
-{
-    vp_volfile vf;
-    char err[2400];
-
-    if (setup_volfile(s, &vf, err, sizeof err)
-        || setup_bricks(m, s, &vf, err, sizeof err))
-        master_die(m, "%s: %s", m->scene_path, err);
-    pvmrun_start(m);
-    pvmrun_volume(m);
-}
-
 void serve_run(master *m, scene *s)
 {
     web_shared *sh = calloc(1, sizeof *sh);
@@ -478,7 +466,8 @@ void serve_run(master *m, scene *s)
     pthread_mutex_init(&sh->mu, NULL);
     pthread_cond_init(&sh->wake, NULL);
     pthread_cond_init(&sh->frame_cv, NULL);
-    start_vm(m, s);
+    if (pvmrun_volume_for(m, s, err, sizeof err) < 0)
+        master_die(m, "%s: %s", m->scene_path, err);
     render(m, sh, s, 0, 1, &fk);
     w = web_start(sh, host, port, err, sizeof err);
     if (w == NULL)

@@ -3,12 +3,13 @@
  *
  *   slave.c   main: enroll, INIT from the master, the event loop (PE 0
  *             waits on the doorbell, the others on their tree parent),
- *             rebroadcast through the tree, error reports to the master
+ *             error reports to the master
  *   bell.c    the socket doorbell PE 0 listens on
  *
- * What a PE does with each message (brick, render, binary-swap,
- * collect, warp) is common/pe.c, transport-neutral and unit-tested over
- * threads; this program is only its PVM event loop.
+ * What a PE does with each message (rebroadcast down the tree, brick,
+ * render, binary-swap, collect, warp) is common/pe.c, transport-neutral
+ * and unit-tested over threads; this program is only its PVM event
+ * loop.
  */
 #ifndef SLAVE_H
 #define SLAVE_H
