@@ -45,9 +45,12 @@ enum {                      /* msg_init.flags */
     MSG_F_ZLIB_LOCAL = 1u << 3  /* compress on PE 0's host as well */
 };
 
-enum {                      /* msg_frame.what */
-    MSG_FR_VIEW = 1u << 0,  /* view, zoom, shift, image size, background */
-    MSG_FR_TF = 1u << 1,    /* classification, shading, quality, mode */
+enum {                      /* msg_frame.what: the settings of the
+                               renderer's table (vp.h) in one part */
+    MSG_FR_VIEW = 1u << 0,  /* VP_PART_VIEW: view, zoom, shift, image size,
+                               background */
+    MSG_FR_TF = 1u << 1,    /* VP_PART_TF: classification, shading,
+                               quality, mode */
     MSG_FR_CALIBRATE = 1u << 2  /* a measuring frame for the k-d split
                                    (its image is not kept): classify only
                                    the view's principal axis, since the

@@ -21,7 +21,7 @@
  *   light DX DY DZ [R G B] | light clear
  *   depthcue off | FRONT DENSITY
  *   quality SLICES_PER_VOXEL IMAGE_SCALE
- *   mode classified | octree | brute
+ *   mode classified | octree | brute | post
  *   view reset
  *   rotate x|y|z DEGREES
  *   scale S
@@ -32,6 +32,10 @@
  * Relative volume paths are taken relative to the directory of the scene
  * file they appear in (so a scene works whatever the working directory;
  * for standard input, the working directory).
+ *
+ * Every number that sets a renderer parameter is range-checked against
+ * the renderer's settings table (vp.h, vp_settings.c), and the whole
+ * state through vp_params_check after each line.
  *
  * Library code: never prints or exits; errors go to s->err as
  * "FILE:LINE: 'COMMAND': what was wrong (expected ...)".

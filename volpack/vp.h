@@ -391,11 +391,13 @@ int vp_volume_xform_set(vp_context *ctx, const double m[12]);
  * split: the brick whose side faces this direction is in front). */
 int vp_view_toward(vp_context *ctx, double d[3]);
 
-/* The renderer's own check of a parameter set, without a context: 0,
- * or VP_ERR_* with a message naming the field, the bad value and the
- * valid range in err.  vp_params_set runs the same check; the scene
- * parser calls this after every line, so a setting the renderer would
- * refuse is refused at its scene line, before anything is spawned. */
+/* The renderer's own check of a parameter set, without a context: walks
+ * the settings table (vp_settings.c); 0, or VP_ERR_* with a message
+ * naming the field, the bad value and the valid range in err.
+ * vp_params_set runs the same check; the scene parser calls this after
+ * every line and msg_unpack_frame on every frame, so a setting the
+ * renderer would refuse is refused at its scene line, before anything is
+ * spawned. */
 int vp_params_check(const vp_params *p, char *err, size_t errlen);
 
 /* Copy the parameters, validating them (ramps increasing, ranges), and

@@ -1,8 +1,8 @@
 /*
  * vp_context.c: the renderer context (shear-warp, Lacroute & Levoy 1994):
- * creation, parameter defaults and validation, dirty flags that decide
- * which derived data a parameter change invalidates, the volume, errors
- * and statistics.
+ * creation, the parameters (checked and their changes mapped to the
+ * derived data they invalidate through the settings table of
+ * vp_settings.c), the volume, errors and statistics.
  */
 #include <math.h>
 #include <stdarg.h>
