@@ -154,29 +154,55 @@ static int set_word(struct line_ctx *c, int i, const char *word,
     return set_value(c, word, c->tok[i], name, k, v);
 }
 
+/* Token i as a point's value (opacity or colour component) of the
+ * compound setting s, in the table's vmin..vmax. */
+static int point_num(struct line_ctx *c, int i, const vp_setting *s,
+                     const char *word, double *out)
+{
+    char *end;
+
+    if (i >= c->ntok)
+        return fail(c, "missing %s for '%s' (expected %g..%g)", word,
+                    s->name, s->vmin, s->vmax);
+    errno = 0;
+    *out = strtod(c->tok[i], &end);
+    if (end == c->tok[i] || *end != '\0' || errno == ERANGE
+        || !isfinite(*out))
+        return fail(c, "bad %s '%s' for '%s' (expected a number in "
+                       "%g..%g)", word, c->tok[i], s->name, s->vmin,
+                    s->vmax);
+    if (!(*out >= s->vmin && *out <= s->vmax))
+        return fail(c, "%s %s out of range for '%s' (expected %g..%g)", word,
+                    c->tok[i], s->name, s->vmin, s->vmax);
+    return 0;
+}
+
 /* ---- matrices (row-major 4x4) ---- */
 
 /* ---- commands ---- */
 
-static int parse_ramp(struct line_ctx *c, int first, vp_ramp *r,
+/* A ramp for the setting name (its point count and opacity range from
+ * the settings table); what names the x words (V, G). */
+static int parse_ramp(struct line_ctx *c, int first, const char *name,
                       const char *what, double xmax)
 {
+    const vp_setting *set = vp_setting_find(name);
+    vp_ramp *r = (vp_ramp *)((char *)&c->s->p + set->offset);
     int n = c->ntok - first, i;
     if (n < 4 || n % 2 != 0)
         return fail(c, "%d values (expected pairs %s0 A0 %s1 A1 ..., at "
                        "least 2 pairs)", n, what, what);
-    if (n / 2 > VP_MAX_RAMP)
-        return fail(c, "%d points (expected at most %d)", n / 2,
-                    VP_MAX_RAMP);
+    if (n / 2 > set->max)
+        return fail(c, "%d points (expected at most %g)", n / 2, set->max);
     r->n = n / 2;
     for (i = 0; i < r->n; i++) {
         double x, y;
-        char name[32];
-        snprintf(name, sizeof name, "%s%d", what, i);
-        if (num(c, first + 2 * i, -xmax, xmax, name, &x) < 0)
+        char word[32];
+        snprintf(word, sizeof word, "%s%d", what, i);
+        if (num(c, first + 2 * i, -xmax, xmax, word, &x) < 0)
             return -1;
-        snprintf(name, sizeof name, "A%d", i);
-        if (num(c, first + 2 * i + 1, 0, 1, name, &y) < 0)
+        snprintf(word, sizeof word, "A%d", i);
+        if (point_num(c, first + 2 * i + 1, set, word, &y) < 0)
             return -1;
         if (i > 0 && !(x > r->x[i - 1]))
             return fail(c, "ramp out of order: %s%d = %s after %g "
@@ -344,12 +370,12 @@ static int cmd_opacity(struct line_ctx *c)
     if (c->ntok < 2)
         return fail(c, "missing kind (expected 'scalar' or 'gradient')");
     if (is(c->tok[1], "scalar")) {
-        if (parse_ramp(c, 2, &s->p.opacity_scalar, "V", 1e30) < 0)
+        if (parse_ramp(c, 2, "opacity_scalar", "V", 1e30) < 0)
             return -1;
     } else if (is(c->tok[1], "gradient")) {
         if (c->ntok == 3 && is(c->tok[2], "off"))
             s->p.opacity_gradient.n = 0;
-        else if (parse_ramp(c, 2, &s->p.opacity_gradient, "G", 1e30) < 0)
+        else if (parse_ramp(c, 2, "opacity_gradient", "G", 1e30) < 0)
             return -1;
     } else {
         return fail(c, "unknown kind '%s' (expected 'scalar' or "
@@ -361,6 +387,7 @@ static int cmd_opacity(struct line_ctx *c)
 
 static int cmd_color(struct line_ctx *c)
 {
+    const vp_setting *set = vp_setting_find("color");
     vp_color_ramp *r = &c->s->p.color;
     int n = c->ntok - 1, i, k;
     if (n == 1 && is(c->tok[1], "off")) {
@@ -370,9 +397,8 @@ static int cmd_color(struct line_ctx *c)
     }
     if (n < 8 || n % 4 != 0)
         return fail(c, "%d values (expected groups V R G B, at least 2)", n);
-    if (n / 4 > VP_MAX_RAMP)
-        return fail(c, "%d points (expected at most %d)", n / 4,
-                    VP_MAX_RAMP);
+    if (n / 4 > set->max)
+        return fail(c, "%d points (expected at most %g)", n / 4, set->max);
     r->n = n / 4;
     for (i = 0; i < r->n; i++) {
         double x, v;
@@ -387,7 +413,7 @@ static int cmd_color(struct line_ctx *c)
         r->x[i] = (float)x;
         for (k = 0; k < 3; k++) {
             snprintf(name, sizeof name, "%c%d", "RGB"[k], i);
-            if (num(c, 2 + 4 * i + k, 0, 1, name, &v) < 0)
+            if (point_num(c, 2 + 4 * i + k, set, name, &v) < 0)
                 return -1;
             r->rgb[i][k] = (float)v;
         }
@@ -443,6 +469,7 @@ static int cmd_shading(struct line_ctx *c)
 static int cmd_light(struct line_ctx *c, int *user_lights)
 {
     vp_params *p = &c->s->p;
+    const vp_setting *set = vp_setting_find("lights");
     double v[6] = {0, 0, 0, 1, 1, 1};
     int i;
     if (c->ntok == 2 && is(c->tok[1], "clear")) {
@@ -456,7 +483,8 @@ static int cmd_light(struct line_ctx *c, int *user_lights)
                     c->ntok - 1);
     for (i = 0; i + 1 < c->ntok; i++) {
         static const char *nm[6] = {"DX", "DY", "DZ", "R", "G", "B"};
-        if (num(c, 1 + i, i < 3 ? -1e6 : 0, i < 3 ? 1e6 : 1, nm[i], &v[i]) < 0)
+        if (i < 3 ? num(c, 1 + i, -1e6, 1e6, nm[i], &v[i]) < 0
+                  : point_num(c, 1 + i, set, nm[i], &v[i]) < 0)
             return -1;
     }
     if (v[0] == 0 && v[1] == 0 && v[2] == 0)
@@ -465,9 +493,9 @@ static int cmd_light(struct line_ctx *c, int *user_lights)
         p->nlights = 0;
         *user_lights = 1;
     }
-    if (p->nlights >= VP_MAX_LIGHTS)
-        return fail(c, "too many lights (expected at most %d; use 'light "
-                       "clear')", VP_MAX_LIGHTS);
+    if (p->nlights >= set->max)
+        return fail(c, "too many lights (expected at most %g; use 'light "
+                       "clear')", set->max);
     for (i = 0; i < 3; i++) {
         p->lights[p->nlights].dir[i] = (float)v[i];
         p->lights[p->nlights].rgb[i] = (float)v[3 + i];

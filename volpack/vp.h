@@ -321,6 +321,9 @@ typedef struct vp_setting {
     unsigned stages;            /* VP_STAGE_* a change invalidates (0: read
                                    by compositing or the caller only) */
     unsigned part;              /* VP_PART_* */
+    double vmin, vmax;          /* compound types: the range of each
+                                   point's opacity or colour component, of
+                                   each light's colour component */
 } vp_setting;
 
 /* The table; *n receives its length. */

@@ -30,60 +30,60 @@ static const char *const mode_words[] = {"classified", "octree", "brute",
 
 static const vp_setting table[] = {
     /* name, type, field, count, min, max, flags, default, words,
-     * stages, part; in the order of the frame message's fields (view
+     * stages, part, vmin, vmax; in the order of the frame message's fields (view
      * part first) */
     {"view", VP_SET_VIEW, FIELD(view), 16, 0, 0, 0, 0, NULL, VW | SH,
-     VP_PART_VIEW},
+     VP_PART_VIEW, 0, 0},
     {"zoom", VP_SET_DOUBLE, FIELD(zoom), 1, 1e-6, 1e6, 0, 1, NULL, VW | SH,
-     VP_PART_VIEW},
+     VP_PART_VIEW, 0, 0},
     {"tx", VP_SET_DOUBLE, FIELD(tx), 1, -1e6, 1e6, 0, 0, NULL, VW | SH,
-     VP_PART_VIEW},
+     VP_PART_VIEW, 0, 0},
     {"ty", VP_SET_DOUBLE, FIELD(ty), 1, -1e6, 1e6, 0, 0, NULL, VW | SH,
-     VP_PART_VIEW},
+     VP_PART_VIEW, 0, 0},
     {"width", VP_SET_INT, FIELD(width), 1, 1, 8192, 0, 256, NULL, VW | SH,
-     VP_PART_VIEW},
+     VP_PART_VIEW, 0, 0},
     {"height", VP_SET_INT, FIELD(height), 1, 1, 8192, 0, 256, NULL,
-     VW | SH, VP_PART_VIEW},
+     VW | SH, VP_PART_VIEW, 0, 0},
     {"background", VP_SET_FLOAT, FIELD(background), 3, 0, 1, 0, 0, NULL, 0,
-     VP_PART_VIEW},
+     VP_PART_VIEW, 0, 0},
     {"opacity_scalar", VP_SET_RAMP, FIELD(opacity_scalar), 1, 2,
-     VP_MAX_RAMP, 0, 0, NULL, CL, VP_PART_TF},
+     VP_MAX_RAMP, 0, 0, NULL, CL, VP_PART_TF, 0, 1},
     {"opacity_gradient", VP_SET_RAMP, FIELD(opacity_gradient), 1, 0,
-     VP_MAX_RAMP, 0, 0, NULL, CL, VP_PART_TF},
+     VP_MAX_RAMP, 0, 0, NULL, CL, VP_PART_TF, 0, 1},
     {"color", VP_SET_COLOR_RAMP, FIELD(color), 1, 0, VP_MAX_RAMP, 0, 0,
-     NULL, CL, VP_PART_TF},
+     NULL, CL, VP_PART_TF, 0, 1},
     {"min_opacity", VP_SET_FLOAT, FIELD(min_opacity), 1, 0, 1,
-     VP_SET_MAX_OPEN, 0, NULL, CL, VP_PART_TF},
+     VP_SET_MAX_OPEN, 0, NULL, CL, VP_PART_TF, 0, 0},
     {"max_ray_opacity", VP_SET_FLOAT, FIELD(max_ray_opacity), 1, 0, 1,
-     VP_SET_MIN_OPEN, 1, NULL, 0, VP_PART_TF},
+     VP_SET_MIN_OPEN, 1, NULL, 0, VP_PART_TF, 0, 0},
     /* turning shading on or off changes what is classified (normals) */
     {"shading", VP_SET_INT, FIELD(shading), 1, 0, 1, 0, 0, NULL, CL | SH,
-     VP_PART_TF},
+     VP_PART_TF, 0, 0},
     {"ambient", VP_SET_FLOAT, FIELD(ambient), 1, 0, 100, 0, 0.1, NULL, SH,
-     VP_PART_TF},
+     VP_PART_TF, 0, 0},
     {"diffuse", VP_SET_FLOAT, FIELD(diffuse), 1, 0, 100, 0, 0.4, NULL, SH,
-     VP_PART_TF},
+     VP_PART_TF, 0, 0},
     {"specular", VP_SET_FLOAT, FIELD(specular), 1, 0, 100, 0, 0.5, NULL, SH,
-     VP_PART_TF},
+     VP_PART_TF, 0, 0},
     {"shininess", VP_SET_FLOAT, FIELD(shininess), 1, 0, 1e4, 0, 10, NULL,
-     SH, VP_PART_TF},
+     SH, VP_PART_TF, 0, 0},
     {"two_sided", VP_SET_INT, FIELD(two_sided), 1, 0, 1, 0, 0, NULL, SH,
-     VP_PART_TF},
+     VP_PART_TF, 0, 0},
     {"lights", VP_SET_LIGHTS, offsetof(vp_params, nlights), LIGHTS_SIZE, 1,
-     0, VP_MAX_LIGHTS, 0, 0, NULL, SH, VP_PART_TF},
+     0, VP_MAX_LIGHTS, 0, 0, NULL, SH, VP_PART_TF, 0, 1},
     {"depthcue", VP_SET_INT, FIELD(depthcue), 1, 0, 1, 0, 0, NULL, SH,
-     VP_PART_TF},
+     VP_PART_TF, 0, 0},
     {"dc_front", VP_SET_FLOAT, FIELD(dc_front), 1, 0, 100, VP_SET_MIN_OPEN,
-     1, NULL, SH, VP_PART_TF},
+     1, NULL, SH, VP_PART_TF, 0, 0},
     {"dc_density", VP_SET_FLOAT, FIELD(dc_density), 1, 0, 100, 0, 0, NULL,
-     SH, VP_PART_TF},
+     SH, VP_PART_TF, 0, 0},
     /* the view's factorisation depends on the sampling */
     {"slices_per_voxel", VP_SET_INT, FIELD(slices_per_voxel), 1, 1, 4,
-     VP_SET_POW2, 1, NULL, VW | SH, VP_PART_TF},
+     VP_SET_POW2, 1, NULL, VW | SH, VP_PART_TF, 0, 0},
     {"image_scale", VP_SET_FLOAT, FIELD(image_scale), 1, 0.125, 16, 0, 1,
-     NULL, VW | SH, VP_PART_TF},
+     NULL, VW | SH, VP_PART_TF, 0, 0},
     {"mode", VP_SET_INT, FIELD(mode), 1, 0, VP_MODE_COUNT - 1, 0,
-     VP_MODE_CLASSIFIED, mode_words, 0, VP_PART_TF},
+     VP_MODE_CLASSIFIED, mode_words, 0, VP_PART_TF, 0, 0},
 };
 
 #undef CL
@@ -231,10 +231,11 @@ static int check_ramp(const vp_setting *s, const vp_ramp *r, char *err,
     if (check_count(s, r->n, err, len))
         return VP_ERR_BAD_VALUE;
     for (i = 0; i < r->n; i++) {
-        if (!isfinite(r->x[i]) || !(r->y[i] >= 0.0f && r->y[i] <= 1.0f)) {
+        if (!isfinite(r->x[i])
+            || !(r->y[i] >= s->vmin && r->y[i] <= s->vmax)) {
             snprintf(err, len, "bad value for '%s' point %d: (%g, %g) "
-                     "(expected finite x, y in 0..1)", s->name, i,
-                     (double)r->x[i], (double)r->y[i]);
+                     "(expected finite x, y in %g..%g)", s->name, i,
+                     (double)r->x[i], (double)r->y[i], s->vmin, s->vmax);
             return VP_ERR_BAD_VALUE;
         }
         if (i > 0 && !(r->x[i] > r->x[i - 1])) {
@@ -261,10 +262,10 @@ static int check_color(const vp_setting *s, const vp_color_ramp *r,
             return VP_ERR_BAD_VALUE;
         }
         for (c = 0; c < 3; c++)
-            if (!(r->rgb[i][c] >= 0.0f && r->rgb[i][c] <= 1.0f)) {
+            if (!(r->rgb[i][c] >= s->vmin && r->rgb[i][c] <= s->vmax)) {
                 snprintf(err, len, "bad value for '%s' point %d: component "
-                         "%g (expected 0..1)", s->name, i,
-                         (double)r->rgb[i][c]);
+                         "%g (expected %g..%g)", s->name, i,
+                         (double)r->rgb[i][c], s->vmin, s->vmax);
                 return VP_ERR_BAD_VALUE;
             }
     }
@@ -289,9 +290,10 @@ static int check_lights(const vp_setting *s, const vp_params *p, char *err,
             return VP_ERR_BAD_VALUE;
         }
         for (c = 0; c < 3; c++)
-            if (!(L->rgb[c] >= 0.0f && L->rgb[c] <= 1.0f)) {
+            if (!(L->rgb[c] >= s->vmin && L->rgb[c] <= s->vmax)) {
                 snprintf(err, len, "bad value for 'light %d' colour: %g "
-                         "(expected 0..1)", l, (double)L->rgb[c]);
+                         "(expected %g..%g)", l, (double)L->rgb[c], s->vmin,
+                         s->vmax);
                 return VP_ERR_BAD_VALUE;
             }
     }

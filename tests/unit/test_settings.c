@@ -111,8 +111,8 @@ static void expand(char *out, size_t len, const char *tmpl,
     }
 }
 
-/* The line must be refused at t.scene:9 naming the setting (or, for a
- * compound one, the command), leaving the state as it was. */
+/* The line must be refused at t.scene:9 naming the setting, leaving the
+ * state as it was. */
 static void refused(const char *line, const char *name)
 {
     scene before;
@@ -201,10 +201,8 @@ static void walk_scene(const vp_setting *s)
     if (found == 2) {
         for (i = 0; i < (int)(sizeof compound / sizeof compound[0]); i++)
             if (!strcmp(compound[i].name, s->name)) {
-                char cmd[32];
-                sscanf(compound[i].good, "%31s", cmd);
                 if (compound[i].bad)
-                    refused(compound[i].bad, cmd);
+                    refused(compound[i].bad, s->name);
                 scene_init(&S);
                 tap_ok(scene_feed(&S, "t.scene", 9, compound[i].good)
                            == SCENE_NONE, "%s: '%s' accepted", s->name,
