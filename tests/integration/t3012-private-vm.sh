@@ -65,24 +65,32 @@ for how in KILL HUP QUIT INT2; do
 done
 
 # ---- a stopped PE and --timeout ----
+# 5 s, not less: under ASan on a loaded machine the first frame (which at
+# P > 1 also renders once to measure the bricks' times) can take over 2 s,
+# and the master would rightly time out before the PE is stopped.  If it
+# still does, writing the next line must not kill this shell (SIGPIPE:
+# ignored only after the master started, so it keeps the default).
 rm -f in err.txt; mkfifo in
-"$BIN/master" -n 2 --verbose --timeout 2 -o g%d.png - <in >out.txt 2>err.txt &
+"$BIN/master" -n 2 --verbose --timeout 5 -o g%d.png - <in >out.txt 2>err.txt &
 mpid=$!
+trap '' PIPE
 exec 3>in
 printf 'volume %s\nimage 48 48\nrender\n' "$vol" >&3
 wait_for_line 30 err.txt 'started a private pvmd in' || { cat err.txt; fail "no private pvmd"; }
 vmdir=$(sed -n 's/.*started a private pvmd in \([^,]*\),.*/\1/p' err.txt)
 dpid=$(PVM_TMP=$vmdir pvm_pid_of_daemon)
 pids=$(pe_pids err.txt)
-i=0; while [ ! -f g0.png ] && [ $i -lt 100 ]; do sleep 0.1; i=$((i + 1)); done
+i=0; while [ ! -f g0.png ] && [ $i -lt 300 ]; do sleep 0.1; i=$((i + 1)); done
+[ -f g0.png ] || { cat err.txt; fail "no first frame within 30 s"; }
 pe1=$(echo $pids | cut -d' ' -f2)
 kill -STOP "$pe1"
-echo render >&3
+echo render >&3 || :
 wait $mpid; rc=$?
 exec 3>&-
 [ $rc -ne 0 ] || fail "master did not fail on the stopped PE"
-grep -q 'no answer from the slaves within 2 s' err.txt || { cat err.txt; fail "no timeout message"; }
+grep -q 'no answer from the slaves within 5 s' err.txt || { cat err.txt; fail "no timeout message"; }
 all_gone "stopped PE $pe1 after --timeout"
+trap - PIPE
 
 # ---- --join and a stale address file ----
 stale=$TRASH/stale; mkdir -p "$stale"
