@@ -3,13 +3,20 @@
  * pipeline stages of volpack/ (shear-warp, Lacroute & Levoy 1994).
  * Only the volpack/ sources include it.
  *
- * Pipeline: vp_context.c (parameters, dirty flags, errors) ->
- * vp_view.c (factoring the view into shear and warp) ->
- * vp_classify.c (opacity, colour index, gradient, normal code) ->
- * vp_shade.c (per-view Phong tables, shading one voxel) ->
- * vp_rle.c / vp_octree.c / brute (vp_composite.c) fill shaded slices ->
- * vp_composite.c (slices into the float intermediate image) ->
- * vp_warp.c (2D warp to the final image) ; vp_brick.c (ownership, order).
+ * Pipeline, one file per stage, run in this order by vp_render.c (the
+ * render entry points):
+ *   vp_view.c      factor the view into shear and warp
+ *   vp_classify.c  opacity, colour index, gradient, normal code
+ *   vp_encode.c    the classified run-length copies (one per principal
+ *                  axis) and the slices shaded from them;
+ *                  vp_octree.c and vp_fill.c are the other slice sources
+ *                  (min-max octree; brute force and post-classified)
+ *   vp_shade.c     per-view Phong tables, shading one voxel
+ *   vp_composite.c slices into the float intermediate image, one plane
+ *                  at a time, each plane's row kernel from vp_kernel.c
+ *   vp_warp.c      the 2D warp to the final image
+ * vp_context.c holds the parameters, dirty flags and errors;
+ * vp_brick.c the brick's sample ownership and the bricks' order.
  *
  * Coordinate spaces named in comments:
  *   object  = voxel coordinates (x, y, z), global volume
@@ -90,7 +97,7 @@ typedef struct vp_slice {
     int any;            /* 1 when some voxel is nonempty */
 } vp_slice;
 
-/* Run-length classified volume for one principal axis (vp_rle.c). */
+/* Run-length classified volume for one principal axis (vp_encode.c). */
 typedef struct vp_rle {
     int built;
     size_t ni, nj, nk;      /* need-box dims in perm order */
@@ -121,7 +128,7 @@ typedef struct vp_rle {
     size_t nruns, nvox;
 } vp_rle;
 
-/* Freed blocks kept for reuse by the classified volume (vp_rle.c): a
+/* Freed blocks kept for reuse by the classified volume (vp_encode.c): a
  * transfer-function change rebuilds arrays of about the same sizes, and
  * fresh memory from the system costs a page fault per 4 KiB (a third of
  * a small volume's reclassification on these machines). */
@@ -452,7 +459,7 @@ static inline void vp__shade_fast(const vp_context *ctx, const vp_cvox *cv,
     out[3] = a;
 }
 
-/* vp_rle.c */
+/* vp_encode.c */
 int vp__rle_build(vp_context *ctx);
 /* Release the classified volume (its arrays go to ctx->pool). */
 void vp__rle_free(vp_context *ctx);
@@ -517,16 +524,68 @@ static inline void vp__opq_or4(uint64_t *row, long a, unsigned m)
         row[(a >> 6) + 1] |= (uint64_t)m >> (64 - sh);
 }
 
+/* Composite the brick's slices front to back into ctx->interm.  Errors:
+ * VP_ERR_NOMEM. */
+int vp__composite(vp_context *ctx);
+
+/* vp_fill.c: brute-force slices (classify and shade every voxel) */
 void vp__brute_fill(vp_context *ctx, int k, vp_slice *s);
 /* Post-classified path: slice voxels hold (scalar, gradient x, y, z). */
 void vp__post_fill(vp_context *ctx, int k, vp_slice *s);
-/* Post path empty-space skipping (vp_composite.c): the block min-max
- * ranges (once per volume) and which blocks are open under this frame's
- * ramp.  Errors: VP_ERR_NOMEM. */
+/* Post path empty-space skipping: the block min-max ranges (once per
+ * volume) and which blocks are open under this frame's ramp.  Errors:
+ * VP_ERR_NOMEM. */
 #define VP_PB 8
 int vp__post_open(vp_context *ctx);
 void vp__post_free(vp_context *ctx);
-int vp__composite(vp_context *ctx);
+
+/* vp_kernel.c: the row kernels.  vp_composite.c fills one vp_plane per
+ * sample plane, vp__kernel_choose picks its kernel once, and the kernel
+ * runs for each intermediate row the plane touches with that row's
+ * vp_row. */
+typedef struct vp_plane vp_plane;
+typedef struct vp_row {
+    float *im;              /* intermediate row b, vs floats a pixel */
+    uint64_t *ob;           /* its opaque-pixel bits */
+    long b;                 /* sheared row */
+    long x0, x1;            /* cells to sample: global perm i corners
+                               [x0, x1), owned by the brick, x0 < x1 */
+    const float *r00, *r01; /* slice s0's voxel rows j, j + 1 (padded) */
+    const float *r10, *r11; /* slice s1's, NULL without s1 */
+    float wy;               /* weight of voxel row j + 1 */
+    float dcb;              /* depth-cue factor of the row, 1 when off */
+    long ta0, ta1;          /* out: pixels written [ta0, ta1); in: -1, 0 */
+} vp_row;
+typedef void vp_row_kernel(const vp_plane *pl, vp_row *r);
+typedef struct vp_post_light {  /* per plane, post kernel only */
+    double lt[VP_MAX_LIGHTS][3]; /* unit light directions, eye space */
+    double hv[VP_MAX_LIGHTS][3]; /* unit halfway vectors (viewer +z) */
+    double geps;                /* world gradient below which normals
+                                   fade to ambient (vp__fade_gradient) */
+} vp_post_light;
+struct vp_plane {
+    const vp_context *ctx;  /* BORROWED */
+    vp_row_kernel *kernel;  /* chosen by vp__kernel_choose */
+    double si, sj;          /* perm i, j shift of the plane (shi k, shj k) */
+    double inv_sb;          /* 1 / sb */
+    long i0;                /* need-box low perm i */
+    long w;                 /* intermediate width */
+    long oai, ib;           /* unit scale: pixel a samples cell corner
+                               a - oai + ib */
+    int vs;                 /* floats a pixel and slice voxel */
+    float w00, w10, w01, w11; /* unit scale: bilinear weights */
+    float t;                /* weight of slice s1 */
+    const float *opc;       /* opacity correction, BORROWED */
+    float maxop;            /* max_ray_opacity */
+    const float *dca;       /* depth cue per pixel a, NULL when off */
+    const float *fw;        /* scaled: per pixel a its weight along a */
+    const long *fi;         /* and cell corner; BORROWED (ctx->scratch) */
+    vp_post_light post;
+};
+/* Set pl->kernel for a plane at unit image scale or not, with a second
+ * slice (two) or not, under ctx's mode and colour kind. */
+void vp__kernel_choose(const vp_context *ctx, vp_plane *pl, int unit,
+                       int two);
 
 /* Is voxel i of perm row j (padded-local indices li, lj) read by a pixel
  * that is not yet opaque?  With unit scale the voxel feeds pixels

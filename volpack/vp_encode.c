@@ -1,5 +1,5 @@
 /*
- * vp_rle.c: the run-length encoded classified volume (Lacroute & Levoy
+ * vp_encode.c: the run-length encoded classified volume (Lacroute & Levoy
  * 1994, section 4.1): after classification only voxels above the minimum
  * opacity are kept, as runs along the perm i axis, one copy per principal
  * viewing axis so that every view walks its slices in storage order.
