@@ -96,35 +96,6 @@ static void *pool_zalloc(vp_pool *pl, size_t bytes)
     return p;
 }
 
-/* vp__grow for pooled blocks: *cap (elements) >= want on success; the
- * old block is copied and given back; NULL (old block given back) on no
- * memory. */
-static void *pool_grow(vp_pool *pl, void *p, size_t *cap, size_t want,
-                       size_t elem)
-{
-    void *np;
-    if (p && want <= *cap)
-        return p;
-    if (want == 0)
-        want = 1;
-    if (want > ((size_t)-1 - POOL_HDR) / elem) {
-        pool_free(pl, p);
-        *cap = 0;
-        return NULL;
-    }
-    np = pool_alloc(pl, want * elem);
-    if (!np) {
-        pool_free(pl, p);
-        *cap = 0;
-        return NULL;
-    }
-    if (p)
-        memcpy(np, p, *cap * elem);
-    pool_free(pl, p);
-    *cap = pool_size(np) / elem;
-    return np;
-}
-
 void vp__pool_destroy(vp_pool *pl)
 {
     for (int i = 0; i < VP_POOL; i++) {
@@ -161,57 +132,162 @@ void vp__rle_free(vp_context *ctx)
     ctx->rle_valid = 0;
 }
 
-/* Replace the float opacities of r by 16-bit indices into a table of
- * its distinct opacities when there are at most 65536 of them (always
- * for 8-bit data without a gradient ramp; usually with one).  Lossless:
- * the table holds the exact floats.  Leaves r unchanged when there are
- * more distinct values or no memory (the float array stays valid). */
+/* ---- building one axis' copy ----
+ *
+ * Opacities are stored as 16-bit indices into a table of the distinct
+ * opacities (lossless: the table holds the exact floats) while there are
+ * at most VP_PAL_MAX of them (always for 8-bit data without a gradient
+ * ramp; usually with one), coded as each voxel is stored, so that no
+ * float copy exists at any time; past that many the voxels coded so far
+ * are turned into floats and the rest stored as floats. */
 #define PAL_SLOTS 131072u   /* open-addressing hash, load <= 1/2 */
 #ifndef VP_PAL_MAX
-#define VP_PAL_MAX 65536 /* (tests may build with fewer, to run the
-                             float fallback) */
+#define VP_PAL_MAX 65536 /* (a build with fewer runs the float fallback) */
 #endif
-static void palette_code(vp_pool *pl, vp_rle *r)
+
+/* The encoder's state while one axis is built. */
+typedef struct enc {
+    vp_rle *r;              /* the copy being built, BORROWED */
+    vp_pool *po;            /* the context's pool, BORROWED */
+    size_t run_cap;         /* entries allocated in r->runs */
+    size_t vox_cap;         /* entries allocated in r->vq or r->va, r->vn,
+                               r->vc (all the same) */
+    size_t nrun, nv;        /* entries used */
+    uint32_t *key;          /* palette hash: opacity bits, */
+    uint16_t *idx;          /* its index, */
+    uint8_t *used;          /* slot in use; OWNED, NULL after a fallback */
+} enc;
+
+/* Resize a voxel or run array to want elements, copying the first n; the
+ * old block goes back to the system (not to the pool: it would stay
+ * resident next to its bigger successor).  NULL on no memory (p kept). */
+static void *enc_resize(vp_pool *po, void *p, size_t n, size_t want,
+                        size_t elem)
 {
-    uint32_t *key = pool_alloc(pl, PAL_SLOTS * sizeof *key);
-    uint16_t *idx = pool_alloc(pl, PAL_SLOTS * sizeof *idx);
-    uint8_t *used = pool_zalloc(pl, PAL_SLOTS);
-    float *pal = pool_alloc(pl, VP_PAL_MAX * sizeof *pal);
-    uint16_t *vq = pool_alloc(pl, (r->nvox + 1) * sizeof *vq);
-    size_t npal = 0, v;
-    if (!key || !idx || !used || !pal || !vq)
-        goto fail;
-    for (v = 0; v < r->nvox; v++) {
-        uint32_t u, h;
-        memcpy(&u, &r->va[v], sizeof u);
-        h = (u * 2654435761u) >> 15;    /* top 17 bits */
-        while (used[h] && key[h] != u)
-            h = (h + 1) & (PAL_SLOTS - 1);
-        if (!used[h]) {
-            if (npal == VP_PAL_MAX)
-                goto fail;
-            used[h] = 1;
-            key[h] = u;
-            idx[h] = (uint16_t)npal;
-            pal[npal++] = r->va[v];
-        }
-        vq[v] = idx[h];
+    void *np;
+    if (want > ((size_t)-1 - 64) / elem)
+        return NULL;
+    np = pool_alloc(po, want * elem);
+    if (np && p)
+        memcpy(np, p, n * elem);
+    if (np && p)
+        free((char *)p - POOL_HDR);
+    return np;
+}
+
+/* Room for one more row (ni voxels, ni + 2 runs).  -1 on no memory. */
+static int enc_reserve(enc *e, size_t ni)
+{
+    vp_rle *r = e->r;
+    if (e->nrun + ni + 2 > e->run_cap) {
+        size_t want = e->run_cap * 2 + ni + 2;
+        uint16_t *np = enc_resize(e->po, r->runs, e->nrun, want,
+                                  sizeof *np);
+        if (!np)
+            return -1;
+        r->runs = np;
+        e->run_cap = want;
     }
-    pool_free(pl, key);
-    pool_free(pl, idx);
-    pool_free(pl, used);
-    pool_free(pl, r->va);
-    r->va = NULL;
-    r->vq = vq;
-    r->pal = pal;
-    r->npal = npal;
-    return;
-fail:
-    pool_free(pl, key);
-    pool_free(pl, idx);
-    pool_free(pl, used);
-    pool_free(pl, pal);
-    pool_free(pl, vq);
+    if (e->nv + ni > e->vox_cap) {
+        size_t want = e->vox_cap * 2 + ni, n = e->nv;
+        void *a = r->vq ? enc_resize(e->po, r->vq, n, want, 2)
+                        : enc_resize(e->po, r->va, n, want, 4);
+        uint16_t *vn = r->vn ? enc_resize(e->po, r->vn, n, want, 2) : NULL;
+        uint16_t *vc = r->vc ? enc_resize(e->po, r->vc, n, want, 2) : NULL;
+        /* on failure some arrays may have moved: keep what moved */
+        if (a) {
+            if (r->vq) r->vq = a; else r->va = a;
+        }
+        if (vn) r->vn = vn;
+        if (vc) r->vc = vc;
+        if (!a || (r->vn && !vn) || (r->vc && !vc))
+            return -1;
+        e->vox_cap = want;
+    }
+    return 0;
+}
+
+/* More than VP_PAL_MAX distinct opacities: the voxels coded so far become
+ * floats, and so will the rest.  -1 on no memory. */
+static int enc_to_float(enc *e)
+{
+    vp_rle *r = e->r;
+    float *va = pool_alloc(e->po, e->vox_cap * sizeof *va);
+    if (!va)
+        return -1;
+    for (size_t v = 0; v < e->nv; v++)
+        va[v] = r->pal[r->vq[v]];
+    pool_free(e->po, r->vq);
+    pool_free(e->po, r->pal);
+    r->vq = NULL;
+    r->pal = NULL;
+    r->npal = 0;
+    r->va = va;
+    return 0;
+}
+
+/* Store opacity a as voxel e->nv.  -1 on no memory. */
+static inline int enc_opacity(enc *e, float a)
+{
+    vp_rle *r = e->r;
+    uint32_t u, h;
+    if (!r->vq) {
+        r->va[e->nv] = a;
+        return 0;
+    }
+    memcpy(&u, &a, sizeof u);
+    h = (u * 2654435761u) >> 15;    /* top 17 bits */
+    while (e->used[h] && e->key[h] != u)
+        h = (h + 1) & (PAL_SLOTS - 1);
+    if (!e->used[h]) {
+        if (r->npal == VP_PAL_MAX) {
+            if (enc_to_float(e))
+                return -1;
+            r->va[e->nv] = a;
+            return 0;
+        }
+        e->used[h] = 1;
+        e->key[h] = u;
+        e->idx[h] = (uint16_t)r->npal;
+        r->pal[r->npal++] = a;
+    }
+    r->vq[e->nv] = e->idx[h];
+    return 0;
+}
+
+/* Run-length encode one row of classified voxels (src[0 .. ni), empty
+ * where a == 0) as row `row` of r.  -1 on no memory. */
+static int enc_row(enc *e, const vp_cvox *src, size_t row)
+{
+    vp_rle *r = e->r;
+    size_t ni = r->ni, len = 0, r0 = e->nrun, v0 = e->nv;
+    int in_run = 0;
+    if (enc_reserve(e, ni))
+        return -1;
+    for (size_t i = 0; i < ni; i++) {
+        int ne = src[i].a != 0.0f;
+        if (ne != in_run) {
+            r->runs[e->nrun++] = (uint16_t)len;
+            len = 0;
+            in_run = ne;
+        }
+        if (ne) {
+            if (enc_opacity(e, src[i].a))
+                return -1;
+            if (r->vn)
+                r->vn[e->nv] = src[i].n;
+            if (r->vc)
+                r->vc[e->nv] = src[i].c;
+            e->nv++;
+        }
+        len++;
+    }
+    r->runs[e->nrun++] = (uint16_t)len;
+    r->row_run[row] = r0;
+    r->row_vox[row] = v0;
+    r->row_nrun[row] = (uint32_t)(e->nrun - r0);
+    r->row_nvox[row] = (uint32_t)(e->nv - v0);
+    return 0;
 }
 
 /* Replace the absolute row offsets of r (in (k, j) order, with the
@@ -245,20 +321,37 @@ static int compact_rows(vp_pool *pl, vp_rle *r)
     return 0;
 }
 
+/* Copy n voxels' fields from index s of r's arrays to index d of the
+ * arrays a (opacity: 2 bytes coded, else 4), vn, vc. */
+static void vox_copy(const vp_rle *r, void *a, uint16_t *vn, uint16_t *vc,
+                     size_t d, size_t s, size_t n)
+{
+    if (r->vq)
+        memcpy((uint16_t *)a + d, r->vq + s, n * sizeof *r->vq);
+    else
+        memcpy((float *)a + d, r->va + s, n * sizeof *r->va);
+    if (vn)
+        memcpy(vn + d, r->vn + s, n * sizeof *vn);
+    if (vc)
+        memcpy(vc + d, r->vc + s, n * sizeof *vc);
+}
+
 /* Store the rows of r in (k, j) order, so that a slice's rows, read one
  * after the other while it is shaded, are contiguous in memory (the
- * build order of axis 0 interleaves the slices).  Returns -1 when out of
- * memory (r unchanged). */
+ * build order of axis 0 interleaves the slices).  The arrays are copied
+ * at their exact sizes and the old ones go back to the system.  Returns
+ * -1 when out of memory (r unchanged). */
 static int row_order(vp_pool *pl, vp_rle *r)
 {
     size_t nrows = r->nj * r->nk, nrun = 0, nv = 0;
+    size_t ab = r->vq ? sizeof *r->vq : sizeof *r->va;
     uint16_t *runs = pool_alloc(pl, (r->nruns + 1) * sizeof(uint16_t));
-    float *va = pool_alloc(pl, (r->nvox + 1) * sizeof(float));
+    void *a = pool_alloc(pl, (r->nvox + 1) * ab);
     uint16_t *vn = r->vn ? pool_alloc(pl, (r->nvox + 1) * sizeof(uint16_t)) : NULL;
     uint16_t *vc = r->vc ? pool_alloc(pl, (r->nvox + 1) * sizeof(uint16_t)) : NULL;
-    if (!runs || !va || (r->vn && !vn) || (r->vc && !vc)) {
+    if (!runs || !a || (r->vn && !vn) || (r->vc && !vc)) {
         pool_free(pl, runs);
-        pool_free(pl, va);
+        pool_free(pl, a);
         pool_free(pl, vn);
         pool_free(pl, vc);
         return -1;
@@ -266,11 +359,7 @@ static int row_order(vp_pool *pl, vp_rle *r)
     for (size_t row = 0; row < nrows; row++) {
         size_t n = r->row_nrun[row], m = r->row_nvox[row];
         memcpy(&runs[nrun], &r->runs[r->row_run[row]], n * sizeof *runs);
-        memcpy(&va[nv], &r->va[r->row_vox[row]], m * sizeof *va);
-        if (vn)
-            memcpy(&vn[nv], &r->vn[r->row_vox[row]], m * sizeof *vn);
-        if (vc)
-            memcpy(&vc[nv], &r->vc[r->row_vox[row]], m * sizeof *vc);
+        vox_copy(r, a, vn, vc, nv, r->row_vox[row], m);
         r->row_run[row] = nrun;
         r->row_vox[row] = nv;
         nrun += n;
@@ -278,188 +367,177 @@ static int row_order(vp_pool *pl, vp_rle *r)
     }
     r->row_run[nrows] = nrun;
     r->row_vox[nrows] = nv;
-    pool_free(pl, r->runs);
-    pool_free(pl, r->va);
-    pool_free(pl, r->vn);
-    pool_free(pl, r->vc);
+    free((char *)r->runs - POOL_HDR);
+    free((char *)(r->vq ? (void *)r->vq : (void *)r->va) - POOL_HDR);
+    if (r->vn)
+        free((char *)r->vn - POOL_HDR);
+    if (r->vc)
+        free((char *)r->vc - POOL_HDR);
     r->runs = runs;
-    r->va = va;
+    if (r->vq)
+        r->vq = a;
+    else
+        r->va = a;
     r->vn = vn;
     r->vc = vc;
     return 0;
 }
 
-/* Encode principal axis c.  The need-box is classified plane by plane in
- * storage order (cache friendly whatever the axis) into a scratch plane
- * of perm rows, and each finished row is run-length encoded; rows are
- * therefore stored in build order and found through per-row offsets. */
-static int encode_axis(vp_context *ctx, int c)
+/* Classify plane pl of the need-box for principal axis c into the
+ * scratch rows scr[row][i] (perm i fastest; empty voxels get a = 0),
+ * reading the volume in storage order: z planes for c = 2 and 0 (the
+ * scratch is then the plane transposed), y planes for c = 1. */
+static void classify_plane(const vp_context *ctx, int c, size_t pl,
+                           vp_cvox *scr, size_t ni)
 {
-    vp_rle *r = &ctx->rle[c];
-    vp_pool *po = &ctx->pool;
     const vp_brick *b = &ctx->brick;
-    int pm[3] = { (c + 1) % 3, (c + 2) % 3, c };
     size_t nb[3] = { ctx->nb_hi[0] - ctx->nb_lo[0],
                      ctx->nb_hi[1] - ctx->nb_lo[1],
                      ctx->nb_hi[2] - ctx->nb_lo[2] };
     size_t sy = ctx->sdim[0], sz = ctx->sdim[0] * ctx->sdim[1];
-    size_t ni = nb[pm[0]], nj = nb[pm[1]], nk = nb[pm[2]];
-    size_t run_cap = 0, nrun = 0, nv = 0, nrows;
-    /* capacities (elements) of va, vn, vc; vox_cap = the least of those
-     * in use */
-    size_t va_cap = 0, vn_cap = 0, vc_cap = 0, vox_cap = 0;
-    /* first sizes: the last build of this axis (a TF change rebuilds
-     * about the same), plus an eighth */
-    size_t hv = ctx->rle_hint[c][0], hr = ctx->rle_hint[c][1];
-    /* plane loop: z planes for c = 2 and 0, y planes for c = 1 */
-    size_t nplanes = c == 1 ? nb[1] : nb[2];
-    size_t prow = c == 0 ? nb[0] : nb[pm[1]];   /* scratch rows per plane */
-    vp_cvox *scr = NULL;
-    r->ni = ni;
-    r->nj = nj;
-    r->nk = nk;
-    nrows = nj * nk;
+    size_t nu = c == 1 ? nb[2] : nb[1], gx0 = ctx->nb_lo[0];
+    if (c == 0) {
+        /* the scratch is the plane transposed (row = x): walk it in tiles
+         * of UT lines of u, so that each x writes UT consecutive scratch
+         * voxels instead of one 8-byte store per scratch row, each a
+         * cache line and a page apart */
+        enum { UT = 16 };
+        size_t sb[UT], nbs[UT];
+        for (size_t u0 = 0; u0 < nu; u0 += UT) {
+            size_t nt = u0 + UT < nu ? UT : nu - u0;
+            for (size_t t = 0; t < nt; t++) {
+                size_t gy = ctx->nb_lo[1] + u0 + t;
+                size_t gz = ctx->nb_lo[2] + pl;
+                sb[t] = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy +
+                        (gx0 - b->glo[0]);
+                nbs[t] = ((gz - ctx->nb_lo[2]) * nb[1] +
+                          (gy - ctx->nb_lo[1])) * nb[0];
+            }
+            for (size_t x = 0; x < nb[0]; x++) {
+                vp_cvox *cv = &scr[x * ni + u0];
+                for (size_t t = 0; t < nt; t++) {
+                    size_t nx = nbs[t] + x;
+                    if (!vp__classify_fast(
+                            ctx, vp__value_at(ctx, sb[t] + x),
+                            ctx->gq ? ctx->gq[nx] : 0,
+                            ctx->nc ? ctx->nc[nx] : VP_NZERO, &cv[t]))
+                        cv[t].a = 0.0f;
+                }
+            }
+        }
+        return;
+    }
+    for (size_t u = 0; u < nu; u++) {
+        size_t gy = ctx->nb_lo[1] + (c == 1 ? pl : u);
+        size_t gz = ctx->nb_lo[2] + (c == 1 ? u : pl);
+        size_t sbase = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy +
+                       (gx0 - b->glo[0]);
+        size_t nbase = ((gz - ctx->nb_lo[2]) * nb[1] +
+                        (gy - ctx->nb_lo[1])) * nb[0];
+        for (size_t x = 0; x < nb[0]; x++) {
+            /* (row, i) of voxel (x, u) in this plane */
+            size_t row = c == 2 ? u : x, i = c == 2 ? x : u;
+            vp_cvox *cv = &scr[row * ni + i];
+            size_t nx = nbase + x;
+            if (!vp__classify_fast(ctx, vp__value_at(ctx, sbase + x),
+                                   ctx->gq ? ctx->gq[nx] : 0,
+                                   ctx->nc ? ctx->nc[nx] : VP_NZERO, cv))
+                cv->a = 0.0f;
+        }
+    }
+}
+
+/* The arrays of axis c's copy at their first sizes.  When another axis
+ * of the same classification is built, its voxel count is this one's
+ * too (the same voxels), and a row of ni voxels holds at most 2 runs per
+ * nonempty voxel plus one, so nothing grows; otherwise the last build of
+ * this axis (a TF change rebuilds about the same) plus an eighth.
+ * -1 on no memory. */
+static int enc_alloc(vp_context *ctx, int c, enc *e)
+{
+    vp_rle *r = &ctx->rle[c];
+    vp_pool *po = &ctx->pool;
+    size_t nrows = r->nj * r->nk, nvk = 0, hv, hr;
+    int known = 0;
+    for (int a = 0; a < 3; a++)
+        if (ctx->rle[a].built) {
+            known = 1;
+            nvk = ctx->rle[a].nvox;
+        }
+    if (known) {
+        hv = nvk + r->ni;
+        hr = nrows + 2 * nvk + r->ni + 2;
+    } else {
+        hv = ctx->rle_hint[c][0] + ctx->rle_hint[c][0] / 8;
+        hr = ctx->rle_hint[c][1] + ctx->rle_hint[c][1] / 8;
+        if (hv < 4096) hv = 4096;
+        if (hr < nrows * 2 + 64) hr = nrows * 2 + 64;
+    }
+    memset(e, 0, sizeof *e);
+    e->r = r;
+    e->po = po;
+    e->run_cap = hr;
+    e->vox_cap = hv;
     r->row_run = pool_alloc(po, (nrows + 1) * sizeof(size_t));
     r->row_vox = pool_alloc(po, (nrows + 1) * sizeof(size_t));
     r->row_nrun = pool_alloc(po, nrows * sizeof(uint32_t));
     r->row_nvox = pool_alloc(po, nrows * sizeof(uint32_t));
-    r->runs = pool_grow(po, NULL, &run_cap,
-                        (nrows * 2 + 64 > hr + hr / 8 ? nrows * 2 + 64
-                                                      : hr + hr / 8),
-                        sizeof(uint16_t));
-    {
-        /* only the fields the classification uses are stored */
-        size_t want = hv + hv / 8 > 4096 ? hv + hv / 8 : 4096;
-        r->va = pool_grow(po, NULL, &va_cap, want, sizeof(float));
-        vox_cap = va_cap;
-        if (ctx->need_norm) {
-            r->vn = pool_grow(po, NULL, &vn_cap, want, sizeof(uint16_t));
-            vox_cap = vn_cap < vox_cap ? vn_cap : vox_cap;
-        }
-        if (!ctx->ctab_const) {
-            r->vc = pool_grow(po, NULL, &vc_cap, want, sizeof(uint16_t));
-            vox_cap = vc_cap < vox_cap ? vc_cap : vox_cap;
-        }
-        if ((ctx->need_norm && !r->vn) || (!ctx->ctab_const && !r->vc))
-            goto out_nomem;
-    }
-    scr = pool_alloc(po, prow * ni * sizeof(vp_cvox));
-    if (!r->row_run || !r->row_vox || !r->row_nrun || !r->row_nvox ||
-        !r->runs || !r->va || !scr)
-        goto out_nomem;
-    for (size_t pl = 0; pl < nplanes; pl++) {
-        /* classify the plane in storage order into scr[row][i] */
-        size_t nu = c == 1 ? nb[2] : nb[1];
-        size_t gx0 = ctx->nb_lo[0];
-        if (c == 0) {
-            /* the scratch is the plane transposed (row = x): walk it in
-             * tiles of UT lines of u, so that each x writes UT
-             * consecutive scratch voxels instead of one 8-byte store per
-             * scratch row, each a cache line and a page apart */
-            enum { UT = 16 };
-            size_t sb[UT], nbs[UT];
-            for (size_t u0 = 0; u0 < nu; u0 += UT) {
-                size_t nt = u0 + UT < nu ? UT : nu - u0;
-                for (size_t t = 0; t < nt; t++) {
-                    size_t gy = ctx->nb_lo[1] + u0 + t;
-                    size_t gz = ctx->nb_lo[2] + pl;
-                    sb[t] = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy +
-                            (gx0 - b->glo[0]);
-                    nbs[t] = ((gz - ctx->nb_lo[2]) * nb[1] +
-                              (gy - ctx->nb_lo[1])) * nb[0];
-                }
-                for (size_t x = 0; x < nb[0]; x++) {
-                    vp_cvox *cv = &scr[x * ni + u0];
-                    for (size_t t = 0; t < nt; t++) {
-                        size_t nx = nbs[t] + x;
-                        if (!vp__classify_fast(
-                                ctx, vp__value_at(ctx, sb[t] + x),
-                                ctx->gq ? ctx->gq[nx] : 0,
-                                ctx->nc ? ctx->nc[nx] : VP_NZERO, &cv[t]))
-                            cv[t].a = 0.0f;
-                    }
-                }
-            }
-        } else {
-            for (size_t u = 0; u < nu; u++) {
-                size_t gy = ctx->nb_lo[1] + (c == 1 ? pl : u);
-                size_t gz = ctx->nb_lo[2] + (c == 1 ? u : pl);
-                size_t sbase = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy +
-                               (gx0 - b->glo[0]);
-                size_t nbase = ((gz - ctx->nb_lo[2]) * nb[1] +
-                                (gy - ctx->nb_lo[1])) * nb[0];
-                for (size_t x = 0; x < nb[0]; x++) {
-                    /* (row, i) of voxel (x, u) in this plane */
-                    size_t row = c == 2 ? u : x, i = c == 2 ? x : u;
-                    vp_cvox *cv = &scr[row * ni + i];
-                    size_t nx = nbase + x;
-                    if (!vp__classify_fast(ctx, vp__value_at(ctx, sbase + x),
-                                           ctx->gq ? ctx->gq[nx] : 0,
-                                           ctx->nc ? ctx->nc[nx] : VP_NZERO,
-                                           cv))
-                        cv->a = 0.0f;
-                }
-            }
-        }
-        /* encode the plane's rows */
-        for (size_t q = 0; q < prow; q++) {
-            const vp_cvox *src = &scr[q * ni];
+    r->runs = pool_alloc(po, hr * sizeof(uint16_t));
+    r->vq = pool_alloc(po, hv * sizeof(uint16_t));
+    r->pal = pool_alloc(po, VP_PAL_MAX * sizeof(float));
+    r->vn = ctx->need_norm ? pool_alloc(po, hv * sizeof(uint16_t)) : NULL;
+    r->vc = !ctx->ctab_const ? pool_alloc(po, hv * sizeof(uint16_t)) : NULL;
+    e->key = pool_alloc(po, PAL_SLOTS * sizeof *e->key);
+    e->idx = pool_alloc(po, PAL_SLOTS * sizeof *e->idx);
+    e->used = pool_zalloc(po, PAL_SLOTS);
+    return !r->row_run || !r->row_vox || !r->row_nrun || !r->row_nvox ||
+           !r->runs || !r->vq || !r->pal || (ctx->need_norm && !r->vn) ||
+           (!ctx->ctab_const && !r->vc) || !e->key || !e->idx || !e->used
+           ? -1 : 0;
+}
+
+/* Encode principal axis c: the need-box is classified plane by plane in
+ * storage order (cache friendly whatever the axis, classify_plane) into
+ * a scratch plane of perm rows, and each finished row is run-length
+ * encoded (enc_row); rows are stored in build order, found through
+ * per-row offsets, then put in slice order (row_order, axis 0 only) and
+ * the offsets compacted.  Errors: VP_ERR_NOMEM. */
+static int encode_axis(vp_context *ctx, int c)
+{
+    vp_rle *r = &ctx->rle[c];
+    vp_pool *po = &ctx->pool;
+    int pm[3] = { (c + 1) % 3, (c + 2) % 3, c };
+    size_t nb[3] = { ctx->nb_hi[0] - ctx->nb_lo[0],
+                     ctx->nb_hi[1] - ctx->nb_lo[1],
+                     ctx->nb_hi[2] - ctx->nb_lo[2] };
+    /* plane loop: z planes for c = 2 and 0, y planes for c = 1 */
+    size_t nplanes = c == 1 ? nb[1] : nb[2];
+    size_t prow = c == 0 ? nb[0] : nb[pm[1]];   /* scratch rows per plane */
+    size_t nrows;
+    vp_cvox *scr;
+    enc e;
+    int ok;
+    r->ni = nb[pm[0]];
+    r->nj = nb[pm[1]];
+    r->nk = nb[pm[2]];
+    nrows = r->nj * r->nk;
+    ok = enc_alloc(ctx, c, &e) == 0;
+    scr = pool_alloc(po, prow * r->ni * sizeof(vp_cvox));
+    for (size_t pl = 0; ok && scr && pl < nplanes; pl++) {
+        classify_plane(ctx, c, pl, scr, r->ni);
+        for (size_t q = 0; ok && q < prow; q++)
             /* perm (k, j) of scratch row q */
-            size_t k = c == 0 ? q : pl, j = c == 0 ? pl : q;
-            size_t row = k * nj + j, len = 0, r0 = nrun, v0 = nv;
-            int in_run = 0;
-            if (nrun + ni + 2 > run_cap) {
-                r->runs = pool_grow(po, r->runs, &run_cap,
-                                   run_cap * 2 + ni + 2, sizeof(uint16_t));
-                if (!r->runs)
-                    goto out_nomem;
-            }
-            if (nv + ni > vox_cap) {
-                size_t want = vox_cap * 2 + ni;
-                r->va = pool_grow(po, r->va, &va_cap, want, sizeof(float));
-                vox_cap = va_cap;
-                if (r->vn) {
-                    r->vn = pool_grow(po, r->vn, &vn_cap, want,
-                                      sizeof(uint16_t));
-                    vox_cap = vn_cap < vox_cap ? vn_cap : vox_cap;
-                }
-                if (r->vc) {
-                    r->vc = pool_grow(po, r->vc, &vc_cap, want,
-                                      sizeof(uint16_t));
-                    vox_cap = vc_cap < vox_cap ? vc_cap : vox_cap;
-                }
-                if (!r->va || (ctx->need_norm && !r->vn) ||
-                    (!ctx->ctab_const && !r->vc))
-                    goto out_nomem;
-            }
-            for (size_t i = 0; i < ni; i++) {
-                int ne = src[i].a != 0.0f;
-                if (ne != in_run) {
-                    r->runs[nrun++] = (uint16_t)len;
-                    len = 0;
-                    in_run = ne;
-                }
-                if (ne) {
-                    r->va[nv] = src[i].a;
-                    if (r->vn)
-                        r->vn[nv] = src[i].n;
-                    if (r->vc)
-                        r->vc[nv] = src[i].c;
-                    nv++;
-                }
-                len++;
-            }
-            r->runs[nrun++] = (uint16_t)len;
-            r->row_run[row] = r0;
-            r->row_vox[row] = v0;
-            r->row_nrun[row] = (uint32_t)(nrun - r0);
-            r->row_nvox[row] = (uint32_t)(nv - v0);
-        }
+            ok = enc_row(&e, &scr[q * r->ni],
+                         c == 0 ? q * r->nj + pl : pl * r->nj + q) == 0;
     }
     pool_free(po, scr);
-    scr = NULL;
-    r->nruns = nrun;
-    r->nvox = nv;
+    pool_free(po, e.key);
+    pool_free(po, e.idx);
+    pool_free(po, e.used);
+    if (!ok || !scr)
+        goto out_nomem;
+    r->nruns = e.nrun;
+    r->nvox = e.nv;
     {
         /* rows in (k, j) order make row_run/row_vox prefix arrays (row
          * lengths are differences), so the per-row counts can go; axes
@@ -472,8 +550,8 @@ static int encode_axis(vp_context *ctx, int c)
                       r->row_vox[row] + r->row_nvox[row] ==
                           r->row_vox[row + 1];
         if (ordered) {
-            r->row_run[nrows] = nrun;
-            r->row_vox[nrows] = nv;
+            r->row_run[nrows] = e.nrun;
+            r->row_vox[nrows] = e.nv;
         } else if (row_order(po, r))
             goto out_nomem;
     }
@@ -483,11 +561,9 @@ static int encode_axis(vp_context *ctx, int c)
     r->row_nvox = NULL;
     if (compact_rows(po, r))
         goto out_nomem;
-    palette_code(po, r);
     r->built = 1;
     return VP_OK;
 out_nomem:
-    pool_free(po, scr);
     return vp__fail(ctx, VP_ERR_NOMEM,
                     "no memory for the classified volume (axis %d)", c);
 }
@@ -501,19 +577,25 @@ void vp_classify_axes_set(vp_context *ctx, int all)
 }
 
 /* Make the classified copies, reclassifying when the classification
- * changed: the current principal axis first, then the other two, as
- * VolPack classifies its three copies, so that an orbit never stalls at
- * an axis switch (a transfer-function change pays for three; mode
- * octree is the path for exploring transfer functions).  Errors:
+ * changed: all three, as VolPack classifies its three copies, so that an
+ * orbit never stalls at an axis switch (a transfer-function change pays
+ * for three; mode octree is the path for exploring transfer functions),
+ * axis 0 first (its reordering copy then meets no other copy: the peak
+ * is that of the finished copies), then the pool's leftover blocks go
+ * back to the system; or only the current axis when lazy.  Errors:
  * VP_ERR_NOMEM. */
 int vp__rle_build(vp_context *ctx)
 {
-    int rc, c = ctx->v.axis;
-    if ((rc = rle_build_axis(ctx, c)) || ctx->rle_lazy)
-        return rc;
-    for (int k = 1; k < 3; k++)
-        if ((rc = rle_build_axis(ctx, (c + k) % 3)))
+    int rc, built = 0;
+    if (ctx->rle_lazy)
+        return rle_build_axis(ctx, ctx->v.axis);
+    for (int c = 0; c < 3; c++) {
+        built += !ctx->rle_valid || !ctx->rle[c].built;
+        if ((rc = rle_build_axis(ctx, c)))
             return rc;
+    }
+    if (built)
+        vp__pool_destroy(&ctx->pool);
     return VP_OK;
 }
 
