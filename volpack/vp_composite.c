@@ -61,24 +61,32 @@ static int slices_prepare(vp_context *ctx)
         }
         s->k = -1;
         s->any = 0;
+        s->ring = ph;
     }
     ctx->slices_clean = 0;
     return VP_OK;
 }
 
+/* Zero the nonempty spans of padded rows [p0, p1) of slice s. */
+static void rows_clear(vp_context *ctx, vp_slice *s, size_t p0, size_t p1)
+{
+    size_t pw = vp__nb_perm(ctx, 0) + 2;
+    for (size_t j = p0; j < p1; j++) {
+        if (s->sx0[j] < s->sx1[j])
+            memset(vp__slice_row(s, j, pw, ctx->vst) +
+                   (size_t)s->sx0[j] * ctx->vst, 0,
+                   (size_t)(s->sx1[j] - s->sx0[j]) * ctx->vst *
+                   sizeof(float));
+        s->sx0[j] = 1;
+        s->sx1[j] = 0;
+    }
+}
+
 /* Zero the nonempty spans of a slice before it is refilled. */
 static void slice_clear(vp_context *ctx, vp_slice *s)
 {
-    size_t pw = vp__nb_perm(ctx, 0) + 2, ph = vp__nb_perm(ctx, 1) + 2;
     if (s->any)
-        for (size_t j = 0; j < ph; j++) {
-            if (s->sx0[j] < s->sx1[j])
-                memset(&s->px[(j * pw + (size_t)s->sx0[j]) * ctx->vst], 0,
-                       (size_t)(s->sx1[j] - s->sx0[j]) * ctx->vst *
-                       sizeof(float));
-            s->sx0[j] = 1;
-            s->sx1[j] = 0;
-        }
+        rows_clear(ctx, s, 0, vp__nb_perm(ctx, 1) + 2);
     s->any = 0;
     s->k = -1;
 }
@@ -86,6 +94,7 @@ static void slice_clear(vp_context *ctx, vp_slice *s)
 /* Get the shaded slice k into the ring, keeping slice keep if held. */
 static vp_slice *slice_get(vp_context *ctx, int k, int keep)
 {
+    size_t nj = vp__nb_perm(ctx, 1);
     vp_slice *s;
     for (int r = 0; r < 2; r++)
         if (ctx->slice[r].k == k)
@@ -93,11 +102,12 @@ static vp_slice *slice_get(vp_context *ctx, int k, int keep)
     s = ctx->slice[0].k == keep && keep >= 0 ? &ctx->slice[1]
                                               : &ctx->slice[0];
     slice_clear(ctx, s);
+    s->ring = nj + 2;
     switch (ctx->p.mode) {
-    case VP_MODE_CLASSIFIED: vp__rle_fill(ctx, k, s); break;
-    case VP_MODE_OCTREE: vp__octree_fill(ctx, k, s); break;
+    case VP_MODE_CLASSIFIED: vp__rle_fill(ctx, k, s, 0, nj); break;
+    case VP_MODE_OCTREE: vp__octree_fill(ctx, k, s, 0, nj); break;
     case VP_MODE_POST: vp__post_fill(ctx, k, s); break;
-    default: vp__brute_fill(ctx, k, s); break;
+    default: vp__brute_fill(ctx, k, s, 0, nj); break;
     }
     s->k = k;
     return s;
@@ -151,63 +161,64 @@ static int cells_post(const vp_slice *s0, const vp_slice *s1, long lj,
     return *c0 < *c1;
 }
 
-/* Composite one sample plane at perm depth kk of slice s0 (and s1 =
- * slice k+1 weighted t when given; kk = k + t then, while a plane beyond
- * the first or last slice takes s0 alone) into the intermediate image:
- * what is the same for every row goes into a vp_plane and the row kernel
- * is chosen once (vp__kernel_choose); each intermediate row the plane
- * touches gets the cells it samples and the slice rows they read.
- * Errors: VP_ERR_NOMEM (sample tables). */
-static int plane_composite(vp_context *ctx, double kk, double t,
-                           const vp_slice *s0, const vp_slice *s1)
+/* Set up the sample plane at perm depth kk (weight t of a second slice
+ * when two): what is the same for every row goes into pl, its row kernel
+ * is chosen once (vp__kernel_choose), and [pl->b_lo, pl->b_hi) are the
+ * intermediate rows it may touch.  Errors: VP_ERR_NOMEM (sample
+ * tables). */
+static int plane_setup(vp_context *ctx, double kk, double t, int two,
+                       vp_plane *pl)
 {
     const vp_view *v = &ctx->v;
     const vp_params *p = &ctx->p;
-    int w = v->w, h = v->h, dc = p->depthcue, vs = ctx->vst;
-    int unit = v->sa == 1.0 && v->sb == 1.0, post = p->mode == VP_MODE_POST;
+    int w = v->w, h = v->h;
     double si = v->shi * kk, sj = v->shj * kk, ibf = floor(si), jbf = floor(sj);
-    long cli, chi, clj, chj, b_lo, b_hi, obi = (long)v->ob;
-    long j0 = (long)vp__nb_lo_perm(ctx, 1), jb = (long)jbf;
-    size_t pw = vp__nb_perm(ctx, 0) + 2;
-    float uwx = (float)(si - ibf), uwy = (float)(sj - jbf), dcz = 1.0f;
-    vp_plane pl;
-    vp__brick_cells(ctx, 0, &cli, &chi);
-    vp__brick_cells(ctx, 1, &clj, &chj);
-    pl.ctx = ctx;
-    pl.si = si;
-    pl.sj = sj;
-    pl.inv_sb = 1.0 / v->sb;
-    pl.i0 = (long)vp__nb_lo_perm(ctx, 0);
-    pl.w = w;
-    pl.oai = (long)v->oa;
-    pl.ib = (long)ibf;
-    pl.vs = vs;
-    pl.t = (float)t;
-    pl.opc = ctx->opc;
-    pl.maxop = p->max_ray_opacity;
-    pl.dca = dc ? ctx->dc_a : NULL;
+    float uwx = (float)(si - ibf), uwy = (float)(sj - jbf);
+    pl->ctx = ctx;
+    pl->unit = v->sa == 1.0 && v->sb == 1.0;
+    pl->is_post = p->mode == VP_MODE_POST;
+    pl->si = si;
+    pl->sj = sj;
+    pl->inv_sb = 1.0 / v->sb;
+    pl->i0 = (long)vp__nb_lo_perm(ctx, 0);
+    pl->j0 = (long)vp__nb_lo_perm(ctx, 1);
+    pl->pw = vp__nb_perm(ctx, 0) + 2;
+    pl->w = w;
+    pl->oai = (long)v->oa;
+    pl->obi = (long)v->ob;
+    pl->ib = (long)ibf;
+    pl->jb = (long)jbf;
+    pl->vs = ctx->vst;
+    pl->t = (float)t;
+    pl->opc = ctx->opc;
+    pl->maxop = p->max_ray_opacity;
+    pl->dca = p->depthcue ? ctx->dc_a : NULL;
+    pl->dcz = p->depthcue
+        ? (float)(p->dc_front *
+                  exp(-p->dc_density * (v->dep[0] + v->dep[3] * kk)))
+        : 1.0f;
     /* unit scale: the bilinear weights are the plane's */
-    pl.w00 = (1.0f - uwx) * (1.0f - uwy);
-    pl.w10 = uwx * (1.0f - uwy);
-    pl.w01 = (1.0f - uwx) * uwy;
-    pl.w11 = uwx * uwy;
-    pl.fw = NULL;
-    pl.fi = NULL;
-    vp__kernel_choose(ctx, &pl, unit, s1 != NULL);
-    if (dc)
-        dcz = (float)(p->dc_front *
-                      exp(-p->dc_density * (v->dep[0] + v->dep[3] * kk)));
-    if (unit) {
+    pl->uwy = uwy;
+    pl->w00 = (1.0f - uwx) * (1.0f - uwy);
+    pl->w10 = uwx * (1.0f - uwy);
+    pl->w01 = (1.0f - uwx) * uwy;
+    pl->w11 = uwx * uwy;
+    pl->fw = NULL;
+    pl->fi = NULL;
+    vp__brick_cells(ctx, 0, &pl->cli, &pl->chi);
+    vp__brick_cells(ctx, 1, &pl->clj, &pl->chj);
+    vp__kernel_choose(ctx, pl, pl->unit, two);
+    if (pl->unit) {
         /* fj = b - ob + jb */
-        b_lo = clj + obi - jb;
-        b_hi = chj + obi - jb;
+        pl->b_lo = pl->clj + pl->obi - pl->jb;
+        pl->b_hi = pl->chj + pl->obi - pl->jb;
     } else {
-        b_lo = (long)floor(v->sb * ((double)clj - sj) + v->ob) - 1;
-        b_hi = (long)ceil(v->sb * ((double)chj - sj) + v->ob) + 1;
+        pl->b_lo = (long)floor(v->sb * ((double)pl->clj - sj) + v->ob) - 1;
+        pl->b_hi = (long)ceil(v->sb * ((double)pl->chj - sj) + v->ob) + 1;
     }
-    if (b_lo < 0) b_lo = 0;
-    if (b_hi > h) b_hi = h;
-    if (!unit && !post) {
+    if (pl->b_lo < 0) pl->b_lo = 0;
+    if (pl->b_hi > h) pl->b_hi = h;
+    if (!pl->unit && !pl->is_post) {
         /* the sample position along a is the same for every row of the
          * plane: tabulate cell corners and weights once */
         double inv_s = 1.0 / v->sa;
@@ -225,38 +236,67 @@ static int plane_composite(vp_context *ctx, double kk, double t,
             ctx->scratch_fi[a] = fi;
             ctx->scratch[a] = (float)(xf - (double)fi);
         }
-        pl.fw = ctx->scratch;
-        pl.fi = ctx->scratch_fi;
+        pl->fw = ctx->scratch;
+        pl->fi = ctx->scratch_fi;
     }
-    for (long b = b_lo; b < b_hi; b++) {
-        double jf = unit ? 0.0 : (b - v->ob) * pl.inv_sb + sj;
-        long fj = unit ? b - obi + jb : (long)floor(jf), lj;
+    return VP_OK;
+}
+
+/* The voxel row (global perm j) that intermediate row b samples from
+ * (with the one after it, weight *wy of the second). */
+static inline long plane_fj(const vp_plane *pl, long b, float *wy)
+{
+    const vp_view *v = &pl->ctx->v;
+    double jf;
+    long fj;
+    if (pl->unit) {
+        *wy = pl->uwy;
+        return b - pl->obi + pl->jb;
+    }
+    jf = (b - v->ob) * pl->inv_sb + pl->sj;
+    fj = (long)floor(jf);
+    *wy = (float)(jf - (double)fj);
+    return fj;
+}
+
+/* Composite rows [b0, b1) of plane pl from slice s0 (and s1 when the
+ * plane has two) into the intermediate image: each row gets the cells it
+ * samples and the slice rows they read, and runs the plane's kernel. */
+static void plane_rows(vp_context *ctx, const vp_plane *pl,
+                       const vp_slice *s0, const vp_slice *s1, long b0,
+                       long b1)
+{
+    int vs = pl->vs;
+    size_t pw = pl->pw;
+    for (long b = b0; b < b1; b++) {
+        float wy;
+        long fj = plane_fj(pl, b, &wy), lj;
         int c0, c1;
         vp_row r;
-        if (fj < clj || fj >= chj)
+        if (fj < pl->clj || fj >= pl->chj)
             continue;
-        lj = fj - j0 + 1;
-        if (!(post ? cells_post : cells)(s0, s1, lj, &c0, &c1))
+        lj = fj - pl->j0 + 1;
+        if (!(pl->is_post ? cells_post : cells)(s0, s1, lj, &c0, &c1))
             continue;
         /* cells as global corners, owned only */
-        r.x0 = c0 - 1 + pl.i0;
-        r.x1 = c1 - 1 + pl.i0;
-        if (r.x0 < cli) r.x0 = cli;
-        if (r.x1 > chi) r.x1 = chi;
+        r.x0 = c0 - 1 + pl->i0;
+        r.x1 = c1 - 1 + pl->i0;
+        if (r.x0 < pl->cli) r.x0 = pl->cli;
+        if (r.x1 > pl->chi) r.x1 = pl->chi;
         if (r.x0 >= r.x1)
             continue;
-        r.r00 = &s0->px[(size_t)lj * pw * vs];
-        r.r01 = r.r00 + pw * vs;
-        r.r10 = s1 ? &s1->px[(size_t)lj * pw * vs] : NULL;
-        r.r11 = s1 ? r.r10 + pw * vs : NULL;
-        r.im = &ctx->interm[(size_t)b * w * vs];
+        r.r00 = vp__slice_row(s0, (size_t)lj, pw, vs);
+        r.r01 = vp__slice_row(s0, (size_t)lj + 1, pw, vs);
+        r.r10 = s1 ? vp__slice_row(s1, (size_t)lj, pw, vs) : NULL;
+        r.r11 = s1 ? vp__slice_row(s1, (size_t)lj + 1, pw, vs) : NULL;
+        r.im = &ctx->interm[(size_t)b * pl->w * vs];
         r.ob = &ctx->opq[(size_t)b * ctx->opq_wpr];
         r.b = b;
-        r.wy = unit ? uwy : (float)(jf - (double)fj);
-        r.dcb = dc ? dcz * ctx->dc_b[b] : 1.0f;
+        r.wy = wy;
+        r.dcb = pl->dca ? pl->dcz * ctx->dc_b[b] : 1.0f;
         r.ta0 = -1;
         r.ta1 = 0;
-        pl.kernel(&pl, &r);
+        pl->kernel(pl, &r);
         if (r.ta0 >= 0) {
             if (r.ta0 < ctx->bx0) ctx->bx0 = (int)r.ta0;
             if (r.ta1 > ctx->bx1) ctx->bx1 = (int)r.ta1;
@@ -264,6 +304,77 @@ static int plane_composite(vp_context *ctx, double kk, double t,
             if (b + 1 > ctx->by1) ctx->by1 = (int)b + 1;
         }
     }
+}
+
+/* Composite one sample plane at perm depth kk of slice s0 (and s1 =
+ * slice k+1 weighted t when given; kk = k + t then, while a plane beyond
+ * the first or last slice takes s0 alone) into the intermediate image.
+ * Errors: VP_ERR_NOMEM. */
+static int plane_composite(vp_context *ctx, double kk, double t,
+                           const vp_slice *s0, const vp_slice *s1)
+{
+    vp_plane pl;
+    int rc = plane_setup(ctx, kk, t, s1 != NULL, &pl);
+    if (!rc)
+        plane_rows(ctx, &pl, s0, s1, pl.b_lo, pl.b_hi);
+    return rc;
+}
+
+/* Slice k's plane when there is one plane per slice and no second slice
+ * (slices_per_voxel 1, every mode but post): the slice is filled,
+ * composited and cleared VP_BAND voxel rows at a time, in a ring of
+ * VP_BAND + 2 padded rows of ctx->slice[0], so that the rows it shades
+ * are still in cache when they are composited and cleared (a whole slice
+ * of a 512^2 need-box is 2 MB grey, 4 MB in colour: more than a core's
+ * cache, and it was written, read and cleared in three passes).  Each
+ * intermediate row is composited once its two slice rows are filled;
+ * the opaque pixels a fill consults belong to rows not yet composited
+ * from this slice, as when the slice is filled whole, so the image is
+ * the same.  Errors: VP_ERR_NOMEM. */
+#define VP_BAND 16
+static int slice_banded(vp_context *ctx, int k)
+{
+    vp_slice *s = &ctx->slice[0];
+    size_t nj = vp__nb_perm(ctx, 1), ph = nj + 2, clr = 0;
+    vp_plane pl;
+    long b;
+    int rc;
+    slice_clear(ctx, s);
+    if ((rc = plane_setup(ctx, (double)k, 0.0, 0, &pl)))
+        return rc;
+    s->ring = VP_BAND + 2 < ph ? VP_BAND + 2 : ph;
+    b = pl.b_lo;
+    for (size_t j = 0; j < nj; j += VP_BAND) {
+        size_t je = j + VP_BAND < nj ? j + VP_BAND : nj, keep;
+        long bs = b;
+        float wy;
+        switch (ctx->p.mode) {
+        case VP_MODE_CLASSIFIED: vp__rle_fill(ctx, k, s, j, je); break;
+        case VP_MODE_OCTREE: vp__octree_fill(ctx, k, s, j, je); break;
+        default: vp__brute_fill(ctx, k, s, j, je); break;
+        }
+        /* padded rows 0 .. je are filled (and je + 1 too, a pad, at the
+         * end): the rows whose lj + 1 is among them */
+        while (b < pl.b_hi &&
+               (je == nj || plane_fj(&pl, b, &wy) - pl.j0 + 2 <= (long)je))
+            b++;
+        plane_rows(ctx, &pl, s, NULL, bs, b);
+        /* the padded rows before the next row's lj are done: clear them
+         * before the ring reuses their places */
+        keep = je + 1;
+        if (je < nj && b < pl.b_hi) {
+            long lj = plane_fj(&pl, b, &wy) - pl.j0 + 1;
+            if (lj < (long)keep)
+                keep = lj > 0 ? (size_t)lj : 0;
+        }
+        if (keep > clr) {
+            rows_clear(ctx, s, clr, keep);
+            clr = keep;
+        }
+    }
+    rows_clear(ctx, s, clr, ph);
+    s->any = 0;
+    s->k = -1;
     return VP_OK;
 }
 
@@ -314,6 +425,11 @@ int vp__composite(vp_context *ctx)
         double off = spv % 2 ? 0.0 : 0.5 / spv;
         int m0 = k == 0 ? -spv : 0, m1 = spv;
         vp_slice *s0, *s1 = NULL;
+        if (spv == 1 && ctx->p.mode != VP_MODE_POST) {
+            if ((rc = slice_banded(ctx, (int)k)))
+                return rc;
+            continue;
+        }
         s0 = slice_get(ctx, (int)k, between ? (int)k + 1 : -1);
         if (between)
             s1 = slice_get(ctx, (int)k + 1, (int)k);

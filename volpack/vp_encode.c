@@ -710,7 +710,8 @@ static void shade_span(const vp_context *ctx, const vp_rle *r, size_t vx,
  * loop for palette-coded opacities (grey, constant colour, shaded: the
  * common case, VolPack's rendervolume scene), else calls shade_span. */
 static inline __attribute__((always_inline)) void
-rle_fill_body(vp_context *ctx, int k, vp_slice *s, const int hot)
+rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
+              const int hot)
 {
     const vp_rle *r = &ctx->rle[ctx->v.axis];
     size_t kk = (size_t)k - vp__nb_lo_perm(ctx, 2), pw = r->ni + 2;
@@ -719,12 +720,14 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, const int hot)
     long ibk = (long)floor(ctx->v.shi * k), jbk = (long)floor(ctx->v.shj * k);
     if (k < (int)vp__nb_lo_perm(ctx, 2) || kk >= r->nk)
         return;
-    for (size_t j = 0; j < r->nj; j++) {
+    if (jh > r->nj)
+        jh = r->nj;
+    for (size_t j = jl; j < jh; j++) {
         size_t rq = kk * (r->nj + 1) + j;
         const uint16_t *run = &r->runs[r->sl_run[kk] + r->rr_run[rq]];
         const uint16_t *rend = &r->runs[r->sl_run[kk] + r->rr_run[rq + 1]];
         size_t vx = r->sl_vox[kk] + r->rr_vox[rq];
-        float *px = &s->px[(j + 1) * pw * (size_t)vs];
+        float *px = vp__slice_row(s, j + 1, pw, vs);
         size_t i = 0;
         int x0 = -1, x1 = -1;
         long nn = -1;       /* first voxel >= i that a non-opaque pixel
@@ -786,11 +789,12 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, const int hot)
     }
 }
 
-void vp__rle_fill(vp_context *ctx, int k, vp_slice *s)
+void vp__rle_fill(vp_context *ctx, int k, vp_slice *s, size_t j0,
+                  size_t j1)
 {
     const vp_rle *r = &ctx->rle[ctx->v.axis];
     if (ctx->grey && ctx->sh_mode == 1 && r->vq && r->vn)
-        rle_fill_body(ctx, k, s, 1);
+        rle_fill_body(ctx, k, s, j0, j1, 1);
     else
-        rle_fill_body(ctx, k, s, 0);
+        rle_fill_body(ctx, k, s, j0, j1, 0);
 }

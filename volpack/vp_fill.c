@@ -16,7 +16,8 @@
 
 /* Brute-force path: classify and shade every voxel of slice k (global
  * perm k) of the need-box. */
-void vp__brute_fill(vp_context *ctx, int k, vp_slice *s)
+void vp__brute_fill(vp_context *ctx, int k, vp_slice *s, size_t jl,
+                    size_t jh)
 {
     const int *pm = ctx->v.perm;
     size_t ni = vp__nb_perm(ctx, 0), nj = vp__nb_perm(ctx, 1);
@@ -24,15 +25,17 @@ void vp__brute_fill(vp_context *ctx, int k, vp_slice *s)
     size_t pw = ni + 2, o[3];
     vp_cvox cv;
     o[pm[2]] = (size_t)k;
-    for (size_t jj = 0; jj < nj; jj++) {
+    if (jh > nj)
+        jh = nj;
+    for (size_t jj = jl; jj < jh; jj++) {
         int x0 = -1, x1 = -1;
+        float *px = vp__slice_row(s, jj + 1, pw, ctx->vst);
         o[pm[1]] = j0 + jj;
         for (size_t ii = 0; ii < ni; ii++) {
             o[pm[0]] = i0 + ii;
             if (!vp__classify(ctx, o[0], o[1], o[2], &cv))
                 continue;
-            vp__shade_fast(ctx, &cv,
-                           &s->px[((jj + 1) * pw + ii + 1) * ctx->vst]);
+            vp__shade_fast(ctx, &cv, &px[(ii + 1) * ctx->vst]);
             ctx->st.nonempty_voxels++;
             if (x0 < 0)
                 x0 = (int)ii + 1;

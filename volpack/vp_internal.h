@@ -95,7 +95,16 @@ typedef struct vp_slice {
     size_t rows_cap;    /* entries allocated in sx0, sx1 */
     int k;              /* global perm k held, -1 none */
     int any;            /* 1 when some voxel is nonempty */
+    size_t ring;        /* padded rows held: row p is at p % ring (the
+                           whole slice, or a band of rows in turn) */
 } vp_slice;
+
+/* Padded row p of slice s (vst floats a voxel, pw voxels a row). */
+static inline float *vp__slice_row(const vp_slice *s, size_t p, size_t pw,
+                                   int vst)
+{
+    return &s->px[(p % s->ring) * pw * (size_t)vst];
+}
 
 /* Run-length classified volume for one principal axis (vp_encode.c). */
 typedef struct vp_rle {
@@ -465,13 +474,17 @@ int vp__rle_build(vp_context *ctx);
 void vp__rle_free(vp_context *ctx);
 /* Free the pool itself (context free). */
 void vp__pool_destroy(vp_pool *pl);
-void vp__rle_fill(vp_context *ctx, int k, vp_slice *s);
+/* The slice fills shade voxel rows [j0, j1) (need-box local perm j) of
+ * slice k (global perm k) into s. */
+void vp__rle_fill(vp_context *ctx, int k, vp_slice *s, size_t j0,
+                  size_t j1);
 
 /* vp_octree.c */
 int vp__octree_build(vp_context *ctx);
 void vp__octree_free(vp_context *ctx);
 int vp__octree_open(vp_context *ctx);           /* per classification */
-void vp__octree_fill(vp_context *ctx, int k, vp_slice *s);
+void vp__octree_fill(vp_context *ctx, int k, vp_slice *s, size_t j0,
+                     size_t j1);
 
 /* vp_composite.c */
 /* Opaque pixels of an intermediate row (ctx->opq).  First pixel >= a
@@ -529,7 +542,8 @@ static inline void vp__opq_or4(uint64_t *row, long a, unsigned m)
 int vp__composite(vp_context *ctx);
 
 /* vp_fill.c: brute-force slices (classify and shade every voxel) */
-void vp__brute_fill(vp_context *ctx, int k, vp_slice *s);
+void vp__brute_fill(vp_context *ctx, int k, vp_slice *s, size_t j0,
+                    size_t j1);
 /* Post-classified path: slice voxels hold (scalar, gradient x, y, z). */
 void vp__post_fill(vp_context *ctx, int k, vp_slice *s);
 /* Post path empty-space skipping: the block min-max ranges (once per
@@ -566,13 +580,21 @@ typedef struct vp_post_light {  /* per plane, post kernel only */
 struct vp_plane {
     const vp_context *ctx;  /* BORROWED */
     vp_row_kernel *kernel;  /* chosen by vp__kernel_choose */
+    int unit;               /* unit image scale */
+    int is_post;            /* post-classified */
     double si, sj;          /* perm i, j shift of the plane (shi k, shj k) */
     double inv_sb;          /* 1 / sb */
-    long i0;                /* need-box low perm i */
+    long i0, j0;            /* need-box low perm i, j */
+    size_t pw;              /* padded slice row, voxels */
     long w;                 /* intermediate width */
     long oai, ib;           /* unit scale: pixel a samples cell corner
                                a - oai + ib */
+    long obi, jb;           /* and row b voxel row b - obi + jb */
+    long cli, chi, clj, chj; /* the brick's cells along perm i, j */
+    long b_lo, b_hi;        /* intermediate rows the plane may touch */
     int vs;                 /* floats a pixel and slice voxel */
+    float dcz;              /* depth-cue factor of the plane's depth */
+    float uwy;              /* unit scale: weight of voxel row j + 1 */
     float w00, w10, w01, w11; /* unit scale: bilinear weights */
     float t;                /* weight of slice s1 */
     const float *opc;       /* opacity correction, BORROWED */

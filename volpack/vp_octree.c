@@ -130,7 +130,8 @@ int vp__octree_open(vp_context *ctx)
 /* Classify and shade the voxels of open blocks in slice k (and, with
  * opaque-pixel skipping on, only those a non-opaque pixel reads), from the blocked
  * copy. */
-void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
+void vp__octree_fill(vp_context *ctx, int k, vp_slice *s, size_t jl,
+                     size_t jh)
 {
     const vp_octree *o = &ctx->oct;
     const int *pm = ctx->v.perm;
@@ -148,11 +149,13 @@ void vp__octree_fill(vp_context *ctx, int k, vp_slice *s)
         ist[q] = inb[pm[q]];    /* in-block stride of perm axis q */
     if (kk >= ctx->nb_hi[pm[2]] - ctx->nb_lo[pm[2]])
         return;
-    for (size_t j = 0; j < nj; j++) {
+    if (jh > nj)
+        jh = nj;
+    for (size_t j = jl; j < jh; j++) {
         int x0 = -1, x1 = -1;
         size_t bb = (kk / B) * bstr[pm[2]] + (j / B) * bstr[pm[1]];
         size_t off_jk = (kk % B) * ist[2] + (j % B) * ist[1];
-        float *px = &s->px[(j + 1) * pw * (size_t)ctx->vst];
+        float *px = vp__slice_row(s, j + 1, pw, ctx->vst);
         vp_vis_rows vr = { NULL, NULL, 0, 0 };
         if (skip && !vp__vis_rows_init(ctx, k, j0 + (long)j, i0, &vr))
             continue;
