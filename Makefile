@@ -299,7 +299,7 @@ I_LIBEXEC  := $(DESTDIR)$(PREFIX)/libexec/pvr
 I_MAN      := $(DESTDIR)$(PREFIX)/share/man
 I_SHARE    := $(DESTDIR)$(PREFIX)/share/pvr
 I_DOC      := $(DESTDIR)$(PREFIX)/share/doc/pvr
-MAN_PAGES  := $(wildcard man/*.[1-9])
+MAN_PAGES  := master/pvr-master.1 master/pvr-render.1 common/pvr-scene.5
 INSTALLED  := $(I_BIN)/pvr-master $(I_BIN)/pvr-render $(I_LIBEXEC)/pvr-slave \
               $(I_SHARE)/demo.scene $(I_DOC)/README.md $(I_DOC)/LICENSE \
               $(foreach m,$(MAN_PAGES),$(I_MAN)/man$(subst .,,$(suffix $(m)))/$(notdir $(m)))
