@@ -532,6 +532,15 @@ static int cmd_quality(struct line_ctx *c)
     return 0;
 }
 
+static int cmd_max_anisotropy(struct line_ctx *c)
+{
+    if (nargs(c, 1, 1, "R (0 = off)") < 0 ||
+        set_word(c, 1, "R", "max_anisotropy", 0) < 0)
+        return -1;
+    c->s->changed |= SCENE_CH_QUALITY;
+    return 0;
+}
+
 static int cmd_mode(struct line_ctx *c)
 {
     const vp_setting *set = vp_setting_find("mode");
@@ -654,7 +663,7 @@ int scene_feed(scene *s, const char *file, int line, const char *text)
         "volume", "image", "background", "opacity", "color", "min-opacity",
         "max-ray-opacity", "shading", "light", "depthcue", "quality", "mode",
         "view", "rotate", "scale", "translate", "render", "quit",
-        "spacing"};
+        "spacing", "max-anisotropy"};
     struct line_ctx c;
     char buf[8192];
     char *p;
@@ -728,12 +737,13 @@ int scene_feed(scene *s, const char *file, int line, const char *text)
         rc = nargs(&c, 0, 0, "no arguments") < 0 ? -1 : SCENE_QUIT;
         break;
     case 18: rc = cmd_spacing(&c); break;
+    case 19: rc = cmd_max_anisotropy(&c); break;
     default:
         rc = fail(&c, "unknown command (expected one of volume, image, "
                       "background, opacity, color, min-opacity, "
                       "max-ray-opacity, shading, light, depthcue, quality, "
                       "mode, view, rotate, scale, translate, render, quit, "
-                      "spacing)");
+                      "spacing, max-anisotropy)");
         break;
     }
     if (rc >= 0) {          /* the renderer's check, at this line */
@@ -883,6 +893,7 @@ int scene_write(const scene *s, const char *volpath, char *b, size_t len)
     else
         PUT("depthcue off\n");
     PUT("quality %d %.9g\n", p->slices_per_voxel, (double)p->image_scale);
+    PUT("max-anisotropy %d\n", p->max_anisotropy);
     PUT("mode %s\n", p->mode >= 0 && p->mode < VP_MODE_COUNT ? modes[p->mode]
         : "?");
     if ((size_t)n < len)

@@ -87,7 +87,7 @@ static int page_command_ok(const char *cmd)
     static const char *ok[] = {
         "background", "opacity", "color", "min-opacity", "max-ray-opacity",
         "shading", "light", "depthcue", "quality", "mode", "view", "rotate",
-        "scale", "translate", "preset"};
+        "scale", "translate", "preset", "max-anisotropy"};
     size_t i;
 
     for (i = 0; i < sizeof ok / sizeof ok[0]; i++)

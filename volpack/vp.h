@@ -247,6 +247,12 @@ typedef struct vp_params {
                                    (the finer in-slice spacing: a coarser
                                    axis gets more pixels a voxel) */
     int mode;                   /* enum vp_mode */
+    int max_anisotropy;         /* pre-classified modes: an axis whose
+                                   spacing is more than this times the
+                                   finest is refined by k = ceil(ratio /
+                                   max_anisotropy) before classification
+                                   (the data linearly interpolated to k
+                                   samples a voxel); 0 = never */
     /* view */
     double view[16];            /* framed world -> eye rotation/scale,
                                    row-major (see "World coordinates") */

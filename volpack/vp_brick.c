@@ -74,8 +74,10 @@ double vp_brick_order_key(vp_context *ctx, const size_t lo[3],
     if (vp__view_update(ctx))
         return 0.0;
     ray_dir(v, d);
+    /* lo, hi in the caller's index space (times ref_k in the volume in
+     * use, vp_refine.c) */
     for (int k = 0; k < 3; k++)
-        key += d[k] * ((double)lo[k] + (double)hi[k]) * 0.5;
+        key += d[k] * ctx->ref_k[k] * ((double)lo[k] + (double)hi[k]) * 0.5;
     return key;
 }
 

@@ -131,6 +131,7 @@ void vp_context_free(vp_context *ctx)
     free(ctx->scratch);
     free(ctx->scratch_fi);
     free(ctx->opq);
+    free(ctx->ref_vox);
     free(ctx);
 }
 
@@ -151,7 +152,8 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
 {
     vp__begin(ctx);
     static const char ax[3] = { 'x', 'y', 'z' };
-    size_t n = 1;
+    size_t n = 1, sdim[3];
+    double m[12] = { 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0 };
     if (!b || !voxels)
         return vp__fail(ctx, VP_ERR_BAD_VALUE,
                         "vp_volume_set: null brick or voxels");
@@ -173,17 +175,17 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
                             "glo <= lo < hi <= ghi <= dim)", ax[d],
                             b->lo[d], b->hi[d], b->glo[d], b->ghi[d],
                             b->dim[d]);
-        ctx->sdim[d] = b->ghi[d] - b->glo[d];
-        n *= ctx->sdim[d];
+        sdim[d] = b->ghi[d] - b->glo[d];
+        n *= sdim[d];
     }
     if (type == VP_TYPE_FLOAT32) {
         const float *f = voxels;
         float lo = INFINITY, hi = -INFINITY;
         for (size_t i = 0; i < n; i++) {
             if (!isfinite(f[i])) {
-                size_t x = i % ctx->sdim[0];
-                size_t y = (i / ctx->sdim[0]) % ctx->sdim[1];
-                size_t z = i / ctx->sdim[0] / ctx->sdim[1];
+                size_t x = i % sdim[0];
+                size_t y = (i / sdim[0]) % sdim[1];
+                size_t z = i / sdim[0] / sdim[1];
                 return vp__fail(ctx, VP_ERR_DATA,
                                 "vp_volume_set: voxel (%zu,%zu,%zu) is %s "
                                 "(expected a finite float)",
@@ -199,31 +201,72 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
         ctx->vmin = 0.0f;
         ctx->vmax = type == VP_TYPE_UINT8 ? 255.0f : 65535.0f;
     }
+    ctx->have_volume = 1;
+    ctx->src_brick = *b;
+    ctx->src_type = type;
+    ctx->src_voxels = voxels;
+    memcpy(ctx->src_xf, m, sizeof m);
+    ctx->ref_k[0] = ctx->ref_k[1] = ctx->ref_k[2] = 1;
+    vp__volume_use(ctx, b, type, voxels, m);
+    return VP_OK;
+}
+
+/* xf, gw and their identity flags from m (checked: finite, nonsingular) */
+static void xform_apply(vp_context *ctx, const double m[12])
+{
+    double l[3][3], det;
+    int ident = 1;
+    for (int i = 0; i < 12; i++)
+        if (m[i] != ((i % 5 == 0) ? 1.0 : 0.0))
+            ident = 0;
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            l[r][c] = m[r * 4 + c];
+    det = l[0][0] * (l[1][1] * l[2][2] - l[1][2] * l[2][1]) -
+          l[0][1] * (l[1][0] * l[2][2] - l[1][2] * l[2][0]) +
+          l[0][2] * (l[1][0] * l[2][1] - l[1][1] * l[2][0]);
+    memcpy(ctx->xf, m, sizeof ctx->xf);
+    ctx->xf_ident = ident;
+    /* world gradient = inverse transpose of l times the index gradient:
+     * gw[r][c] = inv(l)[c][r] = cofactor(l)[r][c] / det */
+    ctx->gw[0][0] = (l[1][1] * l[2][2] - l[1][2] * l[2][1]) / det;
+    ctx->gw[0][1] = -(l[1][0] * l[2][2] - l[1][2] * l[2][0]) / det;
+    ctx->gw[0][2] = (l[1][0] * l[2][1] - l[1][1] * l[2][0]) / det;
+    ctx->gw[1][0] = -(l[0][1] * l[2][2] - l[0][2] * l[2][1]) / det;
+    ctx->gw[1][1] = (l[0][0] * l[2][2] - l[0][2] * l[2][0]) / det;
+    ctx->gw[1][2] = -(l[0][0] * l[2][1] - l[0][1] * l[2][0]) / det;
+    ctx->gw[2][0] = (l[0][1] * l[1][2] - l[0][2] * l[1][1]) / det;
+    ctx->gw[2][1] = -(l[0][0] * l[1][2] - l[0][2] * l[1][0]) / det;
+    ctx->gw[2][2] = (l[0][0] * l[1][1] - l[0][1] * l[1][0]) / det;
+    ctx->gw_ident = ident;
+}
+
+void vp__volume_use(vp_context *ctx, const vp_brick *b, int type,
+                    const void *voxels, const double m[12])
+{
     ctx->brick = *b;
     ctx->type = type;
     ctx->voxels = voxels;
-    ctx->have_volume = 1;
-    xform_identity(ctx);
+    for (int d = 0; d < 3; d++)
+        ctx->sdim[d] = b->ghi[d] - b->glo[d];
+    xform_apply(ctx, m);
     vp__needbox(ctx);
-    /* everything derived from the voxels is stale */
+    /* everything derived from the voxels and their transform is stale */
     vp__rle_free(ctx);
     vp__octree_free(ctx);
     vp__post_free(ctx);
     vp__grad_free(ctx);
     ctx->tf_valid = 0;
+    ctx->rle_valid = 0;
     ctx->view_valid = 0;
     ctx->shade_valid = 0;
     ctx->slice[0].k = ctx->slice[1].k = -1;
-    ctx->err = 0;
-    ctx->msg[0] = '\0';
-    return VP_OK;
 }
 
 int vp_volume_xform_set(vp_context *ctx, const double m[12])
 {
     vp__begin(ctx);
     double l[3][3], det;
-    int ident = 1;
     if (!ctx->have_volume)
         return vp__fail(ctx, VP_ERR_STATE,
                         "vp_volume_xform_set: no volume set (call "
@@ -237,8 +280,6 @@ int vp_volume_xform_set(vp_context *ctx, const double m[12])
                             "vp_volume_xform_set: bad value for 'm[%d][%d]':"
                             " %g (expected finite, |m| <= 1e12)", i / 4,
                             i % 4, m[i]);
-        if (m[i] != ((i % 5 == 0) ? 1.0 : 0.0))
-            ident = 0;
     }
     for (int r = 0; r < 3; r++)
         for (int c = 0; c < 3; c++)
@@ -258,29 +299,11 @@ int vp_volume_xform_set(vp_context *ctx, const double m[12])
                             "(determinant %g; expected three independent "
                             "axis vectors)", det);
     }
-    memcpy(ctx->xf, m, sizeof ctx->xf);
-    ctx->xf_ident = ident;
-    /* world gradient = inverse transpose of l times the index gradient:
-     * gw[r][c] = inv(l)[c][r] = cofactor(l)[r][c] / det */
-    ctx->gw[0][0] = (l[1][1] * l[2][2] - l[1][2] * l[2][1]) / det;
-    ctx->gw[0][1] = -(l[1][0] * l[2][2] - l[1][2] * l[2][0]) / det;
-    ctx->gw[0][2] = (l[1][0] * l[2][1] - l[1][1] * l[2][0]) / det;
-    ctx->gw[1][0] = -(l[0][1] * l[2][2] - l[0][2] * l[2][1]) / det;
-    ctx->gw[1][1] = (l[0][0] * l[2][2] - l[0][2] * l[2][0]) / det;
-    ctx->gw[1][2] = -(l[0][0] * l[2][1] - l[0][1] * l[2][0]) / det;
-    ctx->gw[2][0] = (l[0][1] * l[1][2] - l[0][2] * l[1][1]) / det;
-    ctx->gw[2][1] = -(l[0][0] * l[1][2] - l[0][2] * l[1][0]) / det;
-    ctx->gw[2][2] = (l[0][0] * l[1][1] - l[0][1] * l[1][0]) / det;
-    ctx->gw_ident = ident;
-    /* gradients, normals, classification and the view depend on it */
-    vp__rle_free(ctx);
-    vp__octree_free(ctx);
-    vp__post_free(ctx);
-    vp__grad_free(ctx);
-    ctx->rle_valid = 0;
-    ctx->view_valid = 0;
-    ctx->shade_valid = 0;
-    ctx->slice[0].k = ctx->slice[1].k = -1;
+    memcpy(ctx->src_xf, m, sizeof ctx->src_xf);
+    /* the caller's volume until vp__refine_update finds it coarse */
+    ctx->ref_k[0] = ctx->ref_k[1] = ctx->ref_k[2] = 1;
+    vp__volume_use(ctx, &ctx->src_brick, ctx->src_type, ctx->src_voxels,
+                   m);
     return VP_OK;
 }
 
@@ -376,11 +399,12 @@ int vp_count_nonempty(vp_context *ctx, const size_t lo[3], const size_t hi[3],
     if (!ctx->have_volume)
         return vp__fail(ctx, VP_ERR_STATE,
                         "vp_count_nonempty: no volume set");
-    if ((rc = vp__tf_update(ctx)))
+    if ((rc = vp__refine_update(ctx)) || (rc = vp__tf_update(ctx)))
         return rc;
     for (int d = 0; d < 3; d++) {
-        l[d] = lo[d] < b->glo[d] ? b->glo[d] : lo[d];
-        h[d] = hi[d] > b->ghi[d] ? b->ghi[d] : hi[d];
+        size_t k = (size_t)ctx->ref_k[d];
+        l[d] = lo[d] * k < b->glo[d] ? b->glo[d] : lo[d] * k;
+        h[d] = hi[d] * k > b->ghi[d] ? b->ghi[d] : hi[d] * k;
         if (l[d] >= h[d])
             return VP_OK;
     }

@@ -172,9 +172,20 @@ typedef struct vp_octree {
 struct vp_context {
     /* ---- user parameters ---- */
     int have_volume;
-    vp_brick brick;             /* copied */
+    vp_brick src_brick;         /* the volume as the caller gave it: */
+    const void *src_voxels;     /* BORROWED */
+    int src_type;               /* enum vp_type */
+    double src_xf[12];          /* its index -> world transform */
+    /* The volume in use (the pipeline reads only these): the caller's,
+     * or along the axes with ref_k > 1 its refined copy (vp_refine.c),
+     * the brick's index ranges times ref_k, float32 data. */
+    int ref_k[3];               /* refinement factor per index axis */
+    void *ref_vox;              /* the refined copy's stored box, OWNED */
+    size_t ref_cap;             /* bytes allocated in ref_vox */
+    vp_brick brick;
     int type;                   /* enum vp_type */
-    const void *voxels;         /* BORROWED, stored box [glo, ghi) */
+    const void *voxels;         /* src_voxels or ref_vox, stored box
+                                   [glo, ghi) */
     size_t sdim[3];             /* stored box dims */
     double xf[12];              /* index -> world, row-major 3x4 */
     int xf_ident;               /* xf is the identity */
@@ -300,6 +311,17 @@ static inline void vp__begin(vp_context *ctx)
 double vp__now_ms(void);
 void *vp__grow(void *ptr, size_t *cap, size_t want, size_t elem);
 size_t vp__tsize(int type);
+
+/* vp_context.c: make (b, type, voxels, transform m) the volume in use and
+ * invalidate everything derived from it (m already checked). */
+void vp__volume_use(vp_context *ctx, const vp_brick *b, int type,
+                    const void *voxels, const double m[12]);
+/* vp_refine.c: make the volume in use match the parameters (the caller's
+ * volume, or its copy refined along its coarse axes for max_anisotropy
+ * in a pre-classified mode); run before any stage reads the volume.
+ * Errors: VP_ERR_NOMEM. */
+#define VP_REFINE_MAX 16        /* largest refinement factor of an axis */
+int vp__refine_update(vp_context *ctx);
 
 /* vp_view.c: factor the current view (global dims), fill ctx->v. */
 int vp__view_update(vp_context *ctx);

@@ -84,6 +84,10 @@ static const vp_setting table[] = {
      NULL, VW | SH, VP_PART_TF, 0, 0},
     {"mode", VP_SET_INT, FIELD(mode), 1, 0, VP_MODE_COUNT - 1, 0,
      VP_MODE_CLASSIFIED, mode_words, 0, VP_PART_TF, 0, 0},
+    /* a change of the refinement factor resets the volume in use
+     * (vp__refine_update) */
+    {"max_anisotropy", VP_SET_INT, FIELD(max_anisotropy), 1, 0, 64, 0, 2,
+     NULL, CL | SH | VW, VP_PART_TF, 0, 0},
 };
 
 #undef CL

@@ -44,6 +44,9 @@ int vp__view_update(vp_context *ctx)
     if (!ctx->have_volume || !ctx->have_params)
         return vp__fail(ctx, VP_ERR_STATE,
                         "volume or parameters not set before rendering");
+    /* the first stage of every render: settle the volume in use */
+    if (vp__refine_update(ctx))
+        return ctx->err;
     if (ctx->view_valid)
         return VP_OK;
     memset(v, 0, sizeof *v);
@@ -228,9 +231,17 @@ int vp_view_toward(vp_context *ctx, double d[3])
 {
     vp__begin(ctx);
     int rc = vp__view_update(ctx);
+    double l = 0.0;
     if (rc)
         return rc;
-    memcpy(d, ctx->v.toward, 3 * sizeof(double));
+    /* in the caller's index space: k steps along a refined axis are
+     * one of its voxels */
+    for (int k = 0; k < 3; k++) {
+        d[k] = ctx->v.toward[k] / ctx->ref_k[k];
+        l += d[k] * d[k];
+    }
+    for (int k = 0; k < 3; k++)
+        d[k] /= sqrt(l);
     return VP_OK;
 }
 

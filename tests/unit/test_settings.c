@@ -45,6 +45,7 @@ static const struct {
     {"slices_per_voxel", "quality %s {image_scale}"},
     {"image_scale", "quality {slices_per_voxel} %s"},
     {"mode", "mode %s"},
+    {"max_anisotropy", "max-anisotropy %s"},
 };
 
 /* Compound settings: a scene line with a bad value and a good one. */
