@@ -250,9 +250,14 @@ typedef struct vp_params {
     int max_anisotropy;         /* pre-classified modes: an axis whose
                                    spacing is more than this times the
                                    finest is refined by k = ceil(ratio /
-                                   max_anisotropy) before classification
-                                   (the data linearly interpolated to k
-                                   samples a voxel); 0 = never */
+                                   max_anisotropy), at most 16, before
+                                   classification (the data linearly
+                                   interpolated to k float samples a
+                                   voxel over the same box: 4 k bytes a
+                                   voxel more, k times the classification
+                                   work; vp_refine.c); 0 = never.  Brick
+                                   coordinates in every call stay the
+                                   caller's voxels. */
     /* view */
     double view[16];            /* framed world -> eye rotation/scale,
                                    row-major (see "World coordinates") */

@@ -9,12 +9,16 @@
  *    vp_brick_order and warped once, as the slaves do), for a smooth
  *    ball and VolPack's brainsmall head (when installed), wherever the
  *    path's model keeps the silhouette on the reference ray caster
- *    (tests/ref); where it does not (every 4th slice: pre-classified
- *    opacities interpolated across a ramp's foot; a gradient ramp on
- *    brainsmall's sharp skin) within 0.01 of the reference's own loss,
- *    and each path renders every copy as the reference does in its
- *    model (IoU >= 0.97; test_aniso says why, with the numbers); the
- *    reference ray caster keeps the ball's silhouette for every copy;
+ *    (tests/ref); where it does not (a gradient ramp on brainsmall's
+ *    sharp skin; with max-anisotropy 0 also every 4th slice on the
+ *    pre-classified paths: opacities interpolated across a ramp's foot)
+ *    within 0.01 of the reference's own loss, and each path renders
+ *    every copy as the reference does in its model (IoU >= 0.97;
+ *    test_aniso says why, with the numbers); the reference ray caster
+ *    keeps the ball's silhouette for every copy;
+ *  - max-anisotropy: nothing changes where no axis is refined
+ *    (bit-identical), and a refined render is the render of the data
+ *    refined in the test (test_refine);
  *  - a ball of radius R sampled on an ellipsoidal grid (spacing 1, 1.6,
  *    2.5): each pixel's alpha is 1 - (1 - a)^chord, chord = 2 sqrt(R^2 -
  *    r^2) world units, within one sample spacing of chord;
@@ -394,6 +398,11 @@ static float *ref_model(const uint8_t *vol, const size_t dim[3],
  *    voxels wide, see a smaller gradient (the copy has lost the edge's
  *    sharpness; no renderer can restore it); without the gradient term
  *    every path keeps 0.998-0.9996.
+ * With max-anisotropy R > 0 (the default 2) the pre-classified paths
+ * refine the coarse axis before classifying (vp_refine.c): they classify
+ * data interpolated over at most R world units, so their model becomes
+ * the post path's (the ball's every 4th slice then keeps 0.991-0.996;
+ * brainsmall's gradient loss stays, as it does on the post path).
  * So for every copy and mode: (1) the path renders the copy as the
  * reference ray caster renders it in the path's own model (IoU >= 0.97:
  * where a geometric bias would show); (2) the copy has the original's
@@ -403,7 +412,8 @@ static float *ref_model(const uint8_t *vol, const size_t dim[3],
  * (every 2nd and 3rd slice meet (2) at 0.97 outright). */
 static void test_aniso(const char *what, const uint8_t *vol,
                        const size_t dim[3], const vp_params *base,
-                       const size_t *ks, int nk, const int *modes, int nm)
+                       const size_t *ks, int nk, const int *modes, int nm,
+                       int max_aniso)
 {
     double worst = 1.0, worst_ref = 1.0, worst_rel = 1.0;
     double worst_model[2] = { 1.0, 1.0 };
@@ -429,6 +439,7 @@ static void test_aniso(const char *what, const uint8_t *vol,
                    frame_extent(cdim, ixf);
             for (int post = 0; k >= 4 && post < 2; post++) {
                 vp_params p = *base;
+                p.max_anisotropy = max_aniso;
                 float *r0 = ref_model(crop, cdim, ixf, &p, post);
                 p.zoom = zoom;
                 ref_copy[post] = ref_model(dec, ddim, xf, &p, post);
@@ -445,16 +456,22 @@ static void test_aniso(const char *what, const uint8_t *vol,
                 int P = getenv("GEOM_P") ? atoi(getenv("GEOM_P"))
                                          : 1 + cyc++ % 5;
                 int post = modes[mi] == VP_MODE_POST;
+                /* refined, a pre-classified path classifies the data
+                 * interpolated to at most max_aniso world units: the
+                 * model of the post path */
+                int model_of = post || max_aniso > 0;
                 p.mode = modes[mi];
+                p.max_anisotropy = max_aniso;
                 i0 = render1(crop, VP_TYPE_UINT8, cdim, ixf, &p);
                 p.zoom = zoom;
                 i1 = render_bricks(dec, VP_TYPE_UINT8, ddim, xf, &p, P, a);
                 u = i0 && i1 ? iou_f(i0, i1, (size_t)IMG * IMG) : 0.0;
                 if (k >= 4) {
-                    g = i1 && ref_copy[post]
-                        ? iou_f(i1, ref_copy[post], (size_t)IMG * IMG) : 0;
-                    if (model[post] < 0.98)
-                        bound = model[post] - 0.01;
+                    g = i1 && ref_copy[model_of]
+                        ? iou_f(i1, ref_copy[model_of], (size_t)IMG * IMG)
+                        : 0;
+                    if (model[model_of] < 0.98)
+                        bound = model[model_of] - 0.01;
                     if (g < worst_ref)
                         worst_ref = g;
                     bad_ref += !(g >= 0.97);
@@ -470,9 +487,10 @@ static void test_aniso(const char *what, const uint8_t *vol,
                 if (!(u >= bound) || !(g >= 0.97) || getenv("GEOM_VERBOSE"))
                     tap_diag("%s: every %zu along %c, %s, P %d: IoU %.4f "
                              "(bound %.4f); against the reference's image "
-                             "of the copy %.4f; reference's own %.4f", what,
-                             k, "xyz"[a], mode_name[p.mode], P, u, bound, g,
-                             model[post]);
+                             "of the copy %.4f; reference's own %.4f "
+                             "(max-anisotropy %d)", what, k, "xyz"[a],
+                             mode_name[p.mode], P, u, bound, g,
+                             model[model_of], max_aniso);
                 count++;
                 free(i0);
                 free(i1);
@@ -482,17 +500,112 @@ static void test_aniso(const char *what, const uint8_t *vol,
             free(crop);
             free(dec);
         }
-    tap_ok(bad_ref == 0 && nref > 0, "%s: %d every-4th-slice copies (x, y, "
-           "z, %d modes, P 1..5): each path renders the copy as the "
-           "reference ray caster does in the path's model: worst IoU %.4f "
-           "(>= 0.97)", what, nref, nm, worst_ref);
-    tap_ok(bad == 0, "%s: %d anisotropic copies (every 2nd..4th slice along "
-           "x, y, z, %d modes, P 1..5) have the original's silhouette: "
-           "worst IoU %.4f (>= 0.97) where the model keeps it on the "
-           "reference; where it does not (reference's worst %.4f "
+    tap_ok(bad_ref == 0 && nref > 0, "%s, max-anisotropy %d: %d "
+           "every-4th-slice copies (x, y, z, %d modes, P 1..5): each path "
+           "renders the copy as the reference ray caster does in the "
+           "path's model: worst IoU %.4f (>= 0.97)", what, max_aniso, nref,
+           nm, worst_ref);
+    tap_ok(bad == 0, "%s, max-anisotropy %d: %d anisotropic copies (every "
+           "%s slice along x, y, z, %d modes, P 1..5) have the original's "
+           "silhouette: worst IoU %.4f (>= 0.97) where the model keeps it "
+           "on the reference; where it does not (reference's worst %.4f "
            "pre-classified, %.4f post) %s %.4f (within 0.01 of the "
-           "reference's)", what, count, nm, worst, worst_model[0],
-           worst_model[1], worst_rel < 1.0 ? "worst" : "none:", worst_rel);
+           "reference's)", what, max_aniso, count, nk > 1 ? "2nd..4th"
+           : "4th", nm, worst, worst_model[0], worst_model[1],
+           worst_rel < 1.0 ? "worst" : "none:", worst_rel);
+}
+
+/* Largest difference of two float RGBA images. */
+static double maxdiff_f(const float *a, const float *b, size_t npx)
+{
+    double m = 0;
+    for (size_t i = 0; i < npx * 4; i++)
+        if (fabs((double)a[i] - b[i]) > m)
+            m = fabs((double)a[i] - b[i]);
+    return m;
+}
+
+/* max-anisotropy in the pre-classified modes:
+ *  - isotropic data, and data whose spacing ratio is within R, render
+ *    bit-identically with R = 2 and R = 0 (nothing refined);
+ *  - a ball on a 1 x 1 x 4 grid with R = 2 renders as the same data
+ *    refined here (each voxel's z cell linearly interpolated to 2 float
+ *    samples at z + (m + 0.5) / 2 - 0.5, clamped at the ends, spacing 2,
+ *    origin moved by -1) with R = 0: what the renderer refines is this
+ *    grid, at P = 1 and as 3 bricks along z (their ghosts supply the
+ *    refined samples at the brick faces). */
+static void test_refine(void)
+{
+    size_t dim[3] = { 33, 35, 31 }, cdim[3] = { 33, 35, 12 }, rdim[3];
+    uint8_t *ball = smooth_ball(dim, 12), *coarse = smooth_ball(cdim, 12);
+    float *fine;
+    double xf[12], worst = 0;
+    int same = 1, n = 0;
+    vp_params p;
+    ball_params(&p);
+    for (int s = 0; s < 2; s++)
+        for (int m = 0; m < 3; m++) {
+            float *a, *b;
+            xf_identity(xf);
+            xf[10] = s ? 2.0 : 1.0;
+            p.mode = m;
+            p.max_anisotropy = 0;
+            a = render_bricks(ball, VP_TYPE_UINT8, dim, xf, &p, 1 + 2 * s, 2);
+            p.max_anisotropy = 2;
+            b = render_bricks(ball, VP_TYPE_UINT8, dim, xf, &p, 1 + 2 * s, 2);
+            same &= a && b && memcmp(a, b, (size_t)IMG * IMG * 4 *
+                                     sizeof(float)) == 0;
+            free(a);
+            free(b);
+        }
+    tap_ok(same, "max-anisotropy: isotropic data and a 1 x 1 x 2 grid render "
+           "bit-identically with max-anisotropy 2 and 0 (classified, "
+           "octree, brute; P 1 and 3)");
+    memcpy(rdim, cdim, sizeof rdim);
+    rdim[2] *= 2;
+    fine = malloc(rdim[0] * rdim[1] * rdim[2] * sizeof(float));
+    for (size_t z = 0; fine && z < rdim[2]; z++) {
+        double q = (z + 0.5) / 2 - 0.5;
+        size_t z0 = q < 0 ? 0 : (size_t)q;
+        size_t z1 = z0 + 1 < cdim[2] ? z0 + 1 : z0;
+        double w = q < 0 ? 0 : q - (double)z0;
+        for (size_t i = 0; i < cdim[0] * cdim[1]; i++) {
+            double v0 = coarse[z0 * cdim[0] * cdim[1] + i];
+            double v1 = coarse[z1 * cdim[0] * cdim[1] + i];
+            fine[z * cdim[0] * cdim[1] + i] = (float)(v0 + w * (v1 - v0));
+        }
+    }
+    for (int P = 1; P <= 3; P += 2)
+        for (int m = 0; m < 3; m++) {
+            double fx[12];
+            float *a, *b;
+            xf_identity(xf);
+            xf[10] = 4.0;
+            xf_identity(fx);
+            fx[10] = 2.0;
+            fx[11] = -1.0;
+            p.mode = m;
+            p.max_anisotropy = 2;
+            a = render_bricks(coarse, VP_TYPE_UINT8, cdim, xf, &p, P, 2);
+            p.max_anisotropy = 0;
+            b = fine ? render_bricks(fine, VP_TYPE_FLOAT32, rdim, fx, &p, P,
+                                     2) : NULL;
+            if (a && b) {
+                double d = maxdiff_f(a, b, (size_t)IMG * IMG);
+                if (d > worst)
+                    worst = d;
+                n++;
+            }
+            free(a);
+            free(b);
+        }
+    tap_ok(n == 6 && worst <= 1e-5, "max-anisotropy 2: a 1 x 1 x 4 grid "
+           "renders as the data refined to 1 x 1 x 2 in the test (classified, "
+           "octree, brute; P 1 and 3): largest difference %.2g (<= 1e-5)",
+           worst);
+    free(fine);
+    free(ball);
+    free(coarse);
 }
 
 /* The reference ray caster with the transform: every 2nd, 3rd and 4th
@@ -958,13 +1071,16 @@ int main(void)
 {
     static const int all_modes[4] = { VP_MODE_CLASSIFIED, VP_MODE_OCTREE,
                                       VP_MODE_BRUTE, VP_MODE_POST };
+    static const int pre_modes[3] = { VP_MODE_CLASSIFIED, VP_MODE_OCTREE,
+                                      VP_MODE_BRUTE };
     static const size_t ks[3] = { 2, 3, 4 };
     {
         size_t dim[3] = { 57, 61, 53 };
         uint8_t *ball = smooth_ball(dim, 20);
         vp_params p;
         ball_params(&p);
-        test_aniso("ball", ball, dim, &p, ks, 3, all_modes, 4);
+        test_aniso("ball", ball, dim, &p, ks, 3, all_modes, 4, 2);
+        test_aniso("ball", ball, dim, &p, &ks[2], 1, pre_modes, 3, 0);
         free(ball);
     }
     {
@@ -976,17 +1092,21 @@ int main(void)
             static const int bm[2] = { VP_MODE_CLASSIFIED, VP_MODE_POST };
             vptest_rendervolume(&p);
             p.width = p.height = IMG;
-            test_aniso("brainsmall", brain, dim, &p, kb, 2, bm, 2);
+            test_aniso("brainsmall", brain, dim, &p, kb, 2, bm, 2, 2);
+            test_aniso("brainsmall", brain, dim, &p, &kb[1], 1, bm, 1, 0);
             /* the same without the gradient term: a scalar ramp alone */
             p.opacity_gradient.n = 0;
             test_aniso("brainsmall, scalar ramp", brain, dim, &p, kb, 2,
-                       all_modes, 4);
+                       all_modes, 4, 2);
+            test_aniso("brainsmall, scalar ramp", brain, dim, &p, &kb[1], 1,
+                       pre_modes, 3, 0);
             free(brain);
         } else {
             tap_skip_one(BRAIN " not installed", "brainsmall anisotropy");
         }
     }
     test_aniso_ref();
+    test_refine();
     for (int m = 0; m < 3; m++)
         for (int side = 0; side < 2; side++)
             test_chord(m == 2 ? -1 : m ? VP_MODE_POST : VP_MODE_CLASSIFIED,
