@@ -181,7 +181,12 @@ int vp__refine_update(vp_context *ctx)
             m[r * 4 + d] /= k[d];
         }
     }
-    ctx->ref_vox = vp__grow(ctx->ref_vox, &ctx->ref_cap, bytes, 1);
+    /* exactly the size (a copy of the volume: no room to grow) */
+    if (bytes > ctx->ref_cap) {
+        free(ctx->ref_vox);
+        ctx->ref_vox = malloc(bytes);
+        ctx->ref_cap = ctx->ref_vox ? bytes : 0;
+    }
     if (!ctx->ref_vox || fill(ctx, &rb, k))
         return vp__fail(ctx, VP_ERR_NOMEM, "no memory for the volume "
                         "refined by %d x %d x %d (%zu bytes; "

@@ -12,9 +12,15 @@
 # Checked at P = 1..5, two modes a P so that each mode meets every copy
 # at two or three P (the brick-level P x mode x axis grid is test_geom's):
 #  - the copy's silhouette (alpha >= 1/2, IoU from 'vprender --compare')
-#    matches the original's, IoU >= 0.97, in every mode: the
-#    pre-classified paths refine the coarse axis before classifying
-#    (max-anisotropy, default 2), each brick from its ghost voxels;
+#    matches the original's, IoU >= 0.97, except for every 4th slice on
+#    the pre-classified paths: there the pre-classified model itself
+#    loses silhouette (classified opacities interpolated across a ramp's
+#    foot; refined by the default max-anisotropy 2 the coarse axis still
+#    spreads them over 2 world units: this ball's sharp edge keeps 0.968
+#    along x in vprender, 0.986 with max-anisotropy 1, 0.950 with 0;
+#    test_geom measures the loss on the reference ray caster), so the
+#    bound is vprender's own IoU for that pair minus 0.01: the master and
+#    its bricks add nothing to it;
 #  - every frame has the silhouette of vprender's frame of the same scene
 #    (IoU >= 0.99: the bricks, ghosts and the k-d split honour spacing).
 # bin/refrender: the ball's every 2nd slice along z and every 4th along
@@ -82,7 +88,7 @@ all $modes >scene-vp.txt
 iou() { "$BIN/vprender" --compare "$1" "$2" | awk '{print $6}'; }
 ge() { awk -v a="$1" -v b="$2" 'BEGIN { exit !(a >= b) }'; }
 pvm_start
-worst=1 worst_vp=1
+worst=1 worst_vp=1 worst4=1
 for P in 1 2 3 4 5; do
     m1=$(mode_at $P) m2=$(mode_at $((P + 1)))
     mkdir p$P
@@ -94,8 +100,14 @@ for P in 1 2 3 4 5; do
             name=${c%%:*}
             case $name in b*) orig=ball ;; *) orig=ch2 ;; esac
             u=$(iou p$P/$orig-$m.png p$P/$name-$m.png)
-            ge "$u" 0.97 || fail "P=$P $name $m: IoU $u against the original < 0.97"
-            worst=$(awk -v a="$u" -v w="$worst" 'BEGIN { print (a < w) ? a : w }')
+            bound=0.97
+            case $name:$m in
+                *4:post) ;;
+                *4:*) bound=$(awk -v v="$(iou vp/$orig-$m.png vp/$name-$m.png)" 'BEGIN { print v - 0.01 }')
+                      worst4=$(awk -v a="$u" -v w="$worst4" 'BEGIN { print (a < w) ? a : w }') ;;
+            esac
+            ge "$u" "$bound" || fail "P=$P $name $m: IoU $u against the original < $bound"
+            case $bound in 0.97) worst=$(awk -v a="$u" -v w="$worst" 'BEGIN { print (a < w) ? a : w }') ;; esac
         done
         for name in ball ch2 $(for c in $copies; do echo "${c%%:*}"; done); do
             v=$(iou vp/$name-$m.png p$P/$name-$m.png)
@@ -104,7 +116,7 @@ for P in 1 2 3 4 5; do
         done
     done
 done
-say "master P=1..5, 4 modes, 7 copies (ball x4 y2 z2 z4, ch2 x2 y4 z3): worst IoU against the original $worst (>= 0.97), against vprender's frames $worst_vp (>= 0.99)"
+say "master P=1..5, 4 modes, 7 copies (ball x4 y2 z2 z4, ch2 x2 y4 z3): worst IoU against the original $worst (>= 0.97), every 4th slice pre-classified $worst4 (bound: vprender's IoU for the same pair - 0.01), against vprender's frames $worst_vp (>= 0.99)"
 # the reference ray caster reads the same headers (RGB PNGs: silhouettes
 # from the background pixel)
 for c in ball:ball.nhdr:1 bz2:bz2.nrrd:1.015385 bx4:bx4.nrrd:1.046154 \
