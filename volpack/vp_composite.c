@@ -332,6 +332,7 @@ static int plane_composite(vp_context *ctx, double kk, double t,
  * from this slice, as when the slice is filled whole, so the image is
  * the same.  Errors: VP_ERR_NOMEM. */
 #define VP_BAND 16
+#define VP_BAND_MIN_BYTES (1u << 20)   /* see vp__composite */
 static int slice_banded(vp_context *ctx, int k)
 {
     vp_slice *s = &ctx->slice[0];
@@ -418,6 +419,15 @@ int vp__composite(vp_context *ctx)
      * between k and k + 1), slice 0 also those in front of it and the
      * last slice those behind it, which take that slice alone (the volume
      * clamped to its edge, as the reference samples). */
+    /* Bands only where a whole slice outgrows the cache: on brainsmall
+     * (130 x 130 padded voxels, 135 KB grey) they cost 6-15 % per orbit
+     * frame (the whole slice skips empty slices and fills in one pass),
+     * on the 4x volume (2 MB grey) they save 5-28 %; bench_vp -O, in
+     * turns, normalised by VolPack's time. */
+    size_t slice_bytes = (vp__nb_perm(ctx, 0) + 2) * (vp__nb_perm(ctx, 1) + 2) *
+                         (size_t)ctx->vst * sizeof(float);
+    int banded = spv == 1 && ctx->p.mode != VP_MODE_POST &&
+                 slice_bytes > VP_BAND_MIN_BYTES;
     vp__brick_cells(ctx, 2, &kl, &kh);
     for (long q = 0; q < kh - kl; q++) {
         long k = v->kdir > 0 ? kl + q : kh - 1 - q;
@@ -425,7 +435,7 @@ int vp__composite(vp_context *ctx)
         double off = spv % 2 ? 0.0 : 0.5 / spv;
         int m0 = k == 0 ? -spv : 0, m1 = spv;
         vp_slice *s0, *s1 = NULL;
-        if (spv == 1 && ctx->p.mode != VP_MODE_POST) {
+        if (banded) {
             if ((rc = slice_banded(ctx, (int)k)))
                 return rc;
             continue;
