@@ -31,6 +31,20 @@ float vp_ramp_eval(const vp_ramp *r, float x)
     }
 }
 
+/* The largest value of the ramp over [lo, hi]: its ends and the
+ * breakpoints inside (the empty-space tests of the octree and the post
+ * path's blocks). */
+float vp__ramp_max(const vp_ramp *r, float lo, float hi)
+{
+    float m = vp_ramp_eval(r, lo), e = vp_ramp_eval(r, hi);
+    if (e > m)
+        m = e;
+    for (int i = 0; i < r->n; i++)
+        if (r->x[i] > lo && r->x[i] < hi && r->y[i] > m)
+            m = r->y[i];
+    return m;
+}
+
 static void color_eval(const vp_color_ramp *r, float x, float out[3])
 {
     int i;

@@ -74,18 +74,6 @@ void vp__post_free(vp_context *ctx)
     ctx->popen = NULL;
 }
 
-/* The largest value of ramp r over [lo, hi]: at an end or a breakpoint. */
-static float ramp_max(const vp_ramp *r, float lo, float hi)
-{
-    float m = vp_ramp_eval(r, lo), e = vp_ramp_eval(r, hi);
-    if (e > m)
-        m = e;
-    for (int i = 0; i < r->n; i++)
-        if (r->x[i] > lo && r->x[i] < hi && r->y[i] > m)
-            m = r->y[i];
-    return m;
-}
-
 int vp__post_open(vp_context *ctx)
 {
     const vp_brick *b = &ctx->brick;
@@ -154,12 +142,12 @@ int vp__post_open(vp_context *ctx)
         /* widened by a little more than float rounding of the
          * interpolation can step outside the corners' range */
         float eps = (fabsf(mn) + fabsf(mx)) * 1e-6f;
-        a = mn <= mx ? ramp_max(&ctx->p.opacity_scalar, mn - eps, mx + eps)
+        a = mn <= mx ? vp__ramp_max(&ctx->p.opacity_scalar, mn - eps, mx + eps)
                      : 0.0f;
         /* a sample's opacity is the scalar term times the gradient term
          * (gradient magnitudes in [0, gm]) */
         if (a > ctx->p.min_opacity && ctx->p.opacity_gradient.n > 0)
-            a *= ramp_max(&ctx->p.opacity_gradient, 0.0f, gm);
+            a *= vp__ramp_max(&ctx->p.opacity_gradient, 0.0f, gm);
         ctx->popen[q] = a > ctx->p.min_opacity;
     }
     return VP_OK;

@@ -329,6 +329,8 @@ int vp__view_update(vp_context *ctx);
 /* vp_classify.c */
 int vp__tf_update(vp_context *ctx);            /* tables from params */
 float vp__value(const vp_context *ctx, size_t sx, size_t sy, size_t sz);
+/* The ramp's largest value over [lo, hi] (vp_classify.c). */
+float vp__ramp_max(const vp_ramp *r, float lo, float hi);
 /* classify the voxel at object (x, y, z), which lies in the need-box;
  * returns 1 and fills *cv when its opacity exceeds min_opacity. */
 int vp__classify(const vp_context *ctx, size_t x, size_t y, size_t z,

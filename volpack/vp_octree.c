@@ -87,19 +87,6 @@ out_nomem:
     return vp__fail(ctx, VP_ERR_NOMEM, "no memory for the min-max octree");
 }
 
-/* Largest scalar opacity over [lo, hi]: the ramp is piecewise linear, so
- * the maximum is at an end or a ramp point inside. */
-static float ramp_max(const vp_ramp *r, float lo, float hi)
-{
-    float m = vp_ramp_eval(r, lo), e = vp_ramp_eval(r, hi);
-    if (e > m)
-        m = e;
-    for (int i = 0; i < r->n; i++)
-        if (r->x[i] > lo && r->x[i] < hi && r->y[i] > m)
-            m = r->y[i];
-    return m;
-}
-
 /* Mark the blocks that may hold a voxel above min_opacity. */
 int vp__octree_open(vp_context *ctx)
 {
@@ -118,7 +105,7 @@ int vp__octree_open(vp_context *ctx)
             o->bopen[b] = 0;
             continue;
         }
-        a = ramp_max(&ctx->p.opacity_scalar, o->bmin[b], o->bmax[b]);
+        a = vp__ramp_max(&ctx->p.opacity_scalar, o->bmin[b], o->bmax[b]);
         if (ctx->need_grad && ctx->p.opacity_gradient.n > 0)
             a *= gmax_prefix[o->bgmax[b]];
         o->bopen[b] = a > ctx->p.min_opacity;
