@@ -13,6 +13,7 @@ command -v setpriv >/dev/null || skip_all "setpriv (util-linux) not installed"
 uid=$(id -u nobody 2>/dev/null) || skip_all "no user 'nobody'"
 gid=$(id -g nobody)
 as_nobody() { setpriv --reuid="$uid" --regid="$gid" --clear-groups env HOME=/nonexistent "$@"; }
+as_nobody true 2>/dev/null || skip_all "user nobody cannot run programs here (in a chroot whose root directory is private to root, the loader cannot open libc)"
 as_nobody test -w /usr/share && skip_all "user nobody can write /usr/share: the test would show nothing"
 SRC=$TOP D=$TRASH/dest
 chmod 755 "$TRASH"
