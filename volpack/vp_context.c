@@ -212,6 +212,18 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
 }
 
 /* xf, gw and their identity flags from m (checked: finite, nonsingular) */
+/* The linear part l of the 3x4 index-to-world matrix m, and its
+ * determinant. */
+static double linear_part(const double m[12], double l[3][3])
+{
+    for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+            l[r][c] = m[r * 4 + c];
+    return l[0][0] * (l[1][1] * l[2][2] - l[1][2] * l[2][1]) -
+           l[0][1] * (l[1][0] * l[2][2] - l[1][2] * l[2][0]) +
+           l[0][2] * (l[1][0] * l[2][1] - l[1][1] * l[2][0]);
+}
+
 static void xform_apply(vp_context *ctx, const double m[12])
 {
     double l[3][3], det;
@@ -219,12 +231,7 @@ static void xform_apply(vp_context *ctx, const double m[12])
     for (int i = 0; i < 12; i++)
         if (m[i] != ((i % 5 == 0) ? 1.0 : 0.0))
             ident = 0;
-    for (int r = 0; r < 3; r++)
-        for (int c = 0; c < 3; c++)
-            l[r][c] = m[r * 4 + c];
-    det = l[0][0] * (l[1][1] * l[2][2] - l[1][2] * l[2][1]) -
-          l[0][1] * (l[1][0] * l[2][2] - l[1][2] * l[2][0]) +
-          l[0][2] * (l[1][0] * l[2][1] - l[1][1] * l[2][0]);
+    det = linear_part(m, l);
     memcpy(ctx->xf, m, sizeof ctx->xf);
     ctx->xf_ident = ident;
     /* world gradient = inverse transpose of l times the index gradient:
@@ -281,12 +288,7 @@ int vp_volume_xform_set(vp_context *ctx, const double m[12])
                             " %g (expected finite, |m| <= 1e12)", i / 4,
                             i % 4, m[i]);
     }
-    for (int r = 0; r < 3; r++)
-        for (int c = 0; c < 3; c++)
-            l[r][c] = m[r * 4 + c];
-    det = l[0][0] * (l[1][1] * l[2][2] - l[1][2] * l[2][1]) -
-          l[0][1] * (l[1][0] * l[2][2] - l[1][2] * l[2][0]) +
-          l[0][2] * (l[1][0] * l[2][1] - l[1][1] * l[2][0]);
+    det = linear_part(m, l);
     {
         /* singular relative to the columns' lengths */
         double n = 1.0;
