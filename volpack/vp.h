@@ -335,6 +335,12 @@ typedef struct vp_setting {
     double vmin, vmax;          /* compound types: the range of each
                                    point's opacity or colour component, of
                                    each light's colour component */
+    unsigned effect;            /* the VP_FX_* bit the setting calls for
+                                   when it is on (0: none); on means a
+                                   number not 0, a ramp with points, a
+                                   colour ramp that is not one grey */
+    unsigned effect_needs;      /* VP_FX_* bits that must be on as well
+                                   (specular needs shading) */
 } vp_setting;
 
 /* The table; *n receives its length. */
@@ -413,6 +419,10 @@ int vp_view_toward(vp_context *ctx, double d[3]);
  * renderer would refuse is refused at its scene line, before anything is
  * spawned. */
 int vp_params_check(const vp_params *p, char *err, size_t errlen);
+
+/* The VP_FX_* effects p calls for, from the table's effect entries
+ * (vp_stats.effects of a frame rendered with p). */
+unsigned vp_params_effects(const vp_params *p);
 
 /* Copy the parameters, validating them (ramps increasing, ranges), and
  * invalidate only the derived data that depends on what changed (a view

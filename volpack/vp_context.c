@@ -311,29 +311,6 @@ int vp_volume_xform_set(vp_context *ctx, const double m[12])
 
 /* ---- parameters ---- */
 
-/* Which effects the parameters call for (VP_FX_*). */
-static unsigned effects_of(const vp_params *p)
-{
-    unsigned fx = 0;
-    if (p->opacity_gradient.n > 0)
-        fx |= VP_FX_GRADIENT_OPACITY;
-    if (p->shading) {
-        fx |= VP_FX_SHADING;
-        if (p->specular > 0.0f && p->nlights > 0)
-            fx |= VP_FX_SPECULAR;
-    }
-    if (p->color.n > 0) {
-        for (int i = 0; i < p->color.n; i++)
-            if (p->color.rgb[i][0] != p->color.rgb[i][1] ||
-                p->color.rgb[i][0] != p->color.rgb[i][2] ||
-                p->color.rgb[i][0] != p->color.rgb[0][0])
-                fx |= VP_FX_COLOR;
-    }
-    if (p->depthcue)
-        fx |= VP_FX_DEPTHCUE;
-    return fx;
-}
-
 int vp_params_set(vp_context *ctx, const vp_params *p)
 {
     vp__begin(ctx);
@@ -375,9 +352,10 @@ int vp_params_set(vp_context *ctx, const vp_params *p)
         ctx->view_valid = 0;
     ctx->p = *p;
     ctx->have_params = 1;
-    ctx->fx = effects_of(p);
-    ctx->need_norm = p->shading != 0;
-    ctx->need_grad = p->opacity_gradient.n > 0 || ctx->need_norm;
+    ctx->fx = vp_params_effects(p);
+    ctx->need_norm = (ctx->fx & VP_FX_SHADING) != 0;
+    ctx->need_grad = (ctx->fx & (VP_FX_GRADIENT_OPACITY | VP_FX_SHADING))
+        != 0;
     ctx->slice[0].k = ctx->slice[1].k = -1;
     return VP_OK;
 }

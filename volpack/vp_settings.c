@@ -30,64 +30,65 @@ static const char *const mode_words[] = {"classified", "octree", "brute",
 
 static const vp_setting table[] = {
     /* name, type, field, count, min, max, flags, default, words,
-     * stages, part, vmin, vmax; in the order of the frame message's fields (view
-     * part first) */
+     * stages, part, vmin, vmax, effect, effect_needs; in the order of
+     * the frame message's fields (view part first) */
     {"view", VP_SET_VIEW, FIELD(view), 16, 0, 0, 0, 0, NULL, VW | SH,
-     VP_PART_VIEW, 0, 0},
+     VP_PART_VIEW, 0, 0, 0, 0},
     {"zoom", VP_SET_DOUBLE, FIELD(zoom), 1, 1e-6, 1e6, 0, 1, NULL, VW | SH,
-     VP_PART_VIEW, 0, 0},
+     VP_PART_VIEW, 0, 0, 0, 0},
     {"tx", VP_SET_DOUBLE, FIELD(tx), 1, -1e6, 1e6, 0, 0, NULL, VW | SH,
-     VP_PART_VIEW, 0, 0},
+     VP_PART_VIEW, 0, 0, 0, 0},
     {"ty", VP_SET_DOUBLE, FIELD(ty), 1, -1e6, 1e6, 0, 0, NULL, VW | SH,
-     VP_PART_VIEW, 0, 0},
+     VP_PART_VIEW, 0, 0, 0, 0},
     {"width", VP_SET_INT, FIELD(width), 1, 1, 8192, 0, 256, NULL, VW | SH,
-     VP_PART_VIEW, 0, 0},
+     VP_PART_VIEW, 0, 0, 0, 0},
     {"height", VP_SET_INT, FIELD(height), 1, 1, 8192, 0, 256, NULL,
-     VW | SH, VP_PART_VIEW, 0, 0},
+     VW | SH, VP_PART_VIEW, 0, 0, 0, 0},
     {"background", VP_SET_FLOAT, FIELD(background), 3, 0, 1, 0, 0, NULL, 0,
-     VP_PART_VIEW, 0, 0},
+     VP_PART_VIEW, 0, 0, 0, 0},
     {"opacity_scalar", VP_SET_RAMP, FIELD(opacity_scalar), 1, 2,
-     VP_MAX_RAMP, 0, 0, NULL, CL, VP_PART_TF, 0, 1},
+     VP_MAX_RAMP, 0, 0, NULL, CL, VP_PART_TF, 0, 1, 0, 0},
     {"opacity_gradient", VP_SET_RAMP, FIELD(opacity_gradient), 1, 0,
-     VP_MAX_RAMP, 0, 0, NULL, CL, VP_PART_TF, 0, 1},
+     VP_MAX_RAMP, 0, 0, NULL, CL, VP_PART_TF, 0, 1, VP_FX_GRADIENT_OPACITY,
+     0},
     {"color", VP_SET_COLOR_RAMP, FIELD(color), 1, 0, VP_MAX_RAMP, 0, 0,
-     NULL, CL, VP_PART_TF, 0, 1},
+     NULL, CL, VP_PART_TF, 0, 1, VP_FX_COLOR, 0},
     {"min_opacity", VP_SET_FLOAT, FIELD(min_opacity), 1, 0, 1,
-     VP_SET_MAX_OPEN, 0, NULL, CL, VP_PART_TF, 0, 0},
+     VP_SET_MAX_OPEN, 0, NULL, CL, VP_PART_TF, 0, 0, 0, 0},
     {"max_ray_opacity", VP_SET_FLOAT, FIELD(max_ray_opacity), 1, 0, 1,
-     VP_SET_MIN_OPEN, 1, NULL, 0, VP_PART_TF, 0, 0},
+     VP_SET_MIN_OPEN, 1, NULL, 0, VP_PART_TF, 0, 0, 0, 0},
     /* turning shading on or off changes what is classified (normals) */
     {"shading", VP_SET_INT, FIELD(shading), 1, 0, 1, 0, 0, NULL, CL | SH,
-     VP_PART_TF, 0, 0},
+     VP_PART_TF, 0, 0, VP_FX_SHADING, 0},
     {"ambient", VP_SET_FLOAT, FIELD(ambient), 1, 0, 100, 0, 0.1, NULL, SH,
-     VP_PART_TF, 0, 0},
+     VP_PART_TF, 0, 0, 0, 0},
     {"diffuse", VP_SET_FLOAT, FIELD(diffuse), 1, 0, 100, 0, 0.4, NULL, SH,
-     VP_PART_TF, 0, 0},
-    {"specular", VP_SET_FLOAT, FIELD(specular), 1, 0, 100, 0, 0.5, NULL, SH,
-     VP_PART_TF, 0, 0},
+     VP_PART_TF, 0, 0, 0, 0},
+    {"specular", VP_SET_FLOAT, FIELD(specular), 1, 0, 100, 0, 0.5, NULL,
+     SH, VP_PART_TF, 0, 0, VP_FX_SPECULAR, VP_FX_SHADING},
     {"shininess", VP_SET_FLOAT, FIELD(shininess), 1, 0, 1e4, 0, 10, NULL,
-     SH, VP_PART_TF, 0, 0},
+     SH, VP_PART_TF, 0, 0, 0, 0},
     {"two_sided", VP_SET_INT, FIELD(two_sided), 1, 0, 1, 0, 0, NULL, SH,
-     VP_PART_TF, 0, 0},
+     VP_PART_TF, 0, 0, 0, 0},
     {"lights", VP_SET_LIGHTS, offsetof(vp_params, nlights), LIGHTS_SIZE, 1,
-     0, VP_MAX_LIGHTS, 0, 0, NULL, SH, VP_PART_TF, 0, 1},
+     0, VP_MAX_LIGHTS, 0, 0, NULL, SH, VP_PART_TF, 0, 1, 0, 0},
     {"depthcue", VP_SET_INT, FIELD(depthcue), 1, 0, 1, 0, 0, NULL, SH,
-     VP_PART_TF, 0, 0},
+     VP_PART_TF, 0, 0, VP_FX_DEPTHCUE, 0},
     {"dc_front", VP_SET_FLOAT, FIELD(dc_front), 1, 0, 100, VP_SET_MIN_OPEN,
-     1, NULL, SH, VP_PART_TF, 0, 0},
+     1, NULL, SH, VP_PART_TF, 0, 0, 0, 0},
     {"dc_density", VP_SET_FLOAT, FIELD(dc_density), 1, 0, 100, 0, 0, NULL,
-     SH, VP_PART_TF, 0, 0},
+     SH, VP_PART_TF, 0, 0, 0, 0},
     /* the view's factorisation depends on the sampling */
     {"slices_per_voxel", VP_SET_INT, FIELD(slices_per_voxel), 1, 1, 4,
-     VP_SET_POW2, 1, NULL, VW | SH, VP_PART_TF, 0, 0},
+     VP_SET_POW2, 1, NULL, VW | SH, VP_PART_TF, 0, 0, 0, 0},
     {"image_scale", VP_SET_FLOAT, FIELD(image_scale), 1, 0.125, 16, 0, 1,
-     NULL, VW | SH, VP_PART_TF, 0, 0},
+     NULL, VW | SH, VP_PART_TF, 0, 0, 0, 0},
     {"mode", VP_SET_INT, FIELD(mode), 1, 0, VP_MODE_COUNT - 1, 0,
-     VP_MODE_CLASSIFIED, mode_words, 0, VP_PART_TF, 0, 0},
+     VP_MODE_CLASSIFIED, mode_words, 0, VP_PART_TF, 0, 0, 0, 0},
     /* a change of the refinement factor resets the volume in use
      * (vp__refine_update) */
     {"max_anisotropy", VP_SET_INT, FIELD(max_anisotropy), 1, 0, 64, 0, 2,
-     NULL, CL | SH | VW, VP_PART_TF, 0, 0},
+     NULL, CL | SH | VW, VP_PART_TF, 0, 0, 0, 0},
 };
 
 #undef CL
@@ -213,6 +214,53 @@ void vp_params_default(vp_params *p)
     p->lights[0].rgb[0] = p->lights[0].rgb[1] = p->lights[0].rgb[2] = 1.0f;
     for (k = 0; k < 4; k++)
         p->view[k * 5] = 1.0;
+}
+
+/* ---- the effects ---- */
+
+/* Whether s is on in p: a number not 0, a ramp with points, a colour
+ * ramp that is not one constant grey. */
+static int setting_on(const vp_setting *s, const vp_params *p)
+{
+    const void *f = (const char *)p + s->offset;
+    int i, k;
+
+    switch (s->type) {
+    case VP_SET_RAMP:
+        return ((const vp_ramp *)f)->n > 0;
+    case VP_SET_COLOR_RAMP: {
+        const vp_color_ramp *r = f;
+        for (i = 0; i < r->n; i++)
+            for (k = 0; k < 3; k++)
+                if (r->rgb[i][k] != r->rgb[0][0])
+                    return 1;
+        return 0;
+    }
+    case VP_SET_INT:
+    case VP_SET_FLOAT:
+    case VP_SET_DOUBLE:
+        for (k = 0; k < s->count; k++)
+            if (vp_setting_get(s, p, k) != 0)
+                return 1;
+        return 0;
+    default:
+        return 0;
+    }
+}
+
+unsigned vp_params_effects(const vp_params *p)
+{
+    unsigned on = 0, fx = 0;
+    size_t i;
+
+    for (i = 0; i < sizeof table / sizeof table[0]; i++)
+        if (table[i].effect && setting_on(&table[i], p))
+            on |= table[i].effect;
+    for (i = 0; i < sizeof table / sizeof table[0]; i++)
+        if ((on & table[i].effect)
+            && (on & table[i].effect_needs) == table[i].effect_needs)
+            fx |= table[i].effect;
+    return fx;
 }
 
 /* ---- the check ---- */

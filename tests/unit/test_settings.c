@@ -5,8 +5,10 @@
  * refused at its line (the message names file:line and the setting, the
  * state is kept) and values inside are accepted and stored; the renderer
  * (vp_params_check, vp_params_set) refuses the same outside values; and
- * the frame message carries the entry in its part and only there.
- * A new setting without a scene line here fails the walk.
+ * the frame message carries the entry in its part and only there; the
+ * effects (vp_params_effects, read from the table's effect column) follow
+ * each setting on and off as the walk's own column says.  A new setting
+ * without a scene line and an effect here fails the walk.
  */
 #include <math.h>
 #include <stdio.h>
@@ -20,46 +22,54 @@
 
 /* The scene line of each numeric setting: "%s" is the value under test,
  * {NAME} the table's default of another setting on the same line.  A
- * NULL line: the scene sets it by words only (a flag), or not at all. */
+ * NULL line: the scene sets it by words only (a flag), or not at all.
+ * The columns must all be given (-Wmissing-field-initializers), so a new
+ * setting cannot come without its effect. */
 static const struct {
     const char *name;
     const char *line;
+    unsigned fx, needs;         /* the effect it turns on, and what that
+                                   effect needs besides (VP_FX_*) */
 } lines[] = {
-    {"zoom", "scale %s"},
-    {"tx", "translate %s {ty}"},
-    {"ty", "translate {tx} %s"},
-    {"width", "image %s {height}"},
-    {"height", "image {width} %s"},
-    {"background", "background %s {background} {background}"},
-    {"min_opacity", "min-opacity %s"},
-    {"max_ray_opacity", "max-ray-opacity %s"},
-    {"shading", NULL},          /* 'shading off' / 'shading phong ...' */
-    {"ambient", "shading phong %s {diffuse} {specular} {shininess}"},
-    {"diffuse", "shading phong {ambient} %s {specular} {shininess}"},
-    {"specular", "shading phong {ambient} {diffuse} %s {shininess}"},
-    {"shininess", "shading phong {ambient} {diffuse} {specular} %s"},
-    {"two_sided", NULL},        /* the word 'two-sided' */
-    {"depthcue", NULL},         /* 'depthcue off' / 'depthcue F D' */
-    {"dc_front", "depthcue %s {dc_density}"},
-    {"dc_density", "depthcue {dc_front} %s"},
-    {"slices_per_voxel", "quality %s {image_scale}"},
-    {"image_scale", "quality {slices_per_voxel} %s"},
-    {"mode", "mode %s"},
-    {"max_anisotropy", "max-anisotropy %s"},
+    {"zoom", "scale %s", 0, 0},
+    {"tx", "translate %s {ty}", 0, 0},
+    {"ty", "translate {tx} %s", 0, 0},
+    {"width", "image %s {height}", 0, 0},
+    {"height", "image {width} %s", 0, 0},
+    {"background", "background %s {background} {background}", 0, 0},
+    {"min_opacity", "min-opacity %s", 0, 0},
+    {"max_ray_opacity", "max-ray-opacity %s", 0, 0},
+    {"shading", NULL, VP_FX_SHADING, 0},  /* 'shading off' / 'phong ...' */
+    {"ambient", "shading phong %s {diffuse} {specular} {shininess}", 0, 0},
+    {"diffuse", "shading phong {ambient} %s {specular} {shininess}", 0, 0},
+    {"specular", "shading phong {ambient} {diffuse} %s {shininess}",
+     VP_FX_SPECULAR, VP_FX_SHADING},
+    {"shininess", "shading phong {ambient} {diffuse} {specular} %s", 0, 0},
+    {"two_sided", NULL, 0, 0},          /* the word 'two-sided' */
+    {"depthcue", NULL, VP_FX_DEPTHCUE, 0},  /* 'depthcue off' / 'F D' */
+    {"dc_front", "depthcue %s {dc_density}", 0, 0},
+    {"dc_density", "depthcue {dc_front} %s", 0, 0},
+    {"slices_per_voxel", "quality %s {image_scale}", 0, 0},
+    {"image_scale", "quality {slices_per_voxel} %s", 0, 0},
+    {"mode", "mode %s", 0, 0},
+    {"max_anisotropy", "max-anisotropy %s", 0, 0},
 };
 
-/* Compound settings: a scene line with a bad value and a good one. */
+/* Compound settings: a scene line with a bad value and a good one, and
+ * the effect each turns on. */
 static const struct {
     const char *name;
     const char *bad, *good;
+    unsigned fx, needs;
 } compound[] = {
     {"opacity_scalar", "opacity scalar 0 0 255 1.5", "opacity scalar 0 0 "
-     "100 0.5 255 1"},
+     "100 0.5 255 1", 0, 0},
     {"opacity_gradient", "opacity gradient 0 0 100 2", "opacity gradient 0 "
-     "0 100 1"},
-    {"color", "color 0 0 0 0 255 1 1 2", "color 0 0 0 0 255 1 0.5 1"},
-    {"lights", "light 0 0 1 1 2 1", "light 0 1 1 1 0.5 1"},
-    {"view", NULL, "rotate y 30"},     /* rotations keep it orthonormal */
+     "0 100 1", VP_FX_GRADIENT_OPACITY, 0},
+    {"color", "color 0 0 0 0 255 1 1 2", "color 0 0 0 0 255 1 0.5 1",
+     VP_FX_COLOR, 0},
+    {"lights", "light 0 0 1 1 2 1", "light 0 1 1 1 0.5 1", 0, 0},
+    {"view", NULL, "rotate y 30", 0, 0},   /* rotations keep it orthonormal */
 };
 
 static scene S;
@@ -314,6 +324,112 @@ static void walk_msg(const vp_setting *s)
     msg_buf_free(&b);
 }
 
+/* The effect and needs the walk expects of a setting (its lines). */
+static void expected_fx(const char *name, unsigned *fx, unsigned *needs)
+{
+    size_t i;
+    *fx = *needs = 0;
+    for (i = 0; i < sizeof lines / sizeof lines[0]; i++)
+        if (!strcmp(lines[i].name, name))
+            *fx = lines[i].fx, *needs = lines[i].needs;
+    for (i = 0; i < sizeof compound / sizeof compound[0]; i++)
+        if (!strcmp(compound[i].name, name))
+            *fx = compound[i].fx, *needs = compound[i].needs;
+}
+
+/* A valid value of s that is on (a number not 0, a ramp with points, a
+ * colour ramp not one grey), or off; 0 if s has no such value. */
+static int put_state(const vp_setting *s, vp_params *p, int on)
+{
+    int k;
+    switch (s->type) {
+    case VP_SET_RAMP:
+        if (!on) {
+            if (s->min > 0)
+                return 0;
+            ((vp_ramp *)((char *)p + s->offset))->n = 0;
+            return 1;
+        }
+        change(s, p);
+        return 1;
+    case VP_SET_COLOR_RAMP:
+        if (!on) {                      /* two points of one grey */
+            vp_color_ramp *r = (vp_color_ramp *)((char *)p + s->offset);
+            r->n = 2;
+            r->x[0] = 0, r->x[1] = 100;
+            for (k = 0; k < 3; k++)
+                r->rgb[0][k] = r->rgb[1][k] = 0.5f;
+            return 1;
+        }
+        change(s, p);
+        return 1;
+    case VP_SET_INT:
+    case VP_SET_FLOAT:
+    case VP_SET_DOUBLE: {
+        double v = on ? s->max : s->min;
+        if (on ? v == 0 : v != 0 || (s->flags & VP_SET_MIN_OPEN))
+            return 0;
+        for (k = 0; k < s->count; k++)
+            vp_setting_put(s, p, k, v);
+        return 1;
+    }
+    default:
+        return 0;
+    }
+}
+
+/* The effects come from the table: each setting, on and off, changes
+ * vp_params_effects by its own effect only, and an effect whose needs are
+ * off stays off.  The walk's own column is the reference. */
+static void walk_effects(const vp_setting *s, const vp_setting *set,
+                         size_t n)
+{
+    vp_params d, p;
+    unsigned fx, needs, base, got, mask;
+    size_t i;
+    int on;
+
+    vp_params_default(&d);
+    expected_fx(s->name, &fx, &needs);
+    tap_ok(s->effect == fx && s->effect_needs == needs,
+           "%s: the table's effect 0x%x (needs 0x%x) is the walk's 0x%x "
+           "(0x%x)", s->name, s->effect, s->effect_needs, fx, needs);
+    /* the base: defaults with the needs on */
+    for (i = 0; i < n; i++) {
+        unsigned f2, n2;
+        expected_fx(set[i].name, &f2, &n2);
+        if (f2 && (f2 & needs))
+            put_state(&set[i], &d, 1);
+    }
+    base = vp_params_effects(&d);
+    /* its effect and those that need it may change, nothing else */
+    mask = fx;
+    for (i = 0; fx && i < n; i++) {
+        unsigned f2, n2;
+        expected_fx(set[i].name, &f2, &n2);
+        if (n2 & fx)
+            mask |= f2;
+    }
+    for (on = 0; on <= 1; on++) {
+        p = d;
+        if (!put_state(s, &p, on))
+            continue;
+        got = vp_params_effects(&p);
+        tap_ok((got & fx) == (on ? fx : 0) && (on || !(got & mask))
+                   && (got & ~mask) == (base & ~mask),
+               "%s %s: effects 0x%x (base 0x%x, its effect 0x%x, with "
+               "those needing it 0x%x)", s->name, on ? "on" : "off", got,
+               base, fx, mask);
+    }
+    if (needs) {                /* on, with its needs off */
+        vp_params_default(&p);
+        put_state(s, &p, 1);
+        got = vp_params_effects(&p);
+        tap_ok(!(got & fx), "%s on without 0x%x: effects 0x%x", s->name,
+               needs, got);
+    }
+}
+
 int main(void)
 {
     size_t n, i, j;
@@ -344,6 +460,7 @@ int main(void)
     for (i = 0; i < n; i++) {
         walk_scene(&set[i]);
         walk_msg(&set[i]);
+        walk_effects(&set[i], set, n);
         if (set[i].type <= VP_SET_DOUBLE) {
             int k, ok = 1;
             for (k = 0; k < set[i].count; k++)
@@ -356,6 +473,9 @@ int main(void)
                    set[i].def);
         }
     }
+    vp_params_default(&d);
+    tap_ok(vp_params_effects(&d) == 0, "the defaults call for no effect "
+           "(0x%x)", vp_params_effects(&d));
     /* the must-show case, as a user writes it */
     scene_init(&S);
     tap_ok(scene_feed(&S, "ch2.scene", 12, "quality 3 1") == -1
