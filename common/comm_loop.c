@@ -14,6 +14,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "clock.h"
 #include "comm.h"
 
 typedef struct loop_msg {
@@ -122,15 +123,8 @@ static int loop_recv(comm *c, int src, int tag, int timeout_ms, void **buf,
     loop_msg *m;
     int rc = 0;
 
-    if (timeout_ms >= 0) {
-        clock_gettime(CLOCK_REALTIME, &until);
-        until.tv_sec += timeout_ms / 1000;
-        until.tv_nsec += (long)(timeout_ms % 1000) * 1000000L;
-        if (until.tv_nsec >= 1000000000L) {
-            until.tv_sec++;
-            until.tv_nsec -= 1000000000L;
-        }
-    }
+    if (timeout_ms >= 0)
+        clk_deadline(&until, timeout_ms);
     pthread_mutex_lock(&b->mu);
     while ((m = box_take(b, src, tag)) == NULL && rc == 0) {
         if (b->dead)

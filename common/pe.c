@@ -7,32 +7,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 #include <unistd.h>
 
+#include "clock.h"
 #include "kd.h"
 #include "pe.h"
-
-static double mono_ms(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
-}
-
-static double cpu_ms(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
-}
-
-static double real_s(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_REALTIME, &t);
-    return (double)t.tv_sec + t.tv_nsec / 1e9;
-}
 
 static double dmax(double a, double b)
 {
@@ -249,11 +228,11 @@ int pe_composite(pe *p, int frame, const int *order, int w, int h,
     double t0;
     int rc;
 
-    t0 = mono_ms();
+    t0 = clk_mono_ms();
     rc = bswap_run(&p->bs, p->c, order, p->img, w, h, bbox, &p->region);
     if (rc)
         return fail(p, PE_ERR_COMM, "frame %d: %s", frame, p->bs.err);
-    t->composite_ms = mono_ms() - t0;
+    t->composite_ms = clk_mono_ms() - t0;
     t->composite_bytes = p->bs.bytes_sent;
 
     if (p->c->rank != 0) {
@@ -263,7 +242,7 @@ int pe_composite(pe *p, int frame, const int *order, int w, int h,
             return fail(p, PE_ERR_COMM, "frame %d: %s", frame, p->col.err);
         return 0;
     }
-    t0 = mono_ms();
+    t0 = clk_mono_ms();
     if (reserve(p, &p->full, &p->full_cap, n ? n : 4))
         return PE_ERR_NOMEM;
     rc = collect_gather(&p->col, p->c, frame, p->img, bbox, p->full, w, h,
@@ -272,7 +251,7 @@ int pe_composite(pe *p, int frame, const int *order, int w, int h,
         return fail(p, PE_ERR_COMM, "frame %d: %s", frame, p->col.err);
     /* collect ends when the intermediate image is assembled; the single
      * warp is timed on its own */
-    t->collect_ms = mono_ms() - t0;
+    t->collect_ms = clk_mono_ms() - t0;
     return 0;
 }
 
@@ -288,11 +267,11 @@ static int warp_send(pe *p, int frame, int w, int h)
 
     if (reserve(p, &p->final, &p->final_cap, fn))
         return PE_ERR_NOMEM;
-    t0 = mono_ms();
+    t0 = clk_mono_ms();
     if (vp_warp(p->ctx, p->full, w, h, p->final) < 0)
         return fail(p, PE_ERR_RENDER, "frame %d: warp: %s", frame,
                     vp_error(p->ctx));
-    t->warp_ms = mono_ms() - t0;
+    t->warp_ms = clk_mono_ms() - t0;
     memset(&mi, 0, sizeof mi);
     reduce_times(p, &mi.tmax);
     mi.frame = frame;
@@ -336,25 +315,25 @@ int pe_frame(pe *p, const void *buf, size_t len)
     vp_classify_axes_set(p->ctx, !(f.what & MSG_FR_CALIBRATE));
     memset(t, 0, sizeof *t);
     /* setup: from the master's send to here (one host: same clock) */
-    t->setup_ms = dmax(0, (real_s() - f.t_sent) * 1e3);
+    t->setup_ms = dmax(0, (clk_real_s() - f.t_sent) * 1e3);
     if (p->o.delay_ms > 0)
         usleep((useconds_t)p->o.delay_ms * 1000u);
 
-    t0 = mono_ms();
+    t0 = clk_mono_ms();
     if (vp_render_interm(p->ctx, &im) < 0)
         return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
                     vp_error(p->ctx));
-    t->render_ms = mono_ms() - t0;
+    t->render_ms = clk_mono_ms() - t0;
     fill_stats(p, t);
     t->balance_ms = dmax(0, t->render_ms - t->classify_ms);
     if (f.what & MSG_FR_CALIBRATE) {
         /* the work of this brick for this view, without the
          * classification and unaffected by other processes' load */
-        t0 = cpu_ms();
+        t0 = clk_cpu_ms();
         if (vp_render_interm(p->ctx, &im) < 0)
             return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
                         vp_error(p->ctx));
-        t->balance_ms = cpu_ms() - t0;
+        t->balance_ms = clk_cpu_ms() - t0;
     }
 
     /* my copy of the intermediate image: zero outside the bbox */

@@ -98,7 +98,7 @@ void frames_progress(const master *m)
 
     if (m->o.quiet || m->o.stats || !isatty(2))
         return;
-    secs = (master_now_ms() - m->t_start) / 1e3;
+    secs = (clk_mono_ms() - m->t_start) / 1e3;
     /* frames from standard input can outrun the scene's count */
     if (m->o.frames_hint > 0 && m->frame <= m->o.frames_hint)
         fprintf(stderr, "\rmaster: frame %d of %d, %.1f frames/s   ",

@@ -26,7 +26,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 #include <unistd.h>
 
 #include "master.h"
@@ -164,13 +163,6 @@ static void catch_signals(void)
     sigemptyset(&sa.sa_mask);
     for (i = 0; i < sizeof sigs / sizeof sigs[0]; i++)
         sigaction(sigs[i], &sa, NULL);
-}
-
-double master_now_ms(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
 }
 
 void master_die(master *m, const char *fmt, ...)
@@ -330,7 +322,7 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
         what |= MSG_FR_VIEW;
     if (s->changed & (SCENE_CH_TF | SCENE_CH_SHADE | SCENE_CH_QUALITY))
         what |= MSG_FR_TF;
-    t0 = master_now_ms();
+    t0 = clk_mono_ms();
     if (calibrate) {
         /* measure how long each brick takes, re-split on that, then
          * render the frame for real (it builds the other axis copies

@@ -23,6 +23,7 @@
 #include <stdio.h>
 #include <stdint.h>
 
+#include "clock.h"
 #include "comm.h"
 #include "frameloop.h"
 #include "kd.h"
@@ -132,7 +133,6 @@ typedef struct master {
 /* master.c */
 void master_die(master *m, const char *fmt, ...)
     __attribute__((format(printf, 2, 3), noreturn));
-double master_now_ms(void);
 /* The signal (SIGINT/SIGTERM) that asked the run to end, 0 if none. */
 int master_signal(void);
 

@@ -25,13 +25,6 @@
 #include "comm_pvm.h"
 #include "master.h"
 
-static double real_s(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_REALTIME, &t);
-    return (double)t.tv_sec + t.tv_nsec / 1e9;
-}
-
 /* The slave executable: --slave; else, from the master's own directory
  * (/proc/self/exe, so a link to the master in PVM's ep path changes
  * nothing), the installed layout's ../libexec/pvr/pvr-slave (make
@@ -512,11 +505,11 @@ void pvmrun_frame(master *m, const scene *s, unsigned what, msg_image *img)
 
     f.frame = ++m->frame;
     f.what = what;
-    f.t_sent = real_s();
+    f.t_sent = clk_real_s();
     msg_pack_frame(&m->sb, &f, &s->p);
     send_pe0(m, MSG_TAG_FRAME, "frame");
     if (m->t_start == 0)
-        m->t_start = master_now_ms();
+        m->t_start = clk_mono_ms();
     snprintf(during, sizeof during, "frame %d", f.frame);
     recv_or_die(m, COMM_ANY, MSG_TAG_IMAGE, m->o.timeout_s * 1000, during,
                 &buf, &len, &tag);
@@ -534,7 +527,7 @@ void pvmrun_frame(master *m, const scene *s, unsigned what, msg_image *img)
 /* Wait until every slave still alive has exited (or the deadline). */
 static int wait_exits(master *m, int timeout_ms)
 {
-    double deadline = master_now_ms() + timeout_ms;
+    double deadline = clk_mono_ms() + timeout_ms;
     int left = 0, i;
 
     for (i = 0; i < m->o.npes; i++)
@@ -543,7 +536,7 @@ static int wait_exits(master *m, int timeout_ms)
         void *buf;
         size_t len;
         int from, tag, rc;
-        int ms = (int)(deadline - master_now_ms());
+        int ms = (int)(deadline - clk_mono_ms());
         if (ms <= 0)
             break;
         rc = comm_recv_timed(m->c, COMM_ANY, MSG_TAG_EXIT, ms, &buf, &len,

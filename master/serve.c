@@ -355,7 +355,7 @@ static void render(master *m, web_shared *sh, const scene *r,
                    uint64_t applied, int refined, frame_keep *fk)
 {
     msg_image img;
-    double t0 = master_now_ms(), now;
+    double t0 = clk_mono_ms(), now;
     size_t npix, i;
     unsigned char *rgb;
     static double times[64];
@@ -381,7 +381,7 @@ static void render(master *m, web_shared *sh, const scene *r,
     /* the PEs compare what they get with what they hold (vp_params_set
      * rebuilds only what changed), so send everything every frame */
     pvmrun_frame(m, r, MSG_FR_VIEW | MSG_FR_TF, &img);
-    now = master_now_ms();
+    now = clk_mono_ms();
     frames_record(m, &img, 0, now - t0);
     npix = (size_t)img.width * img.height;
     if (fk->w != img.width || fk->h != img.height) {
@@ -501,7 +501,7 @@ void serve_run(master *m, scene *s)
             continue;
         }
         if (sh->want_seq != done || (refine && (!sh->want_interactive
-                                      || master_now_ms() >= refine_at))) {
+                                      || clk_mono_ms() >= refine_at))) {
             seq = sh->want_seq;
             inter = seq != done && sh->want_interactive;
             *r = *sh->want;
@@ -510,7 +510,7 @@ void serve_run(master *m, scene *s)
             if (inter && r->p.slices_per_voxel > 1) {
                 r->p.slices_per_voxel = 1;
                 refine = 1;
-                refine_at = master_now_ms() + REFINE_MS;
+                refine_at = clk_mono_ms() + REFINE_MS;
             } else {
                 refine = 0;
             }
@@ -519,12 +519,7 @@ void serve_run(master *m, scene *s)
             pthread_mutex_lock(&sh->mu);
             continue;
         }
-        clock_gettime(CLOCK_REALTIME, &ts);
-        ts.tv_nsec += 100 * 1000000L;   /* look at the signal flag */
-        if (ts.tv_nsec >= 1000000000L) {
-            ts.tv_sec++;
-            ts.tv_nsec -= 1000000000L;
-        }
+        clk_deadline(&ts, 100);         /* look at the signal flag */
         pthread_cond_timedwait(&sh->wake, &sh->mu, &ts);
     }
     sh->stopping = 1;

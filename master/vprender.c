@@ -19,9 +19,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 #include <unistd.h>
 
+#include "clock.h"
 #include "frameloop.h"
 #include "opt.h"
 #include "outfile.h"
@@ -65,13 +65,6 @@ static void catch_signals(void)
         sigaddset(&sa.sa_mask, sigs[i]);
     for (i = 0; i < sizeof sigs / sizeof sigs[0]; i++)
         sigaction(sigs[i], &sa, NULL);
-}
-
-static double now_ms(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
 }
 
 /* ---- options (one table drives parsing and --help; common/opt.h
@@ -414,19 +407,19 @@ static int render_frame(frameloop *fl, scene *s, const char *file,
         r->image_len = need;
     }
     for (i = 0; i < r->repeat; i++) {
-        t0 = now_ms();
+        t0 = clk_mono_ms();
         if (vp_render(r->ctx, r->image) < 0)
             die("frame %d: %s", r->frame, vp_error(r->ctx));
-        times[i] = now_ms() - t0;
+        times[i] = clk_mono_ms() - t0;
         if (i == 0)
             vp_stats_get(r->ctx, &st);
     }
     qsort(times, (size_t)r->repeat, sizeof times[0], cmp_double);
-    t0 = now_ms();
+    t0 = clk_mono_ms();
     if (png_out_write(name, s->p.width, s->p.height, r->image,
                       s->p.background, r->alpha, err, sizeof err) < 0)
         die("%s", err);
-    t1 = now_ms();
+    t1 = clk_mono_ms();
     wt = t1 - t0;
     vp_effects_names(st.effects, fx, sizeof fx);
     vp_built_names(st.rebuilt, built, sizeof built);

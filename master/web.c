@@ -33,6 +33,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "clock.h"
 #include "web.h"
 #include "www.h"
 
@@ -300,8 +301,7 @@ static enum MHD_Result get_frame(web_server *w, struct MHD_Connection *c)
             return text(c, MHD_HTTP_BAD_REQUEST, "bad value for 'after': "
                         "'%.40s' (expected a frame number)", a);
     }
-    clock_gettime(CLOCK_REALTIME, &ts);
-    ts.tv_sec += POLL_WAIT_S;
+    clk_deadline(&ts, POLL_WAIT_S * 1000L);
     pthread_mutex_lock(&sh->mu);
     while (sh->frame_seq <= after && !sh->stopping)
         if (pthread_cond_timedwait(&sh->frame_cv, &sh->mu, &ts) != 0)
@@ -350,8 +350,7 @@ static enum MHD_Result post_save(web_server *w, struct MHD_Connection *c)
     else
         return text(c, MHD_HTTP_BAD_REQUEST, "bad value for 'what': "
                     "'%.40s' (expected scene or frame)", what ? what : "");
-    clock_gettime(CLOCK_REALTIME, &ts);
-    ts.tv_sec += SAVE_WAIT_S;
+    clk_deadline(&ts, SAVE_WAIT_S * 1000L);
     pthread_mutex_lock(&sh->mu);
     while (sh->req != WEB_REQ_NONE && !sh->stopping)
         if (pthread_cond_timedwait(&sh->frame_cv, &sh->mu, &ts) != 0)

@@ -55,11 +55,11 @@ static void *writer_main(void *arg)
             break;
         pthread_mutex_unlock(&w->mu);
         {
-            double t0 = master_now_ms();
+            double t0 = clk_mono_ms();
             w->err[0] = '\0';
             w->rc = frames_write(w->m, w->name, &w->img, &w->s, w->err,
                                  sizeof w->err);
-            w->write_ms = master_now_ms() - t0;
+            w->write_ms = clk_mono_ms() - t0;
         }
         pthread_mutex_lock(&w->mu);
         w->job = 0;
@@ -147,7 +147,7 @@ void writer_submit(master *m, const char *name, msg_image *img,
     snprintf(w->name, sizeof w->name, "%s", name);
     w->img = *img;
     w->s = *s;
-    w->total_ms = master_now_ms() - t0;
+    w->total_ms = clk_mono_ms() - t0;
     pthread_mutex_lock(&w->mu);
     w->job = 1;
     pthread_cond_broadcast(&w->cv);

@@ -18,9 +18,9 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/socket.h>
-#include <time.h>
 #include <unistd.h>
 
+#include "clock.h"
 #include "slave.h"
 
 int bell_listen(int *fd, int *port, int any_interface, char *err,
@@ -49,19 +49,12 @@ int bell_listen(int *fd, int *port, int any_interface, char *err,
     return 0;
 }
 
-static double mono_ms(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
-}
-
 /* A connection that has not yet sent a whole cookie. */
 typedef struct bell_pending {
     int fd;
     size_t got;                         /* cookie bytes so far */
     unsigned char buf[MSG_COOKIE_LEN];
-    double deadline;                    /* ms, mono_ms() clock */
+    double deadline;                    /* ms, clk_mono_ms() clock */
 } bell_pending;
 
 static void drop(bell_pending *p, int *n, int i, int *bad)
@@ -76,7 +69,7 @@ int bell_accept(int lfd, const unsigned char *cookie, int timeout_ms,
 {
     static bell_pending p[BELL_PENDING_MAX];
     struct pollfd pf[BELL_PENDING_MAX + 1];
-    double deadline = mono_ms() + timeout_ms;
+    double deadline = clk_mono_ms() + timeout_ms;
     int n = 0, bad = 0, i, fl;
 
     /* every connection is served at once: none waits for another */
@@ -84,7 +77,7 @@ int bell_accept(int lfd, const unsigned char *cookie, int timeout_ms,
     if (fl >= 0)
         fcntl(lfd, F_SETFL, fl | O_NONBLOCK);
     for (;;) {
-        double now = mono_ms(), wake = deadline;
+        double now = clk_mono_ms(), wake = deadline;
         int r, left;
 
         for (i = 0; i < n;) {
@@ -160,7 +153,7 @@ int bell_accept(int lfd, const unsigned char *cookie, int timeout_ms,
                     drop(p, &n, 0, &bad);   /* a flood: oldest goes */
                 p[n].fd = fd;
                 p[n].got = 0;
-                p[n].deadline = mono_ms() + BELL_COOKIE_MS;
+                p[n].deadline = clk_mono_ms() + BELL_COOKIE_MS;
                 n++;
             }
         }

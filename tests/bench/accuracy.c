@@ -38,6 +38,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "clock.h"
 #include "png_out.h"
 #include "ref.h"
 #include "scene.h"
@@ -109,13 +110,6 @@ struct acc_row {
 
 static const char *mode_name[VP_MODE_COUNT] = {"classified", "octree",
                                                "brute", "post"};
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -236,12 +230,12 @@ static void run_config(struct acc_row *r, const vp_params *base,
     vp_stats_get(ctx, &st);
     r->classify_ms = st.classify_ms;
     for (i = 0; i < repeat; i++) {
-        double t0 = now_ms();
+        double t0 = clk_mono_ms();
         if (vp_render(ctx, img) != 0) {
             snprintf(r->err, sizeof r->err, "%s", vp_error(ctx));
             goto out_free;
         }
-        t[i] = now_ms() - t0;
+        t[i] = clk_mono_ms() - t0;
     }
     qsort(t, (size_t)repeat, sizeof *t, cmp_double);
     r->ms = repeat % 2 ? t[repeat / 2]
@@ -550,7 +544,7 @@ int main(int argc, char **argv)
             rc = 1;
             goto next;
         }
-        t0 = now_ms();
+        t0 = clk_mono_ms();
         if (ref_render(ref, &s->p, vox, type, dim, ref_step, err,
                        sizeof err) < 0) {
             fprintf(stderr, "accuracy: error: reference %s: %s\n", sc->name,
@@ -558,7 +552,7 @@ int main(int argc, char **argv)
             rc = 1;
             goto next;
         }
-        t0 = now_ms() - t0;
+        t0 = clk_mono_ms() - t0;
         for (k = 0; k < (int)np * 4; k++)
             tmp[k] = (float)ref[k];
         write_png(dir, sc->name, "ref", &s->p, tmp);

@@ -70,6 +70,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "clock.h"
 #include "png_out.h"
 #include "vp.h"
 
@@ -160,13 +161,6 @@ static void note(const char *fmt, const char *a, int b)
         fprintf(stderr, fmt, a, b);
         fputc('\n', stderr);
     }
-}
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
 }
 
 /* CPU time of the process (both renderers are single-threaded): on a
@@ -396,7 +390,7 @@ static int bench_ours(const bench_opts *o, const unsigned char *vox,
     res->fx_want = rung_fx[k];
 
     base = mem_begin();
-    t0 = now_ms();
+    t0 = clk_mono_ms();
     c0 = cpu_ms();
     c = vp_context_new();
     if (!c) {
@@ -410,7 +404,7 @@ static int bench_ours(const bench_opts *o, const unsigned char *vox,
         goto out_free_ctx;
     }
     res->s_first_cpu[res->rounds] = cpu_ms() - c0;
-    res->s_first[res->rounds] = now_ms() - t0;
+    res->s_first[res->rounds] = clk_mono_ms() - t0;
     vp_stats_get(c, &st);
     res->fx = st.effects;
     res->built_first = st.rebuilt;
@@ -422,7 +416,7 @@ static int bench_ours(const bench_opts *o, const unsigned char *vox,
 
     for (int f = 0; f < o->frames; f++) {
         set_view(&p, f + 1);
-        t0 = now_ms();
+        t0 = clk_mono_ms();
         c0 = cpu_ms();
         if (vp_params_set(c, &p) < 0 || vp_render(c, img) < 0) {
             snprintf(err, errlen, "scene '%s' frame %d: %s", rung_name[k],
@@ -431,7 +425,7 @@ static int bench_ours(const bench_opts *o, const unsigned char *vox,
             goto out_free_ctx;
         }
         res->s_cpu[res->n] = cpu_ms() - c0;
-        res->s_ms[res->n] = now_ms() - t0;
+        res->s_ms[res->n] = clk_mono_ms() - t0;
         vp_stats_get(c, &st);
         res->s_comp[res->n] = st.composite_ms;
         res->s_warp[res->n] = st.warp_ms;
@@ -528,7 +522,7 @@ static int vpk_grey_rgb(const bench_opts *o, vpContext *vpc, size_t tab_n,
         rc = -1;
         goto out_free;
     }
-    t0 = now_ms();
+    t0 = clk_mono_ms();
     c0 = cpu_ms();
     for (size_t i = 0; i < tab_n * 3; i++)
         tab3[i] = 255.0f;
@@ -542,15 +536,15 @@ static int vpk_grey_rgb(const bench_opts *o, vpContext *vpc, size_t tab_n,
         rc = vpk_check(vpc, vpRenderClassifiedVolume(vpc),
                        "vpRenderClassifiedVolume (RGB)", err, errlen);
     rgb->s_first_cpu[rgb->rounds] = cpu_ms() - c0;
-    rgb->s_first[rgb->rounds] = now_ms() - t0;
+    rgb->s_first[rgb->rounds] = clk_mono_ms() - t0;
     for (int f = 0; f < o->frames && !rc; f++) {
-        t0 = now_ms();
+        t0 = clk_mono_ms();
         c0 = cpu_ms();
         vpk_view(vpc, f + 1);
         rc = vpk_check(vpc, vpRenderClassifiedVolume(vpc),
                        "vpRenderClassifiedVolume (RGB)", err, errlen);
         rgb->s_cpu[rgb->n] = cpu_ms() - c0;
-        rgb->s_ms[rgb->n++] = now_ms() - t0;
+        rgb->s_ms[rgb->n++] = clk_mono_ms() - t0;
     }
     if (!rc)
         rgb->rounds++;
@@ -597,7 +591,7 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
     vpRamp(grad, sizeof(float), 4, gx, gy);
 
     base = mem_begin();
-    t0 = now_ms();
+    t0 = clk_mono_ms();
     c0 = cpu_ms();
     vpc = vpCreateContext();
     ctab = calloc(tab_n * (size_t)nmat * (size_t)nch, sizeof *ctab);
@@ -725,10 +719,10 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
     if (rc)
         goto out_free;
     res->s_first_cpu[res->rounds] = cpu_ms() - c0;
-    res->s_first[res->rounds] = now_ms() - t0;
+    res->s_first[res->rounds] = clk_mono_ms() - t0;
 
     for (int f = 0; f < o->frames && !rc; f++) {
-        t0 = now_ms();
+        t0 = clk_mono_ms();
         c0 = cpu_ms();
         vpk_view(vpc, f + 1);
         /* the shade table depends on the view (specular): redo it, as a
@@ -740,7 +734,7 @@ static int bench_volpack(const bench_opts *o, const unsigned char *scal,
             rc = vpk_check(vpc, vpRenderClassifiedVolume(vpc),
                            "vpRenderClassifiedVolume", err, errlen);
         res->s_cpu[res->n] = cpu_ms() - c0;
-        res->s_ms[res->n++] = now_ms() - t0;
+        res->s_ms[res->n++] = clk_mono_ms() - t0;
     }
     if (rc)
         goto out_free;

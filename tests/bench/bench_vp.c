@@ -35,6 +35,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "clock.h"
 #include "vp.h"
 #include "vptest.h"
 #ifdef HAVE_VOLPACK
@@ -42,13 +43,6 @@
 #endif
 
 #define BRAIN "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 static int cmpd(const void *a, const void *b)
 {
@@ -122,19 +116,19 @@ static int ours_setup(side_ours *o, const unsigned char *vol,
 
 static double ours_frame(side_ours *o)
 {
-    double t0 = now_ms();
+    double t0 = clk_mono_ms();
     vp_render(o->ctx, o->out);
-    return now_ms() - t0;
+    return clk_mono_ms() - t0;
 }
 
 /* a transfer-function change to ramp `which` (0 or 1) and a frame */
 static double ours_tf(side_ours *o, int which)
 {
-    double t0 = now_ms();
+    double t0 = clk_mono_ms();
     params_of(&o->p, o->img, o->mode, which, o->rgb);
     vp_params_set(o->ctx, &o->p);
     vp_render(o->ctx, o->out);
-    return now_ms() - t0;
+    return clk_mono_ms() - t0;
 }
 
 #ifdef HAVE_VOLPACK
@@ -229,17 +223,17 @@ static int volpack_setup(side_vp *w, const unsigned char *vol,
 
 static double volpack_frame(side_vp *w)
 {
-    double t0 = now_ms();
+    double t0 = clk_mono_ms();
     if (w->octree)
         vpRenderRawVolume(w->vpc);
     else
         vpRenderClassifiedVolume(w->vpc);
-    return now_ms() - t0;
+    return clk_mono_ms() - t0;
 }
 
 static double volpack_tf(side_vp *w, int which)
 {
-    double t0 = now_ms();
+    double t0 = clk_mono_ms();
     vpSetClassifierTable(w->vpc, 0, 1, vp_dens[which], sizeof vp_dens[0]);
     if (w->octree) {
         vpRenderRawVolume(w->vpc);
@@ -247,7 +241,7 @@ static double volpack_tf(side_vp *w, int which)
         vpClassifyVolume(w->vpc);
         vpRenderClassifiedVolume(w->vpc);
     }
-    return now_ms() - t0;
+    return clk_mono_ms() - t0;
 }
 
 static void volpack_free(side_vp *w)
@@ -356,11 +350,11 @@ static void orbit_ours(vp_params *p, int k, int n)
 
 static double orbit_frame_ours(side_ours *o, int k, int n)
 {
-    double t0 = now_ms();
+    double t0 = clk_mono_ms();
     orbit_ours(&o->p, k, n);
     vp_params_set(o->ctx, &o->p);
     vp_render(o->ctx, o->out);
-    return now_ms() - t0;
+    return clk_mono_ms() - t0;
 }
 
 #ifdef HAVE_VOLPACK
@@ -368,17 +362,17 @@ static double vp_shade_ms;      /* VolPack's last vpShadeTable */
 
 static double orbit_frame_vp(side_vp *w, int k, int n)
 {
-    double t0 = now_ms(), t1;
+    double t0 = clk_mono_ms(), t1;
     vpCurrentMatrix(w->vpc, VP_MODEL);
     vpIdentityMatrix(w->vpc);
     vpRotate(w->vpc, VP_X_AXIS, -180);
     vpRotate(w->vpc, VP_X_AXIS, 15);
     vpRotate(w->vpc, VP_Y_AXIS, -(130.0 + 360.0 * k / n));
-    t1 = now_ms();
+    t1 = clk_mono_ms();
     vpShadeTable(w->vpc);
-    vp_shade_ms = now_ms() - t1;
+    vp_shade_ms = clk_mono_ms() - t1;
     vpRenderClassifiedVolume(w->vpc);
-    return now_ms() - t0;
+    return clk_mono_ms() - t0;
 }
 #endif
 

@@ -27,19 +27,13 @@
 #include <volpack.h>
 #endif
 
+#include "clock.h"
 #include "png_out.h"
 
 #define NX 128
 #define NY 128
 #define NZ 84
 #define IMG 256
-
-static double now_ms(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
-}
 
 static int cmp_d(const void *a, const void *b)
 {
@@ -108,11 +102,11 @@ int main(int argc, char **argv)
     vpSetClassifierTable(vpc, 1, 2, grad, sizeof grad);
     vpSetd(vpc, VP_MIN_VOXEL_OPACITY, 0.05);
     vpSetd(vpc, VP_MAX_RAY_OPACITY, 0.95);
-    t0 = now_ms();
+    t0 = clk_mono_ms();
     if (vpVolumeNormals(vpc, raw, (int)n, 1, 2, 0) != VP_OK ||
         vpClassifyVolume(vpc) != VP_OK)
         goto out_fail;
-    cms = now_ms() - t0;
+    cms = clk_mono_ms() - t0;
     vpSetLookupShader(vpc, 1, 1, 0, shade, (int)sizeof shade, 0, NULL, 0);
     vpSetMaterial(vpc, VP_MATERIAL0, VP_AMBIENT, VP_BOTH_SIDES, 0.18, 0.18,
                   0.18);
@@ -136,10 +130,10 @@ int main(int argc, char **argv)
         vpRenderClassifiedVolume(vpc) != VP_OK)
         goto out_fail;
     for (int r = 0; r < rep; r++) {
-        t0 = now_ms();
+        t0 = clk_mono_ms();
         if (vpRenderClassifiedVolume(vpc) != VP_OK)
             goto out_fail;
-        t[r] = now_ms() - t0;
+        t[r] = clk_mono_ms() - t0;
     }
     qsort(t, (size_t)rep, sizeof *t, cmp_d);
     /* VolPack's rows run bottom first here (test_vpcompare's Rx(180)

@@ -27,6 +27,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "clock.h"
 #include "opt.h"
 #include "png_out.h"
 #include "ref.h"
@@ -52,13 +53,6 @@ static void usage(FILE *f)
                "  -o OUT.png    PNG path (may hold %%d for the frame)\n"
                "  --float OUT   float image: .pfm (PF colour) or raw RGBA "
                "float32\n");
-}
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
 /* Build the output name of frame i from a pattern (printf with i when it
@@ -167,7 +161,7 @@ static int render_frame(const scene *s, struct loaded *ld, const ref_opts *o,
     }
     if (load_volume(ld, &s->vol) < 0)
         goto out_free;
-    t0 = now_s();
+    t0 = clk_mono_ms() / 1e3;
     {
         ref_opts ox = *o;   /* the volume's index-to-world transform */
         memcpy(ox.xform, ld->xform, sizeof ox.xform);
@@ -180,7 +174,7 @@ static int render_frame(const scene *s, struct loaded *ld, const ref_opts *o,
         goto out_free;
     }
     rc = -1;            /* until the frame is written */
-    t0 = now_s() - t0;
+    t0 = clk_mono_ms() / 1e3 - t0;
     if (png_pat)
         frame_name(name, sizeof name, png_pat, frame);
     else if (s->render_file[0])

@@ -16,16 +16,10 @@
 #include <string.h>
 #include <time.h>
 
+#include "clock.h"
 #include "tap.h"
 #include "vp.h"
 #include "vp_internal.h"
-
-static double now_ms(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
-}
 
 static void unit(double v[3])
 {
@@ -156,10 +150,10 @@ int main(void)
         }
     tap_diag("largest difference over all cases: %.2e", worst);
     for (int k = 0; k < 20; k++) {
-        double t0 = now_ms();
+        double t0 = clk_mono_ms();
         ctx->shade_valid = 0;
         vp__shade_update(ctx);
-        t0 = now_ms() - t0;
+        t0 = clk_mono_ms() - t0;
         if (t0 < build_ms)
             build_ms = t0;
     }
