@@ -7,7 +7,9 @@
  * (vp_params_check, vp_params_set) refuses the same outside values; and
  * the frame message carries the entry in its part and only there; the
  * effects (vp_params_effects, read from the table's effect column) follow
- * each setting on and off as the walk's own column says.  A new setting
+ * each setting on and off as the walk's own column says; and the manual
+ * page common/pvr-scene.5 gives each setting's range and default exactly
+ * as the table does (read from the top of the tree).  A new setting
  * without a scene line and an effect here fails the walk.
  */
 #include <math.h>
@@ -430,6 +432,228 @@ static void walk_effects(const vp_setting *s, const vp_setting *set,
     }
 }
 
+/* ---- the manual page's ranges and defaults ---- */
+
+#define MAN_PAGE "common/pvr-scene.5"
+#define MAN_MAX 65536
+
+static char man[MAN_MAX];
+
+/* The page as plain words: request names, quotes, font escapes and
+ * "\&" dropped, "\-" as '-', and each entry (a .TP paragraph) starting
+ * on a line of its own that begins with "@ " and its heading. */
+static int man_load(void)
+{
+    FILE *f = fopen(MAN_PAGE, "r");
+    char line[1024];
+    size_t n = 0;
+
+    if (!f)
+        return 0;
+    while (fgets(line, sizeof line, f) && n + sizeof line * 2 < MAN_MAX) {
+        const char *p = line;
+        if (!strncmp(line, ".TP", 3) || !strncmp(line, ".SH", 3)) {
+            n += (size_t)snprintf(man + n, MAN_MAX - n, "\n@ ");
+            continue;
+        }
+        if (line[0] == '.') {       /* ".B word", ".BI a b": the words */
+            while (*p && *p != ' ' && *p != '\n')
+                p++;
+        }
+        for (; *p && *p != '\n'; p++) {
+            if (p[0] == '\\' && (p[1] == '-' || p[1] == '&')) {
+                if (p[1] == '-')
+                    man[n++] = '-';
+                p++;
+            } else if (p[0] == '\\' && p[1] == 'f' && p[2]) {
+                p += 2;
+            } else if (*p != '"') {
+                man[n++] = *p;
+            }
+        }
+        man[n++] = ' ';
+    }
+    man[n] = '\0';
+    fclose(f);
+    return 1;
+}
+
+/* The entry whose heading starts with command cmd: a copy in out. */
+static int man_entry(const char *cmd, char *out, size_t len)
+{
+    const char *e = man;
+    size_t k = strlen(cmd);
+    while ((e = strstr(e, "\n@ ")) != NULL) {
+        const char *h = e + 3, *end;
+        while (*h == ' ')
+            h++;
+        e += 3;
+        if (strncmp(h, cmd, k) || (h[k] != ' ' && h[k] != '\0'))
+            continue;
+        end = strstr(h, "\n@ ");
+        k = end ? (size_t)(end - h) : strlen(h);
+        if (k >= len)
+            k = len - 1;
+        memcpy(out, h, k);
+        out[k] = '\0';
+        return 1;
+    }
+    return 0;
+}
+
+/* text occurs in s as a whole word (not inside a longer number). */
+static int has_word(const char *s, const char *text)
+{
+    size_t k = strlen(text);
+    const char *p = s;
+    while ((p = strstr(p, text)) != NULL) {
+        char before = p == s ? ' ' : p[-1], after = p[k];
+        if (after == '.' && !(p[k + 1] >= '0' && p[k + 1] <= '9'))
+            after = ' ';            /* the end of a sentence */
+        if (!strchr("0123456789.", before) && !strchr("0123456789.", after))
+            return 1;
+        p++;
+    }
+    return 0;
+}
+
+/* The numbers after the first "default" or "defaults" that is followed
+ * by a number: up to max of them into v; their count. */
+static int man_defaults(const char *entry, double *v, int max)
+{
+    const char *p = entry;
+    while ((p = strstr(p, "default")) != NULL) {
+        const char *q = p + 7;
+        int n = 0;
+        char *end;
+        if (*q == 's')
+            q++;
+        while (n < max) {
+            double x;
+            while (*q == ' ')
+                q++;
+            x = strtod(q, &end);
+            if (end == q || !strchr(" ,;:)", *end))
+                break;
+            v[n++] = x;
+            q = end + (*end != ' ');
+        }
+        if (n > 0)
+            return n;
+        p++;
+    }
+    return 0;
+}
+
+/* The command of a scene line template, its words before the first
+ * value ("shading phong"), and which of its values is "%s". */
+static void template_cmd(const char *tmpl, char *cmd, size_t len, int *pos)
+{
+    const char *p = tmpl;
+    size_t n = 0;
+    *pos = -1;
+    cmd[0] = '\0';
+    while (*p) {
+        const char *w = p;
+        while (*p && *p != ' ')
+            p++;
+        if (*w == '%' || *w == '{' || ((*w >= '0' && *w <= '9')
+                                       || *w == '-')) {
+            int k = 0;
+            for (w = tmpl + n; *w; w++)
+                if (*w == '%' || *w == '{') {
+                    if (*w == '%')
+                        *pos = k;
+                    k++;
+                }
+            return;
+        }
+        n = (size_t)(p - tmpl);
+        if (n >= len)
+            return;
+        memcpy(cmd, tmpl, n);
+        cmd[n] = '\0';
+        while (*p == ' ')
+            p++;
+    }
+}
+
+/* The table's range text as the page writes numbers (1e6, not 1e+06). */
+static void expect_text(const vp_setting *s, char *out, size_t len)
+{
+    char raw[128];
+    size_t i, n = 0;
+    vp_setting_expect(s, raw, sizeof raw);
+    for (i = 0; raw[i] && n + 1 < len; i++) {
+        if (raw[i] == 'e' && (raw[i + 1] == '+' || raw[i + 1] == '-')) {
+            out[n++] = 'e';
+            if (raw[i + 1] == '-')
+                out[n++] = '-';
+            i++;
+            while (raw[i + 1] == '0')
+                i++;
+            continue;
+        }
+        out[n++] = raw[i];
+    }
+    out[n] = '\0';
+}
+
+/* Every numeric setting's range, as the table's check words it, and its
+ * default are in the page's entry for its scene command; an enum's words
+ * are in the heading and its default is "(the default)"; a ramp's or the
+ * lights' count and value range too.  Flags set by words (shading,
+ * two-sided, depthcue) have no range to show. */
+static void walk_man(const vp_setting *s)
+{
+    char cmd[64], entry[4096], range[128], want[160];
+    double v[8];
+    int pos = -1, found, nd, i;
+    const char *tmpl = line_of(s->name, &found);
+
+    if (found == 2) {
+        for (i = 0; i < (int)(sizeof compound / sizeof compound[0]); i++)
+            if (!strcmp(compound[i].name, s->name))
+                template_cmd(compound[i].good, cmd, sizeof cmd, &pos);
+        if (s->type == VP_SET_VIEW)
+            return;
+        if (!tap_ok(man_entry(cmd, entry, sizeof entry), "%s: '%s' has an "
+                    "entry in " MAN_PAGE, s->name, cmd))
+            return;
+        snprintf(want, sizeof want, "at most %g", s->max);
+        snprintf(range, sizeof range, "%g..%g", s->vmin, s->vmax);
+        tap_ok(strstr(entry, want) && has_word(entry, range),
+               "%s: " MAN_PAGE " says '%s' and '%s' as the table does",
+               s->name, want, range);
+        return;
+    }
+    if (!tmpl)
+        return;
+    template_cmd(tmpl, cmd, sizeof cmd, &pos);
+    if (!tap_ok(man_entry(cmd, entry, sizeof entry), "%s: '%s' has an "
+                "entry in " MAN_PAGE, s->name, cmd))
+        return;
+    if (s->words) {
+        int all = 1;
+        for (i = 0; s->words[i]; i++)
+            all &= has_word(entry, s->words[i]);
+        snprintf(want, sizeof want, "%s (the default)",
+                 s->words[(int)s->def]);
+        tap_ok(all && strstr(entry, want), "%s: " MAN_PAGE " names every "
+               "word and '%s'", s->name, want);
+        return;
+    }
+    expect_text(s, range, sizeof range);
+    tap_ok(has_word(entry, range), "%s: " MAN_PAGE " gives the table's "
+           "range '%s' under '%s'", s->name, range, cmd);
+    nd = man_defaults(entry, v, 8);
+    tap_ok(pos >= 0 && pos < nd
+               && fabs(v[pos] - s->def) <= 1e-6 * fmax(1, fabs(s->def)),
+           "%s: " MAN_PAGE " gives default %g as value %d after 'default' "
+           "under '%s' (the table: %g)", s->name,
+           pos >= 0 && pos < nd ? v[pos] : NAN, pos + 1, cmd, s->def);
+}
+
 int main(void)
 {
     size_t n, i, j;
@@ -473,6 +697,10 @@ int main(void)
                    set[i].def);
         }
     }
+    if (tap_ok(man_load(), "the manual page " MAN_PAGE " is readable "
+               "(run from the top of the tree)"))
+        for (i = 0; i < n; i++)
+            walk_man(&set[i]);
     vp_params_default(&d);
     tap_ok(vp_params_effects(&d) == 0, "the defaults call for no effect "
            "(0x%x)", vp_params_effects(&d));
