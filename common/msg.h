@@ -151,10 +151,11 @@ typedef struct msg_timing {
     uint64_t nonempty_voxels;
     double bytes_per_voxel;
     unsigned rebuilt, effects;
-    double balance_ms;          /* the time the k-d split balances on: in
-                                   a measuring frame the CPU time of the
-                                   view rendered again (classification
-                                   done), else render less classify */
+    double balance_ms;          /* the time the k-d split balances on:
+                                   the render's thread CPU time, in a
+                                   measuring frame of the view rendered
+                                   again (classification done), else
+                                   less the classification */
 } msg_timing;
 
 /* PE -> PE 0 after binary-swap: the non-empty part of its final piece.

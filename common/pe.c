@@ -300,7 +300,7 @@ int pe_frame(pe *p, const void *buf, size_t len)
     vp_interm im;
     bswap_rect bbox;
     int order[MSG_MAX_PES], y, rc;
-    double t0;
+    double t0, c0;
     size_t n, rw;
 
     if (p->vol == NULL)
@@ -320,12 +320,15 @@ int pe_frame(pe *p, const void *buf, size_t len)
         usleep((useconds_t)p->o.delay_ms * 1000u);
 
     t0 = clk_mono_ms();
+    c0 = clk_cpu_ms();
     if (vp_render_interm(p->ctx, &im) < 0)
         return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
                     vp_error(p->ctx));
     t->render_ms = clk_mono_ms() - t0;
     fill_stats(p, t);
-    t->balance_ms = dmax(0, t->render_ms - t->classify_ms);
+    /* this thread's CPU time, which other processes' load does not
+     * stretch, less the classification (an axis copy's first use) */
+    t->balance_ms = dmax(0, clk_cpu_ms() - c0 - t->classify_ms);
     if (f.what & MSG_FR_CALIBRATE) {
         /* the work of this brick for this view, without the
          * classification and unaffected by other processes' load */

@@ -28,6 +28,10 @@ typedef struct timing_row {
     uint64_t composite_bytes;   /* sent during binary-swap, all PEs */
     uint64_t collect_bytes;     /* sent during collect, all PEs */
     double imbalance;           /* max/mean non-empty voxels per PE, >= 1 */
+    int npe_ms;                 /* entries of pe_ms; 0 writes an empty field */
+    const double *pe_ms;        /* borrowed: each PE's render time as the
+                                   k-d balance sees it (msg_timing's
+                                   balance_ms), written space-separated */
     double classify_ms;         /* renderer stages (vp_stats) */
     double shade_ms;
     double vp_composite_ms;

@@ -76,6 +76,8 @@ void frames_record(master *m, const msg_image *img, double write_ms,
         t.composite_bytes = r->composite_bytes;
         t.collect_bytes = r->collect_bytes;
         t.imbalance = img->imbalance;
+        t.npe_ms = img->npes;
+        t.pe_ms = img->pe_ms;
         t.classify_ms = img->tmax.classify_ms;
         t.shade_ms = img->tmax.shade_ms;
         t.vp_composite_ms = img->tmax.vp_composite_ms;

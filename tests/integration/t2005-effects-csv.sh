@@ -52,6 +52,11 @@ for f in m.csv v.csv; do
         fail "$f: bytes per voxel unshaded $b0 not below shaded $b2"
     say "$f: bytes/voxel unshaded $b0, shaded $b2"
 done
+# the master's rows carry each PE's render time (2 numbers, >= 0)
+awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "pe_render_ms") c = i }
+    NR > 1 { if (split($c, a, " ") != 2 || a[1] < 0 || a[2] < 0) exit 1 }
+    END { if (!c) exit 1 }' m.csv ||
+    fail "m.csv: pe_render_ms is not two times per row"
 for i in 0 1 2 3; do
     d=$("$BIN/vprender" --compare m$i.png v$i.png | awk '{ print $2 }')
     [ "$d" -le 1 ] || fail "frame $i: master and vprender differ by $d/255"
