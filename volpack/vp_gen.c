@@ -20,6 +20,7 @@
  * here prints or exits.
  */
 #include "vp.h"
+#include "vp_io_internal.h"
 
 #include <errno.h>
 #include <math.h>
@@ -39,18 +40,13 @@
 #define GEN_CHUNK ((size_t)1 << 20)     /* bytes per write/deflate step */
 #define GEN_GZIP_LEVEL 1                /* fast: test data, not archives */
 
-static int gen_fail(char *err, size_t errlen, int code, const char *fmt, ...)
-    __attribute__((format(printf, 4, 5)));
-static int gen_fail(char *err, size_t errlen, int code, const char *fmt, ...)
+static int check_type(const char *fn, int type, char *err, size_t errlen)
 {
-    va_list ap;
-
-    if (err && errlen) {
-        va_start(ap, fmt);
-        vsnprintf(err, errlen, fmt, ap);
-        va_end(ap);
-    }
-    return code;
+    if (vp_type_size(type) != 0)
+        return 0;
+    return vpio_fail(err, errlen, VP_ERR_BAD_VALUE, "%s: 'type' is %d "
+                     "(expected %d..%d: uint8, uint16, float32)", fn, type,
+                     VP_TYPE_UINT8, VP_TYPE_FLOAT32);
 }
 
 static int check_dims(const char *fn, const char *what, const size_t dim[3],
@@ -59,14 +55,14 @@ static int check_dims(const char *fn, const char *what, const size_t dim[3],
     int i;
 
     if (!dim)
-        return gen_fail(err, errlen, VP_ERR_BAD_VALUE, "%s: '%s' is NULL",
-                        fn, what);
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE, "%s: '%s' is NULL",
+                         fn, what);
     for (i = 0; i < 3; i++)
         if (dim[i] < 1 || dim[i] > VP_MAX_DIM)
-            return gen_fail(err, errlen, VP_ERR_BAD_VALUE,
-                            "%s: '%s' is %zux%zux%zu (expected 1..%d per "
-                            "axis)", fn, what, dim[0], dim[1], dim[2],
-                            VP_MAX_DIM);
+            return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
+                             "%s: '%s' is %zux%zux%zu (expected 1..%d per "
+                             "axis)", fn, what, dim[0], dim[1], dim[2],
+                             VP_MAX_DIM);
     return 0;
 }
 
@@ -151,21 +147,18 @@ int vp_gen_volume(void *out, int type, const size_t dim[3], int kind,
     int rc;
 
     if (!out)
-        return gen_fail(err, errlen, VP_ERR_BAD_VALUE, "%s: 'out' is NULL",
-                        fn);
-    if (vp_type_size(type) == 0)
-        return gen_fail(err, errlen, VP_ERR_BAD_VALUE,
-                        "%s: 'type' is %d (expected %d..%d: uint8, uint16, "
-                        "float32)", fn, type, VP_TYPE_UINT8,
-                        VP_TYPE_FLOAT32);
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE, "%s: 'out' is NULL",
+                         fn);
+    if ((rc = check_type(fn, type, err, errlen)))
+        return rc;
     rc = check_dims(fn, "dim", dim, err, errlen);
     if (rc)
         return rc;
     if (kind <= VP_GEN_NONE || kind >= VP_GEN_COUNT)
-        return gen_fail(err, errlen, VP_ERR_BAD_VALUE,
-                        "%s: 'kind' is %d (expected %d..%d: sphere, "
-                        "marschner-lobb, phantom, ramp)", fn, kind,
-                        VP_GEN_NONE + 1, VP_GEN_COUNT - 1);
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
+                         "%s: 'kind' is %d (expected %d..%d: sphere, "
+                         "marschner-lobb, phantom, ramp)", fn, kind,
+                         VP_GEN_NONE + 1, VP_GEN_COUNT - 1);
 
     if (kind == VP_GEN_SPHERE) {
         /* object space: voxel centres, ball centred in the volume */
@@ -316,13 +309,10 @@ int vp_volume_resample(void *out, const size_t odim[3], const void *in,
     int rc, k;
 
     if (!out || !in)
-        return gen_fail(err, errlen, VP_ERR_BAD_VALUE,
-                        "%s: '%s' is NULL", fn, out ? "in" : "out");
-    if (vp_type_size(type) == 0)
-        return gen_fail(err, errlen, VP_ERR_BAD_VALUE,
-                        "%s: 'type' is %d (expected %d..%d: uint8, uint16, "
-                        "float32)", fn, type, VP_TYPE_UINT8,
-                        VP_TYPE_FLOAT32);
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
+                         "%s: '%s' is NULL", fn, out ? "in" : "out");
+    if ((rc = check_type(fn, type, err, errlen)))
+        return rc;
     rc = check_dims(fn, "odim", odim, err, errlen);
     if (!rc)
         rc = check_dims(fn, "idim", idim, err, errlen);
@@ -331,13 +321,13 @@ int vp_volume_resample(void *out, const size_t odim[3], const void *in,
     memset(ax, 0, sizeof ax);
     for (k = 0; k < 3; k++)
         if (rs_axis_make(&ax[k], idim[k], odim[k]) != 0) {
-            rc = gen_fail(err, errlen, VP_ERR_NOMEM, "%s: out of memory",
-                          fn);
+            rc = vpio_fail(err, errlen, VP_ERR_NOMEM, "%s: out of memory",
+                           fn);
             goto out_free;
         }
     row = malloc(idim[0] * sizeof *row);
     if (!row) {
-        rc = gen_fail(err, errlen, VP_ERR_NOMEM, "%s: out of memory", fn);
+        rc = vpio_fail(err, errlen, VP_ERR_NOMEM, "%s: out of memory", fn);
         goto out_free;
     }
     for (z = 0; z < odim[2]; z++) {
@@ -400,14 +390,14 @@ static int write_gzip(FILE *f, const unsigned char *p, size_t n,
     int rc = 0, ret = Z_OK;
 
     if (!buf)
-        return gen_fail(err, errlen, VP_ERR_NOMEM,
-                        "vp_nrrd_write: out of memory for '%s'", tmp);
+        return vpio_fail(err, errlen, VP_ERR_NOMEM,
+                         "vp_nrrd_write: out of memory for '%s'", tmp);
     memset(&zs, 0, sizeof zs);
     if (deflateInit2(&zs, GEN_GZIP_LEVEL, Z_DEFLATED, 15 + 16, 8,
                      Z_DEFAULT_STRATEGY) != Z_OK) {
         free(buf);
-        return gen_fail(err, errlen, VP_ERR_NOMEM,
-                        "vp_nrrd_write: cannot start deflating '%s'", tmp);
+        return vpio_fail(err, errlen, VP_ERR_NOMEM,
+                         "vp_nrrd_write: cannot start deflating '%s'", tmp);
     }
     while (ret != Z_STREAM_END) {
         size_t step = n < GEN_CHUNK ? n : GEN_CHUNK;
@@ -421,14 +411,14 @@ static int write_gzip(FILE *f, const unsigned char *p, size_t n,
             zs.avail_out = (uInt)GEN_CHUNK;
             ret = deflate(&zs, flush);
             if (ret == Z_STREAM_ERROR) {
-                rc = gen_fail(err, errlen, VP_ERR_IO,
-                              "vp_nrrd_write: deflate failed for '%s'", tmp);
+                rc = vpio_fail(err, errlen, VP_ERR_IO,
+                               "vp_nrrd_write: deflate failed for '%s'", tmp);
                 goto out_end;
             }
             have = GEN_CHUNK - zs.avail_out;
             if (have && fwrite(buf, 1, have, f) != have) {
-                rc = gen_fail(err, errlen, VP_ERR_IO,
-                              "cannot write '%s': %s", tmp, strerror(errno));
+                rc = vpio_fail(err, errlen, VP_ERR_IO,
+                               "cannot write '%s': %s", tmp, strerror(errno));
                 goto out_end;
             }
         } while (zs.avail_out == 0);
@@ -461,21 +451,18 @@ int vp_nrrd_write_geom(const char *path, const void *voxels, int type,
     int rc, n, big;
 
     if (!path || !voxels)
-        return gen_fail(err, errlen, VP_ERR_BAD_VALUE, "%s: '%s' is NULL",
-                        fn, path ? "voxels" : "path");
-    if (ts == 0)
-        return gen_fail(err, errlen, VP_ERR_BAD_VALUE,
-                        "%s: 'type' is %d (expected %d..%d: uint8, uint16, "
-                        "float32)", fn, type, VP_TYPE_UINT8,
-                        VP_TYPE_FLOAT32);
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE, "%s: '%s' is NULL",
+                         fn, path ? "voxels" : "path");
+    if ((rc = check_type(fn, type, err, errlen)))
+        return rc;
     rc = check_dims(fn, "dim", dim, err, errlen);
     if (rc)
         return rc;
     n = snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
     if (n < 0 || (size_t)n >= sizeof tmp || strlen(path) >= 1024)
-        return gen_fail(err, errlen, VP_ERR_BAD_VALUE,
-                        "%s: path '%.60s...' is too long (expected at most "
-                        "1023 bytes)", fn, path);
+        return vpio_fail(err, errlen, VP_ERR_BAD_VALUE,
+                         "%s: path '%.60s...' is too long (expected at most "
+                         "1023 bytes)", fn, path);
     nbytes = dim[0] * dim[1] * dim[2] * ts;
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
     big = 1;
@@ -484,8 +471,8 @@ int vp_nrrd_write_geom(const char *path, const void *voxels, int type,
 #endif
     f = fopen(tmp, "wb");
     if (!f)
-        return gen_fail(err, errlen, VP_ERR_IO, "cannot create '%s': %s",
-                        tmp, strerror(errno));
+        return vpio_fail(err, errlen, VP_ERR_IO, "cannot create '%s': %s",
+                         tmp, strerror(errno));
     fprintf(f, "NRRD0004\n# written by vp_nrrd_write\ntype: %s\n"
             "dimension: 3\nsizes: %zu %zu %zu\n", nrrd_names[type], dim[0],
             dim[1], dim[2]);
@@ -511,20 +498,20 @@ int vp_nrrd_write_geom(const char *path, const void *voxels, int type,
         fprintf(f, "endian: %s\n", big ? "big" : "little");
     fprintf(f, "encoding: %s\n\n", gzip ? "gzip" : "raw");
     if (ferror(f))
-        rc = gen_fail(err, errlen, VP_ERR_IO, "cannot write '%s': %s", tmp,
-                      strerror(errno));
+        rc = vpio_fail(err, errlen, VP_ERR_IO, "cannot write '%s': %s", tmp,
+                       strerror(errno));
     else if (gzip)
         rc = write_gzip(f, voxels, nbytes, tmp, err, errlen);
     else if (fwrite(voxels, 1, nbytes, f) != nbytes)
-        rc = gen_fail(err, errlen, VP_ERR_IO, "cannot write '%s': %s", tmp,
-                      strerror(errno));
+        rc = vpio_fail(err, errlen, VP_ERR_IO, "cannot write '%s': %s", tmp,
+                       strerror(errno));
     if (fclose(f) != 0 && !rc)
-        rc = gen_fail(err, errlen, VP_ERR_IO, "cannot write '%s': %s", tmp,
-                      strerror(errno));
+        rc = vpio_fail(err, errlen, VP_ERR_IO, "cannot write '%s': %s", tmp,
+                       strerror(errno));
     if (!rc && rename(tmp, path) != 0)
-        rc = gen_fail(err, errlen, VP_ERR_IO,
-                      "cannot rename '%s' to '%s': %s", tmp, path,
-                      strerror(errno));
+        rc = vpio_fail(err, errlen, VP_ERR_IO,
+                       "cannot rename '%s' to '%s': %s", tmp, path,
+                       strerror(errno));
     if (rc)
         unlink(tmp);
     return rc;
