@@ -893,7 +893,7 @@ int scene_write(const scene *s, const char *volpath, char *b, size_t len)
     else
         PUT("depthcue off\n");
     PUT("quality %d %.9g\n", p->slices_per_voxel, (double)p->image_scale);
-    PUT("max-anisotropy %d\n", p->max_anisotropy);
+    PUT("max-anisotropy %.9g\n", (double)p->max_anisotropy);
     PUT("mode %s\n", p->mode >= 0 && p->mode < VP_MODE_COUNT ? modes[p->mode]
         : "?");
     if ((size_t)n < len)

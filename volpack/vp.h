@@ -247,7 +247,7 @@ typedef struct vp_params {
                                    (the finer in-slice spacing: a coarser
                                    axis gets more pixels a voxel) */
     int mode;                   /* enum vp_mode */
-    int max_anisotropy;         /* pre-classified modes: an axis whose
+    float max_anisotropy;       /* pre-classified modes: an axis whose
                                    spacing is more than this times the
                                    finest is refined by k = ceil(ratio /
                                    max_anisotropy), at most 16, before

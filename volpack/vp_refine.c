@@ -40,7 +40,7 @@
 static void factors(const vp_context *ctx, int k[3])
 {
     double len[3], lmin;
-    int r = ctx->p.max_anisotropy;
+    double r = ctx->p.max_anisotropy;
     for (int d = 0; d < 3; d++) {
         const double *m = ctx->src_xf;
         len[d] = sqrt(m[d] * m[d] + m[4 + d] * m[4 + d] +
@@ -52,9 +52,10 @@ static void factors(const vp_context *ctx, int k[3])
     lmin = fmin(len[0], fmin(len[1], len[2]));
     for (int d = 0; d < 3; d++) {
         double ratio = len[d] / lmin;
-        /* a relative tolerance: spacings 4 and 1 are a ratio of 4 */
-        if (ratio > r * (1.0 + 1e-9))
-            k[d] = (int)fmin(ceil(ratio / r - 1e-9), VP_REFINE_MAX);
+        /* a relative tolerance (R is a float): spacings 4 and 1 are a
+         * ratio of 4 */
+        if (ratio > r * (1.0 + 1e-6))
+            k[d] = (int)fmin(ceil(ratio / r - 1e-6), VP_REFINE_MAX);
         while (k[d] > 1 && ctx->src_brick.dim[d] * (size_t)k[d] > VP_MAX_DIM)
             k[d]--;
     }

@@ -87,7 +87,7 @@ static const vp_setting table[] = {
      VP_MODE_CLASSIFIED, mode_words, 0, VP_PART_TF, 0, 0, 0, 0},
     /* a change of the refinement factor resets the volume in use
      * (vp__refine_update) */
-    {"max_anisotropy", VP_SET_INT, FIELD(max_anisotropy), 1, 0, 64, 0, 2,
+    {"max_anisotropy", VP_SET_FLOAT, FIELD(max_anisotropy), 1, 0, 64, 0, 1.5,
      NULL, CL | SH | VW, VP_PART_TF, 0, 0, 0, 0},
 };
 

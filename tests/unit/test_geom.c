@@ -413,7 +413,7 @@ static float *ref_model(const uint8_t *vol, const size_t dim[3],
 static void test_aniso(const char *what, const uint8_t *vol,
                        const size_t dim[3], const vp_params *base,
                        const size_t *ks, int nk, const int *modes, int nm,
-                       int max_aniso)
+                       double max_aniso)
 {
     double worst = 1.0, worst_ref = 1.0, worst_rel = 1.0;
     double worst_model[2] = { 1.0, 1.0 };
@@ -488,7 +488,7 @@ static void test_aniso(const char *what, const uint8_t *vol,
                     tap_diag("%s: every %zu along %c, %s, P %d: IoU %.4f "
                              "(bound %.4f); against the reference's image "
                              "of the copy %.4f; reference's own %.4f "
-                             "(max-anisotropy %d)", what, k, "xyz"[a],
+                             "(max-anisotropy %g)", what, k, "xyz"[a],
                              mode_name[p.mode], P, u, bound, g,
                              model[model_of], max_aniso);
                 count++;
@@ -500,12 +500,12 @@ static void test_aniso(const char *what, const uint8_t *vol,
             free(crop);
             free(dec);
         }
-    tap_ok(bad_ref == 0 && nref > 0, "%s, max-anisotropy %d: %d "
+    tap_ok(bad_ref == 0 && nref > 0, "%s, max-anisotropy %g: %d "
            "every-4th-slice copies (x, y, z, %d modes, P 1..5): each path "
            "renders the copy as the reference ray caster does in the "
            "path's model: worst IoU %.4f (>= 0.97)", what, max_aniso, nref,
            nm, worst_ref);
-    tap_ok(bad == 0, "%s, max-anisotropy %d: %d anisotropic copies (every "
+    tap_ok(bad == 0, "%s, max-anisotropy %g: %d anisotropic copies (every "
            "%s slice along x, y, z, %d modes, P 1..5) have the original's "
            "silhouette: worst IoU %.4f (>= 0.97) where the model keeps it "
            "on the reference; where it does not (reference's worst %.4f "
@@ -1074,12 +1074,14 @@ int main(void)
     static const int pre_modes[3] = { VP_MODE_CLASSIFIED, VP_MODE_OCTREE,
                                       VP_MODE_BRUTE };
     static const size_t ks[3] = { 2, 3, 4 };
+    /* the default max-anisotropy, from the settings table */
+    const double R = vp_setting_find("max_anisotropy")->def;
     {
         size_t dim[3] = { 57, 61, 53 };
         uint8_t *ball = smooth_ball(dim, 20);
         vp_params p;
         ball_params(&p);
-        test_aniso("ball", ball, dim, &p, ks, 3, all_modes, 4, 2);
+        test_aniso("ball", ball, dim, &p, ks, 3, all_modes, 4, R);
         test_aniso("ball", ball, dim, &p, &ks[2], 1, pre_modes, 3, 0);
         free(ball);
     }
@@ -1092,12 +1094,12 @@ int main(void)
             static const int bm[2] = { VP_MODE_CLASSIFIED, VP_MODE_POST };
             vptest_rendervolume(&p);
             p.width = p.height = IMG;
-            test_aniso("brainsmall", brain, dim, &p, kb, 2, bm, 2, 2);
+            test_aniso("brainsmall", brain, dim, &p, kb, 2, bm, 2, R);
             test_aniso("brainsmall", brain, dim, &p, &kb[1], 1, bm, 1, 0);
             /* the same without the gradient term: a scalar ramp alone */
             p.opacity_gradient.n = 0;
             test_aniso("brainsmall, scalar ramp", brain, dim, &p, kb, 2,
-                       all_modes, 4, 2);
+                       all_modes, 4, R);
             test_aniso("brainsmall, scalar ramp", brain, dim, &p, &kb[1], 1,
                        pre_modes, 3, 0);
             free(brain);
