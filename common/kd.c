@@ -56,15 +56,49 @@ void kd_grid_free(kd_grid *g)
     free(g);
 }
 
-int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
-                     int type, const vp_ramp *opacity, float min_opacity)
+/* Voxel i of a buffer of the given type as a float. */
+static float voxel_at(const void *v, int type, size_t i)
 {
-    unsigned char *lut = NULL;
-    size_t nx = g->dim[0], ny = g->dim[1], x, y, z, i = 0;
-    size_t lutn = 0;
+    if (type == VP_TYPE_UINT8)
+        return ((const uint8_t *)v)[i];
+    if (type == VP_TYPE_UINT16)
+        return ((const uint16_t *)v)[i];
+    return ((const float *)v)[i];
+}
 
-    if (z1 > g->dim[2] || z0 > z1)
+/* The difference of the voxels around i along a step of st voxels
+ * (central where both neighbours are given, else one-sided, else 0),
+ * as the renderer's gradient takes it. */
+static double diff_at(const void *v, int type, size_t i, size_t st, int lo,
+                      int hi)
+{
+    if (lo && hi)
+        return ((double)voxel_at(v, type, i + st)
+                - (double)voxel_at(v, type, i - st)) * 0.5;
+    if (hi)
+        return (double)voxel_at(v, type, i + st) - voxel_at(v, type, i);
+    if (lo)
+        return (double)voxel_at(v, type, i) - voxel_at(v, type, i - st);
+    return 0.0;
+}
+
+int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
+                     size_t vz0, size_t vz1, int type, const kd_tf *tf)
+{
+    float *lut = NULL;
+    size_t nx = g->dim[0], ny = g->dim[1], sy = nx, sz = nx * ny, x, y, z;
+    size_t lutn = 0;
+    int grad = tf->gradient != NULL && tf->gradient->n >= 2, a;
+    double inv[3];
+
+    if (z1 > g->dim[2] || z0 > z1 || vz0 > z0 || z1 > vz1
+        || vz1 > g->dim[2])
         return KD_ERR_ARG;
+    for (a = 0; a < 3; a++) {
+        if (!(tf->spacing[a] > 0))
+            return KD_ERR_ARG;
+        inv[a] = 1.0 / tf->spacing[a];
+    }
     if (type == VP_TYPE_UINT8)
         lutn = 256;
     else if (type == VP_TYPE_UINT16)
@@ -72,26 +106,38 @@ int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
     else if (type != VP_TYPE_FLOAT32)
         return KD_ERR_ARG;
     if (lutn) {
-        lut = malloc(lutn);
+        lut = malloc(lutn * sizeof *lut);
         if (lut == NULL)
             return KD_ERR_NOMEM;
         for (x = 0; x < lutn; x++)
-            lut[x] = vp_ramp_eval(opacity, (float)x) > min_opacity;
+            lut[x] = vp_ramp_eval(tf->scalar, (float)x);
     }
     for (z = z0; z < z1; z++) {
         uint64_t *plane = g->count + (z / g->cell) * g->g[0] * g->g[1];
+        int zlo = z > vz0, zhi = z + 1 < vz1;
         for (y = 0; y < ny; y++) {
             uint64_t *row = plane + (y / g->cell) * g->g[0];
+            size_t i = (z - vz0) * sz + y * sy;
+            int ylo = y > 0, yhi = y + 1 < ny;
             for (x = 0; x < nx; x++, i++) {
-                int on;
-                if (type == VP_TYPE_UINT8)
-                    on = lut[((const uint8_t *)voxels)[i]];
-                else if (type == VP_TYPE_UINT16)
-                    on = lut[((const uint16_t *)voxels)[i]];
-                else
-                    on = vp_ramp_eval(opacity, ((const float *)voxels)[i])
-                        > min_opacity;
-                row[x / g->cell] += (uint64_t)on;
+                float val = voxel_at(voxels, type, i);
+                float op = lut ? lut[(size_t)val]
+                               : vp_ramp_eval(tf->scalar, val);
+                if (!(op > tf->min_opacity))
+                    continue;
+                if (grad) {
+                    double gx = diff_at(voxels, type, i, 1, x > 0,
+                                        x + 1 < nx) * inv[0];
+                    double gy = diff_at(voxels, type, i, sy, ylo, yhi)
+                        * inv[1];
+                    double gz = diff_at(voxels, type, i, sz, zlo, zhi)
+                        * inv[2];
+                    float m = (float)sqrt(gx * gx + gy * gy + gz * gz);
+                    if (!(op * vp_ramp_eval(tf->gradient, m)
+                          > tf->min_opacity))
+                        continue;
+                }
+                row[x / g->cell]++;
             }
         }
     }

@@ -41,12 +41,27 @@ typedef struct kd_grid {
 kd_grid *kd_grid_new(const size_t dim[3], size_t cell);
 void kd_grid_free(kd_grid *g);                  /* NULL-safe */
 
-/* Count the voxels of z-slices [z0, z1) (full x-y planes, x fastest, in
- * the given type) whose scalar opacity (vp_ramp_eval, the renderer's own
- * evaluator) exceeds min_opacity and add them to the grid.  Returns 0 or
- * KD_ERR_ARG. */
+/* What makes a voxel non-empty, as the renderer decides it
+ * (vp__classify): its scalar opacity exceeds min_opacity and, with a
+ * gradient ramp (n >= 2), so does scalar opacity times the gradient
+ * ramp at the gradient magnitude in world units (central differences,
+ * one-sided at the faces of the voxels given, divided by the spacing;
+ * the renderer quantises that magnitude on the ramp's breakpoints, so a
+ * voxel on the edge of the threshold may count differently). */
+typedef struct kd_tf {
+    const vp_ramp *scalar;      /* scalar opacity */
+    const vp_ramp *gradient;    /* NULL or n < 2: no gradient opacity */
+    float min_opacity;
+    double spacing[3];          /* world length of an index step, > 0 */
+} kd_tf;
+
+/* Count the non-empty voxels of z-slices [z0, z1) and add them to the
+ * grid.  voxels holds the full x-y planes [vz0, vz1) (x fastest, in the
+ * given type), vz0 <= z0 <= z1 <= vz1: give the plane before and after
+ * the slab where the volume goes on, so that gradients are the whole
+ * volume's.  Returns 0, KD_ERR_ARG or KD_ERR_NOMEM. */
 int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
-                     int type, const vp_ramp *opacity, float min_opacity);
+                     size_t vz0, size_t vz1, int type, const kd_tf *tf);
 
 /* Non-empty voxels in the cell-aligned box [lo, hi) (voxel coords). */
 uint64_t kd_grid_sum(const kd_grid *g, const size_t lo[3],

@@ -4,7 +4,7 @@
  * anything is spawned), making its paths absolute (slaves run in another
  * working directory), and the k-d decomposition into one brick per PE,
  * balanced on the voxels the frame's transfer function makes
- * non-transparent (common/kd.c).  The master reads the file slab by
+ * non-transparent, gradient opacity included (common/kd.c).  The master reads the file slab by
  * slab to count; it never sends voxels, each slave reads its own brick.
  */
 #include <errno.h>
@@ -51,14 +51,18 @@ int setup_volfile(const scene *s, vp_volfile *vf, char *err, size_t errlen)
     return 0;
 }
 
-/* Count the non-empty voxels of vf on a k-d grid under the scene's
- * transfer function, reading the file slab by slab.  NULL with err. */
+/* Count the voxels of vf the scene shows (kd_tf: the renderer's test,
+ * gradient opacity included) on a k-d grid, reading the file slab by
+ * slab, each with the plane before and after it where the volume goes
+ * on, so that its gradients are the whole volume's.  NULL with err. */
 static kd_grid *count_grid(const scene *s, const vp_volfile *vf, char *err,
                            size_t errlen)
 {
     size_t ts = vp_type_size(vf->type), plane, nz, z, lo[3], hi[3];
     kd_grid *g;
+    kd_tf tf;
     void *buf;
+    int a;
 
     g = kd_grid_new(vf->dim, 0);
     plane = vf->dim[0] * vf->dim[1] * ts;
@@ -66,7 +70,7 @@ static kd_grid *count_grid(const scene *s, const vp_volfile *vf, char *err,
     nz = (16u << 20) / (plane ? plane : 1);
     if (nz < 1)
         nz = 1;
-    buf = malloc(nz * plane);
+    buf = malloc((nz + 2) * plane);
     if (g == NULL || buf == NULL) {
         kd_grid_free(g);
         free(buf);
@@ -74,20 +78,24 @@ static kd_grid *count_grid(const scene *s, const vp_volfile *vf, char *err,
                  vf->path);
         return NULL;
     }
+    tf.scalar = &s->p.opacity_scalar;
+    tf.gradient = &s->p.opacity_gradient;
+    tf.min_opacity = s->p.min_opacity;
+    for (a = 0; a < 3; a++)
+        tf.spacing[a] = vf->spacing[a];
     for (z = 0; z < vf->dim[2]; z += nz) {
         size_t z1 = z + nz < vf->dim[2] ? z + nz : vf->dim[2];
         lo[0] = lo[1] = 0;
-        lo[2] = z;
+        lo[2] = z > 0 ? z - 1 : 0;
         hi[0] = vf->dim[0];
         hi[1] = vf->dim[1];
-        hi[2] = z1;
+        hi[2] = z1 < vf->dim[2] ? z1 + 1 : z1;
         if (vp_volfile_read(vf, lo, hi, buf, err, errlen) < 0) {
             kd_grid_free(g);
             free(buf);
             return NULL;
         }
-        kd_grid_add_slab(g, z, z1, buf, vf->type, &s->p.opacity_scalar,
-                         s->p.min_opacity);
+        kd_grid_add_slab(g, z, z1, buf, lo[2], hi[2], vf->type, &tf);
     }
     free(buf);
     return g;

@@ -5,7 +5,9 @@
  * counts must be balanced: max/mean <= 1 + levels*P*plane/total, where
  * plane is the ball's largest cross-section (pi r^2) and levels =
  * ceil(log2 P): cuts fall on voxel planes, so each split level can miss
- * its target by at most one plane of the ball.
+ * its target by at most one plane of the ball.  The counts with
+ * gradient opacity: a closed form (a cube's faces) and the renderer's
+ * own count (vp_count_nonempty).
  */
 #include <math.h>
 #include <stdio.h>
@@ -25,6 +27,120 @@ static void fill_ball(uint8_t *v, const size_t d[3], double cx, double cy,
                 double dx = x - cx, dy = y - cy, dz = z - cz;
                 v[i] = dx * dx + dy * dy + dz * dz <= r * r ? 200 : 10;
             }
+}
+
+/* A transfer function of scalar opacity alone. */
+static const kd_tf *scalar_tf(kd_tf *tf, const vp_ramp *r, float min_op)
+{
+    memset(tf, 0, sizeof *tf);
+    tf->scalar = r;
+    tf->min_opacity = min_op;
+    tf->spacing[0] = tf->spacing[1] = tf->spacing[2] = 1;
+    return tf;
+}
+
+/* Gradient opacity: a cube of 200 in 10, spacing (1, 1, 4), a gradient
+ * ramp that is 0 below 40 and 1 from 41: inside the cube the gradient
+ * is 0, on its x and y faces 95 (the central difference (200 - 10) / 2),
+ * on its z faces 95 / 4 < 40; so exactly the cube's voxels on an x or y
+ * face show, 10 * (10^2 - 8^2) = 360 of 1000 (closed form).  Fed in two
+ * slabs cut through the cube, with the plane either side, as the master
+ * reads the file. */
+static void test_gradient_cube(void)
+{
+    size_t d[3] = { 20, 18, 16 }, n = 20 * 18 * 16, x, y, z, i = 0;
+    size_t z0[3] = { 0, 0, 0 };
+    uint8_t *v = malloc(n);
+    vp_ramp s, gr;
+    kd_tf tf;
+    kd_grid *g = kd_grid_new(d, 2);
+    uint64_t total;
+    int rc;
+
+    for (z = 0; z < d[2]; z++)
+        for (y = 0; y < d[1]; y++)
+            for (x = 0; x < d[0]; x++, i++)
+                v[i] = x >= 4 && x < 14 && y >= 3 && y < 13 && z >= 2
+                    && z < 12 ? 200 : 10;
+    memset(&s, 0, sizeof s);
+    s.n = 2, s.x[1] = 255, s.y[1] = 1;
+    memset(&gr, 0, sizeof gr);
+    gr.n = 3, gr.x[1] = 40, gr.x[2] = 41, gr.y[2] = 1;
+    scalar_tf(&tf, &s, 0.1f);
+    tf.gradient = &gr;
+    tf.spacing[2] = 4;
+    rc = kd_grid_add_slab(g, 0, 7, v, 0, 8, VP_TYPE_UINT8, &tf);
+    rc |= kd_grid_add_slab(g, 7, 16, v + 6 * d[0] * d[1], 6, 16,
+                           VP_TYPE_UINT8, &tf);
+    total = kd_grid_sum(g, z0, d);
+    tap_ok(rc == 0 && total == 360, "gradient opacity: the cube's x and y "
+           "faces count, its inside and z faces do not (%llu, expected "
+           "360)", (unsigned long long)total);
+    tf.gradient = NULL;
+    memset(g->count, 0, g->g[0] * g->g[1] * g->g[2] * sizeof *g->count);
+    kd_grid_add_slab(g, 0, 16, v, 0, 16, VP_TYPE_UINT8, &tf);
+    total = kd_grid_sum(g, z0, d);
+    tap_ok(total == 1000, "without a gradient ramp the whole cube counts "
+           "(%llu, expected 1000)", (unsigned long long)total);
+    kd_grid_free(g);
+    free(v);
+}
+
+/* Against the renderer: a soft ball (a range of gradient magnitudes)
+ * with anisotropic spacing; the grid's count must match
+ * vp_count_nonempty on the whole volume within 1% (the renderer
+ * quantises the gradient magnitude on the ramp's breakpoints). */
+static void test_gradient_renderer(void)
+{
+    size_t d[3] = { 40, 36, 30 }, n = 40 * 36 * 30, x, y, z, i = 0;
+    size_t z0[3] = { 0, 0, 0 }, ref = 0;
+    uint8_t *v = malloc(n);
+    vp_context *ctx = vp_context_new();
+    vp_params p;
+    vp_brick b;
+    kd_tf tf;
+    kd_grid *g = kd_grid_new(d, 0);
+    double m[12] = { 1, 0, 0, 0, 0, 1.5, 0, 0, 0, 0, 2, 0 };
+    uint64_t total;
+    int rc;
+
+    for (z = 0; z < d[2]; z++)
+        for (y = 0; y < d[1]; y++)
+            for (x = 0; x < d[0]; x++, i++) {
+                double dx = x - 19.5, dy = (y - 17.0) * 1.5,
+                    dz = (z - 14.0) * 2, r2 = dx * dx + dy * dy + dz * dz;
+                v[i] = (uint8_t)(250 * exp(-r2 / 200.0) + 0.5);
+            }
+    vp_params_default(&p);
+    p.opacity_scalar.n = 2;
+    p.opacity_scalar.x[0] = 0, p.opacity_scalar.y[0] = 0;
+    p.opacity_scalar.x[1] = 255, p.opacity_scalar.y[1] = 1;
+    p.opacity_gradient.n = 3;
+    p.opacity_gradient.x[0] = 0, p.opacity_gradient.y[0] = 0;
+    p.opacity_gradient.x[1] = 5, p.opacity_gradient.y[1] = 0;
+    p.opacity_gradient.x[2] = 20, p.opacity_gradient.y[2] = 1;
+    p.min_opacity = 0.05f;
+    memset(&b, 0, sizeof b);
+    for (i = 0; i < 3; i++)
+        b.dim[i] = b.hi[i] = b.ghi[i] = d[i];
+    rc = vp_volume_set(ctx, &b, VP_TYPE_UINT8, v) < 0
+        || vp_volume_xform_set(ctx, m) < 0 || vp_params_set(ctx, &p) < 0
+        || vp_count_nonempty(ctx, z0, d, &ref) < 0;
+    memset(&tf, 0, sizeof tf);
+    tf.scalar = &p.opacity_scalar;
+    tf.gradient = &p.opacity_gradient;
+    tf.min_opacity = p.min_opacity;
+    tf.spacing[0] = 1, tf.spacing[1] = 1.5, tf.spacing[2] = 2;
+    rc |= kd_grid_add_slab(g, 0, d[2], v, 0, d[2], VP_TYPE_UINT8, &tf);
+    total = kd_grid_sum(g, z0, d);
+    tap_ok(rc == 0 && ref > 1000 && ref < n / 2
+           && fabs((double)total - (double)ref) <= 0.01 * (double)ref,
+           "gradient opacity: the grid counts %llu voxels, the renderer "
+           "%zu (within 1%%; %s)", (unsigned long long)total, ref,
+           vp_error(ctx));
+    kd_grid_free(g);
+    vp_context_free(ctx);
+    free(v);
 }
 
 /* Rays from the viewer (toward -d) through random points must meet the
@@ -90,6 +206,7 @@ int main(void)
     double imb;
     char err[256];
     int P, rc;
+    kd_tf tf;
 
     memset(&ramp, 0, sizeof ramp);
     ramp.n = 2;
@@ -102,9 +219,9 @@ int main(void)
     fill_ball(v, d, 40, 20, 15, 12);
     g = kd_grid_new(d, 1);
     /* add in two slabs to exercise slab feeding */
-    kd_grid_add_slab(g, 0, 20, v, VP_TYPE_UINT8, &ramp, 0.1f);
-    kd_grid_add_slab(g, 20, d[2], v + 20 * d[0] * d[1], VP_TYPE_UINT8,
-                     &ramp, 0.1f);
+    kd_grid_add_slab(g, 0, 20, v, 0, 20, VP_TYPE_UINT8, scalar_tf(&tf, &ramp, 0.1f));
+    kd_grid_add_slab(g, 20, d[2], v + 20 * d[0] * d[1], 20, d[2],
+                     VP_TYPE_UINT8, &tf);
     {
         size_t z0[3] = { 0, 0, 0 }, i, ref = 0;
         for (i = 0; i < n; i++)
@@ -165,7 +282,7 @@ int main(void)
     /* coarse cells and an empty volume: split by volume, still tiles */
     memset(v, 0, n);
     g = kd_grid_new(d, 4);
-    kd_grid_add_slab(g, 0, d[2], v, VP_TYPE_UINT8, &ramp, 0.1f);
+    kd_grid_add_slab(g, 0, d[2], v, 0, d[2], VP_TYPE_UINT8, &tf);
     rc = kd_split(g, 7, lo, hi, cnt, &imb, err, sizeof err);
     {
         size_t vol[7], mn = (size_t)-1, mx = 0;
@@ -209,7 +326,8 @@ int main(void)
         r.n = 2, r.x[0] = 0, r.x[1] = 255, r.y[0] = 0, r.y[1] = 1;
         memset(u, 200, 8 * 8 * 48);
         g = kd_grid_new(t, 1);
-        kd_grid_add_slab(g, 0, 48, u, VP_TYPE_UINT8, &r, 0.05f);
+        kd_grid_add_slab(g, 0, 48, u, 0, 48, VP_TYPE_UINT8,
+                         scalar_tf(&tf, &r, 0.05f));
         for (z = 0; z < 2; z++) {
             cut[z][0] = cut[z][1] = 0, cuth[z][0] = cuth[z][1] = 8;
             cut[z][2] = z ? 24 : 0, cuth[z][2] = z ? 48 : 24;
@@ -236,7 +354,8 @@ int main(void)
          * costs 1 and 3 -> the same cut at 32 */
         memset(u, 0, 8 * 8 * 48);
         g = kd_grid_new(t, 1);
-        kd_grid_add_slab(g, 0, 48, u, VP_TYPE_UINT8, &r, 0.05f);
+        kd_grid_add_slab(g, 0, 48, u, 0, 48, VP_TYPE_UINT8,
+                         scalar_tf(&tf, &r, 0.05f));
         rc = kd_grid_weigh(g, 2, (const size_t (*)[3])cut,
                            (const size_t (*)[3])cuth, cost, err,
                            sizeof err);
@@ -249,5 +368,7 @@ int main(void)
         free(u);
     }
     free(v);
+    test_gradient_cube();
+    test_gradient_renderer();
     return tap_done();
 }

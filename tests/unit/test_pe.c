@@ -139,8 +139,17 @@ static int run_pes(int P, float *img[NFRAMES], double *imbalance,
     g = kd_grid_new(vf.dim, 2);
     if (vol == NULL || lp == NULL || g == NULL)
         goto out;
-    kd_grid_add_slab(g, 0, vf.dim[2], voxels, vf.type, &p.opacity_scalar,
-                     p.min_opacity);
+    {
+        kd_tf tf;
+        int a;
+        tf.scalar = &p.opacity_scalar;
+        tf.gradient = &p.opacity_gradient;
+        tf.min_opacity = p.min_opacity;
+        for (a = 0; a < 3; a++)
+            tf.spacing[a] = vf.spacing[a];
+        kd_grid_add_slab(g, 0, vf.dim[2], voxels, 0, vf.dim[2], vf.type,
+                         &tf);
+    }
     if (kd_split(g, P, vol->lo, vol->hi, NULL, imbalance, err, sizeof err))
         goto out;
     vol->vf = vf;
