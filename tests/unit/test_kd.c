@@ -89,7 +89,9 @@ static void test_gradient_cube(void)
 /* Against the renderer: a soft ball (a range of gradient magnitudes)
  * with anisotropic spacing; the grid's count must match
  * vp_count_nonempty on the whole volume within 1% (the renderer
- * quantises the gradient magnitude on the ramp's breakpoints). */
+ * quantises the gradient magnitude on the ramp's breakpoints).  With
+ * refinement on, the renderer counts the refined voxels; the grid counts
+ * the file's, which is what the bricks are cut in. */
 static void test_gradient_renderer(void)
 {
     size_t d[3] = { 40, 36, 30 }, n = 40 * 36 * 30, x, y, z, i = 0;
@@ -120,6 +122,7 @@ static void test_gradient_renderer(void)
     p.opacity_gradient.x[1] = 5, p.opacity_gradient.y[1] = 0;
     p.opacity_gradient.x[2] = 20, p.opacity_gradient.y[2] = 1;
     p.min_opacity = 0.05f;
+    p.max_anisotropy = 0;   /* count the voxels themselves, not refined */
     memset(&b, 0, sizeof b);
     for (i = 0; i < 3; i++)
         b.dim[i] = b.hi[i] = b.ghi[i] = d[i];
