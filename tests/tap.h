@@ -7,8 +7,11 @@
 #ifndef TAP_H
 #define TAP_H
 
-#include <stdio.h>
+#include <errno.h>
 #include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 static int tap_n, tap_fail, tap_skip;
 
@@ -47,6 +50,37 @@ static inline void tap_diag(const char *fmt, ...)
     va_end(ap);
     printf("\n");
     fflush(stdout);
+}
+
+/* A private directory for the test's files, /tmp/NAME.XXXXXX, removed
+ * with everything in it when the test exits.  NULL (a failed check says
+ * why) when it cannot be made. */
+static char tap_dir[64];
+
+static inline void tap_tmpdir_remove(void)
+{
+    char cmd[100];
+    /* only the directory this process made under /tmp */
+    if (strncmp(tap_dir, "/tmp/", 5) != 0 || strchr(tap_dir, '\''))
+        return;
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tap_dir);
+    if (system(cmd) != 0)
+        tap_diag("could not remove %s", tap_dir);
+    tap_dir[0] = '\0';
+}
+
+static inline const char *tap_tmpdir(const char *name)
+{
+    if (tap_dir[0])
+        return tap_dir;
+    snprintf(tap_dir, sizeof tap_dir, "/tmp/%s.XXXXXX", name);
+    if (!mkdtemp(tap_dir)) {
+        tap_ok(0, "cannot make %s: %s", tap_dir, strerror(errno));
+        tap_dir[0] = '\0';
+        return NULL;
+    }
+    atexit(tap_tmpdir_remove);
+    return tap_dir;
 }
 
 static inline int tap_done(void)

@@ -82,16 +82,15 @@ static int run(const char *text, frameloop *fl, seen *v,
 
 int main(void)
 {
-    char dir[] = "/tmp/test_frameloop.XXXXXX", path[64];
+    const char *dir = tap_tmpdir("test_frameloop");
+    char path[64];
     frameloop fl;
     seen v;
     FILE *f;
     int rc;
 
-    if (mkdtemp(dir) == NULL) {
-        tap_ok(0, "cannot make a temporary directory under /tmp");
+    if (!dir)
         return tap_done();
-    }
     snprintf(path, sizeof path, "%s/v.raw", dir);
     f = fopen(path, "wb");
     if (f == NULL || fwrite("\0\1\2\3\4\5\6\7", 1, 8, f) != 8
@@ -209,7 +208,5 @@ int main(void)
         tap_ok(rc == -1, "a name that does not fit is refused");
         free(s);
     }
-    unlink(path);
-    rmdir(dir);
     return tap_done();
 }

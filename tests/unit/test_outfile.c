@@ -143,20 +143,14 @@ static void check_dirs(const char *dir)
 
 int main(void)
 {
-    char dir[] = "/tmp/test_outfile.XXXXXX";
-    char cmd[100];
+    const char *dir = tap_tmpdir("test_outfile");
 
-    if (mkdtemp(dir) == NULL) {
-        perror("mkdtemp");
-        return 1;
-    }
+    if (!dir)
+        return tap_done();
     check_patterns();
     check_format();
     check_temps(dir);
     check_kinds(dir);
     check_dirs(dir);
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    if (system(cmd) != 0)
-        tap_diag("cannot remove %s", dir);
     return tap_done();
 }

@@ -282,15 +282,14 @@ static void test_errors(void)
 int main(void)
 {
     static const size_t dim[3] = { 34, 30, 26 };
-    char dir[] = "/tmp/test_pe.XXXXXX", path[64], err[1200];
+    const char *dir = tap_tmpdir("test_pe");
+    char path[64], err[1200];
     float *ref[NFRAMES], *p1[NFRAMES], *img[NFRAMES];
     size_t lo[3] = { 0, 0, 0 };
     int P, k, ok;
 
-    if (mkdtemp(dir) == NULL) {
-        tap_ok(0, "cannot make a temporary directory under /tmp");
+    if (!dir)
         return tap_done();
-    }
     snprintf(path, sizeof path, "%s/phantom.nrrd", dir);
     voxels = malloc(dim[0] * dim[1] * dim[2]);
     ok = voxels != NULL
@@ -301,8 +300,6 @@ int main(void)
         && vp_volfile_open(&vf, path, err, sizeof err) == 0
         && vp_volfile_read(&vf, lo, dim, voxels, err, sizeof err) == 0;
     if (!ok) {
-        unlink(path);
-        rmdir(dir);
         tap_ok(0, "test volume: %s", err);
         return tap_done();
     }
@@ -347,8 +344,6 @@ int main(void)
         tap_ok(run_pes(4, img, &imb, pe_main_failing) != 0, "P=4 with PE 1 "
                "failing: the others return an error instead of waiting");
     }
-    unlink(path);
-    rmdir(dir);
     for (k = 0; k < NFRAMES; k++) {
         free(ref[k]);
         free(p1[k]);

@@ -31,7 +31,7 @@
 #define CH2 "/usr/share/mricron/templates/ch2.nii.gz"
 #define CH2BETTER "/usr/share/mricron/templates/ch2better.nii.gz"
 
-static char tmpdir[256];
+static const char *tmpdir;   /* tap_tmpdir's, removed at exit */
 static char errbuf[1024];
 static const size_t D[3] = {5, 4, 3};
 #define NV 60
@@ -1021,24 +1021,10 @@ static void test_write_geom(void)
            "vp_nrrd_write_geom: spacing, directions, origin, LPS read back");
 }
 
-static void cleanup(void)
-{
-    char cmd[600];
-
-    if (strncmp(tmpdir, "/tmp/test_vp_formats.", 21) == 0) {
-        snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
-        if (system(cmd) != 0)
-            tap_diag("could not remove %s", tmpdir);
-    }
-}
-
 int main(void)
 {
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/test_vp_formats.XXXXXX");
-    if (!mkdtemp(tmpdir)) {
-        tap_ok(0, "mkdtemp: %s", strerror(errno));
+    if (!(tmpdir = tap_tmpdir("test_vp_formats")))
         return tap_done();
-    }
     test_types_formats();
     test_rescale();
     test_geometry();
@@ -1047,6 +1033,5 @@ int main(void)
     test_bad_meta();
     test_real();
     test_write_geom();
-    cleanup();
     return tap_done();
 }

@@ -26,7 +26,7 @@
 
 #define BRAINSMALL "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
 
-static char tmpdir[256];
+static const char *tmpdir;   /* tap_tmpdir's, removed at exit */
 static char errbuf[1024];
 
 /* ---- helpers ---- */
@@ -1381,25 +1381,10 @@ static void test_resample(void)
     free(in16);
 }
 
-static void cleanup(void)
-{
-    char cmd[600];
-
-    /* only our own private directory */
-    if (strncmp(tmpdir, "/tmp/test_vp_io.", 16) == 0) {
-        snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
-        if (system(cmd) != 0)
-            tap_diag("could not remove %s", tmpdir);
-    }
-}
-
 int main(void)
 {
-    snprintf(tmpdir, sizeof tmpdir, "/tmp/test_vp_io.XXXXXX");
-    if (!mkdtemp(tmpdir)) {
-        tap_ok(0, "mkdtemp: %s", strerror(errno));
+    if (!(tmpdir = tap_tmpdir("test_vp_io")))
         return tap_done();
-    }
     test_types();
     test_nrrd_roundtrip();
     test_nhdr();
@@ -1416,6 +1401,5 @@ int main(void)
     test_bad_float();
     test_gen();
     test_resample();
-    cleanup();
     return tap_done();
 }
