@@ -403,6 +403,184 @@ int kd_split(const kd_grid *g, int P, size_t (*lo)[3], size_t (*hi)[3],
     return rc;
 }
 
+/* The axis that splits leaves [first, first+n) into the first n/2 and
+ * the rest (every left brick below every right one), or -1. */
+static int split_axis(const size_t (*lo)[3], const size_t (*hi)[3],
+                      int first, int n)
+{
+    int nl = n / 2, a, i;
+
+    for (a = 0; a < 3; a++) {
+        size_t lmax = 0, rmin = (size_t)-1;
+        for (i = first; i < first + nl; i++)
+            if (hi[i][a] > lmax)
+                lmax = hi[i][a];
+        for (i = first + nl; i < first + n; i++)
+            if (lo[i][a] < rmin)
+                rmin = lo[i][a];
+        if (lmax <= rmin)
+            return a;
+    }
+    return -1;
+}
+
+typedef struct kd_move {
+    kd_job j;                   /* g = the weighed grid */
+    const size_t (*hold_lo)[3], (*hold_hi)[3];
+    size_t (*lo)[3], (*hi)[3];
+    double step;
+} kd_move;
+
+static int move_node(kd_move *mv, int first, int n)
+{
+    const kd_grid *g = mv->j.g;
+    size_t blo[3], bhi[3], clo[3], chi[3], c0 = 0, cmin = 0, cmax, best;
+    int nl = n / 2, a, i, k;
+    uint64_t tot, left = 0;
+    double target, bestd = -1, c;
+
+    if (n == 1)
+        return 0;
+    a = split_axis((const size_t (*)[3])mv->lo, (const size_t (*)[3])mv->hi,
+                   first, n);
+    if (a < 0) {
+        snprintf(mv->j.err, mv->j.errlen, "kd move: bricks %d..%d are not "
+                 "a k-d split in leaf order", first, first + n - 1);
+        return KD_ERR_ARG;
+    }
+    for (k = 0; k < 3; k++) {
+        blo[k] = (size_t)-1;
+        bhi[k] = 0;
+    }
+    for (i = first; i < first + n; i++)
+        for (k = 0; k < 3; k++) {
+            if (mv->lo[i][k] < blo[k])
+                blo[k] = mv->lo[i][k];
+            if (mv->hi[i][k] > bhi[k])
+                bhi[k] = mv->hi[i][k];
+        }
+    for (i = first; i < first + nl; i++)
+        if (mv->hi[i][a] > c0)
+            c0 = mv->hi[i][a];
+    /* how far the cut may go: the bricks touching it keep a cell and
+     * stay inside what their PEs hold */
+    cmax = bhi[a];
+    for (i = first; i < first + n; i++) {
+        int is_left = i < first + nl;
+        if (is_left && mv->hi[i][a] == c0) {
+            if (mv->lo[i][a] + g->cell > cmin)
+                cmin = mv->lo[i][a] + g->cell;
+            if (mv->hold_hi[i][a] < cmax)
+                cmax = mv->hold_hi[i][a];
+        } else if (!is_left && mv->lo[i][a] == c0) {
+            if (mv->hold_lo[i][a] > cmin)
+                cmin = mv->hold_lo[i][a];
+            if (mv->hi[i][a] - 1 < cmax)
+                cmax = mv->hi[i][a] - 1;
+        }
+    }
+    /* the balanced cell boundary along a */
+    cell_range(g, blo, bhi, clo, chi);
+    tot = profile(&mv->j, clo, chi, a, 0);
+    target = (double)tot * nl / n;
+    best = c0;
+    for (k = 1; k < (int)(chi[a] - clo[a]); k++) {
+        double d;
+        left += mv->j.prof[k - 1];
+        d = fabs((double)left - target);
+        if (bestd < 0 || d < bestd) {
+            bestd = d;
+            best = (clo[a] + (size_t)k) * g->cell;
+        }
+    }
+    /* a fraction of the way, on a cell boundary inside [cmin, cmax] */
+    c = (double)c0 + mv->step * ((double)best - (double)c0);
+    best = (size_t)llround(c / (double)g->cell) * g->cell;
+    if (best < cmin)
+        best = (cmin + g->cell - 1) / g->cell * g->cell;
+    if (best > cmax)
+        best = cmax / g->cell * g->cell;
+    if (best < cmin || best > cmax || best <= blo[a] || best >= bhi[a])
+        best = c0;              /* no room: keep the cut */
+    for (i = first; i < first + n; i++) {
+        if (i < first + nl && mv->hi[i][a] == c0)
+            mv->hi[i][a] = best;
+        else if (i >= first + nl && mv->lo[i][a] == c0)
+            mv->lo[i][a] = best;
+    }
+    k = move_node(mv, first, nl);
+    return k ? k : move_node(mv, first + nl, n - nl);
+}
+
+int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
+                 const size_t (*hold_hi)[3], size_t (*lo)[3],
+                 size_t (*hi)[3], const double *cost, double step,
+                 double *pred, char *err, size_t errlen)
+{
+    kd_grid *w;
+    kd_move mv;
+    size_t n, maxg;
+    int i, a, rc;
+
+    if (P < 1 || P > 1 << 20 || !(step > 0 && step <= 1)) {
+        snprintf(err, errlen, "kd move: bad bricks %d or step %g (expected "
+                 ">= 1 and 0 < step <= 1)", P, step);
+        return KD_ERR_ARG;
+    }
+    for (i = 0; i < P; i++)
+        for (a = 0; a < 3; a++)
+            if (!(hold_lo[i][a] <= lo[i][a] && lo[i][a] < hi[i][a]
+                  && hi[i][a] <= hold_hi[i][a]
+                  && hold_hi[i][a] <= g->dim[a])) {
+                snprintf(err, errlen, "kd move: brick %d along axis %d: "
+                         "[%zu,%zu) not inside the held [%zu,%zu)", i, a,
+                         lo[i][a], hi[i][a], hold_lo[i][a], hold_hi[i][a]);
+                return KD_ERR_ARG;
+            }
+    w = kd_grid_new(g->dim, g->cell);
+    if (w == NULL)
+        return KD_ERR_NOMEM;
+    n = g->g[0] * g->g[1] * g->g[2];
+    memcpy(w->count, g->count, n * sizeof *w->count);
+    rc = kd_grid_weigh(w, P, (const size_t (*)[3])lo,
+                       (const size_t (*)[3])hi, cost, err, errlen);
+    if (rc) {
+        kd_grid_free(w);
+        return rc;
+    }
+    memset(&mv, 0, sizeof mv);
+    maxg = w->g[0] > w->g[1] ? w->g[0] : w->g[1];
+    if (w->g[2] > maxg)
+        maxg = w->g[2];
+    mv.j.g = w;
+    mv.j.err = err;
+    mv.j.errlen = errlen;
+    mv.j.prof = calloc(maxg, sizeof *mv.j.prof);
+    mv.hold_lo = hold_lo;
+    mv.hold_hi = hold_hi;
+    mv.lo = lo;
+    mv.hi = hi;
+    mv.step = step;
+    if (mv.j.prof == NULL) {
+        kd_grid_free(w);
+        return KD_ERR_NOMEM;
+    }
+    rc = move_node(&mv, 0, P);
+    if (rc == 0 && pred) {
+        double mx = 0, sum = 0, t;
+        for (i = 0; i < P; i++) {
+            t = (double)kd_grid_sum(w, lo[i], hi[i]);
+            sum += t;
+            if (t > mx)
+                mx = t;
+        }
+        *pred = sum > 0 ? mx * P / sum : 1.0;
+    }
+    free(mv.j.prof);
+    kd_grid_free(w);
+    return rc;
+}
+
 /* Order bricks [first, first+n) into out; returns the count or -1. */
 static int order_range(int *out, const size_t (*lo)[3], const size_t (*hi)[3],
                        int first, int n, const double d[3])

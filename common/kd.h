@@ -87,6 +87,25 @@ int kd_grid_weigh(kd_grid *g, int P, const size_t (*lo)[3],
                   const size_t (*hi)[3], const double *cost, char *err,
                   size_t errlen);
 
+/* Re-balance on measured time without re-reading: move the cuts of the
+ * k-d split lo[i], hi[i] (in leaf order, as kd_split made it; each brick
+ * cell-aligned except at the volume's far faces) within the boxes the
+ * PEs hold, hold_lo[i], hold_hi[i] (each containing brick i), so that
+ * the bricks' predicted times balance.  Cells are weighed as
+ * kd_grid_weigh does with cost[i] (brick i's measured time); each cut,
+ * parent first, moves the fraction step (0 < step <= 1) of the way to
+ * where its two sides' weights stand as their brick counts (floor(n/2)
+ * : the rest), on a cell boundary, and never so far that a brick leaves
+ * its held box or empties.  lo, hi are updated in place; *pred (may be
+ * NULL) is the predicted max/mean time after the move.  Returns 0,
+ * KD_ERR_ARG (bad P, step or cost, bricks that are not a k-d split, a
+ * held box that does not contain its brick; message in err) or
+ * KD_ERR_NOMEM. */
+int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
+                 const size_t (*hold_hi)[3], size_t (*lo)[3],
+                 size_t (*hi)[3], const double *cost, double step,
+                 double *pred, char *err, size_t errlen);
+
 /* Front-to-back visibility order of the P bricks of kd_split (in its
  * leaf order) for parallel rays: toward_viewer is the direction to the
  * viewer in voxel coordinates.  The k-d tree is rebuilt from the leaf

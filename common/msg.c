@@ -658,6 +658,15 @@ int msg_pack_frame(msg_buf *b, const msg_frame *f, const vp_params *p)
     for (i = 0; i < n; i++)
         if (set[i].part & part)
             put_setting(b, &set[i], p);
+    if (f->what & MSG_FR_OWN) {
+        int k, a;
+        msg_put_i32(b, f->nown);
+        for (k = 0; k < f->nown && k < MSG_MAX_PES; k++)
+            for (a = 0; a < 3; a++) {
+                msg_put_u64(b, f->own_lo[k][a]);
+                msg_put_u64(b, f->own_hi[k][a]);
+            }
+    }
     return finish(b);
 }
 
@@ -681,13 +690,35 @@ int msg_unpack_frame(msg_frame *f, vp_params *out, const void *buf,
     if (f->frame < 1)
         return bad_int(err, errlen, "frame", "frame", f->frame, 1,
                        2147483647L);
-    if (f->what & ~(unsigned)(MSG_FR_VIEW | MSG_FR_TF | MSG_FR_CALIBRATE))
-        return bad_int(err, errlen, "frame", "what", (long)f->what, 0, 7);
+    if (f->what & ~(unsigned)(MSG_FR_VIEW | MSG_FR_TF | MSG_FR_CALIBRATE
+                              | MSG_FR_OWN))
+        return bad_int(err, errlen, "frame", "what", (long)f->what, 0, 15);
     set = vp_settings(&n);
     for (i = 0; i < n && !r.err; i++)
         if ((set[i].part & part_of(f->what))
             && get_setting(&r, &set[i], &p, err, errlen))
             return -1;
+    f->nown = 0;
+    if (f->what & MSG_FR_OWN) {
+        int k, a;
+        f->nown = msg_get_i32(&r);
+        if (!r.err && (f->nown < 1 || f->nown > MSG_MAX_PES))
+            return bad_int(err, errlen, "frame", "nown", f->nown, 1,
+                           MSG_MAX_PES);
+        for (k = 0; k < f->nown && !r.err; k++)
+            for (a = 0; a < 3; a++) {
+                f->own_lo[k][a] = (size_t)msg_get_u64(&r);
+                f->own_hi[k][a] = (size_t)msg_get_u64(&r);
+                if (!r.err && (f->own_lo[k][a] >= f->own_hi[k][a]
+                               || f->own_hi[k][a] > VP_MAX_DIM)) {
+                    snprintf(err, errlen, "frame message: bad value for "
+                             "'own' of pe %d along axis %d: [%zu,%zu) "
+                             "(expected a non-empty box in 0..%d)", k, a,
+                             f->own_lo[k][a], f->own_hi[k][a], VP_MAX_DIM);
+                    return -1;
+                }
+            }
+    }
     if (check_end(&r, "frame", err, errlen))
         return -1;
     /* the renderer's own check of the whole set (the settings table) */

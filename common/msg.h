@@ -51,10 +51,13 @@ enum {                      /* msg_frame.what: the settings of the
                                background */
     MSG_FR_TF = 1u << 1,    /* VP_PART_TF: classification, shading,
                                quality, mode */
-    MSG_FR_CALIBRATE = 1u << 2  /* a measuring frame for the k-d split
+    MSG_FR_CALIBRATE = 1u << 2, /* a measuring frame for the k-d split
                                    (its image is not kept): classify only
                                    the view's principal axis, since the
                                    bricks may be re-split after it */
+    MSG_FR_OWN = 1u << 3        /* the box each PE composites from this
+                                   frame on, inside the brick it holds
+                                   (the k-d cuts moved, kd_move_cuts) */
 };
 
 /* ---- growable writer and bounded reader ---- */
@@ -135,6 +138,9 @@ typedef struct msg_frame {
     int frame;                  /* 1-based frame number */
     unsigned what;              /* MSG_FR_* present */
     double t_sent;              /* master's CLOCK_REALTIME at send, s */
+    int nown;                   /* MSG_FR_OWN: boxes, one per PE */
+    size_t own_lo[MSG_MAX_PES][3];  /* PE i composites [own_lo, own_hi) */
+    size_t own_hi[MSG_MAX_PES][3];
 } msg_frame;
 
 /* Timing of one PE for one frame (ms) and bytes it sent. */

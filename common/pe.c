@@ -135,6 +135,8 @@ int pe_volume(pe *p, const void *buf, size_t len)
     if (vp_volume_set(p->ctx, &b, p->vol->vf.type, p->voxels) < 0)
         return fail(p, PE_ERR_VOLUME, "volume '%s': %s", p->vol->vf.path,
                     vp_error(p->ctx));
+    memcpy(p->own_lo, p->vol->lo, sizeof p->own_lo);
+    memcpy(p->own_hi, p->vol->hi, sizeof p->own_hi);
     vp_volfile_xform(&p->vol->vf, m);
     if (vp_volume_xform_set(p->ctx, m) < 0)
         return fail(p, PE_ERR_VOLUME, "volume '%s': %s", p->vol->vf.path,
@@ -153,8 +155,8 @@ static int brick_order(pe *p, int *order)
 
     if (vp_view_toward(p->ctx, d) < 0)
         return fail(p, PE_ERR_RENDER, "view: %s", vp_error(p->ctx));
-    if (kd_visibility_order(order, (const size_t (*)[3])p->vol->lo,
-                            (const size_t (*)[3])p->vol->hi, p->c->size,
+    if (kd_visibility_order(order, (const size_t (*)[3])p->own_lo,
+                            (const size_t (*)[3])p->own_hi, p->c->size,
                             d) != 0)
         return fail(p, PE_ERR_MSG, "the bricks of the volume message are "
                     "not a k-d split in leaf order");
@@ -310,6 +312,17 @@ int pe_frame(pe *p, const void *buf, size_t len)
     if (vp_params_set(p->ctx, &p->p) < 0)
         return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
                     vp_error(p->ctx));
+    if (f.what & MSG_FR_OWN) {
+        int me = p->c->rank;
+        if (f.nown != p->c->size)
+            return fail(p, PE_ERR_MSG, "frame %d: %d boxes for %d PEs",
+                        f.frame, f.nown, p->c->size);
+        memcpy(p->own_lo, f.own_lo, sizeof p->own_lo);
+        memcpy(p->own_hi, f.own_hi, sizeof p->own_hi);
+        if (vp_brick_own(p->ctx, p->own_lo[me], p->own_hi[me]) < 0)
+            return fail(p, PE_ERR_MSG, "frame %d: %s", f.frame,
+                        vp_error(p->ctx));
+    }
     /* a measuring frame before a re-split classifies one axis copy
      * only; the copies a later view needs are built when it does */
     vp_classify_axes_set(p->ctx, !(f.what & MSG_FR_CALIBRATE));

@@ -67,6 +67,10 @@ typedef struct pe {
     collect col;
     msg_buf sb;             /* image message, PE 0 */
     msg_timing times[MSG_MAX_PES];  /* this frame's, per PE (PE 0) */
+    size_t own_lo[MSG_MAX_PES][3];  /* the box each PE composites: its
+                                       brick of the volume message until a
+                                       frame moves the cuts (MSG_FR_OWN) */
+    size_t own_hi[MSG_MAX_PES][3];
     bswap_rect region;      /* last pe_composite: the region I own */
     uint64_t bcast_bytes;   /* rebroadcast bytes of the last message */
     char err[1400];         /* message of the last error */

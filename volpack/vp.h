@@ -406,6 +406,16 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
  * the message names the entry); VP_ERR_STATE before vp_volume_set. */
 int vp_volume_xform_set(vp_context *ctx, const double m[12]);
 
+/* Composite only the samples owned by [lo, hi), a box inside the owned
+ * box given to vp_volume_set (which it resets to), without classifying
+ * anything again: a brick that holds more than it owns can hand samples
+ * to its neighbour, or take them, from one frame to the next (the k-d
+ * cuts move with the measured render times, common/kd.h).  The image
+ * is the one a brick owning [lo, hi) renders.  Errors: VP_ERR_BAD_VALUE
+ * (the box is empty or leaves the owned box); VP_ERR_STATE before
+ * vp_volume_set. */
+int vp_brick_own(vp_context *ctx, const size_t lo[3], const size_t hi[3]);
+
 /* The direction toward the viewer in voxel (index) coordinates for the
  * current view, unit length in index space (for ordering bricks of a k-d
  * split: the brick whose side faces this direction is in front). */

@@ -42,14 +42,15 @@ size_t vp__nb_lo_perm(const vp_context *ctx, int d)
     return ctx->nb_lo[ctx->v.perm[d]];
 }
 
-/* Owned cell corners along perm axis d (0 = i, 1 = j, 2 = k slices). */
+/* Owned cell corners along perm axis d (0 = i, 1 = j, 2 = k slices):
+ * those of the box vp_brick_own set (the whole owned brick unless told),
+ * in the volume in use (refined by ref_k). */
 void vp__brick_cells(const vp_context *ctx, int d, long *cl, long *ch)
 {
     int o = ctx->v.perm[d];
-    const vp_brick *b = &ctx->brick;
-    *cl = (long)b->lo[o];
-    *ch = (long)b->hi[o];
-    if (d < 2 && b->lo[o] == 0)
+    *cl = (long)(ctx->own_lo[o] * (size_t)ctx->ref_k[o]);
+    *ch = (long)(ctx->own_hi[o] * (size_t)ctx->ref_k[o]);
+    if (d < 2 && ctx->own_lo[o] == 0)
         *cl = -1;
 }
 

@@ -203,6 +203,8 @@ int vp_volume_set(vp_context *ctx, const vp_brick *b, int type,
     }
     ctx->have_volume = 1;
     ctx->src_brick = *b;
+    memcpy(ctx->own_lo, b->lo, sizeof ctx->own_lo);
+    memcpy(ctx->own_hi, b->hi, sizeof ctx->own_hi);
     ctx->src_type = type;
     ctx->src_voxels = voxels;
     memcpy(ctx->src_xf, m, sizeof m);
@@ -268,6 +270,25 @@ void vp__volume_use(vp_context *ctx, const vp_brick *b, int type,
     ctx->view_valid = 0;
     ctx->shade_valid = 0;
     ctx->slice[0].k = ctx->slice[1].k = -1;
+}
+
+int vp_brick_own(vp_context *ctx, const size_t lo[3], const size_t hi[3])
+{
+    vp__begin(ctx);
+    static const char ax[3] = { 'x', 'y', 'z' };
+    const vp_brick *b = &ctx->src_brick;
+    if (!ctx->have_volume)
+        return vp__fail(ctx, VP_ERR_STATE, "vp_brick_own: no volume set");
+    for (int d = 0; d < 3; d++)
+        if (!(b->lo[d] <= lo[d] && lo[d] < hi[d] && hi[d] <= b->hi[d]))
+            return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                            "vp_brick_own: bad box along %c: [%zu,%zu) "
+                            "(expected a non-empty part of the owned "
+                            "[%zu,%zu))", ax[d], lo[d], hi[d], b->lo[d],
+                            b->hi[d]);
+    memcpy(ctx->own_lo, lo, sizeof ctx->own_lo);
+    memcpy(ctx->own_hi, hi, sizeof ctx->own_hi);
+    return VP_OK;
 }
 
 int vp_volume_xform_set(vp_context *ctx, const double m[12])

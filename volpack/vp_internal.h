@@ -172,6 +172,10 @@ typedef struct vp_octree {
 struct vp_context {
     /* ---- user parameters ---- */
     int have_volume;
+    size_t own_lo[3], own_hi[3];    /* the samples composited
+                                   (vp_brick_own), inside src_brick's
+                                   owned box, in the caller's index
+                                   space */
     vp_brick src_brick;         /* the volume as the caller gave it: */
     const void *src_voxels;     /* BORROWED */
     int src_type;               /* enum vp_type */

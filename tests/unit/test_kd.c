@@ -146,6 +146,100 @@ static void test_gradient_renderer(void)
     free(v);
 }
 
+/* Moving cuts: the slab of test_kd's measured-time case (uniform 8x8x48,
+ * cut at z = 24, the far brick 3x as slow): the balanced cut is 32
+ * (closed form, as there); half a step goes to 28; a held box that ends
+ * at 28 stops the cut there; P = 4 bricks of a ball stay a tiling
+ * inside what they hold. */
+static void test_move_cuts(void)
+{
+    size_t t[3] = { 8, 8, 48 }, lo[4][3], hi[4][3], hlo[4][3], hhi[4][3];
+    uint8_t *u = malloc(8 * 8 * 48);
+    double cost[4] = { 1, 3, 1, 1 }, pred = 0;
+    char err[256] = "";
+    vp_ramp r;
+    kd_tf tf;
+    kd_grid *g = kd_grid_new(t, 4);
+    int rc, k, a;
+
+    memset(&r, 0, sizeof r);
+    r.n = 2, r.x[1] = 255, r.y[1] = 1;
+    memset(u, 200, 8 * 8 * 48);
+    kd_grid_add_slab(g, 0, 48, u, 0, 48, VP_TYPE_UINT8,
+                     scalar_tf(&tf, &r, 0.05f));
+#define SET2(cut, h0, h1) do {                                            \
+        for (a = 0; a < 3; a++) {                                        \
+            lo[0][a] = hlo[0][a] = lo[1][a] = hlo[1][a] = 0;             \
+            hi[0][a] = hhi[0][a] = hi[1][a] = hhi[1][a] = t[a];          \
+        }                                                                \
+        hi[0][2] = lo[1][2] = (cut);                                     \
+        hhi[0][2] = (h0);                                                \
+        hlo[1][2] = (h1);                                                \
+    } while (0)
+    SET2(24, 40, 8);
+    rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                      (const size_t (*)[3])hhi, lo, hi, cost, 1.0, &pred,
+                      err, sizeof err);
+    tap_ok(rc == 0 && hi[0][2] == 32 && lo[1][2] == 32
+           && fabs(pred - 1) < 1e-9, "moved cut: at z = %zu (expected 32), "
+           "predicted imbalance %.3f %s", hi[0][2], pred, err);
+    SET2(24, 40, 8);
+    rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                      (const size_t (*)[3])hhi, lo, hi, cost, 0.5, NULL,
+                      err, sizeof err);
+    tap_ok(rc == 0 && hi[0][2] == 28, "half a step: z = %zu (expected 28)",
+           hi[0][2]);
+    SET2(24, 28, 8);
+    rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                      (const size_t (*)[3])hhi, lo, hi, cost, 1.0, NULL,
+                      err, sizeof err);
+    tap_ok(rc == 0 && hi[0][2] == 28 && lo[1][2] == 28,
+           "held box: the cut stops at z = %zu (expected 28)", hi[0][2]);
+    SET2(24, 40, 30);
+    rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                      (const size_t (*)[3])hhi, lo, hi, cost, 1.0, NULL,
+                      err, sizeof err);
+    tap_ok(rc == KD_ERR_ARG && strstr(err, "not inside") != NULL,
+           "a brick outside its held box is refused: %s", err);
+    kd_grid_free(g);
+    free(u);
+    {   /* P = 4 on a ball: still a tiling, each inside its held box */
+        size_t d[3] = { 40, 36, 32 }, n = 40 * 36 * 32, z0[3] = { 0, 0, 0 };
+        uint8_t *v = malloc(n), *own = calloc(n, 1);
+        size_t x, y, z, bad = 0, i;
+        g = kd_grid_new(d, 2);
+        fill_ball(v, d, 25, 18, 10, 9);
+        kd_grid_add_slab(g, 0, d[2], v, 0, d[2], VP_TYPE_UINT8,
+                         scalar_tf(&tf, &r, 0.1f));
+        rc = kd_split(g, 4, lo, hi, NULL, NULL, err, sizeof err);
+        for (k = 0; k < 4; k++)
+            for (a = 0; a < 3; a++) {
+                hlo[k][a] = lo[k][a] > 6 ? lo[k][a] - 6 : 0;
+                hhi[k][a] = hi[k][a] + 6 < d[a] ? hi[k][a] + 6 : d[a];
+            }
+        if (rc == 0)
+            rc = kd_move_cuts(g, 4, (const size_t (*)[3])hlo,
+                              (const size_t (*)[3])hhi, lo, hi, cost, 1.0,
+                              NULL, err, sizeof err);
+        for (k = 0; k < 4 && rc == 0; k++) {
+            for (a = 0; a < 3; a++)
+                bad += lo[k][a] < hlo[k][a] || hi[k][a] > hhi[k][a];
+            for (z = lo[k][2]; z < hi[k][2]; z++)
+                for (y = lo[k][1]; y < hi[k][1]; y++)
+                    for (x = lo[k][0]; x < hi[k][0]; x++)
+                        own[(z * d[1] + y) * d[0] + x]++;
+        }
+        for (i = 0; i < n; i++)
+            bad += own[i] != 1;
+        tap_ok(rc == 0 && bad == 0 && kd_grid_sum(g, z0, d) > 0,
+               "P=4 moved cuts still tile the volume inside the held boxes "
+               "(%zu bad) %s", bad, err);
+        kd_grid_free(g);
+        free(v);
+        free(own);
+    }
+}
+
 /* Rays from the viewer (toward -d) through random points must meet the
  * bricks in the order kd_visibility_order gives: the position of each
  * brick entered along a ray must increase. */
@@ -373,5 +467,6 @@ int main(void)
     free(v);
     test_gradient_cube();
     test_gradient_renderer();
+    test_move_cuts();
     return tap_done();
 }

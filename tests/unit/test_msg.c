@@ -90,10 +90,13 @@ static void test_frame(void)
 {
     msg_buf b;
     vp_params p, q, r;
-    msg_frame f = { 7, MSG_FR_VIEW | MSG_FR_TF, 1234.5 }, g;
+    static msg_frame f, g;
     char err[256];
     int rc;
 
+    f.frame = 7;
+    f.what = MSG_FR_VIEW | MSG_FR_TF;
+    f.t_sent = 1234.5;
     msg_buf_init(&b);
     memset(&p, 0, sizeof p);
     vp_params_default(&p);
@@ -128,6 +131,24 @@ static void test_frame(void)
     rc = msg_unpack_frame(&g, &q, b.p, b.len, err, sizeof err);
     tap_ok(rc == 0 && q.zoom == 2 && q.opacity_scalar.y[2] == 0.75f,
            "view-only frame leaves the transfer function");
+
+    /* moved cuts: the boxes round trip; a bad box is named */
+    f.what = MSG_FR_VIEW | MSG_FR_OWN;
+    f.nown = 2;
+    f.own_lo[0][0] = f.own_lo[0][1] = f.own_lo[0][2] = 0;
+    f.own_hi[0][0] = 10, f.own_hi[0][1] = 7, f.own_hi[0][2] = 9;
+    f.own_lo[1][0] = 0, f.own_lo[1][1] = 7, f.own_lo[1][2] = 0;
+    f.own_hi[1][0] = 10, f.own_hi[1][1] = 12, f.own_hi[1][2] = 9;
+    msg_pack_frame(&b, &f, &p);
+    rc = msg_unpack_frame(&g, &q, b.p, b.len, err, sizeof err);
+    tap_ok(rc == 0 && g.nown == 2 && g.own_lo[1][1] == 7
+           && g.own_hi[1][1] == 12 && g.own_hi[0][1] == 7,
+           "frame with moved cuts: boxes round trip");
+    f.own_lo[1][1] = 12;
+    msg_pack_frame(&b, &f, &p);
+    rc = msg_unpack_frame(&g, &q, b.p, b.len, err, sizeof err);
+    tap_ok(rc < 0 && strstr(err, "'own' of pe 1 along axis 1") != NULL,
+           "an empty moved box is refused: %s", err);
     {
         size_t full = b.len;
         f.what = MSG_FR_VIEW | MSG_FR_TF;

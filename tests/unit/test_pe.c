@@ -121,10 +121,18 @@ static int pe_main_failing(comm *c, void *arg)
     return c->rank == fail_rank ? -1 : pe_main(c, arg);
 }
 
+/* 1: the PEs hold their bricks plus a margin and every frame moves the
+ * cuts inside it (kd_move_cuts on made-up times, MSG_FR_OWN). */
+static int moved_cuts;
+static int cuts_moved;          /* frames whose boxes left the split */
+
 /* Render all frames with P PEs into img[k] (W*H*4 floats each). */
 static int run_pes(int P, float *img[NFRAMES], double *imbalance,
                    int (*fn)(comm *, void *))
 {
+    static size_t own_lo[MSG_MAX_PES][3], own_hi[MSG_MAX_PES][3];
+    static size_t split_lo[MSG_MAX_PES][3];
+    static msg_frame f;
     kd_grid *g;
     msg_volume *vol = calloc(1, sizeof *vol);
     comm_loop *lp = comm_loop_new(P);
@@ -152,6 +160,18 @@ static int run_pes(int P, float *img[NFRAMES], double *imbalance,
     }
     if (kd_split(g, P, vol->lo, vol->hi, NULL, imbalance, err, sizeof err))
         goto out;
+    memcpy(own_lo, vol->lo, sizeof own_lo);
+    memcpy(own_hi, vol->hi, sizeof own_hi);
+    memcpy(split_lo, vol->lo, sizeof split_lo);
+    if (moved_cuts) {
+        int i, a;
+        for (i = 0; i < P; i++)
+            for (a = 0; a < 3; a++) {
+                vol->lo[i][a] = own_lo[i][a] > 6 ? own_lo[i][a] - 6 : 0;
+                vol->hi[i][a] = own_hi[i][a] + 6 < vf.dim[a]
+                    ? own_hi[i][a] + 6 : vf.dim[a];
+            }
+    }
     vol->vf = vf;
     vol->nbricks = P;
     vol->ghost = 2;
@@ -161,7 +181,23 @@ static int run_pes(int P, float *img[NFRAMES], double *imbalance,
         || comm_send(m, 0, MSG_TAG_VOLUME, b.p, b.len))
         goto out;
     for (k = 0; k < NFRAMES; k++) {
-        msg_frame f = { k + 1, MSG_FR_VIEW | MSG_FR_TF, 0 };
+        f.frame = k + 1;
+        f.what = MSG_FR_VIEW | MSG_FR_TF;
+        if (moved_cuts) {
+            double cost[MSG_MAX_PES];
+            int i;
+            for (i = 0; i < P; i++)
+                cost[i] = 1 + (i + k) % 3;
+            if (kd_move_cuts(g, P, (const size_t (*)[3])vol->lo,
+                             (const size_t (*)[3])vol->hi, own_lo, own_hi,
+                             cost, 1.0, NULL, err, sizeof err))
+                goto out;
+            f.what |= MSG_FR_OWN;
+            f.nown = P;
+            cuts_moved += memcmp(own_lo, split_lo, sizeof own_lo) != 0;
+            memcpy(f.own_lo, own_lo, sizeof f.own_lo);
+            memcpy(f.own_hi, own_hi, sizeof f.own_hi);
+        }
         frame_params(&p, k);
         if (msg_pack_frame(&b, &f, &p)
             || comm_send(m, 0, MSG_TAG_FRAME, b.p, b.len))
@@ -338,6 +374,24 @@ int main(void)
                "P=%d early termination m=0.9: max diff %.3g vs P=1 "
                "(<= 2 (1-m) K = 0.28)", P, dterm);
     }
+    /* the cuts move every frame inside what the PEs hold: the same
+     * bounds */
+    moved_cuts = 1;
+    for (P = 2; P <= 4; P++) {
+        double imb = 0, dp1 = 0;
+        int rc;
+        cuts_moved = 0;
+        rc = run_pes(P, img, &imb, pe_main);
+        for (k = 0; k < NFRAMES - 1 && rc == 0; k++) {
+            double a = maxdiff(img[k], p1[k]);
+            dp1 = a > dp1 ? a : dp1;
+        }
+        tap_ok(rc == 0 && dp1 <= 1e-5 && cuts_moved > NFRAMES / 2,
+               "P=%d, cuts moved in %d of %d frames inside a 6-voxel "
+               "margin: max diff %.3g vs P=1 (<= 1e-5)", P, cuts_moved,
+               NFRAMES, dp1);
+    }
+    moved_cuts = 0;
     {   /* a PE that dies mid-run ends the others' waits, no hang */
         double imb;
         fail_rank = 1;

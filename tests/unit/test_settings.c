@@ -294,11 +294,13 @@ static void change(const vp_setting *s, vp_params *p)
 static void walk_msg(const vp_setting *s)
 {
     vp_params d, p, q;
-    msg_frame f = {3, 0, 0}, g;
+    static msg_frame f, g;
     msg_buf b;
     char err[256];
     int rc;
     unsigned other;
+
+    f.frame = 3;
 
     vp_params_default(&d);
     p = d;
