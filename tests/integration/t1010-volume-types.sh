@@ -101,40 +101,12 @@ awk '{ tf = $1 ? "-50 0 50 0.9" : "0 0 100 0.9"
   cat body.scene; } >all.scene
 "$BIN/vprender" --quiet all.scene </dev/null 2>err.txt ||
     { cat err.txt; fail "vprender failed"; }
-python3 - <<'EOF' || fail "images differ (above)"
-import struct, zlib, sys
+TESTS=$TOP/tests python3 - <<'EOF' || fail "images differ (above)"
+import os, sys
+sys.path.insert(0, os.environ['TESTS'])
+import pngr
 def png(path):
-    # 8-bit RGB/RGBA, non-interlaced (what vprender writes)
-    d = open(path, 'rb').read()
-    pos, idat, w, h, ch = 8, b'', 0, 0, 3
-    while pos < len(d):
-        n, kind = struct.unpack('>I4s', d[pos:pos + 8])
-        body = d[pos + 8:pos + 8 + n]
-        if kind == b'IHDR':
-            w, h, _, ct = struct.unpack('>IIBB', body[:10])
-            ch = 4 if ct == 6 else 3
-        elif kind == b'IDAT':
-            idat += body
-        pos += 12 + n
-    raw, out, stride = zlib.decompress(idat), bytearray(), w * ch
-    prev = bytearray(stride)
-    for y in range(h):
-        f = raw[y * (stride + 1)]
-        line = bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
-        for i in range(stride):
-            a = line[i - ch] if i >= ch else 0
-            b, c = prev[i], (prev[i - ch] if i >= ch else 0)
-            if f == 1: line[i] = (line[i] + a) & 255
-            elif f == 2: line[i] = (line[i] + b) & 255
-            elif f == 3: line[i] = (line[i] + (a + b) // 2) & 255
-            elif f == 4:
-                p = a + b - c
-                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
-                pr = a if pa <= pb and pa <= pc else (b if pb <= pc else c)
-                line[i] = (line[i] + pr) & 255
-        out += line
-        prev = line
-    return out
+    return pngr.read(path)[3]
 ref = [png('ref0.png'), png('ref1.png')]
 for r in ref:
     lit = sum(1 for i in range(0, len(r), 3) if r[i] > 20)
