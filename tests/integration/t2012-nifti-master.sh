@@ -7,7 +7,8 @@
 #     the new x reversed, in the sform; (b) x and y reversed, in the
 #     qform only (quaternion (0, 0, 1): 180 degrees about z); (c) z
 #     reversed with the right sform and a wrong (identity) qform, so
-#     sform must win over qform.  Rendered by the master at P = 3 they
+#     sform must win over qform; (d) (a)'s data as NRRD, its 'space
+#     directions' and 'space origin' in RAS and in LPS.  Rendered by the master at P = 3 they
 #     give the canonical file's image (PSNR >= 40 dB; the bricks cut the
 #     reordered data elsewhere, so the images agree to the P-invariance
 #     bound, not bit for bit), and (a)'s data with an identity sform does
@@ -66,6 +67,19 @@ write('canon.nii', 'uint8', canon, D, sform=IDENT)
 v, nd, rows = reorder((2, 0, 1), (1, 0, 0))
 write('perm.nii', 'uint8', v, nd, sform=rows)
 write('perm-nomatrix.nii', 'uint8', v, nd, sform=IDENT)
+# the same reordered data as NRRD: 'space directions' are the sform's
+# columns, 'space origin' its last; once in RAS as written, once in LPS
+# (x and y negated: the same world points)
+def nrrd(name, space, sx, sy):
+    dirs = ' '.join('(%g,%g,%g)' % (sx * rows[0][q], sy * rows[1][q],
+                                    rows[2][q]) for q in range(3))
+    hdr = ('NRRD0004\ntype: uint8\ndimension: 3\nsizes: %d %d %d\n'
+           'space: %s\nspace directions: %s\nspace origin: (%g,%g,%g)\n'
+           'encoding: raw\n\n' % (nd + (space, dirs, sx * rows[0][3],
+                                          sy * rows[1][3], rows[2][3])))
+    open(name, 'wb').write(hdr.encode() + bytes(v))
+nrrd('perm-ras.nrrd', 'RAS', 1, 1)
+nrrd('perm-lps.nrrd', 'left-posterior-superior', -1, -1)
 v, nd, rows = reorder((0, 1, 2), (1, 1, 0))
 assert rows == ((-1, 0, 0, D[0] - 1), (0, -1, 0, D[1] - 1), (0, 0, 1, 0))
 write('qflip.nii', 'uint8', v, nd,
@@ -80,15 +94,16 @@ write('f64.nii', 'float64', [c / 255.0 * 3.5 - 1.25 for c in canon], D,
 EOF
 view='rotate y 35
 rotate x -25'
-for v in canon perm perm-nomatrix qflip zflip; do
+for v in canon.nii perm.nii perm-nomatrix.nii qflip.nii zflip.nii \
+         perm-ras.nrrd perm-lps.nrrd; do
     cat <<EOS
-volume $v.nii
+volume $v
 image 96 96
 opacity scalar 0 0 110 0 150 0.5 255 0.5
 shading phong 0.2 0.7 0.3 10
 view reset
 $view
-render o-$v.png
+render o-${v%.*}.png
 EOS
 done >orient.scene
 frame() {   # volume ramp name
@@ -112,11 +127,11 @@ timeout 120 "$BIN/master" -n 3 --quiet orient.scene </dev/null >out3.txt 2>err3.
     { cat err3.txt; fail "master -n 3 failed"; }
 # PSNR in dB, 999 for identical images (--compare prints inf)
 psnr() { "$BIN/vprender" --compare "$1" "$2" | awk '{ print ($4 == "inf") ? 999 : $4 }'; }
-for v in perm qflip zflip; do
-    p=$(psnr o-canon.png o-$v.png)
+for v in perm.nii qflip.nii zflip.nii perm-ras.nrrd perm-lps.nrrd; do
+    p=$(psnr o-canon.png o-${v%.*}.png)
     awk -v a="$p" 'BEGIN { exit !(a >= 40) }' ||
-        fail "$v.nii at P=3: PSNR $p dB against the canonical file (< 40)"
-    say "$v.nii at P=3: PSNR $p dB against the canonical file (>= 40; 999: identical)"
+        fail "$v at P=3: PSNR $p dB against the canonical file (< 40)"
+    say "$v at P=3: PSNR $p dB against the canonical file (>= 40; 999: identical)"
 done
 p=$(psnr o-canon.png o-perm-nomatrix.png)
 awk -v a="$p" 'BEGIN { exit !(a < 25) }' ||
