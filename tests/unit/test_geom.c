@@ -39,6 +39,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "ref.h"
 #include "tap.h"
@@ -879,16 +880,50 @@ static void test_orient(void)
  * magnitudes: an 8x8x1 volume rising by D per voxel along x with spacing
  * s = D / g along x and y has |grad| = g everywhere; one slice one world
  * unit thick, so the pixel alpha is a = A0 * ramp(g). */
+/* Write the 64 integer values v (-32768..32767) as a big-endian int16
+ * raw file and read them back through the file reader into v (float32,
+ * the data's units): 0, or -1. */
+static int read_int16(const char *path, float *v, const size_t dim[3])
+{
+    unsigned char b[128];
+    vp_volfile vf;
+    size_t lo[3] = { 0, 0, 0 };
+    char err[256];
+    FILE *f = fopen(path, "wb");
+    for (int i = 0; i < 64; i++) {
+        int x = (int)v[i];
+        b[2 * i] = (unsigned char)((x >> 8) & 255);
+        b[2 * i + 1] = (unsigned char)(x & 255);
+    }
+    if (!f || fwrite(b, 1, sizeof b, f) != sizeof b) {
+        if (f)
+            fclose(f);
+        return -1;
+    }
+    fclose(f);
+    memset(v, 0, 64 * sizeof *v);
+    if (vp_volfile_raw(&vf, path, dim, VP_FTYPE_INT16, 1, 0, err,
+                       sizeof err) != VP_OK || vf.type != VP_TYPE_FLOAT32 ||
+        vp_volfile_read(&vf, lo, dim, v, err, sizeof err) != VP_OK)
+        return -1;
+    return 0;
+}
+
 static void test_grad_bounds(void)
 {
     static const double mags[] = { 0.1, 0.3, 1, 3, 10, 30, 100, 300, 1000,
                                    3000, 10000 };
-    static const int types[3] = { VP_TYPE_UINT8, VP_TYPE_UINT16,
-                                   VP_TYPE_FLOAT32 };
+    /* the fourth: int16 as a CT holds it, from -1024 up, stored
+     * big-endian in a raw file and delivered by the file reader (as
+     * float32 in the data's units: vp_volfile_read) */
+    static const int types[4] = { VP_TYPE_UINT8, VP_TYPE_UINT16,
+                                   VP_TYPE_FLOAT32, -1 };
     const float A0 = 0.8f;
     double worst = 0;
     int cases = 0, bad = 0;
-    for (int t = 0; t < 3; t++)
+    char path[64];
+    snprintf(path, sizeof path, "/tmp/test_geom.%ld.i16", (long)getpid());
+    for (int t = 0; t < 4; t++)
         for (size_t mi = 0; mi < sizeof mags / sizeof mags[0]; mi++)
             for (int rk = 0; rk < 3; rk++)
                 for (int md = 0; md < 2; md++) {
@@ -901,14 +936,21 @@ static void test_grad_bounds(void)
                     double xf[12];
                     vp_params p;
                     float *img;
+                    int type = types[t] < 0 ? VP_TYPE_FLOAT32 : types[t];
                     D = types[t] == VP_TYPE_UINT8 ? 20
-                        : types[t] == VP_TYPE_UINT16 ? 5000 : g;
+                        : types[t] == VP_TYPE_UINT16 ? 5000
+                        : types[t] < 0 ? 500 : g;
                     s = D / g;
                     for (int i = 0; i < 64; i++) {
-                        double v = 10 + D * (i % 8);
+                        double v = (types[t] < 0 ? -1024 : 10) + D * (i % 8);
                         vf[i] = (float)v;
                         v16[i] = (uint16_t)v;
                         v8[i] = (uint8_t)v;
+                    }
+                    if (types[t] < 0 && read_int16(path, vf, dim) != 0) {
+                        bad++;
+                        tap_diag("%s: the int16 file did not read back",
+                                 path);
                     }
                     vol = types[t] == VP_TYPE_UINT8 ? (const void *)v8
                           : types[t] == VP_TYPE_UINT16 ? (const void *)v16
@@ -949,7 +991,7 @@ static void test_grad_bounds(void)
                     xf_identity(xf);
                     xf[0] = xf[5] = s;
                     p.zoom = (8 * s > 1 ? 8 * s : 1) / (8 * s);
-                    img = render1(vol, types[t], dim, xf, &p);
+                    img = render1(vol, type, dim, xf, &p);
                     want = A0 * ramp_exact(&p.opacity_gradient, g);
                     A = img ? img[(8 * 16 + 8) * 4 + 3] : 0;
                     got = A;
@@ -959,14 +1001,17 @@ static void test_grad_bounds(void)
                         if (bad < 6)
                             tap_diag("gradient ramp %d, %s, |g| %g, %s: "
                                      "a %.5f, exact %.5f", rk,
-                                     vp_type_name(types[t]), g,
+                                     types[t] < 0 ? "int16 file"
+                                     : vp_type_name(types[t]), g,
                                      mode_name[p.mode], got, want);
                     }
                     if (fabs(got - want) / A0 > worst)
                         worst = fabs(got - want) / A0;
                     free(img);
                 }
-    tap_ok(bad == 0, "gradient opacity: %d cases (uint8, uint16, float32; "
+    remove(path);
+    tap_ok(bad == 0, "gradient opacity: %d cases (uint8, uint16, float32, "
+           "int16 from -1024 read from a big-endian file; "
            "|grad| 0.1..1e4 per world unit; wide, narrow and 6-point ramps; "
            "classified and post) within 1/255 of the exact ramp (worst "
            "%.5f)", cases, worst);
