@@ -2,7 +2,10 @@
  * test_vpcompare.c: agreement of our shear-warp renderer (volpack/) with
  * VolPack 1.0b3 (Debian's libvolpack1-dev, linked only by tests) on the
  * brainsmall.den MRI head with the settings of VolPack's rendervolume
- * example, plus a second view and an RGB (colour ramp) scene.
+ * example, plus a second view and an RGB (colour ramp) scene, and the
+ * README's scene for the head, read from README.md by the scene parser,
+ * against VolPack given rendervolume's own calls (so a change of the
+ * README's scene that breaks the conversion rule fails here).
  *
  * How VolPack is driven to show OUR view (worked out by experiment with
  * three blobs at distinct (x, y, z), depth cueing telling near from far):
@@ -55,6 +58,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "scene.h"
 #include "tap.h"
 #include "vp.h"
 #include "vptest.h"
@@ -109,19 +113,68 @@ static const float ramp_col[3][4] = {
 
 static double g_shift[2];
 
+/* The README's scene for VolPack's head, as the scene parser reads it
+ * from README.md (the indented block from its 'volume' line to its
+ * 'render' line): so the test follows what the README says. */
+static vp_params g_readme;
+#define README_VOLUME "    volume " BRAIN
+
+static int readme_scene(vp_params *out, char *why, size_t len)
+{
+    FILE *f = fopen("README.md", "r");
+    char line[1024];
+    int lineno = 0, in = 0, rc = -1;
+    scene S;
+    scene_init(&S);
+    snprintf(why, len, "README.md: no line '%s'", README_VOLUME);
+    while (f && rc && fgets(line, sizeof line, f)) {
+        lineno++;
+        line[strcspn(line, "\n")] = 0;
+        if (!in && strcmp(line, README_VOLUME) != 0)
+            continue;
+        if (strncmp(line, "    ", 4) != 0) {
+            snprintf(why, len, "README.md:%d: the scene ends before its "
+                     "'render' line", lineno);
+            break;
+        }
+        in = 1;
+        switch (scene_feed(&S, "README.md", lineno, line + 4)) {
+        case SCENE_NONE:
+            break;
+        case SCENE_RENDER:
+            *out = S.p;
+            rc = 0;
+            break;
+        default:
+            snprintf(why, len, "%s", S.err);
+            goto done;
+        }
+    }
+done:
+    if (f)
+        fclose(f);
+    else
+        snprintf(why, len, "README.md: cannot open it (run from the top "
+                 "of the tree)");
+    return rc;
+}
+
 static void our_params(vp_params *p, const scene_def *sd)
 {
+    if (sd->readme) {
+        /* the README's scene as written, at the test's image size and
+         * shifted for the registration */
+        *p = g_readme;
+        p->width = p->height = IMG;
+        p->tx = g_shift[0] / IMG;
+        p->ty = g_shift[1] / IMG;
+        return;
+    }
     vptest_rendervolume(p);
     vp_view_identity(p->view);     /* the scene's rotations follow */
     if (getenv("VPCOMPARE_LIGHT"))
         sscanf(getenv("VPCOMPARE_LIGHT"), "%f %f %f", &p->lights[0].dir[0],
                &p->lights[0].dir[1], &p->lights[0].dir[2]);
-    if (sd->readme) {
-        /* README rule: VolPack's light (lx, ly, lz) is ours (-lx, ly, lz) */
-        p->lights[0].dir[0] = -0.3f;
-        p->lights[0].dir[1] = 0.3f;
-        p->lights[0].dir[2] = 1.0f;
-    }
     p->depthcue = sd->depthcue;
     p->dc_front = 1.4f;
     p->dc_density = 1.5f;
@@ -379,9 +432,10 @@ int main(void)
         { 2, { 'y', 'x' }, { 130, -15 }, 0, 1, 0 },   /* rendervolume */
         { 2, { 'x', 'z' }, { 60, 25 }, 0, 1, 0 },     /* a second view */
         { 2, { 'y', 'x' }, { 130, -15 }, 1, 0, 0 },   /* RGB colour ramp */
-        /* README "VolPack rendervolume settings": rendervolume's
-         * vpRotate(Y, 130), vpRotate(X, -15) by the README's rule */
-        { 3, { 'y', 'x', 'x' }, { -130, 15, 180 }, 0, 1, 1 },
+        /* the README's scene (read from README.md) against VolPack
+         * given rendervolume's own vpRotate(Y, 130), vpRotate(X, -15)
+         * and light (0.3, 0.3, 1) */
+        { 0, { 0 }, { 0 }, 0, 1, 1 },
     };
     static const char *names[] = { "rendervolume view", "second view",
                                    "RGB colour ramp",
@@ -413,8 +467,14 @@ int main(void)
     tap_skip_one("VolPack (libvolpack1-dev) not installed",
                  "VolPack agreement");
 #else
+    char why[1024];
+    int readme_ok = readme_scene(&g_readme, why, sizeof why) == 0;
     for (int s = 0; s < 4; s++) {
         int nch = sc[s].rgb ? 3 : 1;
+        if (sc[s].readme && !readme_ok) {
+            tap_ok(0, "%s: %s", names[s], why);
+            continue;
+        }
         size_t n = (size_t)IMG * IMG * nch;
         unsigned char *a = calloc(n, 1), *b = calloc(n, 1);
         int rb = volpack_render(vol, &sc[s], b, nch), ra = 0;
