@@ -715,7 +715,9 @@ static void expect_bad(const char *name, int want, const char *s1,
 {
     vp_volfile vf;
     int rc = vp_volfile_open(&vf, tpath(name), errbuf, sizeof errbuf);
-    int ok = rc == want && strstr(errbuf, s1) && (!s2 || strstr(errbuf, s2));
+    /* one message naming the file (and, in s1/s2, the field and value) */
+    int ok = rc == want && strstr(errbuf, name) && strstr(errbuf, s1) &&
+             (!s2 || strstr(errbuf, s2)) && !strchr(errbuf, '\n');
 
     tap_ok(ok, "%s refused: %s", name, errbuf);
     if (!ok)
