@@ -13,8 +13,9 @@
 #     viewer's right), and the blue ball shows in front of the body's
 #     centre (seen from the back it would be hidden behind the body).
 #  2. The README's command for the ch2 MRI template (mricron-data),
-#     `bin/master -n 3 -o ch2.png tests/data/ch2.scene`, exactly as
-#     written, from the top of the tree: its frame is the README's
+#     `bin/master -n 3 -o ch2.png tests/data/ch2.scene`, as written,
+#     from the top of the tree (only the output goes into the test's
+#     directory, as -o TRASH/ch2.png): its frame is the README's
 #     picture tests/data/ch2-front.png (PSNR >= 30 dB; the picture upside
 #     down gives < 20 dB, so the test can tell), and it is head-up by
 #     itself: the neck and shoulders (the bottom fifth of the rows) show
