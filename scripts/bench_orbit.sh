@@ -8,8 +8,10 @@
 #     image to the master, waiting for the writer; PNG frames written),
 #     on brainsmall and its 2x, 4x (and 8x) upsampled copies at 512^2
 #     and 1024^2, in turns (P = 1 first in odd rounds, P = 2 first in
-#     even ones), medians over the rounds of the per-round ratio; and the
-#     worst frame after the first against the median (axis switches);
+#     even ones), medians over the rounds of the per-round ratio; the
+#     worst frame after the first against the median, which frame it was
+#     and which phase made it slow; and each phase's median at P = 1 and
+#     P = 2 (where the time per frame goes);
 #  2. our renderer against VolPack on the same orbit at VolPack's
 #     settings, frame by frame in turns (bench_vp -O);
 #  3. the same orbit through VTK's CPU ray caster (2 threads, offscreen
@@ -91,11 +93,38 @@ run() {
         return 1
     fi
     rm -rf "$PVM_TMP"
-    awk -F, 'NR > 2 { t[++n] = $8; s += $8 }
+    # after frame 0: the mean total, the worst total over the median, which
+    # frame that was and the phase that exceeded its own median most
+    # there (other = total minus the phases: the image to the master,
+    # the next frame's message, waiting for the writer); then each
+    # phase's median
+    awk -F, -v ph="setup render composite collect write warp other total" '
+        function median(a, n,   i, j, v, b) {
+            for (i = 1; i <= n; i++) b[i] = a[i]
+            for (i = 2; i <= n; i++) { v = b[i]; for (j = i - 1; j >= 1 && b[j] > v; j--) b[j + 1] = b[j]; b[j + 1] = v }
+            return n % 2 ? b[(n + 1) / 2] : (b[n / 2] + b[n / 2 + 1]) / 2
+        }
+        NR > 2 {
+            n++; fr[n] = $1
+            v[1, n] = $3; v[2, n] = $4; v[3, n] = $5; v[4, n] = $6
+            v[5, n] = $7; v[6, n] = $15
+            v[7, n] = $8 - ($3 + $4 + $5 + $6 + $15); v[8, n] = $8
+            s += $8
+        }
         END {
-            for (i = 2; i <= n; i++) { v = t[i]; for (j = i - 1; j >= 1 && t[j] > v; j--) t[j + 1] = t[j]; t[j + 1] = v }
-            m = n % 2 ? t[(n + 1) / 2] : (t[n / 2] + t[n / 2 + 1]) / 2
-            printf "%.3f %.2f\n", s / n, t[n] / m
+            np = split(ph, name, " ")
+            for (k = 1; k <= np; k++) {
+                for (i = 1; i <= n; i++) col[i] = v[k, i]
+                m[k] = median(col, n)
+            }
+            w = 1
+            for (i = 2; i <= n; i++) if (v[8, i] > v[8, w]) w = i
+            wp = 1
+            for (k = 2; k < np; k++)
+                if (v[k, w] - m[k] > v[wp, w] - m[wp]) wp = k
+            printf "%.3f %.2f %d %s %.1f", s / n, v[8, w] / m[8], fr[w], name[wp], v[wp, w] - m[wp]
+            for (k = 1; k <= np; k++) printf " %.2f", m[k]
+            printf "\n"
         }' "$d/t.csv"
     rm -f "$d"/f*.png
 }
@@ -108,32 +137,67 @@ echo "an orbit of $FRAMES frames around y (a new view every frame), PNG"
 echo "frames written; ms per frame = the master's time per frame after the"
 echo "first (the sum of these is the run's wall time), fps = 1000 / ms;"
 echo "medians over $ROUNDS rounds in turns; speed-up = median of the per-round"
-echo "ratio P=1 / P=2; worst = the slowest frame after the first over the median."
+echo "ratio P=1 / P=2; worst = the slowest frame after the first over the median"
+echo "(median over the rounds), and in the round where it was largest: that"
+echo "frame's index and the phase that exceeded its own median most there."
+echo "Load average at the start: $(cut -d' ' -f1-3 /proc/loadavg)."
 echo
-echo "| volume | image | P=1 ms | P=1 fps | P=2 ms | P=2 fps | speed-up | worst/median P=1 | P=2 |"
-echo "|---|---|---|---|---|---|---|---|---|"
+echo "| volume | image | P=1 ms | P=1 fps | P=2 ms | P=2 fps | speed-up | worst/median P=1 | P=2 | worst frame P=1 | P=2 |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
+: >"$work/phases"
 for sc in $SCALES; do
     v=$(vol_of $sc)
     for size in $SIZES; do
-        : >"$work/r1" ; : >"$work/r2"; : >"$work/q"; : >"$work/w1"; : >"$work/w2"
+        : >"$work/r1" ; : >"$work/r2"; : >"$work/q"; : >"$work/x1"; : >"$work/x2"
         r=1
         while [ $r -le $ROUNDS ]; do
             if [ $((r % 2)) = 1 ]; then order="1 2"; else order="2 1"; fi
             for P in $order; do
-                set -- $(run $P "$v" $size "s${sc}i${size}p${P}r$r")
-                echo "$1" >>"$work/r$P"
-                echo "$2" >>"$work/w$P"
+                line=$(run $P "$v" $size "s${sc}i${size}p${P}r$r")
+                echo "$line" | cut -d' ' -f1 >>"$work/r$P"
+                echo "$line" >>"$work/x$P"
             done
             paste -d' ' "$work/r1" "$work/r2" | tail -1 | awk '{ printf "%.4f\n", $1 / $2 }' >>"$work/q"
             r=$((r + 1))
         done
         a=$(med <"$work/r1") b=$(med <"$work/r2") q=$(med <"$work/q")
-        w1=$(med <"$work/w1") w2=$(med <"$work/w2")
+        w1=$(cut -d' ' -f2 "$work/x1" | med) w2=$(cut -d' ' -f2 "$work/x2" | med)
+        # the round with the largest worst/median: "frame F: PHASE +MS"
+        f1=$(sort -k2,2g "$work/x1" | tail -1 | awk '{ printf "%d: %s +%.1f ms", $3, $4, $5 }')
+        f2=$(sort -k2,2g "$work/x2" | tail -1 | awk '{ printf "%d: %s +%.1f ms", $3, $4, $5 }')
+        for P in 1 2; do
+            # per-phase medians, median over the rounds
+            k=6
+            ph="$sc $size $P"
+            while [ $k -le 13 ]; do
+                ph="$ph $(cut -d' ' -f$k "$work/x$P" | med)"
+                k=$((k + 1))
+            done
+            echo "$ph" >>"$work/phases"
+        done
         echo "$sc $size $a $b" >>"$work/e2e"
-        awk -v d="$(dims_of $sc)" -v s=$size -v a=$a -v b=$b -v q=$q -v w1=$w1 -v w2=$w2 'BEGIN {
-            printf "| %s | %d^2 | %.1f | %.1f | %.1f | %.1f | %.2f | %.2f | %.2f |\n", d, s, a, 1000 / a, b, 1000 / b, q, w1, w2 }'
+        awk -v d="$(dims_of $sc)" -v s=$size -v a=$a -v b=$b -v q=$q -v w1=$w1 -v w2=$w2 \
+            -v f1="$f1" -v f2="$f2" 'BEGIN {
+            printf "| %s | %d^2 | %.1f | %.1f | %.1f | %.1f | %.2f | %.2f | %.2f | %s | %s |\n", d, s, a, 1000 / a, b, 1000 / b, q, w1, w2, f1, f2 }'
     done
 done
+echo
+echo "Per-phase medians (ms per frame after the first, max over PEs; median"
+echo "over the rounds): setup = frame message sent (or the PE free, if"
+echo "later) to render start; composite = binary-swap; collect = pieces to"
+echo "PE 0; warp = PE 0's one warp; write = the writer thread's PNG (off the"
+echo "critical path unless the next image waits for it); other = total"
+echo "minus setup, render, composite, collect and warp (the image to the"
+echo "master, the next frame's message)."
+echo
+echo "| volume | image | P | setup | render | composite | collect | write | warp | other | total |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
+while read -r sc size P rest; do
+    echo "$rest" | awk -v d="$(dims_of $sc)" -v s=$size -v p=$P '{
+        printf "| %s | %d^2 | %d |", d, s, p
+        for (i = 1; i <= NF; i++) printf " %.2f |", $i
+        printf "\n" }'
+done <"$work/phases"
 echo
 [ "${BENCH_E2E_ONLY:-0}" = 1 ] && exit 0
 
