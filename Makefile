@@ -35,10 +35,12 @@ OPT      := -O2 -g -DNDEBUG
 BUILD    ?= build/release
 endif
 
-PKG_CFLAGS := $(shell pkg-config --cflags libpng zlib 2>/dev/null)
-PKG_LIBS   := $(shell pkg-config --libs libpng zlib 2>/dev/null)
+# libpng reads PNGs; libdeflate compresses the ones we write
+# (common/png_out.c); zlib packs collect pieces
+PKG_CFLAGS := $(shell pkg-config --cflags libpng zlib libdeflate 2>/dev/null)
+PKG_LIBS   := $(shell pkg-config --libs libpng zlib libdeflate 2>/dev/null)
 ifeq ($(PKG_LIBS),)
-PKG_LIBS   := -lpng16 -lz
+PKG_LIBS   := -lpng16 -lz -ldeflate
 endif
 
 CPPFLAGS += -Ivolpack -Icommon -Itests/ref -D_GNU_SOURCE
@@ -135,6 +137,7 @@ DEPS_STAMP := $(BUILD)/.deps-ok
 $(DEPS_STAMP): scripts/deps.sh
 	@mkdir -p $(dir $@)
 	@test -f /usr/include/pvm3.h -a -f /usr/include/png.h -a -f /usr/include/zlib.h \
+	  -a -f /usr/include/libdeflate.h \
 	  -a -f /usr/include/volpack.h -a -f /usr/include/microhttpd.h \
 	  -a -f /usr/include/nifti/nifti2_io.h || sh scripts/deps.sh
 	@touch $@

@@ -4,9 +4,11 @@
  * the frames' output names.
  */
 #include <errno.h>
+#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "frameloop.h"
@@ -17,16 +19,45 @@ static int stopped(const frameloop *fl)
     return fl->stop != NULL && *fl->stop != 0;
 }
 
+/* Standard input that may make a read wait (not a regular file), read
+ * unbuffered so that poll(2) sees every byte not yet read: 1.  Else 0. */
+static int may_wait(const frameloop *fl, FILE *f)
+{
+    struct stat st;
+
+    if (fl->idle == NULL || f != stdin)
+        return 0;
+    if (fstat(fileno(f), &st) == 0 && S_ISREG(st.st_mode))
+        return 0;
+    setvbuf(f, NULL, _IONBF, 0);
+    return 1;
+}
+
+/* Is input waiting on f (or its end)? */
+static int input_ready(FILE *f)
+{
+    struct pollfd p;
+
+    p.fd = fileno(f);
+    p.events = POLLIN;
+    p.revents = 0;
+    return poll(&p, 1, 0) != 0;
+}
+
 int frameloop_stream(frameloop *fl, scene *s, FILE *f, const char *fname)
 {
     char line[8192];
     int lineno = 0, rc;
     /* a bad line ends the run, except on a terminal: reported, go on */
     int tty = f == stdin && isatty(0) && fl->line_error != NULL;
+    int wait = may_wait(fl, f);
 
-    while (!stopped(fl)
-           && (rc = scene_read_line(s, f, fname, lineno + 1, line,
-                                    sizeof line)) != 0) {
+    while (!stopped(fl)) {
+        if (wait && !input_ready(f))
+            fl->idle(fl);
+        rc = scene_read_line(s, f, fname, lineno + 1, line, sizeof line);
+        if (rc == 0)
+            break;
         lineno++;
         if (rc > 0)
             rc = scene_feed(s, fname, lineno, line);

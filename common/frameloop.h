@@ -46,6 +46,12 @@ struct frameloop {
     /* Called once before standard input is read, when it is a terminal
      * (to say that commands are read from it); may be NULL. */
     void (*on_terminal)(frameloop *fl);
+    /* Called before a line is read from standard input when none is
+     * there yet (the read would wait for a terminal or a pipe), so the
+     * caller can finish the frames it has in flight; may be NULL.  With
+     * it set, standard input is read unbuffered when it is not a
+     * regular file, so "none there yet" is what poll(2) says. */
+    void (*idle)(frameloop *fl);
     void *arg;                          /* the caller's, borrowed */
     const volatile sig_atomic_t *stop;  /* non-zero: stop before the next
                                            line; NULL: never */

@@ -691,8 +691,14 @@ int msg_unpack_frame(msg_frame *f, vp_params *out, const void *buf,
         return bad_int(err, errlen, "frame", "frame", f->frame, 1,
                        2147483647L);
     if (f->what & ~(unsigned)(MSG_FR_VIEW | MSG_FR_TF | MSG_FR_CALIBRATE
-                              | MSG_FR_OWN))
-        return bad_int(err, errlen, "frame", "what", (long)f->what, 0, 15);
+                              | MSG_FR_OWN | MSG_FR_RGB8 | MSG_FR_RGBA8))
+        return bad_int(err, errlen, "frame", "what", (long)f->what, 0, 63);
+    if ((f->what & MSG_FR_RGB8) && (f->what & MSG_FR_RGBA8)) {
+        snprintf(err, errlen, "frame message: field 'what' = %u asks for "
+                 "8-bit RGB and RGBA at once (expected at most one)",
+                 f->what);
+        return -1;
+    }
     set = vp_settings(&n);
     for (i = 0; i < n && !r.err; i++)
         if ((set[i].part & part_of(f->what))
@@ -864,8 +870,16 @@ int msg_unpack_piece(msg_piece *m, const void *buf, size_t len, char *err,
 
 /* ---- image ---- */
 
-int msg_pack_image(msg_buf *b, const msg_image *m, const float *rgba)
+/* Bytes a pixel of an image format takes (0: not a format). */
+static size_t image_pixel_bytes(int format)
 {
+    return format == MSG_IMG_FLOAT ? 16 : format == MSG_IMG_RGB8 ? 3
+        : format == MSG_IMG_RGBA8 ? 4 : 0;
+}
+
+int msg_pack_image(msg_buf *b, const msg_image *m, const void *pixels)
+{
+    size_t npix = (size_t)m->width * (size_t)m->height;
     int i;
 
     msg_buf_reset(b);
@@ -879,7 +893,11 @@ int msg_pack_image(msg_buf *b, const msg_image *m, const float *rgba)
     msg_put_i32(b, m->npes);
     for (i = 0; i < m->npes && i < MSG_MAX_PES; i++)
         msg_put_f64(b, m->pe_ms[i]);
-    msg_put_floats(b, rgba, (size_t)m->width * (size_t)m->height * 4);
+    msg_put_i32(b, m->format);
+    if (m->format == MSG_IMG_FLOAT)
+        msg_put_floats(b, pixels, npix * 4);
+    else
+        msg_put_bytes(b, pixels, npix * image_pixel_bytes(m->format));
     return finish(b);
 }
 
@@ -888,6 +906,7 @@ int msg_unpack_image(msg_image *m, const void *buf, size_t len, char *err,
 {
     msg_rd r;
     size_t n;
+    const unsigned char *px;
     int i;
 
     memset(m, 0, sizeof *m);
@@ -914,10 +933,22 @@ int msg_unpack_image(msg_image *m, const void *buf, size_t len, char *err,
         return bad_int(err, errlen, "image", "width", m->width, 1, 8192);
     if (m->height < 1 || m->height > 8192)
         return bad_int(err, errlen, "image", "height", m->height, 1, 8192);
-    n = (size_t)m->width * (size_t)m->height * 16;
-    m->rgba = (const float *)msg_get_span(&r, n);
+    m->format = msg_get_i32(&r);
+    if (r.err)
+        return check_end(&r, "image", err, errlen);
+    if (image_pixel_bytes(m->format) == 0)
+        return bad_int(err, errlen, "image", "format", m->format,
+                       MSG_IMG_FLOAT, MSG_IMG_RGBA8);
+    n = (size_t)m->width * (size_t)m->height
+        * image_pixel_bytes(m->format);
+    px = msg_get_span(&r, n);
     if (check_end(&r, "image", err, errlen))
         return -1;
+    if (m->format != MSG_IMG_FLOAT) {
+        m->pix8 = px;
+        return 0;
+    }
+    m->rgba = (const float *)px;
     if (((uintptr_t)m->rgba & 3u) != 0) {
         snprintf(err, errlen, "image message: pixel data not aligned");
         return -1;

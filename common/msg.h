@@ -55,9 +55,20 @@ enum {                      /* msg_frame.what: the settings of the
                                    (its image is not kept): classify only
                                    the view's principal axis, since the
                                    bricks may be re-split after it */
-    MSG_FR_OWN = 1u << 3        /* the box each PE composites from this
+    MSG_FR_OWN = 1u << 3,       /* the box each PE composites from this
                                    frame on, inside the brick it holds
                                    (the k-d cuts moved, kd_move_cuts) */
+    MSG_FR_RGB8 = 1u << 4,  /* send the image as 8-bit RGB over the
+                               background (what the PNG holds) */
+    MSG_FR_RGBA8 = 1u << 5  /* send it as 8-bit RGBA, not premultiplied
+                               (--alpha); neither bit: premultiplied
+                               float RGBA */
+};
+
+enum {                      /* msg_image.format: how the pixels travel */
+    MSG_IMG_FLOAT = 0,      /* premultiplied float RGBA, 16 bytes */
+    MSG_IMG_RGB8 = 1,       /* 8-bit RGB over the background, 3 bytes */
+    MSG_IMG_RGBA8 = 2       /* 8-bit RGBA, not premultiplied, 4 bytes */
 };
 
 /* ---- growable writer and bounded reader ---- */
@@ -187,7 +198,11 @@ typedef struct msg_image {
     double imbalance;           /* max/mean non-empty voxels, >= 1 */
     int npes;                   /* entries of pe_ms, 1..MSG_MAX_PES */
     double pe_ms[MSG_MAX_PES];  /* each PE's balance_ms */
-    const float *rgba;          /* borrowed: width*height*4 floats */
+    int format;                 /* MSG_IMG_*: which pointer is set */
+    const float *rgba;          /* borrowed: width*height*4 floats, or
+                                 * NULL */
+    const unsigned char *pix8;  /* borrowed: width*height*3 or *4 bytes
+                                 * (RGB8, RGBA8), or NULL */
 } msg_image;
 
 typedef struct msg_error {
@@ -217,7 +232,8 @@ int msg_unpack_quit(const void *buf, size_t len, char *err, size_t errlen);
 int msg_pack_piece(msg_buf *b, const msg_piece *m, const void *data);
 int msg_unpack_piece(msg_piece *m, const void *buf, size_t len, char *err,
                      size_t errlen);
-int msg_pack_image(msg_buf *b, const msg_image *m, const float *rgba);
+/* pixels: width*height*4 floats or *3 or *4 bytes, as m->format says */
+int msg_pack_image(msg_buf *b, const msg_image *m, const void *pixels);
 int msg_unpack_image(msg_image *m, const void *buf, size_t len, char *err,
                      size_t errlen);
 int msg_pack_error(msg_buf *b, const msg_error *m);

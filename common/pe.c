@@ -12,6 +12,7 @@
 #include "clock.h"
 #include "kd.h"
 #include "pe.h"
+#include "png_out.h"
 
 static double dmax(double a, double b)
 {
@@ -57,6 +58,7 @@ void pe_free(pe *p)
     free(p->img);
     free(p->full);
     free(p->final);
+    free(p->final8);
     bswap_free(&p->bs);
     collect_free(&p->col);
     msg_buf_free(&p->sb);
@@ -257,9 +259,37 @@ int pe_composite(pe *p, int frame, const int *order, int w, int h,
     return 0;
 }
 
+/* PE 0: the final image in the 8 bits a PNG holds (what: MSG_FR_RGB8
+ * or MSG_FR_RGBA8), into p->final8.  Done here, once, rather than by the
+ * master: the message is 3-4 bytes a pixel instead of 16, which every
+ * copy on the way (pack, socket, unpack) pays for. */
+static int final_to_8bit(pe *p, unsigned what, size_t npix, int *format)
+{
+    size_t ch = what & MSG_FR_RGBA8 ? 4 : 3;
+
+    if (p->final8_cap < npix * ch) {
+        free(p->final8);
+        p->final8_cap = 0;
+        p->final8 = malloc(npix * ch);
+        if (p->final8 == NULL)
+            return fail(p, PE_ERR_NOMEM, "out of memory for a %zu-byte "
+                        "image", npix * ch);
+        p->final8_cap = npix * ch;
+    }
+    if (ch == 4) {
+        png_out_to_rgba8(p->final8, p->final, npix);
+        *format = MSG_IMG_RGBA8;
+    } else {
+        png_out_to_rgb8(p->final8, p->final, npix, p->p.background);
+        *format = MSG_IMG_RGB8;
+    }
+    return 0;
+}
+
 /* PE 0: warp the assembled intermediate image once and send the final
- * image with the frame's timing to the master. */
-static int warp_send(pe *p, int frame, int w, int h)
+ * image with the frame's timing to the master, in the format what asks
+ * for (MSG_FR_RGB8, MSG_FR_RGBA8, else float). */
+static int warp_send(pe *p, int frame, unsigned what, int w, int h)
 {
     msg_timing *t = &p->times[0];
     size_t fn = (size_t)p->p.width * (size_t)p->p.height * 4;
@@ -285,7 +315,12 @@ static int warp_send(pe *p, int frame, int w, int h)
     mi.npes = p->c->size;
     for (i = 0; i < p->c->size; i++)
         mi.pe_ms[i] = p->times[i].balance_ms;
-    if (msg_pack_image(&p->sb, &mi, p->final))
+    mi.format = MSG_IMG_FLOAT;
+    if ((what & (MSG_FR_RGB8 | MSG_FR_RGBA8))
+        && final_to_8bit(p, what, fn / 4, &mi.format))
+        return PE_ERR_NOMEM;
+    if (msg_pack_image(&p->sb, &mi, mi.format == MSG_IMG_FLOAT
+                       ? (const void *)p->final : p->final8))
         return fail(p, PE_ERR_NOMEM, "out of memory for the image message");
     rc = comm_send(p->c, COMM_MASTER, MSG_TAG_IMAGE, p->sb.p, p->sb.len);
     if (rc)
@@ -327,8 +362,12 @@ int pe_frame(pe *p, const void *buf, size_t len)
      * only; the copies a later view needs are built when it does */
     vp_classify_axes_set(p->ctx, !(f.what & MSG_FR_CALIBRATE));
     memset(t, 0, sizeof *t);
-    /* setup: from the master's send to here (one host: same clock) */
-    t->setup_ms = dmax(0, (clk_real_s() - f.t_sent) * 1e3);
+    /* setup: from the master's send, or from the end of my frame before
+     * if that came later (the master sends a frame before the image of
+     * the one before is back: master.c, pipeline_finish), to here; one
+     * host: same clock */
+    t->setup_ms = dmax(0, (clk_real_s() - dmax(f.t_sent, p->t_free))
+                          * 1e3);
     if (p->o.delay_ms > 0)
         usleep((useconds_t)p->o.delay_ms * 1000u);
 
@@ -372,7 +411,7 @@ int pe_frame(pe *p, const void *buf, size_t len)
     rc = pe_composite(p, f.frame, order, im.w, im.h, &bbox);
     if (rc || p->c->rank != 0)
         return rc;
-    return warp_send(p, f.frame, im.w, im.h);
+    return warp_send(p, f.frame, f.what, im.w, im.h);
 }
 
 int pe_handle(pe *p, int tag, const void *buf, size_t len)
@@ -389,7 +428,9 @@ int pe_handle(pe *p, int tag, const void *buf, size_t len)
     case MSG_TAG_VOLUME:
         return pe_volume(p, buf, len);
     case MSG_TAG_FRAME:
-        return pe_frame(p, buf, len);
+        rc = pe_frame(p, buf, len);
+        p->t_free = clk_real_s();
+        return rc;
     case MSG_TAG_QUIT:
         if (msg_unpack_quit(buf, len, err, sizeof err))
             return fail(p, PE_ERR_MSG, "%s", err);

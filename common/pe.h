@@ -63,6 +63,9 @@ typedef struct pe {
     size_t full_cap;
     float *final;           /* owned, PE 0: warped image */
     size_t final_cap;
+    unsigned char *final8;  /* owned, PE 0: it in 8 bits (MSG_FR_RGB8,
+                             * MSG_FR_RGBA8), what the master writes */
+    size_t final8_cap;
     bswap bs;
     collect col;
     msg_buf sb;             /* image message, PE 0 */
@@ -73,6 +76,7 @@ typedef struct pe {
     size_t own_hi[MSG_MAX_PES][3];
     bswap_rect region;      /* last pe_composite: the region I own */
     uint64_t bcast_bytes;   /* rebroadcast bytes of the last message */
+    double t_free;          /* clk_real_s() when my last frame ended, 0 */
     char err[1400];         /* message of the last error */
 } pe;
 

@@ -1,11 +1,13 @@
 /*
- * png_out.c: PNG writing and reading through libpng (the only file that
- * includes png.h).  See png_out.h.
+ * png_out.c: PNG writing (our chunk writer around libdeflate's zlib
+ * compressor) and reading (libpng; the only file that includes png.h).
+ * See png_out.h.
  */
 #include "png_out.h"
 #include "outfile.h"
 
 #include <errno.h>
+#include <libdeflate.h>
 #include <png.h>
 #include <setjmp.h>
 #include <stdint.h>
@@ -68,65 +70,158 @@ int png_out_level_set(int level)
     return 0;
 }
 
-/* Write rows of 8-bit pixels with `channels` channels to path through
+static void put_be32(unsigned char *p, uint32_t v)
+{
+    p[0] = (unsigned char)(v >> 24);
+    p[1] = (unsigned char)(v >> 16);
+    p[2] = (unsigned char)(v >> 8);
+    p[3] = (unsigned char)v;
+}
+
+/* One PNG chunk: length, type, data, CRC-32 of type and data. */
+static int put_chunk(FILE *f, const char *type, const unsigned char *data,
+                     size_t n)
+{
+    unsigned char head[8], crc[4];
+    uint32_t c;
+
+    put_be32(head, (uint32_t)n);
+    memcpy(head + 4, type, 4);
+    c = (uint32_t)libdeflate_crc32(0, head + 4, 4);
+    if (n > 0)
+        c = (uint32_t)libdeflate_crc32(c, data, n);
+    put_be32(crc, c);
+    if (fwrite(head, 1, 8, f) != 8 || (n > 0 && fwrite(data, 1, n, f) != n)
+        || fwrite(crc, 1, 4, f) != 4)
+        return -1;
+    return 0;
+}
+
+/* Rows of 8-bit pixels with `channels` channels written to path through
  * outfile.c (a temporary file renamed into place, or in place for a
- * device or FIFO).  The one place with setjmp for writing. */
+ * device or FIFO) as a PNG: IHDR, the zlib stream in IDAT chunks, IEND.
+ *
+ * The encoder is our own chunk writer around libdeflate's one-shot zlib
+ * compressor (libpng stays the reader).  Measured on rendered frames
+ * against libpng at the same level and filter (CPU time of the whole
+ * write, in turns; README, "PNG frames"): 25 % less CPU and 10 % smaller
+ * at level 1, and the master's writer thread shares the PEs' cores.
+ * Level 0: filter None and stored deflate blocks; else the Up filter
+ * (measured against None, Sub, Paeth and all five: as fast as Sub,
+ * 9-15 % smaller; Paeth 20 % slower). */
 static int write_rows(const char *path, int w, int h, int channels,
                       const unsigned char *pix, char *err, size_t errlen)
 {
+    size_t rowlen = (size_t)w * (size_t)channels, stride = rowlen + 1;
+    size_t rawlen = stride * (size_t)h, cap, zlen, off, i;
+    unsigned char *raw = NULL, *z = NULL, ihdr[13];
+    struct libdeflate_compressor *cz = NULL;
     outfile of;
     FILE *f;
-    png_structp png = NULL;
-    png_infop info = NULL;
-    struct png_err pe = {""};
-    int y, ctype;
+    int y;
+
+    raw = malloc(rawlen);
+    cz = libdeflate_alloc_compressor(png_level);
+    if (raw == NULL || cz == NULL)
+        goto out_nomem;
+    for (y = 0; y < h; y++) {
+        unsigned char *r = raw + (size_t)y * stride;
+        const unsigned char *cur = pix + (size_t)y * rowlen;
+        if (png_level == 0 || y == 0) {
+            /* filter None; Up of the first row equals None */
+            r[0] = png_level == 0 ? 0 : 2;
+            memcpy(r + 1, cur, rowlen);
+        } else {
+            const unsigned char *up = cur - rowlen;
+            r[0] = 2;
+            for (i = 0; i < rowlen; i++)
+                r[1 + i] = (unsigned char)(cur[i] - up[i]);
+        }
+    }
+    cap = libdeflate_zlib_compress_bound(cz, rawlen);
+    z = malloc(cap);
+    if (z == NULL)
+        goto out_nomem;
+    zlen = libdeflate_zlib_compress(cz, raw, rawlen, z, cap);
+    if (zlen == 0) {
+        snprintf(err, errlen, "cannot write '%s': the compressor's output "
+                 "exceeded its own bound (%zu bytes)", path, cap);
+        goto out_free;
+    }
+    libdeflate_free_compressor(cz);
+    cz = NULL;
+    free(raw);
+    raw = NULL;
 
     if (outfile_open(&of, &f, path, err, errlen) != 0)
-        return -1;
-    png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &pe, on_png_error,
-                                  on_png_warning);
-    if (png)
-        info = png_create_info_struct(png);
-    if (!png || !info) {
-        snprintf(err, errlen, "cannot write '%s': out of memory", path);
-        goto out_fail;
+        goto out_free;
+    put_be32(ihdr, (uint32_t)w);
+    put_be32(ihdr + 4, (uint32_t)h);
+    ihdr[8] = 8;                /* bit depth */
+    ihdr[9] = channels == 4 ? 6 : channels == 3 ? 2 : 0;   /* colour type */
+    ihdr[10] = ihdr[11] = ihdr[12] = 0;   /* deflate, adaptive, no interlace */
+    if (fwrite("\x89PNG\r\n\x1a\n", 1, 8, f) != 8
+        || put_chunk(f, "IHDR", ihdr, sizeof ihdr) != 0)
+        goto out_io;
+    /* IDAT chunks of at most 1 GiB (a chunk's length is below 2^31) */
+    for (off = 0; off < zlen; off += 1u << 30) {
+        size_t n = zlen - off < (1u << 30) ? zlen - off : (1u << 30);
+        if (put_chunk(f, "IDAT", z + off, n) != 0)
+            goto out_io;
     }
-    if (setjmp(png_jmpbuf(png))) {
-        snprintf(err, errlen, "cannot write '%s': libpng: %s", path, pe.msg);
-        goto out_fail;
-    }
-    png_init_io(png, f);
-    /* level 0: stored deflate blocks, nothing to gain from a filter.
-     * Else the Up filter: measured against None, Sub, Paeth and all
-     * five on rendered frames (brainsmall and its 4x copy at 512^2 and
-     * 1024^2, CPU time of the encode, level 1): as fast as Sub and
-     * 9-15 % smaller; Paeth 20 % slower; Z_RLE 8 % faster but 25 %
-     * larger (README, "PNG frames") */
-    png_set_compression_level(png, png_level);
-    png_set_filter(png, 0, png_level ? PNG_FILTER_UP : PNG_FILTER_NONE);
-    ctype = channels == 4   ? PNG_COLOR_TYPE_RGBA
-            : channels == 3 ? PNG_COLOR_TYPE_RGB
-                            : PNG_COLOR_TYPE_GRAY;
-    png_set_IHDR(png, info, (png_uint_32)w, (png_uint_32)h, 8, ctype,
-                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT,
-                 PNG_FILTER_TYPE_DEFAULT);
-    png_write_info(png, info);
-    for (y = 0; y < h; y++)
-        png_write_row(png, pix + (size_t)y * (size_t)w * (size_t)channels);
-    png_write_end(png, info);
-    png_destroy_write_struct(&png, &info);
+    if (put_chunk(f, "IEND", NULL, 0) != 0)
+        goto out_io;
+    free(z);
     return outfile_commit(&of, f, err, errlen);
 
-out_fail:
-    png_destroy_write_struct(&png, &info);
+out_io:
+    snprintf(err, errlen, "cannot write '%s': %s", path, strerror(errno));
     outfile_abort(&of, f);
+    goto out_free;
+out_nomem:
+    snprintf(err, errlen, "cannot write '%s': out of memory", path);
+out_free:
+    libdeflate_free_compressor(cz);
+    free(raw);
+    free(z);
     return -1;
+}
+
+void png_out_to_rgba8(unsigned char *out, const float *rgba, size_t npix)
+{
+    size_t i;
+
+    for (i = 0; i < npix; i++) {
+        const float *p = rgba + 4 * i;
+        float a = p[3];
+        float inv = a > 1e-7f ? 1.0f / a : 0.0f;
+        out[4 * i + 0] = to8(p[0] * inv);
+        out[4 * i + 1] = to8(p[1] * inv);
+        out[4 * i + 2] = to8(p[2] * inv);
+        out[4 * i + 3] = to8(a);
+    }
+}
+
+int png_out_write8(const char *path, int w, int h, int channels,
+                   const unsigned char *pix, char *err, size_t errlen)
+{
+    if (w < 1 || h < 1) {
+        snprintf(err, errlen, "cannot write '%s': image size %dx%d", path, w,
+                 h);
+        return -1;
+    }
+    if (channels != 1 && channels != 3 && channels != 4) {
+        snprintf(err, errlen, "cannot write '%s': %d channels (expected 1, "
+                 "3 or 4)", path, channels);
+        return -1;
+    }
+    return write_rows(path, w, h, channels, pix, err, errlen);
 }
 
 int png_out_write(const char *path, int w, int h, const float *rgba,
                   const float bg[3], int keep_alpha, char *err, size_t errlen)
 {
-    size_t npix = (size_t)w * (size_t)h, i;
+    size_t npix = (size_t)w * (size_t)h;
     int ch = keep_alpha ? 4 : 3, rc;
     unsigned char *pix;
 
@@ -140,19 +235,10 @@ int png_out_write(const char *path, int w, int h, const float *rgba,
         snprintf(err, errlen, "cannot write '%s': out of memory", path);
         return -1;
     }
-    if (keep_alpha) {
-        for (i = 0; i < npix; i++) {
-            const float *p = rgba + 4 * i;
-            float a = p[3];
-            float inv = a > 1e-7f ? 1.0f / a : 0.0f;
-            pix[4 * i + 0] = to8(p[0] * inv);
-            pix[4 * i + 1] = to8(p[1] * inv);
-            pix[4 * i + 2] = to8(p[2] * inv);
-            pix[4 * i + 3] = to8(a);
-        }
-    } else {
+    if (keep_alpha)
+        png_out_to_rgba8(pix, rgba, npix);
+    else
         png_out_to_rgb8(pix, rgba, npix, bg);
-    }
     rc = write_rows(path, w, h, ch, pix, err, errlen);
     free(pix);
     return rc;

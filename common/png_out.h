@@ -1,7 +1,9 @@
 /*
- * png_out.h: PNG frames in and out.  png_out.c is the only file that
- * includes png.h; libpng's setjmp stays inside each function and becomes
- * a return code.  Used by the master, the single-process renderer, the
+ * png_out.h: PNG frames in and out.  Written by our own chunk writer
+ * around libdeflate (faster than libpng's zlib path, README "PNG
+ * frames"), read by libpng; png_out.c is the only file that includes
+ * png.h, and libpng's setjmp stays inside each function and becomes a
+ * return code.  Used by the master, the single-process renderer, the
  * reference renderer and tests.
  */
 #ifndef PNG_OUT_H
@@ -19,11 +21,18 @@
 int png_out_write(const char *path, int w, int h, const float *rgba,
                   const float bg[3], int keep_alpha, char *err, size_t errlen);
 
-/* zlib level for every PNG written from now on (0..9, default 1: the
- * Up filter with level 1; 0 stores the pixels unfiltered and
- * uncompressed, the fastest for frames that are post-processed).  Call
- * before writing starts (not thread-safe).  Returns 0 or -1 for a level
- * out of range. */
+/* Write w x h 8-bit pixels of 1 (grey), 3 (RGB) or 4 (RGBA, not
+ * premultiplied) channels, rows top first, as png_out_write does.
+ * Returns 0 or -1 with err set. */
+int png_out_write8(const char *path, int w, int h, int channels,
+                   const unsigned char *pix, char *err, size_t errlen);
+
+/* Compression level for every PNG written from now on (0..9, default 1:
+ * the Up filter with deflate level 1; 0 stores the pixels unfiltered and
+ * uncompressed, the fastest for frames that are post-processed; the
+ * levels are libdeflate's, which at 1-9 are zlib's speed/size
+ * trade-offs).  Call before writing starts (not thread-safe).  Returns 0
+ * or -1 for a level out of range. */
 int png_out_level_set(int level);
 
 /* Write a grey (1 channel) PNG from w*h floats 0..1, same conventions. */
@@ -35,9 +44,12 @@ int png_out_write_grey(const char *path, int w, int h, const float *v,
 int png_in_read(const char *path, int *w, int *h, unsigned char **rgba,
                 char *err, size_t errlen);
 
-/* Quantise a premultiplied float RGBA pixel array to 8-bit RGB over bg,
- * as png_out_write does (exposed so tests compare what is written). */
+/* Quantise a premultiplied float RGBA pixel array to 8-bit RGB over bg
+ * (NULL: black), as png_out_write does (PE 0 sends the master what it
+ * writes; tests compare what is written). */
 void png_out_to_rgb8(unsigned char *out, const float *rgba, size_t npix,
                      const float bg[3]);
+/* The same to 8-bit RGBA, un-premultiplied (png_out_write's keep_alpha). */
+void png_out_to_rgba8(unsigned char *out, const float *rgba, size_t npix);
 
 #endif

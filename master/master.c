@@ -280,9 +280,60 @@ static void volume_key(const scene *s, char *key, size_t len)
     scene_volume_key(&s->vol, key, len);
 }
 
+static void print_stats(const master *m, const msg_image *img,
+                        const char *name)
+{
+    char fx[128], built[128];
+
+    if (!m->o.stats)
+        return;
+    vp_effects_names(img->tmax.effects, fx, sizeof fx);
+    vp_built_names(img->tmax.rebuilt, built, sizeof built);
+    fprintf(stderr, "master: frame %d: %s: render %.2f composite %.2f "
+            "collect %.2f ms (max over PEs); classify %.2f shade %.2f "
+            "ms; classified %llu bytes, %.2f bytes/voxel, %llu "
+            "non-empty voxels; effects %s; rebuilt %s\n", img->frame,
+            name, img->tmax.render_ms, img->tmax.composite_ms,
+            img->tmax.collect_ms, img->tmax.classify_ms,
+            img->tmax.shade_ms,
+            (unsigned long long)img->tmax.classified_bytes,
+            img->tmax.nonempty_voxels
+                ? (double)img->tmax.classified_bytes
+                      / (double)img->tmax.nonempty_voxels : 0.0,
+            (unsigned long long)img->tmax.nonempty_voxels, fx, built);
+}
+
+/* The frame pipeline: the frame sent last (m->pending) has its image
+ * received and handed to the writer thread.  do_render calls it after
+ * sending the next frame, so PE 0 finds that frame's message waiting
+ * when it has sent this image, and the PEs never wait for the master's
+ * round trip (receive, hand over, read the next command, send); before
+ * anything that needs no frame in flight (a volume, a measuring frame);
+ * and when the next command is not there yet (frameloop's idle), so a
+ * frame asked for on a terminal or a pipe is written without waiting
+ * for the next one. */
+static void pipeline_finish(master *m)
+{
+    msg_image img;
+
+    if (!m->pending)
+        return;
+    pvmrun_recv_image(m, &img);
+    print_stats(m, &img, m->pending_name);
+    /* the writer writes this frame while the PEs render the next one */
+    writer_submit(m, m->pending_name, &img, m->pending_scene,
+                  m->pending_t0);
+    m->pending = 0;
+}
+
+static void on_idle(frameloop *fl)
+{
+    pipeline_finish(fl->arg);
+}
+
 /* One frame of the run: the volume to the PEs if it changed (spawning
- * them at the first frame), what changed of the scene to PE 0, the
- * image back to the writer thread.  Dies on failure. */
+ * them at the first frame), what changed of the scene to PE 0, then the
+ * image of the frame before (pipeline_finish).  Dies on failure. */
 static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
 {
     master *m = fl->arg;
@@ -296,6 +347,9 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
     if (frameloop_output(fl, s, m->frame, where, name, sizeof name))
         master_die(m, "%s", fl->err);
     volume_key(s, key, sizeof key);
+    if (!m->started || strcmp(key, m->volkey) != 0
+        || (m->o.rebalance > 0 && (s->changed & SCENE_CH_TF)))
+        pipeline_finish(m);     /* a volume may follow: none in flight */
     if (m->started && strcmp(key, m->volkey) == 0 && m->o.rebalance > 0
         && (s->changed & SCENE_CH_TF)) {
         int redo;
@@ -336,26 +390,24 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
             pvmrun_volume(m);
         what = MSG_FR_VIEW | MSG_FR_TF;
     }
-    pvmrun_frame(m, s, what, &img);
-    if (m->o.stats) {
-        char fx[128], built[128];
-        vp_effects_names(img.tmax.effects, fx, sizeof fx);
-        vp_built_names(img.tmax.rebuilt, built, sizeof built);
-        fprintf(stderr, "master: frame %d: %s: render %.2f composite %.2f "
-                "collect %.2f ms (max over PEs); classify %.2f shade %.2f "
-                "ms; classified %llu bytes, %.2f bytes/voxel, %llu "
-                "non-empty voxels; effects %s; rebuilt %s\n", m->frame,
-                name, img.tmax.render_ms, img.tmax.composite_ms,
-                img.tmax.collect_ms, img.tmax.classify_ms,
-                img.tmax.shade_ms,
-                (unsigned long long)img.tmax.classified_bytes,
-                img.tmax.nonempty_voxels
-                    ? (double)img.tmax.classified_bytes
-                          / (double)img.tmax.nonempty_voxels : 0.0,
-                (unsigned long long)img.tmax.nonempty_voxels, fx, built);
+    /* the image comes back in the 8 bits the PNG holds */
+    pvmrun_send_frame(m, s, what | (m->o.alpha ? MSG_FR_RGBA8
+                                               : MSG_FR_RGB8));
+    if (m->pending) {
+        pipeline_finish(m);
+        /* this frame's time begins when the one before is handed over,
+         * so the frames' times add up to the run's wall time */
+        t0 = clk_mono_ms();
     }
-    /* the writer writes this frame while the PEs render the next one */
-    writer_submit(m, name, &img, s, t0);
+    if (m->pending_scene == NULL) {
+        m->pending_scene = malloc(sizeof *m->pending_scene);
+        if (m->pending_scene == NULL)
+            master_die(m, "out of memory");
+    }
+    snprintf(m->pending_name, sizeof m->pending_name, "%s", name);
+    *m->pending_scene = *s;
+    m->pending_t0 = t0;
+    m->pending = 1;
     return 0;
 }
 
@@ -381,6 +433,7 @@ static void run_frames(master *m, scene *s)
     m->fl.render = do_render;
     m->fl.line_error = line_error;
     m->fl.on_terminal = on_terminal;
+    m->fl.idle = on_idle;
     m->fl.stop = &got_signal;
     m->fl.arg = m;
     switch (frameloop_run(&m->fl, s, m->scene_path)) {
@@ -388,7 +441,7 @@ static void run_frames(master *m, scene *s)
         master_die(m, "%s", m->fl.err);
     case FRAMELOOP_STOP:
         master_die(m, "interrupted by signal %d after %d frames",
-                   (int)got_signal, m->frame);
+                   (int)got_signal, m->frame - m->pending);
     default:
         break;
     }
@@ -468,6 +521,7 @@ int main(int argc, char **argv)
         serve_run(m, s);        /* returns after 'quit' from the page */
     else
         run_frames(m, s);
+    pipeline_finish(m);
     writer_flush(m);
     writer_stop(m);
     if (m->started)
@@ -477,6 +531,7 @@ int main(int argc, char **argv)
     free(m->vol);
     kd_grid_free(m->grid);
     free(m->rows);
+    free(m->pending_scene);
     free(s);
     free(m);
     return 0;

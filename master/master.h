@@ -34,6 +34,7 @@
 
 #define MASTER_MAX_HOSTS OPT_LIST_MAX
 #define MASTER_DIRECT_MAX 128   /* PEs with direct routes (master.c) */
+#define MASTER_INFLIGHT 2       /* frames sent, image not yet received */
 
 /* A repeatable string option (--host). */
 typedef opt_strlist master_strlist;
@@ -121,6 +122,17 @@ typedef struct master {
     kd_grid *grid;              /* owned: the non-empty counts it split */
     /* frames */
     int frame;                  /* frames sent so far */
+    struct {
+        int frame, width, height;
+    } sent_frame[MASTER_INFLIGHT];  /* sent, image not received, oldest
+                                     * first (pvmrun.c) */
+    int nsent;
+    /* the frame pipeline (master.c): the frame sent last, whose image
+     * comes back while the PEs render the next one */
+    int pending;                /* 1: pending_* hold a frame in flight */
+    char pending_name[2100];    /* its output name */
+    scene *pending_scene;       /* owned: the scene it was rendered with */
+    double pending_t0;          /* when its time per frame began, ms */
     vp_params sent;             /* parameters the PEs hold */
     msg_buf sb;                 /* send buffer */
     FILE *timing;               /* owned */
@@ -195,7 +207,17 @@ void pvmrun_volume(master *m);                 /* send m->vol */
  * PEs at the first call, and send it.  Returns 1 when it was sent, 0
  * when the PEs hold it already, -1 with err (dies on PVM failures). */
 int pvmrun_volume_for(master *m, const scene *s, char *err, size_t errlen);
-/* Send one frame; receive the image; returns the image message. */
+/* Send one frame to PE 0 (what: MSG_FR_*), without waiting for its
+ * image; remembers its number and size for pvmrun_recv_image.  At most
+ * MASTER_INFLIGHT frames may be sent and not yet received. */
+void pvmrun_send_frame(master *m, const scene *s, unsigned what);
+/* Receive the image of the oldest frame sent and not yet received, and
+ * check it is that frame at that size (dies otherwise).  img->rgba
+ * points into the communicator's receive buffer (writer_submit takes
+ * it over). */
+void pvmrun_recv_image(master *m, msg_image *img);
+/* pvmrun_send_frame and pvmrun_recv_image of the same frame, with no
+ * other frame in flight. */
 void pvmrun_frame(master *m, const scene *s, unsigned what,
                   msg_image *img);
 void pvmrun_quit(master *m);                   /* orderly end */

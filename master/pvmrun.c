@@ -495,14 +495,14 @@ int pvmrun_volume_for(master *m, const scene *s, char *err, size_t errlen)
     return 1;
 }
 
-void pvmrun_frame(master *m, const scene *s, unsigned what, msg_image *img)
+void pvmrun_send_frame(master *m, const scene *s, unsigned what)
 {
     msg_frame f;
-    char err[256], during[64];
-    void *buf;
-    size_t len;
-    int tag;
 
+    if (m->nsent == MASTER_INFLIGHT)
+        master_die(m, "internal error: frame %d: %d frames in flight "
+                   "already (at most %d)", m->frame + 1, m->nsent,
+                   MASTER_INFLIGHT);
     f.frame = ++m->frame;
     f.what = what;
     f.t_sent = clk_real_s();
@@ -510,18 +510,42 @@ void pvmrun_frame(master *m, const scene *s, unsigned what, msg_image *img)
     send_pe0(m, MSG_TAG_FRAME, "frame");
     if (m->t_start == 0)
         m->t_start = clk_mono_ms();
-    snprintf(during, sizeof during, "frame %d", f.frame);
+    m->sent_frame[m->nsent].frame = f.frame;
+    m->sent_frame[m->nsent].width = s->p.width;
+    m->sent_frame[m->nsent].height = s->p.height;
+    m->nsent++;
+}
+
+void pvmrun_recv_image(master *m, msg_image *img)
+{
+    char err[256], during[64];
+    void *buf;
+    size_t len;
+    int tag, want = m->sent_frame[0].frame;
+    int w = m->sent_frame[0].width, h = m->sent_frame[0].height;
+
+    snprintf(during, sizeof during, "frame %d", want);
     recv_or_die(m, COMM_ANY, MSG_TAG_IMAGE, m->o.timeout_s * 1000, during,
                 &buf, &len, &tag);
     if (msg_unpack_image(img, buf, len, err, sizeof err))
         master_die(m, "pe 0: %s", err);
-    if (img->frame != f.frame || img->width != s->p.width
-        || img->height != s->p.height)
+    if (img->frame != want || img->width != w || img->height != h)
         master_die(m, "pe 0 sent frame %d (%dx%d) for frame %d (%dx%d)",
-                   img->frame, img->width, img->height, f.frame,
-                   s->p.width, s->p.height);
+                   img->frame, img->width, img->height, want, w, h);
     if (!(img->imbalance >= 1))     /* not measured by the PEs */
         img->imbalance = m->imbalance;
+    m->nsent--;
+    memmove(&m->sent_frame[0], &m->sent_frame[1],
+            (size_t)m->nsent * sizeof m->sent_frame[0]);
+}
+
+void pvmrun_frame(master *m, const scene *s, unsigned what, msg_image *img)
+{
+    pvmrun_send_frame(m, s, what);
+    if (m->nsent != 1)      /* the caller drains the pipeline first */
+        master_die(m, "internal error: frame %d sent with %d frames in "
+                   "flight (expected none)", m->frame, m->nsent - 1);
+    pvmrun_recv_image(m, img);
 }
 
 /* Wait until every slave still alive has exited (or the deadline). */

@@ -9,7 +9,8 @@
 set -eu
 
 # product: pvm pvm-dev libpng-dev zlib1g-dev pkg-config libmicrohttpd-dev
-# (master --serve), libnifti2-dev (NIfTI headers and qform math),
+# (master --serve), libdeflate-dev (the PNG frames' compressor),
+# libnifti2-dev (NIfTI headers and qform math),
 # dpkg-dev (make deb: dpkg-shlibdeps; build-essential brings it too)
 # tests and benchmarks only: libvolpack1-dev (the reference peer),
 # gnuplot-nox (make accuracy), valgrind, iproute2 (the two-host test),
@@ -17,7 +18,7 @@ set -eu
 # and make bench-web), mricron-data (real MRI volumes in NIfTI for the
 # tests and the README), python3-vtk9 xvfb xauth (VTK's CPU ray caster,
 # offscreen under Xvfb, a peer on make accuracy's plot)
-PKGS="pvm pvm-dev libpng-dev zlib1g-dev pkg-config libmicrohttpd-dev libnifti2-dev dpkg-dev gcc make libvolpack1-dev gnuplot-nox valgrind iproute2 chromium chromium-driver python3-selenium mricron-data python3-vtk9 xvfb xauth"
+PKGS="pvm pvm-dev libpng-dev zlib1g-dev libdeflate-dev pkg-config libmicrohttpd-dev libnifti2-dev dpkg-dev gcc make libvolpack1-dev gnuplot-nox valgrind iproute2 chromium chromium-driver python3-selenium mricron-data python3-vtk9 xvfb xauth"
 # 'deps.sh --fuzz' (make fuzz): clang and its libFuzzer runtime only
 # (make check replays the fuzz corpus with gcc and needs neither)
 if [ "${1:-}" = "--fuzz" ]; then

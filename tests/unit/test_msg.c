@@ -234,6 +234,26 @@ static void test_piece_image_error(void)
     msg_pack_image(&b, &im, img);
     rc = msg_unpack_image(&iz, b.p, b.len - 4, err, sizeof err);
     tap_ok(rc == -1, "truncated image rejected: %s", err);
+    {
+        /* 8-bit pixels travel as they are: 3 bytes a pixel (RGB8) */
+        unsigned char px8[4 * 2 * 3];
+        for (i = 0; i < (int)sizeof px8; i++)
+            px8[i] = (unsigned char)(7 * i + 1);
+        im.format = MSG_IMG_RGB8;
+        msg_pack_image(&b, &im, px8);
+        rc = msg_unpack_image(&iz, b.p, b.len, err, sizeof err);
+        tap_ok(rc == 0 && iz.format == MSG_IMG_RGB8 && iz.rgba == NULL
+               && iz.pix8 != NULL && memcmp(iz.pix8, px8, sizeof px8) == 0,
+               "RGB8 image round trip");
+        rc = msg_unpack_image(&iz, b.p, b.len - 1, err, sizeof err);
+        tap_ok(rc == -1, "truncated RGB8 image rejected: %s", err);
+        im.format = 7;
+        msg_pack_image(&b, &im, px8);
+        rc = msg_unpack_image(&iz, b.p, b.len, err, sizeof err);
+        tap_ok(rc == -1 && strstr(err, "'format': 7") != NULL,
+               "image of an unknown format rejected: %s", err);
+        im.format = MSG_IMG_FLOAT;
+    }
 
     memset(&e, 0, sizeof e);
     e.pe = 3;

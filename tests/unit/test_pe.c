@@ -30,6 +30,7 @@
 #include "kd.h"
 #include "msg.h"
 #include "pe.h"
+#include "png_out.h"
 #include "tap.h"
 #include "vp.h"
 
@@ -127,6 +128,10 @@ static int moved_cuts;
 static int cuts_moved;          /* frames whose boxes left the split */
 
 /* Render all frames with P PEs into img[k] (W*H*4 floats each). */
+/* extra MSG_FR_* bits of every frame run_pes sends (MSG_FR_RGB8: the
+ * images come back in 8 bits, copied to the start of img[k]) */
+static unsigned extra_what;
+
 static int run_pes(int P, float *img[NFRAMES], double *imbalance,
                    int (*fn)(comm *, void *))
 {
@@ -182,7 +187,7 @@ static int run_pes(int P, float *img[NFRAMES], double *imbalance,
         goto out;
     for (k = 0; k < NFRAMES; k++) {
         f.frame = k + 1;
-        f.what = MSG_FR_VIEW | MSG_FR_TF;
+        f.what = MSG_FR_VIEW | MSG_FR_TF | extra_what;
         if (moved_cuts) {
             double cost[MSG_MAX_PES];
             int i;
@@ -216,8 +221,12 @@ static int run_pes(int P, float *img[NFRAMES], double *imbalance,
         if (rc == 0 && (mi.frame != k + 1 || mi.width != W
                         || mi.height != H))
             rc = -1;
-        if (rc == 0)
+        if (rc == 0 && mi.format == MSG_IMG_RGB8)
+            memcpy(img[k], mi.pix8, (size_t)W * H * 3);
+        else if (rc == 0 && mi.format == MSG_IMG_FLOAT)
             memcpy(img[k], mi.rgba, (size_t)W * H * 16);
+        else if (rc == 0)
+            rc = -1;
     }
 out:
     msg_buf_free(&b);
@@ -392,6 +401,35 @@ int main(void)
                NFRAMES, dp1);
     }
     moved_cuts = 0;
+    {   /* PE 0 sends 8-bit RGB when asked: byte for byte what the
+         * master would quantise from the float image of the same run
+         * (png_out_to_rgb8 over the frame's background) */
+        float *o8[NFRAMES];
+        unsigned char *want = malloc((size_t)W * H * 3);
+        double imb;
+        int rc, same = want != NULL;
+        vp_params fp;
+
+        for (k = 0; k < NFRAMES; k++)
+            o8[k] = calloc((size_t)W * H, 16);
+        rc = run_pes(3, img, &imb, pe_main);
+        extra_what = MSG_FR_RGB8;
+        if (rc == 0)
+            rc = run_pes(3, o8, &imb, pe_main);
+        extra_what = 0;
+        for (k = 0; k < NFRAMES && rc == 0 && same; k++) {
+            frame_params(&fp, k);
+            png_out_to_rgb8(want, img[k], (size_t)W * H, fp.background);
+            same = o8[k] != NULL
+                && memcmp(want, o8[k], (size_t)W * H * 3) == 0;
+        }
+        tap_ok(rc == 0 && same, "P=3, MSG_FR_RGB8: the 8-bit images equal "
+               "the float images quantised as the master would (%d frames)",
+               NFRAMES);
+        for (k = 0; k < NFRAMES; k++)
+            free(o8[k]);
+        free(want);
+    }
     {   /* a PE that dies mid-run ends the others' waits, no hang */
         double imb;
         fail_rank = 1;
