@@ -13,7 +13,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include "png_out.h"
 #include "tap.h"
@@ -58,13 +57,12 @@ int main(void)
                                     { 256, 64 } };
     static const int levels[] = { 0, 1, 9 };
     static const int chans[] = { 1, 3, 4 };
-    char dir[] = "/tmp/test_png.XXXXXX", path[64], err[600];
+    const char *dir = tap_tmpdir("test_png");
+    char path[96], err[600];
     size_t si, li, ci;
 
-    if (mkdtemp(dir) == NULL) {
-        tap_ok(0, "cannot make a temporary directory under /tmp");
+    if (dir == NULL)
         return tap_done();
-    }
     snprintf(path, sizeof path, "%s/t.png", dir);
     for (li = 0; li < sizeof levels / sizeof levels[0]; li++) {
         png_out_level_set(levels[li]);
@@ -128,7 +126,7 @@ int main(void)
     }
     {
         unsigned char px[4] = { 1, 2, 3, 4 };
-        char bad[96];
+        char bad[128];
         tap_ok(png_out_write8(path, 1, 1, 2, px, err, sizeof err) == -1
                && strstr(err, "2 channels") && strstr(err, path),
                "2 channels refused: %s", err);
@@ -140,7 +138,5 @@ int main(void)
                && strstr(err, "0x1") != NULL, "a 0x1 image is refused: %s",
                err);
     }
-    unlink(path);
-    rmdir(dir);
     return tap_done();
 }
