@@ -20,7 +20,8 @@ FILE *timing_open(const char *path, char *err, size_t errlen)
     if (fprintf(f, "frame,pes,setup_ms,render_ms,composite_ms,collect_ms,"
                 "write_ms,total_ms,composite_bytes,collect_bytes,imbalance,"
                 "pe_render_ms,classify_ms,shade_ms,vp_composite_ms,warp_ms,"
-                "nonempty_voxels,bytes_per_voxel,effects,rebuilt\n") < 0
+                "nonempty_voxels,bytes_per_voxel,effects,rebuilt,write_cpu_ms,"
+                "main_cpu_ms\n") < 0
         || fflush(f) != 0) {
         snprintf(err, errlen, "cannot write '%s': %s", path,
                  strerror(errno));
@@ -44,14 +45,15 @@ int timing_write(FILE *f, const timing_row *r)
     vp_effects_names(r->effects, fx, sizeof fx);
     vp_built_names(r->rebuilt, built, sizeof built);
     if (fprintf(f, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%llu,%llu,%.4f,%s,"
-                "%.3f,%.3f,%.3f,%.3f,%llu,%.3f,%s,%s\n", r->frame, r->pes,
+                "%.3f,%.3f,%.3f,%.3f,%llu,%.3f,%s,%s,%.3f,%.3f\n", r->frame,
+                r->pes,
                 r->setup_ms, r->render_ms, r->composite_ms, r->collect_ms,
                 r->write_ms, r->total_ms,
                 (unsigned long long)r->composite_bytes,
                 (unsigned long long)r->collect_bytes, r->imbalance, pes,
                 r->classify_ms, r->shade_ms, r->vp_composite_ms, r->warp_ms,
                 (unsigned long long)r->nonempty_voxels, r->bytes_per_voxel,
-                fx, built) < 0)
+                fx, built, r->write_cpu_ms, r->main_cpu_ms) < 0)
         return -1;
     return fflush(f) != 0 ? -1 : 0;
 }

@@ -40,6 +40,10 @@ typedef struct timing_row {
     double bytes_per_voxel;     /* classified bytes per non-empty voxel */
     unsigned effects;           /* VP_FX_* (written as names) */
     unsigned rebuilt;           /* VP_BUILT_* (written as names) */
+    double write_cpu_ms;        /* CPU time of the PNG write */
+    double main_cpu_ms;         /* the master's main thread's CPU time for
+                                 * the frame (receive, send, hand over);
+                                 * vprender: 0 */
 } timing_row;
 
 /* Create path and write the header.  Returns the stream, or NULL with

@@ -43,8 +43,7 @@ void frames_timing_open(master *m)
         master_die(m, "%s", err);
 }
 
-void frames_record(master *m, const msg_image *img, double write_ms,
-                   double total_ms)
+void frames_record(master *m, const msg_image *img, const master_cost *c)
 {
     master_row *r;
 
@@ -62,8 +61,8 @@ void frames_record(master *m, const msg_image *img, double write_ms,
     r->render = img->tmax.render_ms;
     r->composite = img->tmax.composite_ms;
     r->collect = img->tmax.collect_ms;
-    r->write = write_ms;
-    r->total = total_ms;
+    r->write = c->write_ms;
+    r->total = c->total_ms;
     r->composite_bytes = img->tmax.composite_bytes;
     r->collect_bytes = img->tmax.collect_bytes;
     if (m->timing) {
@@ -77,6 +76,8 @@ void frames_record(master *m, const msg_image *img, double write_ms,
         t.collect_ms = r->collect;
         t.write_ms = r->write;
         t.total_ms = r->total;
+        t.write_cpu_ms = c->write_cpu_ms;
+        t.main_cpu_ms = c->main_cpu_ms;
         t.composite_bytes = r->composite_bytes;
         t.collect_bytes = r->collect_bytes;
         t.imbalance = img->imbalance;

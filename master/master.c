@@ -50,10 +50,10 @@ static const opt opts[] = {
     { "--alpha", OPT_FLAG, 0, 1, "off", NULL, OFF(alpha),
       "write RGBA PNGs (default: RGB over the background)" },
     { "--png-level", OPT_INT, 0, 9, "1", "N", OFF(png_level),
-      "zlib level of the PNG frames: 1 (Up filter) measured best for "
-      "interactive frames, 0 writes them uncompressed (3-4x faster, 9x "
-      "larger on brainsmall; for batch runs that post-process), 9 "
-      "smallest and slowest" },
+      "deflate level of the PNG frames (libdeflate): 1 (Up filter) "
+      "measured best for interactive frames, 0 writes them uncompressed "
+      "(3-4x faster, 8x larger; for batch runs that post-process), 9 "
+      "smallest (15 % below 1) and about 6x slower" },
     { "--timing", OPT_STR, 0, 0, "none", "FILE.csv", OFF(timing),
       "write one CSV row of per-phase times (max over PEs) per frame" },
     { "--stats", OPT_FLAG, 0, 1, "off", NULL, OFF(stats),
@@ -322,7 +322,7 @@ static void pipeline_finish(master *m)
     print_stats(m, &img, m->pending_name);
     /* the writer writes this frame while the PEs render the next one */
     writer_submit(m, m->pending_name, &img, m->pending_scene,
-                  m->pending_t0);
+                  m->pending_t0, m->pending_c0);
     m->pending = 0;
 }
 
@@ -340,7 +340,7 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
     char err[2400], key[1100], name[2100], where[1200];
     unsigned what = 0;
     msg_image img;
-    double t0;
+    double t0, c0;
     int calibrate = 0;
 
     snprintf(where, sizeof where, "%s:%d: ", file, lineno);
@@ -377,6 +377,7 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
     if (s->changed & (SCENE_CH_TF | SCENE_CH_SHADE | SCENE_CH_QUALITY))
         what |= MSG_FR_TF;
     t0 = clk_mono_ms();
+    c0 = clk_cpu_ms();
     if (calibrate) {
         /* measure how long each brick takes, re-split on that, then
          * render the frame for real (it builds the other axis copies
@@ -398,6 +399,7 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
         /* this frame's time begins when the one before is handed over,
          * so the frames' times add up to the run's wall time */
         t0 = clk_mono_ms();
+        c0 = clk_cpu_ms();
     }
     if (m->pending_scene == NULL) {
         m->pending_scene = malloc(sizeof *m->pending_scene);
@@ -407,6 +409,7 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
     snprintf(m->pending_name, sizeof m->pending_name, "%s", name);
     *m->pending_scene = *s;
     m->pending_t0 = t0;
+    m->pending_c0 = c0;
     m->pending = 1;
     return 0;
 }

@@ -133,6 +133,7 @@ typedef struct master {
     char pending_name[2100];    /* its output name */
     scene *pending_scene;       /* owned: the scene it was rendered with */
     double pending_t0;          /* when its time per frame began, ms */
+    double pending_c0;          /* the main thread's CPU time then, ms */
     vp_params sent;             /* parameters the PEs hold */
     msg_buf sb;                 /* send buffer */
     FILE *timing;               /* owned */
@@ -228,18 +229,24 @@ void pvmrun_abort(master *m);                  /* kill slaves, halt */
 int frames_write(master *m, const char *name, const msg_image *img,
                  const scene *s, char *err, size_t errlen);
 void frames_timing_open(master *m);            /* dies on failure */
-void frames_record(master *m, const msg_image *img, double write_ms,
-                   double total_ms);
+/* The master's own cost of one frame (writer.c), for its timing row. */
+typedef struct master_cost {
+    double write_ms, write_cpu_ms;  /* the writer thread: wall, CPU */
+    double total_ms;                /* main thread's wall time for it */
+    double main_cpu_ms;             /* main thread's CPU time for it */
+} master_cost;
+void frames_record(master *m, const msg_image *img, const master_cost *c);
 void frames_progress(const master *m);
 void frames_summary(master *m);
 
 /* writer.c */
 /* Hand frame img (received into m->c's buffer, which the writer takes
  * over) to the writer thread, to be written to name with the look of s;
- * waits for the previous frame's write first and records its row.  t0:
- * when the main thread began this frame (ms).  Dies on failure. */
+ * waits for the previous frame's write first and records its row.  t0,
+ * c0: when the main thread began this frame (clk_mono_ms) and its CPU
+ * time then (clk_cpu_ms).  Dies on failure. */
 void writer_submit(master *m, const char *name, msg_image *img,
-                   const scene *s, double t0);
+                   const scene *s, double t0, double c0);
 /* Wait for the frame being written and record its row; dies if its
  * write failed.  Returns 0. */
 int writer_flush(master *m);

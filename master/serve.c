@@ -382,7 +382,10 @@ static void render(master *m, web_shared *sh, const scene *r,
      * rebuilds only what changed), so send everything every frame */
     pvmrun_frame(m, r, MSG_FR_VIEW | MSG_FR_TF, &img);
     now = clk_mono_ms();
-    frames_record(m, &img, 0, now - t0);
+    {
+        master_cost c = { 0, 0, now - t0, 0 };
+        frames_record(m, &img, &c);
+    }
     npix = (size_t)img.width * img.height;
     if (fk->w != img.width || fk->h != img.height) {
         float *q = realloc(fk->rgba, npix * 4 * sizeof *q);

@@ -388,7 +388,7 @@ static int render_frame(frameloop *fl, scene *s, const char *file,
 {
     struct run *r = fl->arg;
     char err[2400], name[2100], where[1200], fx[128], built[128];
-    double t0, t1, times[1000], wt;
+    double t0, t1, times[1000], wt, c0, wc;
     size_t need = (size_t)s->p.width * s->p.height * 4;
     int i;
     vp_stats st;
@@ -416,11 +416,13 @@ static int render_frame(frameloop *fl, scene *s, const char *file,
     }
     qsort(times, (size_t)r->repeat, sizeof times[0], cmp_double);
     t0 = clk_mono_ms();
+    c0 = clk_cpu_ms();
     if (png_out_write(name, s->p.width, s->p.height, r->image,
                       s->p.background, r->alpha, err, sizeof err) < 0)
         die("%s", err);
     t1 = clk_mono_ms();
     wt = t1 - t0;
+    wc = clk_cpu_ms() - c0;
     vp_effects_names(st.effects, fx, sizeof fx);
     vp_built_names(st.rebuilt, built, sizeof built);
     if (r->timing) {
@@ -430,6 +432,7 @@ static int render_frame(frameloop *fl, scene *s, const char *file,
         t.pes = 1;
         t.render_ms = times[r->repeat / 2];
         t.write_ms = wt;
+        t.write_cpu_ms = wc;
         t.total_ms = times[r->repeat / 2] + wt;
         t.imbalance = 1;
         t.classify_ms = st.classify_ms;

@@ -37,8 +37,7 @@ struct master_writer {
     void *buf;              /* owned: receive buffer holding img */
     size_t cap;
     master *m;              /* borrowed, only m->o is read by the thread */
-    double total_ms;        /* main thread's time for the frame */
-    double write_ms;
+    master_cost cost;       /* the frame's (the writer fills write_*) */
     int rc;
     char err[2400];
 };
@@ -55,11 +54,12 @@ static void *writer_main(void *arg)
             break;
         pthread_mutex_unlock(&w->mu);
         {
-            double t0 = clk_mono_ms();
+            double t0 = clk_mono_ms(), c0 = clk_cpu_ms();
             w->err[0] = '\0';
             w->rc = frames_write(w->m, w->name, &w->img, &w->s, w->err,
                                  sizeof w->err);
-            w->write_ms = clk_mono_ms() - t0;
+            w->cost.write_ms = clk_mono_ms() - t0;
+            w->cost.write_cpu_ms = clk_cpu_ms() - c0;
         }
         pthread_mutex_lock(&w->mu);
         w->job = 0;
@@ -115,14 +115,14 @@ int writer_flush(master *m)
     }
     if (w->done) {
         w->done = 0;
-        frames_record(m, &w->img, w->write_ms, w->total_ms);
+        frames_record(m, &w->img, &w->cost);
         frames_progress(m);
     }
     return 0;
 }
 
 void writer_submit(master *m, const char *name, msg_image *img,
-                   const scene *s, double t0)
+                   const scene *s, double t0, double c0)
 {
     master_writer *w = writer_get(m);
 
@@ -147,7 +147,8 @@ void writer_submit(master *m, const char *name, msg_image *img,
     snprintf(w->name, sizeof w->name, "%s", name);
     w->img = *img;
     w->s = *s;
-    w->total_ms = clk_mono_ms() - t0;
+    w->cost.total_ms = clk_mono_ms() - t0;
+    w->cost.main_cpu_ms = clk_cpu_ms() - c0;
     pthread_mutex_lock(&w->mu);
     w->job = 1;
     pthread_cond_broadcast(&w->cv);

@@ -96,20 +96,25 @@ run() {
     # after frame 0: the mean total, the worst total over the median, which
     # frame that was and the phase that exceeded its own median most
     # there (other = total minus the phases: the image to the master,
-    # the next frame's message, waiting for the writer); then each
-    # phase's median
-    awk -F, -v ph="setup render composite collect write warp other total" '
+    # the next frame's message, the wait for the writer); then each
+    # phase's median, and the CPU time of the PNG write and of the
+    # master's main thread (columns found by their header names)
+    awk -F, -v ph="setup render composite collect write warp other total write_cpu main_cpu" '
         function median(a, n,   i, j, v, b) {
             for (i = 1; i <= n; i++) b[i] = a[i]
             for (i = 2; i <= n; i++) { v = b[i]; for (j = i - 1; j >= 1 && b[j] > v; j--) b[j + 1] = b[j]; b[j + 1] = v }
             return n % 2 ? b[(n + 1) / 2] : (b[n / 2] + b[n / 2 + 1]) / 2
         }
+        NR == 1 { for (i = 1; i <= NF; i++) c[$i] = i; next }
         NR > 2 {
-            n++; fr[n] = $1
-            v[1, n] = $3; v[2, n] = $4; v[3, n] = $5; v[4, n] = $6
-            v[5, n] = $7; v[6, n] = $15
-            v[7, n] = $8 - ($3 + $4 + $5 + $6 + $15); v[8, n] = $8
-            s += $8
+            n++; fr[n] = $c["frame"]
+            v[1, n] = $c["setup_ms"]; v[2, n] = $c["render_ms"]
+            v[3, n] = $c["composite_ms"]; v[4, n] = $c["collect_ms"]
+            v[5, n] = $c["write_ms"]; v[6, n] = $c["warp_ms"]
+            v[8, n] = $c["total_ms"]
+            v[7, n] = v[8, n] - (v[1, n] + v[2, n] + v[3, n] + v[4, n] + v[6, n])
+            v[9, n] = $c["write_cpu_ms"]; v[10, n] = $c["main_cpu_ms"]
+            s += v[8, n]
         }
         END {
             np = split(ph, name, " ")
@@ -120,7 +125,7 @@ run() {
             w = 1
             for (i = 2; i <= n; i++) if (v[8, i] > v[8, w]) w = i
             wp = 1
-            for (k = 2; k < np; k++)
+            for (k = 2; k < 8; k++)
                 if (v[k, w] - m[k] > v[wp, w] - m[wp]) wp = k
             printf "%.3f %.2f %d %s %.1f", s / n, v[8, w] / m[8], fr[w], name[wp], v[wp, w] - m[wp]
             for (k = 1; k <= np; k++) printf " %.2f", m[k]
@@ -169,7 +174,7 @@ for sc in $SCALES; do
             # per-phase medians, median over the rounds
             k=6
             ph="$sc $size $P"
-            while [ $k -le 13 ]; do
+            while [ $k -le 15 ]; do
                 ph="$ph $(cut -d' ' -f$k "$work/x$P" | med)"
                 k=$((k + 1))
             done
@@ -188,10 +193,13 @@ echo "later) to render start; composite = binary-swap; collect = pieces to"
 echo "PE 0; warp = PE 0's one warp; write = the writer thread's PNG (off the"
 echo "critical path unless the next image waits for it); other = total"
 echo "minus setup, render, composite, collect and warp (the image to the"
-echo "master, the next frame's message)."
+echo "master, the next frame's message); write CPU = the PNG write's CPU"
+echo "time, main CPU = the master's main thread's (receive, send, hand"
+echo "over): on 2 cores at P = 2 every CPU ms outside the render is taken"
+echo "from the PEs."
 echo
-echo "| volume | image | P | setup | render | composite | collect | write | warp | other | total |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| volume | image | P | setup | render | composite | collect | write | warp | other | total | write CPU | main CPU |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 while read -r sc size P rest; do
     echo "$rest" | awk -v d="$(dims_of $sc)" -v s=$size -v p=$P '{
         printf "| %s | %d^2 | %d |", d, s, p

@@ -35,8 +35,10 @@ for f in m.csv v.csv; do
     cat "$f"
     awk -F, 'NR == 1 { n = NF } NF != n { exit 1 }' "$f" ||
         fail "$f: a row with another number of fields than the header"
-    head -1 "$f" | grep -q ',bytes_per_voxel,effects,rebuilt$' || fail "$f: header lacks the effect columns"
-    col() { awk -F, -v r="$1" -v c="$2" 'NR == r + 2 { print $(NF - 2 + c) }' "$f"; }
+    head -1 "$f" | grep -q ',bytes_per_voxel,effects,rebuilt\(,\|$\)' || fail "$f: header lacks the effect columns"
+    # column by name (1: effects, 2: rebuilt; 0: bytes_per_voxel) of frame r
+    col() { awk -F, -v r="$1" -v c="$2" 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "effects") e = i }
+        NR == r + 2 { print $(e - 1 + c) }' "$f"; }
     [ "$(col 0 1)" = none ] || fail "$f frame 0: effects '$(col 0 1)', expected none"
     [ "$(col 0 2)" = classified ] || fail "$f frame 0: rebuilt '$(col 0 2)', expected classified"
     [ "$(col 1 2)" = none ] || fail "$f frame 1: a light change with shading off rebuilt '$(col 1 2)'"
@@ -46,8 +48,8 @@ for f in m.csv v.csv; do
         *) fail "$f frame 2: rebuilt '$(col 2 2)', expected gradient, normals and shade-table" ;;
     esac
     [ "$(col 3 2)" = shade-table ] || fail "$f frame 3: rebuilt '$(col 3 2)', expected shade-table"
-    b0=$(awk -F, 'NR == 2 { print $(NF - 2) }' "$f")
-    b2=$(awk -F, 'NR == 4 { print $(NF - 2) }' "$f")
+    b0=$(col 0 0)
+    b2=$(col 2 0)
     awk -v a="$b0" -v b="$b2" 'BEGIN { exit !(a > 0 && b > a) }' ||
         fail "$f: bytes per voxel unshaded $b0 not below shaded $b2"
     say "$f: bytes/voxel unshaded $b0, shaded $b2"
@@ -57,6 +59,15 @@ awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "pe_render_ms") c = i }
     NR > 1 { if (split($c, a, " ") != 2 || a[1] < 0 || a[2] < 0) exit 1 }
     END { if (!c) exit 1 }' m.csv ||
     fail "m.csv: pe_render_ms is not two times per row"
+# CPU times of the PNG write (both) and of the master's main thread
+# (master only; vprender writes 0): numbers >= 0, the write's > 0
+for f in m.csv v.csv; do
+    awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) c[$i] = i; next }
+        { if (!(c["write_cpu_ms"] && c["main_cpu_ms"]) || !($c["write_cpu_ms"] > 0) || !($c["main_cpu_ms"] >= 0)) exit 1 }' "$f" ||
+        fail "$f: write_cpu_ms or main_cpu_ms missing, or not a time"
+done
+awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "main_cpu_ms") c = i; next }
+    { s += $c } END { exit !(s > 0) }' m.csv || fail "m.csv: main_cpu_ms all 0"
 for i in 0 1 2 3; do
     d=$("$BIN/vprender" --compare m$i.png v$i.png | awk '{ print $2 }')
     [ "$d" -le 1 ] || fail "frame $i: master and vprender differ by $d/255"
