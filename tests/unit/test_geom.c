@@ -27,8 +27,9 @@
  *    the matrix they do not (PSNR < 25 dB);
  *  - gradient-opacity ramps at magnitudes 0.1 .. 1e4 data units per world
  *    unit evaluate within 1/255 of the exact ramp for uint8, uint16 and
- *    float32 (int16 data is read as float32), on the classified and post
- *    paths (a linear ramp of slope D per voxel with spacing D / g);
+ *    float32, and for int16 from -1024 read from a big-endian file (the
+ *    reader delivers it as float32), on the classified and post paths
+ *    (a linear ramp of slope D per voxel with spacing D / g);
  *  - one outlier voxel (-9999 in float data) changes no pixel farther
  *    than 4 voxels from its projection by more than 1e-6, in every mode,
  *    whole and as 3 bricks (the post path's shading fade used to scale
@@ -399,11 +400,13 @@ static float *ref_model(const uint8_t *vol, const size_t dim[3],
  *    voxels wide, see a smaller gradient (the copy has lost the edge's
  *    sharpness; no renderer can restore it); without the gradient term
  *    every path keeps 0.998-0.9996.
- * With max-anisotropy R > 0 (the default 2) the pre-classified paths
- * refine the coarse axis before classifying (vp_refine.c): they classify
- * data interpolated over at most R world units, so their model becomes
- * the post path's (the ball's every 4th slice then keeps 0.991-0.996;
- * brainsmall's gradient loss stays, as it does on the post path).
+ * With max-anisotropy R > 0 (the default 1.5, read from the settings
+ * table; k = 3 for every 4th slice, 2 for every 2nd and 3rd) the
+ * pre-classified paths refine the coarse axis before classifying
+ * (vp_refine.c): they classify data interpolated over at most R world
+ * units, so their model becomes the post path's (the ball's copies then
+ * keep >= 0.995; brainsmall's gradient loss stays, as it does on the
+ * post path).
  * So for every copy and mode: (1) the path renders the copy as the
  * reference ray caster renders it in the path's own model (IoU >= 0.97:
  * where a geometric bias would show); (2) the copy has the original's
