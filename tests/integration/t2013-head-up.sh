@@ -37,16 +37,20 @@ def value(p):
         if sum(((p[q] - c[q]) / r[q]) ** 2 for q in range(3)) <= 1:
             return v
     return 0
-def write(name, sx, sy):
-    # index i, j, k -> RAS (sx (i - C0), sy (j - C1), k - C2)
-    vals = [value((sx * (i - C[0]), sy * (j - C[1]), k - C[2]))
-            for k in range(D[2]) for j in range(D[1]) for i in range(D[0])]
+# index i, j, k -> RAS (i - C0, j - C1, k - C2)
+ras = [value((i - C[0], j - C[1], k - C[2]))
+       for k in range(D[2]) for j in range(D[1]) for i in range(D[0])]
+# LPS index order: i toward the left, j toward the back, so RAS
+# (-(i - C0), -(j - C1), k - C2): both index axes reversed
+lps = [ras[(k * D[1] + D[1] - 1 - j) * D[0] + D[0] - 1 - i]
+       for k in range(D[2]) for j in range(D[1]) for i in range(D[0])]
+def write(name, vals, sx, sy):
     rows = ((sx, 0, 0, -sx * C[0]), (0, sy, 0, -sy * C[1]),
             (0, 0, 1, -C[2]))
     h, d = niftiw.nifti1(vals, 'uint8', 0, D, units=2, sform=rows)
     open(name, 'wb').write(h + d)
-write('ras.nii', 1.0, 1.0)
-write('lps.nii', -1.0, -1.0)
+write('ras.nii', ras, 1.0, 1.0)
+write('lps.nii', lps, -1.0, -1.0)
 EOF
 for v in ras lps; do
     cat <<EOS
