@@ -87,6 +87,12 @@ static const opt opts[] = {
       "share weighed by its measured time (the PEs re-read them) before "
       "rendering it for real; 0 never (bricks balanced on non-empty "
       "voxels only)" },
+    { "--balance-margin", OPT_INT, 0, 50, "8", "PCT",
+      OFF(balance_margin),
+      "with P > 1, each PE also holds PCT % of the volume's extent beyond "
+      "each cut of its brick, and after every frame the cuts move inside "
+      "that margin toward the balance of the PEs' measured render times "
+      "(no re-read; more memory per PE); 0 keeps the cuts fixed" },
     { "--join", OPT_FLAG, 0, 1, "off", NULL, OFF(join),
       "join the virtual machine running under $PVM_TMP (or /tmp) instead "
       "of starting a private one for this run (also PVR_JOIN=1; a master "
@@ -315,10 +321,14 @@ static void print_stats(const master *m, const msg_image *img,
 static void pipeline_finish(master *m)
 {
     msg_image img;
+    char err[512];
 
     if (!m->pending)
         return;
     pvmrun_recv_image(m, &img);
+    /* the frame after the one in flight gets the moved cuts */
+    if (setup_move_cuts(m, &img, err, sizeof err))
+        master_die(m, "frame %d: %s", img.frame, err);
     print_stats(m, &img, m->pending_name);
     /* the writer writes this frame while the PEs render the next one */
     writer_submit(m, m->pending_name, &img, m->pending_scene,
@@ -475,6 +485,7 @@ int main(int argc, char **argv)
     m->o.frag_size = 1048576;
     m->o.png_level = 1;
     m->o.balance_time = 5;
+    m->o.balance_margin = 8;
     catch_signals();
     parse_options(m, argc, argv);
     check_pattern(m);

@@ -61,6 +61,7 @@ typedef struct master_opts {
     int frames_hint;        /* --frames N for the progress line */
     int rebalance;          /* --rebalance PCT, 0 = never */
     int balance_time;       /* --balance-time PCT, 0 = never */
+    int balance_margin;     /* --balance-margin PCT, 0 = cuts fixed */
     const char *hosts_file; /* --hosts FILE */
     master_strlist host_arg;/* --host NAME, repeated */
     const char *pvmd_name;  /* --pvmd-name NAME */
@@ -120,6 +121,11 @@ typedef struct master {
     uint64_t counts[MSG_MAX_PES];
     double imbalance;           /* of the decomposition when made */
     kd_grid *grid;              /* owned: the non-empty counts it split */
+    size_t own_lo[MSG_MAX_PES][3];  /* the box PE i composites, inside
+                                       the brick it holds (m->vol->lo,
+                                       hi: own plus the margin) */
+    size_t own_hi[MSG_MAX_PES][3];
+    int own_send;               /* the next frame carries the boxes */
     /* frames */
     int frame;                  /* frames sent so far */
     struct {
@@ -172,6 +178,19 @@ int setup_rebalance(master *m, const scene *s, int *redo, char *err,
  * again) when that predicts a real improvement.  0 or -1 with err. */
 int setup_balance_time(master *m, const double *pe_ms, int *redo,
                        char *err, size_t errlen);
+
+/* The bricks just split are m->vol->lo, hi: make them the boxes the PEs
+ * composite (m->own_lo, hi) and, with --balance-margin, widen what each
+ * PE holds by the margin at every inner face, so that the cuts can move
+ * later without re-reading. */
+void setup_hold(master *m);
+
+/* With --balance-margin at P > 1: after a frame, move the k-d cuts
+ * inside the held bricks toward the balance of the PEs' measured times
+ * (img->pe_ms; kd_move_cuts, half a step a frame); the next frame
+ * carries the boxes.  0 or -1 with err. */
+int setup_move_cuts(master *m, const msg_image *img, char *err,
+                    size_t errlen);
 
 /* hosts.c */
 /* Read --hosts FILE and --host NAME into m->hosts and check every entry

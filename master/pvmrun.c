@@ -475,6 +475,7 @@ void pvmrun_volume(master *m)
 {
     msg_pack_volume(&m->sb, m->vol);
     send_pe0(m, MSG_TAG_VOLUME, "volume");
+    m->own_send = 1;        /* the PEs compose their whole brick until told */
 }
 
 int pvmrun_volume_for(master *m, const scene *s, char *err, size_t errlen)
@@ -497,7 +498,7 @@ int pvmrun_volume_for(master *m, const scene *s, char *err, size_t errlen)
 
 void pvmrun_send_frame(master *m, const scene *s, unsigned what)
 {
-    msg_frame f;
+    static msg_frame f;
 
     if (m->nsent == MASTER_INFLIGHT)
         master_die(m, "internal error: frame %d: %d frames in flight "
@@ -505,6 +506,13 @@ void pvmrun_send_frame(master *m, const scene *s, unsigned what)
                    MASTER_INFLIGHT);
     f.frame = ++m->frame;
     f.what = what;
+    if (m->own_send && m->o.npes > 1) {
+        f.what |= MSG_FR_OWN;
+        f.nown = m->o.npes;
+        memcpy(f.own_lo, m->own_lo, sizeof f.own_lo);
+        memcpy(f.own_hi, m->own_hi, sizeof f.own_hi);
+    }
+    m->own_send = 0;
     f.t_sent = clk_real_s();
     msg_pack_frame(&m->sb, &f, &s->p);
     send_pe0(m, MSG_TAG_FRAME, "frame");

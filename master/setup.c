@@ -109,8 +109,8 @@ static void report_bricks(const master *m, const char *why)
         for (i = 0; i < P; i++) {
             fprintf(stderr, "master: pe %d brick", i);
             for (a = 0; a < 3; a++)
-                fprintf(stderr, " [%zu,%zu)", m->vol->lo[i][a],
-                        m->vol->hi[i][a]);
+                fprintf(stderr, " [%zu,%zu)", m->own_lo[i][a],
+                        m->own_hi[i][a]);
             fprintf(stderr, " %llu non-empty voxels\n",
                     (unsigned long long)m->counts[i]);
         }
@@ -147,6 +147,7 @@ int setup_bricks(master *m, const scene *s, const vp_volfile *vf,
     m->grid = g;        /* kept for balancing on measured time */
     m->vol->vf = *vf;
     m->vol->nbricks = P;
+    setup_hold(m);
     /* 2, not 1: a sample between the last owned voxel and the ghost
      * voxel is shaded with the ghost voxel's gradient, whose central
      * difference needs the voxel beyond it (measured: ghost 1 differs by
@@ -170,7 +171,7 @@ int setup_rebalance(master *m, const scene *s, int *redo, char *err,
         return -1;
     /* the current bricks under the new transfer function */
     for (i = 0; i < P; i++) {
-        c = kd_grid_sum(g, m->vol->lo[i], m->vol->hi[i]);
+        c = kd_grid_sum(g, m->own_lo[i], m->own_hi[i]);
         sum += c;
         if (c > mx)
             mx = c;
@@ -189,6 +190,7 @@ int setup_rebalance(master *m, const scene *s, int *redo, char *err,
         if (imb2 < 0.95 * imb) {
             memcpy(m->vol->lo, lo, sizeof lo);
             memcpy(m->vol->hi, hi, sizeof hi);
+            setup_hold(m);
             memcpy(m->counts, cnt, sizeof cnt);
             m->imbalance = imb2;
             kd_grid_free(m->grid);
@@ -231,8 +233,8 @@ int setup_balance_time(master *m, const double *pe_ms, int *redo,
     }
     memcpy(w->count, m->grid->count, m->grid->g[0] * m->grid->g[1]
                                          * m->grid->g[2] * sizeof *w->count);
-    if (kd_grid_weigh(w, P, (const size_t (*)[3])m->vol->lo,
-                      (const size_t (*)[3])m->vol->hi, pe_ms, err, errlen)
+    if (kd_grid_weigh(w, P, (const size_t (*)[3])m->own_lo,
+                      (const size_t (*)[3])m->own_hi, pe_ms, err, errlen)
         || kd_split(w, P, lo, hi, NULL, &pred, err, errlen)) {
         kd_grid_free(w);
         return -1;
@@ -249,6 +251,7 @@ int setup_balance_time(master *m, const double *pe_ms, int *redo,
     }
     memcpy(m->vol->lo, lo, sizeof lo);
     memcpy(m->vol->hi, hi, sizeof hi);
+    setup_hold(m);
     for (i = 0; i < P; i++)
         m->counts[i] = kd_grid_sum(m->grid, lo[i], hi[i]);
     {
@@ -266,5 +269,68 @@ int setup_balance_time(master *m, const double *pe_ms, int *redo,
                 "(max/mean); re-split on measured time, predicted %.3f\n",
                 imb, pred);
     report_bricks(m, "re-split on measured time: ");
+    return 0;
+}
+
+void setup_hold(master *m)
+{
+    int i, a, P = m->vol->nbricks;
+
+    memcpy(m->own_lo, m->vol->lo, sizeof m->own_lo);
+    memcpy(m->own_hi, m->vol->hi, sizeof m->own_hi);
+    m->own_send = 1;
+    if (P < 2 || m->o.balance_margin <= 0 || m->grid == NULL)
+        return;
+    for (a = 0; a < 3; a++) {
+        size_t dim = m->vol->vf.dim[a], cell = m->grid->cell;
+        /* cell-aligned, as the cuts are */
+        size_t mg = (dim * (size_t)m->o.balance_margin / 100 + cell - 1)
+                    / cell * cell;
+        for (i = 0; i < P; i++) {
+            size_t *lo = &m->vol->lo[i][a], *hi = &m->vol->hi[i][a];
+            *lo = *lo > mg ? *lo - mg : 0;
+            *hi = *hi + mg < dim ? *hi + mg : dim;
+        }
+    }
+}
+
+int setup_move_cuts(master *m, const msg_image *img, char *err,
+                    size_t errlen)
+{
+    static size_t lo[MSG_MAX_PES][3], hi[MSG_MAX_PES][3];
+    double sum = 0, pred;
+    int i, P = m->o.npes;
+
+    if (P < 2 || m->o.balance_margin <= 0 || m->grid == NULL
+        || img->npes != P || (img->tmax.rebuilt & VP_BUILT_CLASSIFIED))
+        return 0;
+    for (i = 0; i < P; i++)
+        sum += img->pe_ms[i];
+    if (!(sum > 0))
+        return 0;
+    memcpy(lo, m->own_lo, sizeof lo);
+    memcpy(hi, m->own_hi, sizeof hi);
+    /* half a step: a frame's times are noisy and the next view differs */
+    if (kd_move_cuts(m->grid, P, (const size_t (*)[3])m->vol->lo,
+                     (const size_t (*)[3])m->vol->hi, lo, hi, img->pe_ms,
+                     0.5, &pred, err, errlen))
+        return -1;
+    if (memcmp(lo, m->own_lo, sizeof lo) == 0
+        && memcmp(hi, m->own_hi, sizeof hi) == 0)
+        return 0;
+    memcpy(m->own_lo, lo, sizeof lo);
+    memcpy(m->own_hi, hi, sizeof hi);
+    m->own_send = 1;
+    if (m->o.verbose) {
+        fprintf(stderr, "master: frame %d: render times", m->frame);
+        for (i = 0; i < P; i++)
+            fprintf(stderr, " %.2f", img->pe_ms[i]);
+        fprintf(stderr, " ms; cuts moved, predicted %.3f:", pred);
+        for (i = 0; i < P; i++)
+            fprintf(stderr, " pe %d [%zu,%zu)x[%zu,%zu)x[%zu,%zu)", i,
+                    lo[i][0], hi[i][0], lo[i][1], hi[i][1], lo[i][2],
+                    hi[i][2]);
+        fprintf(stderr, "\n");
+    }
     return 0;
 }

@@ -718,10 +718,22 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
     long i0 = (long)vp__nb_lo_perm(ctx, 0), j0 = (long)vp__nb_lo_perm(ctx, 1);
     int skip = ctx->skip_on, vs = ctx->vst;
     long ibk = (long)floor(ctx->v.shi * k), jbk = (long)floor(ctx->v.shj * k);
+    long cl, ch;
+    size_t ilo, ihi;
     if (k < (int)vp__nb_lo_perm(ctx, 2) || kk >= r->nk)
         return;
+    /* only the voxels the owned cells read (vp_brick_own): cells
+     * [cl, ch) read voxels [cl, ch] */
+    vp__brick_cells(ctx, 1, &cl, &ch);
+    if (jl + j0 < (size_t)(cl > j0 ? cl : j0))
+        jl = (size_t)((cl > j0 ? cl : j0) - j0);
+    if (jh > (size_t)(ch + 1 - j0))
+        jh = (size_t)(ch + 1 - j0);
     if (jh > r->nj)
         jh = r->nj;
+    vp__brick_cells(ctx, 0, &cl, &ch);
+    ilo = cl > i0 ? (size_t)(cl - i0) : 0;
+    ihi = (size_t)(ch + 1 - i0) < r->ni ? (size_t)(ch + 1 - i0) : r->ni;
     for (size_t j = jl; j < jh; j++) {
         size_t rq = kk * (r->nj + 1) + j;
         const uint16_t *run = &r->runs[r->sl_run[kk] + r->rr_run[rq]];
@@ -744,7 +756,24 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
                 break;
             {
                 size_t len = *run++, end = i + len;
-                if (skip && len) {
+                if (len && (i < ilo || end > ihi)) {
+                    /* a run reaching outside the owned cells: its part
+                     * inside, shaded whole */
+                    size_t a = i > ilo ? i : ilo, e = end < ihi ? end : ihi;
+                    if (a < e) {
+                        if (hot)
+                            shade_span_g(ctx, r, vx + (a - i), e - a,
+                                         &px[(a + 1) * 2], 1);
+                        else
+                            shade_span(ctx, r, vx + (a - i), e - a,
+                                       &px[(a + 1) * vs]);
+                        if (x0 < 0)
+                            x0 = (int)a + 1;
+                        x1 = (int)e + 1;
+                    }
+                    vx += len;
+                    i = end;
+                } else if (skip && len) {
                     /* shade from the run's first voxel some non-opaque
                      * pixel reads; the rest of the run is shaded whole,
                      * which is cheaper than testing every voxel */
