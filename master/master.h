@@ -187,8 +187,8 @@ void setup_hold(master *m);
 
 /* With --balance-margin at P > 1: after a frame, move the k-d cuts
  * inside the held bricks toward the balance of the PEs' measured times
- * (img->pe_ms; kd_move_cuts, half a step a frame); the next frame
- * carries the boxes.  0 or -1 with err. */
+ * (img->pe_ms; kd_move_cuts, half a step a frame, an eighth after an
+ * outlier); the next frame sent carries the boxes.  0 or -1 with err. */
 int setup_move_cuts(master *m, const msg_image *img, char *err,
                     size_t errlen);
 

@@ -298,22 +298,29 @@ int setup_move_cuts(master *m, const msg_image *img, char *err,
                     size_t errlen)
 {
     static size_t lo[MSG_MAX_PES][3], hi[MSG_MAX_PES][3];
-    double sum = 0, pred;
+    double sum = 0, mx = 0, pred, step;
     int i, P = m->o.npes;
 
     if (P < 2 || m->o.balance_margin <= 0 || m->grid == NULL
         || img->npes != P || (img->tmax.rebuilt & VP_BUILT_CLASSIFIED))
         return 0;
-    for (i = 0; i < P; i++)
+    for (i = 0; i < P; i++) {
         sum += img->pe_ms[i];
+        if (img->pe_ms[i] > mx)
+            mx = img->pe_ms[i];
+    }
     if (!(sum > 0))
         return 0;
     memcpy(lo, m->own_lo, sizeof lo);
     memcpy(hi, m->own_hi, sizeof hi);
-    /* half a step: a frame's times are noisy and the next view differs */
+    /* half a step: a frame's times are noisy and the next view differs;
+     * an eighth when one PE took more than 1.5x the mean (the first
+     * render on a new axis copy pays its first touches: on the 2x orbit
+     * 12.9 ms against 4.5) */
+    step = mx * P / sum > 1.5 ? 0.125 : 0.5;
     if (kd_move_cuts(m->grid, P, (const size_t (*)[3])m->vol->lo,
                      (const size_t (*)[3])m->vol->hi, lo, hi, img->pe_ms,
-                     0.5, &pred, err, errlen))
+                     step, &pred, err, errlen))
         return -1;
     if (memcmp(lo, m->own_lo, sizeof lo) == 0
         && memcmp(hi, m->own_hi, sizeof hi) == 0)
