@@ -326,52 +326,67 @@ void vp__grad_free(vp_context *ctx)
     ctx->grad_built = 0;
 }
 
-/* Gradient of every need-box voxel with direct indexing; the arithmetic
- * is that of vp__gradient (same operands, same order), so the cache and
- * the brute-force path agree bit for bit. */
-#define GRAD_LOOP(T)                                                        \
+/* Gradient of one x row of the need-box with direct indexing; the
+ * arithmetic is that of vp__gradient (same operands, same order), so the
+ * cache, the classified copies and the brute-force path agree bit for
+ * bit. */
+#define GRAD_ROW(T)                                                         \
     do {                                                                    \
         const T *d = (const T *)ctx->voxels;                               \
-        for (size_t z = 0; z < n[2]; z++)                                   \
-            for (size_t y = 0; y < n[1]; y++) {                             \
-                size_t gy = ctx->nb_lo[1] + y, gz = ctx->nb_lo[2] + z;      \
-                size_t base = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy \
-                              - b->glo[0];                                  \
-                int ylo = gy > b->glo[1], yhi = gy + 1 < b->ghi[1];         \
-                int zlo = gz > b->glo[2], zhi = gz + 1 < b->ghi[2];         \
-                uint16_t *oq = &ctx->gq[(z * n[1] + y) * n[0]];             \
-                uint16_t *on = ctx->nc ? &ctx->nc[(z * n[1] + y) * n[0]]    \
-                                       : NULL;                              \
-                for (size_t x = 0; x < n[0]; x++) {                         \
-                    size_t gx = ctx->nb_lo[0] + x, i = base + gx;           \
-                    int xlo = gx > b->glo[0], xhi = gx + 1 < b->ghi[0];     \
-                    double g[3], m;                                         \
-                    g[0] = (xlo && xhi) ? ((double)d[i + 1] -               \
-                                           (double)d[i - 1]) * 0.5          \
-                         : xhi ? (double)d[i + 1] - (double)d[i]            \
-                         : xlo ? (double)d[i] - (double)d[i - 1] : 0.0;     \
-                    g[1] = (ylo && yhi) ? ((double)d[i + sy] -              \
-                                           (double)d[i - sy]) * 0.5         \
-                         : yhi ? (double)d[i + sy] - (double)d[i]           \
-                         : ylo ? (double)d[i] - (double)d[i - sy] : 0.0;    \
-                    g[2] = (zlo && zhi) ? ((double)d[i + sz] -              \
-                                           (double)d[i - sz]) * 0.5         \
-                         : zhi ? (double)d[i + sz] - (double)d[i]           \
-                         : zlo ? (double)d[i] - (double)d[i - sz] : 0.0;    \
-                    vp__grad_world(ctx, g);                                 \
-                    m = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);      \
-                    oq[x] = (uint16_t)vp__gq_level(ctx, m);                 \
-                    if (on)                                                 \
-                        on[x] = (uint16_t)(m > 0 ? vp__normal_encode(-g[0], \
-                                             -g[1], -g[2]) : VP_NZERO);     \
-                }                                                           \
+        for (size_t x = 0; x < n0; x++) {                                   \
+            size_t gx = ctx->nb_lo[0] + x, i = base + gx;                   \
+            int xlo = gx > b->glo[0], xhi = gx + 1 < b->ghi[0];             \
+            double g[3], m;                                                 \
+            if (skip && skip[(size_t)d[i]] <= ctx->p.min_opacity) {         \
+                oq[x] = 0;                                                  \
+                if (on)                                                     \
+                    on[x] = VP_NZERO;                                       \
+                continue;                                                   \
             }                                                               \
+            g[0] = (xlo && xhi) ? ((double)d[i + 1] -                       \
+                                   (double)d[i - 1]) * 0.5                  \
+                 : xhi ? (double)d[i + 1] - (double)d[i]                    \
+                 : xlo ? (double)d[i] - (double)d[i - 1] : 0.0;             \
+            g[1] = (ylo && yhi) ? ((double)d[i + sy] -                      \
+                                   (double)d[i - sy]) * 0.5                 \
+                 : yhi ? (double)d[i + sy] - (double)d[i]                   \
+                 : ylo ? (double)d[i] - (double)d[i - sy] : 0.0;            \
+            g[2] = (zlo && zhi) ? ((double)d[i + sz] -                      \
+                                   (double)d[i - sz]) * 0.5                 \
+                 : zhi ? (double)d[i + sz] - (double)d[i]                   \
+                 : zlo ? (double)d[i] - (double)d[i - sz] : 0.0;            \
+            vp__grad_world(ctx, g);                                         \
+            m = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);              \
+            oq[x] = (uint16_t)vp__gq_level(ctx, m);                         \
+            if (on)                                                         \
+                on[x] = (uint16_t)(m > 0 ? vp__normal_encode(-g[0], -g[1],  \
+                                                             -g[2])         \
+                                         : VP_NZERO);                       \
+        }                                                                   \
     } while (0)
+
+void vp__grad_row(const vp_context *ctx, size_t gy, size_t gz, uint16_t *oq,
+                  uint16_t *on, int transparent_too)
+{
+    /* voxels whose scalar opacity fails are never classified nonempty,
+     * whatever their gradient (integer types: their opacity table) */
+    const float *skip = transparent_too ? NULL : ctx->op_s;
+    const vp_brick *b = &ctx->brick;
+    size_t sy = ctx->sdim[0], sz = ctx->sdim[0] * ctx->sdim[1];
+    size_t n0 = ctx->nb_hi[0] - ctx->nb_lo[0];
+    size_t base = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy - b->glo[0];
+    int ylo = gy > b->glo[1], yhi = gy + 1 < b->ghi[1];
+    int zlo = gz > b->glo[2], zhi = gz + 1 < b->ghi[2];
+    switch (ctx->type) {
+    case VP_TYPE_UINT8: GRAD_ROW(uint8_t); break;
+    case VP_TYPE_UINT16: GRAD_ROW(uint16_t); break;
+    default: skip = NULL; GRAD_ROW(float); break;
+    }
+}
 
 int vp__grad_build(vp_context *ctx)
 {
-    const vp_brick *b = &ctx->brick;
-    size_t n[3], nv, sy = ctx->sdim[0], sz = ctx->sdim[0] * ctx->sdim[1];
+    size_t n[3], nv;
     int rc;
     if (!ctx->need_grad || (ctx->grad_built && (ctx->nc || !ctx->need_norm)))
         return VP_OK;
@@ -389,11 +404,12 @@ int vp__grad_build(vp_context *ctx)
         return vp__fail(ctx, VP_ERR_NOMEM,
                         "no memory for gradients (%zu voxels)", nv);
     }
-    switch (ctx->type) {
-    case VP_TYPE_UINT8: GRAD_LOOP(uint8_t); break;
-    case VP_TYPE_UINT16: GRAD_LOOP(uint16_t); break;
-    default: GRAD_LOOP(float); break;
-    }
+    for (size_t z = 0; z < n[2]; z++)
+        for (size_t y = 0; y < n[1]; y++) {
+            size_t r = (z * n[1] + y) * n[0];
+            vp__grad_row(ctx, ctx->nb_lo[1] + y, ctx->nb_lo[2] + z,
+                         &ctx->gq[r], ctx->nc ? &ctx->nc[r] : NULL, 1);
+        }
     ctx->grad_built = 1;
     ctx->st.rebuilt |= VP_BUILT_GRADIENT |
                        (ctx->nc ? VP_BUILT_NORMALS : 0u);

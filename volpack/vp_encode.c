@@ -14,9 +14,10 @@
  * starting with a transparent one, possibly 0) and into the nonempty
  * voxel arrays, which hold only what the classification uses: opacity
  * (4 bytes), the normal code when shading (2), the colour index when the
- * colour varies (2).  A copy is built the first time a view needs its
- * axis after a classification change (the gradients come from the
- * per-volume gradient cache, so this is table lookups only).
+ * colour varies (2).  The copies are built after a classification
+ * change (vp__rle_build); the gradients and normals are computed row by
+ * row while classifying and not kept, and the other axes' copies are
+ * axis 2's transposed.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -383,12 +384,43 @@ static int row_order(vp_pool *pl, vp_rle *r)
     return 0;
 }
 
+/* Gradient rows for classify_plane (at most UT rows of the need-box's
+ * x extent each): computed row by row while classifying, so that the
+ * classified path never holds a gradient per voxel (4 bytes a voxel,
+ * more than the three copies together), unless a valid gradient cache
+ * exists (the octree path builds one), which holds the same values. */
+enum { UT = 16 };
+typedef struct grad_rows {
+    uint16_t *q, *n;        /* UT rows each, OWNED by encode_axis */
+} grad_rows;
+
+/* The gradient levels and normal codes of need-box row (gy, gz) (need-box
+ * index nbase of its first voxel), computed into row t of g when there
+ * is no cache; NULL when the classification needs none. */
+static void grad_row_of(const vp_context *ctx, size_t gy, size_t gz,
+                        size_t nbase, const grad_rows *g, size_t t,
+                        const uint16_t **rq, const uint16_t **rn)
+{
+    size_t n0 = ctx->nb_hi[0] - ctx->nb_lo[0];
+    if (ctx->gq && (ctx->nc || !ctx->need_norm)) {
+        *rq = &ctx->gq[nbase];
+        *rn = ctx->nc ? &ctx->nc[nbase] : NULL;
+    } else if (ctx->need_grad) {
+        uint16_t *on = ctx->need_norm ? &g->n[t * n0] : NULL;
+        vp__grad_row(ctx, gy, gz, &g->q[t * n0], on, 0);
+        *rq = &g->q[t * n0];
+        *rn = on;
+    } else {
+        *rq = *rn = NULL;
+    }
+}
+
 /* Classify plane pl of the need-box for principal axis c into the
  * scratch rows scr[row][i] (perm i fastest; empty voxels get a = 0),
  * reading the volume in storage order: z planes for c = 2 and 0 (the
  * scratch is then the plane transposed), y planes for c = 1. */
 static void classify_plane(const vp_context *ctx, int c, size_t pl,
-                           vp_cvox *scr, size_t ni)
+                           vp_cvox *scr, size_t ni, const grad_rows *g)
 {
     const vp_brick *b = &ctx->brick;
     size_t nb[3] = { ctx->nb_hi[0] - ctx->nb_lo[0],
@@ -401,8 +433,8 @@ static void classify_plane(const vp_context *ctx, int c, size_t pl,
          * of UT lines of u, so that each x writes UT consecutive scratch
          * voxels instead of one 8-byte store per scratch row, each a
          * cache line and a page apart */
-        enum { UT = 16 };
-        size_t sb[UT], nbs[UT];
+        size_t sb[UT];
+        const uint16_t *rq[UT], *rn[UT];
         for (size_t u0 = 0; u0 < nu; u0 += UT) {
             size_t nt = u0 + UT < nu ? UT : nu - u0;
             for (size_t t = 0; t < nt; t++) {
@@ -410,19 +442,18 @@ static void classify_plane(const vp_context *ctx, int c, size_t pl,
                 size_t gz = ctx->nb_lo[2] + pl;
                 sb[t] = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy +
                         (gx0 - b->glo[0]);
-                nbs[t] = ((gz - ctx->nb_lo[2]) * nb[1] +
-                          (gy - ctx->nb_lo[1])) * nb[0];
+                grad_row_of(ctx, gy, gz, ((gz - ctx->nb_lo[2]) * nb[1] +
+                                          (gy - ctx->nb_lo[1])) * nb[0],
+                            g, t, &rq[t], &rn[t]);
             }
             for (size_t x = 0; x < nb[0]; x++) {
                 vp_cvox *cv = &scr[x * ni + u0];
-                for (size_t t = 0; t < nt; t++) {
-                    size_t nx = nbs[t] + x;
+                for (size_t t = 0; t < nt; t++)
                     if (!vp__classify_fast(
                             ctx, vp__value_at(ctx, sb[t] + x),
-                            ctx->gq ? ctx->gq[nx] : 0,
-                            ctx->nc ? ctx->nc[nx] : VP_NZERO, &cv[t]))
+                            rq[t] ? rq[t][x] : 0,
+                            rn[t] ? rn[t][x] : VP_NZERO, &cv[t]))
                         cv[t].a = 0.0f;
-                }
             }
         }
         return;
@@ -432,19 +463,60 @@ static void classify_plane(const vp_context *ctx, int c, size_t pl,
         size_t gz = ctx->nb_lo[2] + (c == 1 ? u : pl);
         size_t sbase = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy +
                        (gx0 - b->glo[0]);
-        size_t nbase = ((gz - ctx->nb_lo[2]) * nb[1] +
-                        (gy - ctx->nb_lo[1])) * nb[0];
+        const uint16_t *rq, *rn;
+        grad_row_of(ctx, gy, gz, ((gz - ctx->nb_lo[2]) * nb[1] +
+                                  (gy - ctx->nb_lo[1])) * nb[0], g, 0,
+                    &rq, &rn);
         for (size_t x = 0; x < nb[0]; x++) {
             /* (row, i) of voxel (x, u) in this plane */
             size_t row = c == 2 ? u : x, i = c == 2 ? x : u;
             vp_cvox *cv = &scr[row * ni + i];
-            size_t nx = nbase + x;
             if (!vp__classify_fast(ctx, vp__value_at(ctx, sbase + x),
-                                   ctx->gq ? ctx->gq[nx] : 0,
-                                   ctx->nc ? ctx->nc[nx] : VP_NZERO, cv))
+                                   rq ? rq[x] : 0, rn ? rn[x] : VP_NZERO,
+                                   cv))
                 cv->a = 0.0f;
         }
     }
+}
+
+/* The nonempty voxels of row j of slice k of copy r (axis 2's: perm
+ * (i, j, k) = (x, y, z)) as classified voxels, voxel x at dst[x * stride]
+ * (the empty ones are left alone).  Another axis' copy is this one
+ * transposed: the same voxels with the same fields. */
+static void decode_row(const vp_rle *r, size_t k, size_t j, vp_cvox *dst,
+                       size_t stride)
+{
+    size_t rr = k * (r->nj + 1) + j;
+    const uint16_t *run = &r->runs[r->sl_run[k] + r->rr_run[rr]];
+    size_t nrun = r->rr_run[rr + 1] - r->rr_run[rr];
+    size_t v = r->sl_vox[k] + r->rr_vox[rr], x = 0;
+    for (size_t q = 0; q < nrun; q++) {
+        size_t end = x + run[q];
+        if (q % 2 == 0) {
+            x = end;
+            continue;
+        }
+        for (; x < end; x++, v++) {
+            vp_cvox *cv = &dst[x * stride];
+            cv->a = r->vq ? r->pal[r->vq[v]] : r->va[v];
+            cv->n = r->vn ? r->vn[v] : (uint16_t)VP_NZERO;
+            cv->c = r->vc ? r->vc[v] : 0;
+        }
+    }
+}
+
+/* Plane pl of the need-box for axis c (0 or 1; the planes and scratch
+ * layout of classify_plane) from axis 2's copy instead of the volume:
+ * no gradient and no table lookup. */
+static void derive_plane(const vp_context *ctx, int c, size_t pl,
+                         vp_cvox *scr, size_t ni)
+{
+    const vp_rle *r2 = &ctx->rle[2];
+    size_t nu = c == 1 ? r2->nk : r2->nj;
+    /* empty first, in one sequential pass (not one store a scratch row) */
+    memset(scr, 0, r2->ni * ni * sizeof *scr);
+    for (size_t u = 0; u < nu; u++)
+        decode_row(r2, c == 1 ? u : pl, c == 1 ? pl : u, &scr[u], ni);
 }
 
 /* The arrays of axis c's copy at their first sizes.  When another axis
@@ -514,7 +586,10 @@ static int encode_axis(vp_context *ctx, int c)
     size_t nplanes = c == 1 ? nb[1] : nb[2];
     size_t prow = c == 0 ? nb[0] : nb[pm[1]];   /* scratch rows per plane */
     size_t nrows;
+    /* axes 0 and 1 are axis 2's copy transposed, when it is built */
+    int derive = c != 2 && ctx->rle[2].built;
     vp_cvox *scr;
+    grad_rows g = { NULL, NULL };
     enc e;
     int ok;
     r->ni = nb[pm[0]];
@@ -523,14 +598,24 @@ static int encode_axis(vp_context *ctx, int c)
     nrows = r->nj * r->nk;
     ok = enc_alloc(ctx, c, &e) == 0;
     scr = pool_alloc(po, prow * r->ni * sizeof(vp_cvox));
+    if (!derive && ctx->need_grad) {
+        g.q = pool_alloc(po, UT * nb[0] * sizeof *g.q);
+        g.n = pool_alloc(po, UT * nb[0] * sizeof *g.n);
+        ok = ok && g.q && g.n;
+    }
     for (size_t pl = 0; ok && scr && pl < nplanes; pl++) {
-        classify_plane(ctx, c, pl, scr, r->ni);
+        if (derive)
+            derive_plane(ctx, c, pl, scr, r->ni);
+        else
+            classify_plane(ctx, c, pl, scr, r->ni, &g);
         for (size_t q = 0; ok && q < prow; q++)
             /* perm (k, j) of scratch row q */
             ok = enc_row(&e, &scr[q * r->ni],
                          c == 0 ? q * r->nj + pl : pl * r->nj + q) == 0;
     }
     pool_free(po, scr);
+    pool_free(po, g.q);
+    pool_free(po, g.n);
     pool_free(po, e.key);
     pool_free(po, e.idx);
     pool_free(po, e.used);
@@ -580,16 +665,18 @@ void vp_classify_axes_set(vp_context *ctx, int all)
  * changed: all three, as VolPack classifies its three copies, so that an
  * orbit never stalls at an axis switch (a transfer-function change pays
  * for three; mode octree is the path for exploring transfer functions),
- * axis 0 first (its reordering copy then meets no other copy: the peak
- * is that of the finished copies), then the pool's leftover blocks go
- * back to the system; or only the current axis when lazy.  Errors:
- * VP_ERR_NOMEM. */
+ * axis 2 first, from the volume, then axes 0 and 1 transposed from it
+ * (derive_plane: the gradients are computed once; axis 0's reordering
+ * copy meets only axis 2, so the peak is that of the three finished
+ * copies), then the pool's leftover blocks go back to the system; or
+ * only the current axis when lazy.  Errors: VP_ERR_NOMEM. */
 int vp__rle_build(vp_context *ctx)
 {
     int rc, built = 0;
     if (ctx->rle_lazy)
         return rle_build_axis(ctx, ctx->v.axis);
-    for (int c = 0; c < 3; c++) {
+    for (int q = 0; q < 3; q++) {
+        int c = (q + 2) % 3;
         built += !ctx->rle_valid || !ctx->rle[c].built;
         if ((rc = rle_build_axis(ctx, c)))
             return rc;
@@ -609,12 +696,14 @@ static int rle_build_axis(vp_context *ctx, int c)
     }
     if (ctx->rle[c].built)
         return VP_OK;
-    if ((rc = vp__grad_build(ctx)))
-        return rc;
     if ((rc = encode_axis(ctx, c))) {
         vp__rle_free(ctx);
         return rc;
     }
+    /* gradients (and normals) computed while classifying */
+    if (ctx->need_grad && !(ctx->gq && (ctx->nc || !ctx->need_norm)))
+        ctx->st.rebuilt |= VP_BUILT_GRADIENT |
+                           (ctx->need_norm ? VP_BUILT_NORMALS : 0u);
     ctx->st.rebuilt |= VP_BUILT_CLASSIFIED;
     return VP_OK;
 }

@@ -358,6 +358,13 @@ double vp__fade_gradient(const vp_context *ctx);
  * parameters need gradients).  Errors: VP_ERR_NOMEM. */
 int vp__grad_build(vp_context *ctx);
 void vp__grad_free(vp_context *ctx);
+/* The quantised gradient magnitudes (oq) and, when on is not NULL, the
+ * normal codes of the need-box row at global (gy, gz), x over the
+ * need-box: what the cache holds for that row.  Unless transparent_too,
+ * voxels of an integer type whose scalar opacity is at most min_opacity
+ * (never classified nonempty) get level 0 and VP_NZERO instead. */
+void vp__grad_row(const vp_context *ctx, size_t gy, size_t gz, uint16_t *oq,
+                  uint16_t *on, int transparent_too);
 /* Quantised gradient level of a world-space magnitude m (see
  * VP_GLEVELS). */
 static inline unsigned vp__gq_level(const vp_context *ctx, double m)
