@@ -466,16 +466,9 @@ int main(int argc, char **argv)
         return 1;
     }
     fclose(f);
-    {
-        /* warm-up, not printed: the process's first reclassifications
-         * (ours and VolPack's) pay page faults for fresh memory */
-        double c1, c2, c3;
-        float *w = malloc((size_t)256 * 256 * 4 * sizeof(float));
-        if (w)
-            measure(brain, bd, 256, 0, 0, 2, 1, w, &c1, &c2, &c3);
-        free(w);
-    }
     if (memwho) {
+        /* before the warm-up below, which runs both renderers at once:
+         * the peak must be that of one renderer doing the job */
         size_t dim[3] = { bd[0] * (size_t)atoi(scales), bd[1] *
                           (size_t)atoi(scales), bd[2] * (size_t)atoi(scales) };
         unsigned char *vol = brain;
@@ -511,6 +504,15 @@ int main(int argc, char **argv)
         printf("%.0f %zu\n", (double)ru.ru_maxrss * 1024.0,
                dim[0] * dim[1] * dim[2]);
         return 0;
+    }
+    {
+        /* warm-up, not printed: the process's first reclassifications
+         * (ours and VolPack's) pay page faults for fresh memory */
+        double c1, c2, c3;
+        float *w = malloc((size_t)256 * 256 * 4 * sizeof(float));
+        if (w)
+            measure(brain, bd, 256, 0, 0, 2, 1, w, &c1, &c2, &c3);
+        free(w);
     }
     if (orbit > 0) {
         printf("| volume | image | path | ours ms | VolPack ms | ratio | "
