@@ -43,6 +43,14 @@ static int slices_prepare(vp_context *ctx)
         } else if (!ctx->slices_clean) {
             memset(s->px, 0, want * sizeof(float));
         }
+        s->nz_wpr = pw / 64 + 2;
+        if (ph * s->nz_wpr > s->nz_cap || !s->nz) {
+            free(s->nz);
+            s->nz = calloc(ph * s->nz_wpr, sizeof(uint64_t));
+            s->nz_cap = s->nz ? ph * s->nz_wpr : 0;
+        } else if (!ctx->slices_clean) {
+            memset(s->nz, 0, s->nz_cap * sizeof(uint64_t));
+        }
         if (ph > s->rows_cap || !s->sx0) {
             free(s->sx0);
             free(s->sx1);
@@ -50,8 +58,8 @@ static int slices_prepare(vp_context *ctx)
             s->sx1 = malloc(ph * sizeof(int));
             s->rows_cap = ph;
         }
-        if (!s->px || !s->sx0 || !s->sx1) {
-            s->px_cap = s->rows_cap = 0;
+        if (!s->px || !s->sx0 || !s->sx1 || !s->nz) {
+            s->px_cap = s->rows_cap = s->nz_cap = 0;
             return vp__fail(ctx, VP_ERR_NOMEM,
                             "no memory for slice buffers (%zux%zu)", pw, ph);
         }
@@ -67,18 +75,44 @@ static int slices_prepare(vp_context *ctx)
     return VP_OK;
 }
 
-/* Zero the nonempty spans of padded rows [p0, p1) of slice s. */
+/* Zero the nonempty spans of padded rows [p0, p1) of slice s (and their
+ * nonempty bits). */
 static void rows_clear(vp_context *ctx, vp_slice *s, size_t p0, size_t p1)
 {
     size_t pw = vp__nb_perm(ctx, 0) + 2;
     for (size_t j = p0; j < p1; j++) {
-        if (s->sx0[j] < s->sx1[j])
+        if (s->sx0[j] < s->sx1[j]) {
             memset(vp__slice_row(s, j, pw, ctx->vst) +
                    (size_t)s->sx0[j] * ctx->vst, 0,
                    (size_t)(s->sx1[j] - s->sx0[j]) * ctx->vst *
                    sizeof(float));
+            memset(vp__slice_nz(s, j), 0, s->nz_wpr * sizeof(uint64_t));
+        }
         s->sx0[j] = 1;
         s->sx1[j] = 0;
+    }
+}
+
+/* The nonempty-voxel bits (vp_slice.nz) of filled padded rows [p0, p1)
+ * of slice s, from the opacities inside each row's span, for the fills
+ * that do not set them (the classified fill sets its runs' bits as it
+ * shades them).  With them the kernels visit only the pixels whose cell
+ * may hold an opacity above 0 (the others composite nothing, as the
+ * kernels' own test of the sample's opacity says), 64 at a time, not
+ * every pixel of the span: on the 4x volume three quarters of a span's
+ * pixels are transparent. */
+static void slice_nz(vp_context *ctx, vp_slice *s, size_t p0, size_t p1)
+{
+    size_t pw = vp__nb_perm(ctx, 0) + 2;
+    int vs = ctx->vst;
+    if (ctx->p.mode == VP_MODE_CLASSIFIED || ctx->p.mode == VP_MODE_POST)
+        return;
+    for (size_t p = p0; p < p1; p++) {
+        uint64_t *nz = vp__slice_nz(s, p);
+        const float *px = vp__slice_row(s, p, pw, vs) + vs - 1;
+        for (long i = s->sx0[p]; i < s->sx1[p]; i++)
+            if (px[i * vs] > 0.0f)
+                nz[i >> 6] |= (uint64_t)1 << (i & 63);
     }
 }
 
@@ -109,6 +143,7 @@ static vp_slice *slice_get(vp_context *ctx, int k, int keep)
     case VP_MODE_POST: vp__post_fill(ctx, k, s); break;
     default: vp__brute_fill(ctx, k, s, 0, nj); break;
     }
+    slice_nz(ctx, s, 0, nj + 2);
     s->k = k;
     return s;
 }
@@ -183,6 +218,7 @@ static int plane_setup(vp_context *ctx, double kk, double t, int two,
     pl->i0 = (long)vp__nb_lo_perm(ctx, 0);
     pl->j0 = (long)vp__nb_lo_perm(ctx, 1);
     pl->pw = vp__nb_perm(ctx, 0) + 2;
+    pl->nzw = ctx->slice[0].nz_wpr;
     pl->w = w;
     pl->oai = (long)v->oa;
     pl->obi = (long)v->ob;
@@ -289,6 +325,8 @@ static void plane_rows(vp_context *ctx, const vp_plane *pl,
         r.r01 = vp__slice_row(s0, (size_t)lj + 1, pw, vs);
         r.r10 = s1 ? vp__slice_row(s1, (size_t)lj, pw, vs) : NULL;
         r.r11 = s1 ? vp__slice_row(s1, (size_t)lj + 1, pw, vs) : NULL;
+        r.n00 = pl->is_post ? NULL : vp__slice_nz(s0, (size_t)lj);
+        r.n01 = pl->is_post ? NULL : vp__slice_nz(s0, (size_t)lj + 1);
         r.im = &ctx->interm[(size_t)b * pl->w * vs];
         r.ob = &ctx->opq[(size_t)b * ctx->opq_wpr];
         r.b = b;
@@ -354,6 +392,7 @@ static int slice_banded(vp_context *ctx, int k)
         case VP_MODE_OCTREE: vp__octree_fill(ctx, k, s, j, je); break;
         default: vp__brute_fill(ctx, k, s, j, je); break;
         }
+        slice_nz(ctx, s, j + 1, je + 1);
         /* padded rows 0 .. je are filled (and je + 1 too, a pad, at the
          * end): the rows whose lj + 1 is among them */
         while (b < pl.b_hi &&

@@ -103,6 +103,7 @@ static void slice_free(vp_slice *s)
     free(s->px);
     free(s->sx0);
     free(s->sx1);
+    free(s->nz);
     memset(s, 0, sizeof *s);
     s->k = -1;
 }

@@ -97,7 +97,34 @@ typedef struct vp_slice {
     int any;            /* 1 when some voxel is nonempty */
     size_t ring;        /* padded rows held: row p is at p % ring (the
                            whole slice, or a band of rows in turn) */
+    uint64_t *nz;       /* per padded row (at p % ring, nz_wpr words):
+                           bit i set when voxel i may have an opacity > 0
+                           (at least those that have; every mode but
+                           post), zero outside the row's span: left zero
+                           like px; OWNED */
+    size_t nz_wpr;      /* words a row: pw / 64 + 2, so that 64 bits read
+                           from any voxel of the row stay inside it */
+    size_t nz_cap;      /* words allocated in nz */
 } vp_slice;
+
+/* The nonempty-voxel bits of padded row p of slice s. */
+static inline uint64_t *vp__slice_nz(const vp_slice *s, size_t p)
+{
+    return &s->nz[(p % s->ring) * s->nz_wpr];
+}
+
+/* Set bits [i0, i1) of a bitmap row. */
+static inline void vp__bits_set(uint64_t *row, size_t i0, size_t i1)
+{
+    while (i0 < i1) {
+        size_t wi = i0 >> 6, e = (wi + 1) << 6 < i1 ? (wi + 1) << 6 : i1;
+        uint64_t m = ~(uint64_t)0 << (i0 & 63);
+        if (e & 63 && e >> 6 == wi)
+            m &= ~(~(uint64_t)0 << (e & 63));
+        row[wi] |= m;
+        i0 = e;
+    }
+}
 
 /* Padded row p of slice s (vst floats a voxel, pw voxels a row). */
 static inline float *vp__slice_row(const vp_slice *s, size_t p, size_t pw,
@@ -543,6 +570,18 @@ static inline long vp__opq_next(const uint64_t *row, long a, long lim)
     return a < lim ? a : lim;
 }
 
+/* The 64 bits of a bitmap row of nw words from bit a on (bit 0 = a),
+ * zeros past the row's end. */
+static inline uint64_t vp__bits64(const uint64_t *row, long a, size_t nw)
+{
+    size_t wi = (size_t)a >> 6;
+    int sh = (int)(a & 63);
+    uint64_t b = wi < nw ? row[wi] >> sh : 0;
+    if (sh && wi + 1 < nw)
+        b |= row[wi + 1] << (64 - sh);
+    return b;
+}
+
 static inline void vp__opq_set(uint64_t *row, long a)
 {
     row[a >> 6] |= (uint64_t)1 << (a & 63);
@@ -601,6 +640,8 @@ typedef struct vp_row {
                                [x0, x1), owned by the brick, x0 < x1 */
     const float *r00, *r01; /* slice s0's voxel rows j, j + 1 (padded) */
     const float *r10, *r11; /* slice s1's, NULL without s1 */
+    const uint64_t *n00, *n01; /* s0's nonempty bits of rows j, j + 1
+                               (vp_slice.nz; post: NULL) */
     float wy;               /* weight of voxel row j + 1 */
     float dcb;              /* depth-cue factor of the row, 1 when off */
     long ta0, ta1;          /* out: pixels written [ta0, ta1); in: -1, 0 */
@@ -621,6 +662,7 @@ struct vp_plane {
     double inv_sb;          /* 1 / sb */
     long i0, j0;            /* need-box low perm i, j */
     size_t pw;              /* padded slice row, voxels */
+    size_t nzw;             /* words a row of vp_slice.nz */
     long w;                 /* intermediate width */
     long oai, ib;           /* unit scale: pixel a samples cell corner
                                a - oai + ib */

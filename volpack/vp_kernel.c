@@ -56,6 +56,24 @@ static inline int unit_span(const vp_plane *pl, const vp_row *r, long *l0,
     return 1;
 }
 
+/* The pixels to visit among [a0 + q, a0 + q + 64) of a unit-scale row
+ * whose pixel a0 has its cell at padded voxel v0 (bit 0 = pixel a0 + q):
+ * those not opaque whose cell (voxels v, v + 1 of slice rows j, j + 1)
+ * holds some opacity above 0, below n. */
+static inline uint64_t unit_work(const vp_plane *pl, const vp_row *r,
+                                 long a0, long v0, long q, long n)
+{
+    size_t nw = pl->nzw;
+    uint64_t m = vp__bits64(r->n00, v0 + q, nw) |
+                 vp__bits64(r->n00, v0 + q + 1, nw) |
+                 vp__bits64(r->n01, v0 + q, nw) |
+                 vp__bits64(r->n01, v0 + q + 1, nw);
+    m &= ~vp__bits64(r->ob, a0 + q, pl->ctx->opq_wpr);
+    if (n - q < 64)
+        m &= ((uint64_t)1 << (n - q)) - 1;
+    return m;
+}
+
 /* Colour pixels [a0, a0 + n) of the row at P, voxel rows r00, r01 (and
  * r10, r11 weighted t when two) from the pixel's cell corner on. */
 static inline __attribute__((always_inline)) void
@@ -232,16 +250,13 @@ static void unit_c1(const vp_plane *pl, vp_row *row)
     r00 = row->r00 + off;
     r01 = row->r01 + off;
     dca = pl->dca ? pl->dca + l0 : NULL;
-    for (long q = 0; q < n; q++) {
+    for (long base = 0; base < n; base += 64)
+    for (uint64_t work = unit_work(pl, row, a0, off / 4, base, n); work;) {
+        long q = base + __builtin_ctzll(work);
         const float *s0, *s1;
         float *pp, c3, R, cr, dcf = 1.0f;
         __m128 c, m, pv;
-        if (vp__opq_get(ob, a0 + q)) {
-            /* jump over the opaque stretch (opaque-pixel bitmap) */
-            q = vp__opq_next(ob, a0 + q, a0 + n) - a0;
-            if (q >= n)
-                break;
-        }
+        work &= work - 1;
         s0 = r00 + 4 * q;
         s1 = r01 + 4 * q;
         c = _mm_add_ps(_mm_add_ps(_mm_add_ps(
@@ -293,21 +308,26 @@ static void unit_g1(const vp_plane *pl, vp_row *row)
     r00 = row->r00 + off;
     r01 = row->r01 + off;
     dca = pl->dca ? pl->dca + l0 : NULL;
-    while (q + 4 <= n) {
-        float *pp = P + 2 * q;
-        const float *s0 = r00 + 2 * q, *s1 = r01 + 2 * q;
+    while (q < n) {
+        float *pp;
+        const float *s0, *s1;
         __m128 p01, p23, pl_, pa, a0v, b0v, a1v, b1v, c1, c0, act, x, fx, R;
         __m128 cr, na, nl;
         __m128i iv;
         int m, ii[4];
-        if (vp__opq_get4(ob, a0 + q) == 15) {
-            /* jump over the opaque stretch (opaque-pixel bitmap) */
-            long nq = vp__opq_next(ob, a0 + q, a0 + n) - a0;
-            if (nq >= n)
-                return;
-            q = nq > q ? nq : q + 1;
+        uint64_t work = unit_work(pl, row, a0, off / 2, q, n);
+        /* four pixels from the next one to visit (lanes with nothing to
+         * composite stay as they are) */
+        if (!work) {
+            q += 64;
             continue;
         }
+        q += __builtin_ctzll(work);
+        if (q + 4 > n)
+            break;
+        pp = P + 2 * q;
+        s0 = r00 + 2 * q;
+        s1 = r01 + 2 * q;
         p01 = _mm_loadu_ps(pp);
         p23 = _mm_loadu_ps(pp + 4);
         pa = _mm_shuffle_ps(p01, p23, _MM_SHUFFLE(3, 1, 3, 1));
