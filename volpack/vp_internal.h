@@ -110,27 +110,31 @@ typedef struct vp_slice {
 /* The nonempty-voxel bits of padded row p of slice s. */
 static inline uint64_t *vp__slice_nz(const vp_slice *s, size_t p)
 {
-    return &s->nz[(p % s->ring) * s->nz_wpr];
+    return &s->nz[(p < s->ring ? p : p % s->ring) * s->nz_wpr];
 }
 
-/* Set bits [i0, i1) of a bitmap row. */
+/* Set bits [i0, i1) of a bitmap row, i0 < i1. */
 static inline void vp__bits_set(uint64_t *row, size_t i0, size_t i1)
 {
-    while (i0 < i1) {
-        size_t wi = i0 >> 6, e = (wi + 1) << 6 < i1 ? (wi + 1) << 6 : i1;
-        uint64_t m = ~(uint64_t)0 << (i0 & 63);
-        if (e & 63 && e >> 6 == wi)
-            m &= ~(~(uint64_t)0 << (e & 63));
-        row[wi] |= m;
-        i0 = e;
+    size_t w0 = i0 >> 6, w1 = (i1 - 1) >> 6;
+    uint64_t lo = ~(uint64_t)0 << (i0 & 63);
+    uint64_t hi = ~(uint64_t)0 >> (63 - ((i1 - 1) & 63));
+    if (w0 == w1) {
+        row[w0] |= lo & hi;
+        return;
     }
+    row[w0] |= lo;
+    for (size_t w = w0 + 1; w < w1; w++)
+        row[w] = ~(uint64_t)0;
+    row[w1] |= hi;
 }
 
 /* Padded row p of slice s (vst floats a voxel, pw voxels a row). */
 static inline float *vp__slice_row(const vp_slice *s, size_t p, size_t pw,
                                    int vst)
 {
-    return &s->px[(p % s->ring) * pw * (size_t)vst];
+    /* no division per row where the ring holds the whole slice */
+    return &s->px[(p < s->ring ? p : p % s->ring) * pw * (size_t)vst];
 }
 
 /* Run-length classified volume for one principal axis (vp_encode.c). */

@@ -308,23 +308,30 @@ static void unit_g1(const vp_plane *pl, vp_row *row)
     r00 = row->r00 + off;
     r01 = row->r01 + off;
     dca = pl->dca ? pl->dca + l0 : NULL;
+    uint64_t work = 0;      /* pixels to visit from wq on (bit 0 = wq) */
+    long wq = 0;
     while (q < n) {
         float *pp;
         const float *s0, *s1;
         __m128 p01, p23, pl_, pa, a0v, b0v, a1v, b1v, c1, c0, act, x, fx, R;
         __m128 cr, na, nl;
         __m128i iv;
-        int m, ii[4];
-        uint64_t work = unit_work(pl, row, a0, off / 2, q, n);
+        int m, ii[4], g;
+        if (!work) {
+            wq = q;
+            work = unit_work(pl, row, a0, off / 2, q, n);
+            if (!work) {
+                q += 64;
+                continue;
+            }
+        }
         /* four pixels from the next one to visit (lanes with nothing to
          * composite stay as they are) */
-        if (!work) {
-            q += 64;
-            continue;
-        }
-        q += __builtin_ctzll(work);
+        q = wq + __builtin_ctzll(work);
         if (q + 4 > n)
             break;
+        g = (int)(q - wq) + 4;
+        work = g >= 64 ? 0 : work & (~(uint64_t)0 << g);
         pp = P + 2 * q;
         s0 = r00 + 2 * q;
         s1 = r01 + 2 * q;
