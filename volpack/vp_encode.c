@@ -857,6 +857,7 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
                         else
                             shade_span(ctx, r, vx + (a - i), e - a,
                                        &px[(a + 1) * vs]);
+                        vp__bits_set(nz, a + 1, e + 1);
                         if (x0 < 0)
                             x0 = (int)a + 1;
                         x1 = (int)e + 1;
