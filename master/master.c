@@ -87,7 +87,7 @@ static const opt opts[] = {
       "share weighed by its measured time (the PEs re-read them) before "
       "rendering it for real; 0 never (bricks balanced on non-empty "
       "voxels only)" },
-    { "--balance-margin", OPT_INT, 0, 50, "8", "PCT",
+    { "--balance-margin", OPT_INT, 0, 50, "0", "PCT",
       OFF(balance_margin),
       "with P > 1, each PE also holds PCT % of the volume's extent beyond "
       "each cut of its brick, and after every frame the cuts move inside "
@@ -485,7 +485,6 @@ int main(int argc, char **argv)
     m->o.frag_size = 1048576;
     m->o.png_level = 1;
     m->o.balance_time = 5;
-    m->o.balance_margin = 8;
     catch_signals();
     parse_options(m, argc, argv);
     check_pattern(m);
