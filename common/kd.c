@@ -585,25 +585,15 @@ int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
 static int order_range(int *out, const size_t (*lo)[3], const size_t (*hi)[3],
                        int first, int n, const double d[3])
 {
-    int nl = n / 2, a, i, k;
+    int nl = n / 2, a, k;
 
     if (n == 1) {
         out[0] = first;
         return 1;
     }
     /* the split axis: every left brick lies below every right brick */
-    for (a = 0; a < 3; a++) {
-        size_t lmax = 0, rmin = (size_t)-1;
-        for (i = first; i < first + nl; i++)
-            if (hi[i][a] > lmax)
-                lmax = hi[i][a];
-        for (i = first + nl; i < first + n; i++)
-            if (lo[i][a] < rmin)
-                rmin = lo[i][a];
-        if (lmax <= rmin)
-            break;
-    }
-    if (a == 3)
+    a = split_axis(lo, hi, first, n);
+    if (a < 0)
         return -1;
     if (d[a] > 0) {             /* the viewer is on the high side */
         k = order_range(out, lo, hi, first + nl, n - nl, d);
