@@ -105,7 +105,8 @@ static void slice_nz(vp_context *ctx, vp_slice *s, size_t p0, size_t p1)
 {
     size_t pw = vp__nb_perm(ctx, 0) + 2;
     int vs = ctx->vst;
-    if (ctx->p.mode == VP_MODE_CLASSIFIED || ctx->p.mode == VP_MODE_POST)
+    if (!ctx->nz_on || ctx->p.mode == VP_MODE_CLASSIFIED ||
+        ctx->p.mode == VP_MODE_POST)
         return;
     for (size_t p = p0; p < p1; p++) {
         uint64_t *nz = vp__slice_nz(s, p);
@@ -219,6 +220,7 @@ static int plane_setup(vp_context *ctx, double kk, double t, int two,
     pl->j0 = (long)vp__nb_lo_perm(ctx, 1);
     pl->pw = vp__nb_perm(ctx, 0) + 2;
     pl->nzw = ctx->slice[0].nz_wpr;
+    pl->nz = ctx->nz_on && !pl->is_post;
     pl->w = w;
     pl->oai = (long)v->oa;
     pl->obi = (long)v->ob;
@@ -325,8 +327,8 @@ static void plane_rows(vp_context *ctx, const vp_plane *pl,
         r.r01 = vp__slice_row(s0, (size_t)lj + 1, pw, vs);
         r.r10 = s1 ? vp__slice_row(s1, (size_t)lj, pw, vs) : NULL;
         r.r11 = s1 ? vp__slice_row(s1, (size_t)lj + 1, pw, vs) : NULL;
-        r.n00 = pl->is_post ? NULL : vp__slice_nz(s0, (size_t)lj);
-        r.n01 = pl->is_post ? NULL : vp__slice_nz(s0, (size_t)lj + 1);
+        r.n00 = pl->nz ? vp__slice_nz(s0, (size_t)lj) : NULL;
+        r.n01 = pl->nz ? vp__slice_nz(s0, (size_t)lj + 1) : NULL;
         r.im = &ctx->interm[(size_t)b * pl->w * vs];
         r.ob = &ctx->opq[(size_t)b * ctx->opq_wpr];
         r.b = b;
@@ -467,6 +469,8 @@ int vp__composite(vp_context *ctx)
                          (size_t)ctx->vst * sizeof(float);
     int banded = spv == 1 && ctx->p.mode != VP_MODE_POST &&
                  slice_bytes > VP_BAND_MIN_BYTES;
+    ctx->nz_on = ctx->p.mode != VP_MODE_POST &&
+                 slice_bytes > ctx->nz_min_bytes;
     vp__brick_cells(ctx, 2, &kl, &kh);
     for (long q = 0; q < kh - kl; q++) {
         long k = v->kdir > 0 ? kl + q : kh - 1 - q;

@@ -42,6 +42,11 @@ double vp__now_ms(void)
  * orbit the intermediate image grows a few pixels a view, and each new
  * block is paid for by first touches of its pages (about 20 us a page
  * on the machines measured). */
+void vp__nz_min_bytes(vp_context *ctx, size_t bytes)
+{
+    ctx->nz_min_bytes = bytes;
+}
+
 void *vp__grow(void *ptr, size_t *cap, size_t want, size_t elem)
 {
     void *np;
@@ -92,6 +97,7 @@ vp_context *vp_context_new(void)
     vp_context *ctx = calloc(1, sizeof *ctx);
     if (!ctx)
         return NULL;
+    ctx->nz_min_bytes = VP_NZ_MIN_BYTES;
     vp_params_default(&ctx->p);
     ctx->slice[0].k = ctx->slice[1].k = -1;
     xform_identity(ctx);

@@ -829,7 +829,7 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
         const uint16_t *rend = &r->runs[r->sl_run[kk] + r->rr_run[rq + 1]];
         size_t vx = r->sl_vox[kk] + r->rr_vox[rq];
         float *px = vp__slice_row(s, j + 1, pw, vs);
-        uint64_t *nz = vp__slice_nz(s, j + 1);
+        uint64_t *nz = ctx->nz_on ? vp__slice_nz(s, j + 1) : NULL;
         size_t i = 0;
         int x0 = -1, x1 = -1;
         long nn = -1;       /* first voxel >= i that a non-opaque pixel
@@ -857,7 +857,8 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
                         else
                             shade_span(ctx, r, vx + (a - i), e - a,
                                        &px[(a + 1) * vs]);
-                        vp__bits_set(nz, a + 1, e + 1);
+                        if (nz)
+                            vp__bits_set(nz, a + 1, e + 1);
                         if (x0 < 0)
                             x0 = (int)a + 1;
                         x1 = (int)e + 1;
@@ -879,7 +880,8 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
                         else
                             shade_span(ctx, r, vx + (f - i), end - f,
                                        &px[(f + 1) * vs]);
-                        vp__bits_set(nz, f + 1, end + 1);
+                        if (nz)
+                            vp__bits_set(nz, f + 1, end + 1);
                         if (x0 < 0)
                             x0 = (int)f + 1;
                         x1 = (int)end + 1;
@@ -890,7 +892,8 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
                     if (len) {
                         if (x0 < 0)
                             x0 = (int)i + 1;
-                        vp__bits_set(nz, i + 1, end + 1);
+                        if (nz)
+                            vp__bits_set(nz, i + 1, end + 1);
                         if (hot)
                             shade_span_g(ctx, r, vx, len, &px[(i + 1) * 2],
                                          1);

@@ -304,6 +304,10 @@ struct vp_context {
     size_t pb_lo[3], pb_n[3];   /* first global block and count per axis
                                    (cell c is in block (c + 1) / VP_PB) */
     int slices_clean;           /* the ring slices hold only zeros */
+    int nz_on;                  /* this frame's fills set vp_slice.nz and
+                                   the unit kernels visit only its cells */
+    size_t nz_min_bytes;        /* ... when a padded slice is larger
+                                   (VP_NZ_MIN_BYTES; vp__nz_min_bytes) */
 
     float *interm;              /* intermediate image, OWNED */
     size_t interm_cap;          /* floats */
@@ -345,6 +349,17 @@ static inline void vp__begin(vp_context *ctx)
 }
 double vp__now_ms(void);
 void *vp__grow(void *ptr, size_t *cap, size_t want, size_t elem);
+/* The nonempty-cell bitmap pays only where most of a row's span is
+ * transparent, which large slices are and small ones are not: on
+ * brainsmall (130 x 130 padded voxels) the kernels composite 86 % of the
+ * pixels they visit and setting the bits costs more than skipping saves
+ * (callgrind: +5.5 % instructions a frame); on the 4x volume 72 % of the
+ * visited pixels were transparent.  Without it the kernels visit every
+ * pixel of the span and test each sample's opacity, so the image is the
+ * same either way.  vp__nz_min_bytes sets the threshold (0: always, for
+ * the tests that check both ways give the same image). */
+#define VP_NZ_MIN_BYTES ((size_t)1 << 20)
+void vp__nz_min_bytes(vp_context *ctx, size_t bytes);
 size_t vp__tsize(int type);
 
 /* vp_context.c: make (b, type, voxels, transform m) the volume in use and
@@ -645,7 +660,8 @@ typedef struct vp_row {
     const float *r00, *r01; /* slice s0's voxel rows j, j + 1 (padded) */
     const float *r10, *r11; /* slice s1's, NULL without s1 */
     const uint64_t *n00, *n01; /* s0's nonempty bits of rows j, j + 1
-                               (vp_slice.nz; post: NULL) */
+                               (vp_slice.nz; NULL: every cell may hold
+                               opacity, post or vp_context.nz_on off) */
     float wy;               /* weight of voxel row j + 1 */
     float dcb;              /* depth-cue factor of the row, 1 when off */
     long ta0, ta1;          /* out: pixels written [ta0, ta1); in: -1, 0 */
@@ -667,6 +683,7 @@ struct vp_plane {
     long i0, j0;            /* need-box low perm i, j */
     size_t pw;              /* padded slice row, voxels */
     size_t nzw;             /* words a row of vp_slice.nz */
+    int nz;                 /* the rows' n00, n01 are set (nz_on, not post) */
     long w;                 /* intermediate width */
     long oai, ib;           /* unit scale: pixel a samples cell corner
                                a - oai + ib */

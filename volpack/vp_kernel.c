@@ -64,7 +64,8 @@ static inline uint64_t unit_work(const vp_plane *pl, const vp_row *r,
                                  long a0, long v0, long q, long n)
 {
     size_t nw = pl->nzw;
-    uint64_t m = vp__bits64(r->n00, v0 + q, nw) |
+    uint64_t m = !r->n00 ? ~(uint64_t)0 :
+                 vp__bits64(r->n00, v0 + q, nw) |
                  vp__bits64(r->n00, v0 + q + 1, nw) |
                  vp__bits64(r->n01, v0 + q, nw) |
                  vp__bits64(r->n01, v0 + q + 1, nw);

@@ -11,7 +11,12 @@
  * part of what is checked).  One line per scene: its settings and the
  * 64-bit FNV-1a hash of the float RGBA image.
  *
- *   vp_sums [-q]      (-q: a quarter of the scenes, for a quick look)
+ *   vp_sums [-q] [-n]
+ *
+ * -q: a quarter of the scenes, for a quick look; -n: the nonempty-cell
+ * bitmap on whatever the slice size (vp__nz_min_bytes 0; brainsmall's
+ * slices are below VP_NZ_MIN_BYTES, so without -n the kernels visit every
+ * pixel of a span): both must print the same lines.
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -19,6 +24,7 @@
 #include <string.h>
 
 #include "vp.h"
+#include "vp_internal.h"
 #include "vptest.h"
 
 #define BRAIN "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
@@ -43,7 +49,18 @@ int main(int argc, char **argv)
     unsigned char *vol = malloc(n), *box = malloc(n);
     float *out = malloc((size_t)160 * 160 * 4 * sizeof(float));
     FILE *f = fopen(BRAIN, "rb");
-    int quick = argc > 1 && !strcmp(argv[1], "-q"), scene = 0;
+    int quick = 0, force_nz = 0, scene = 0;
+    for (int a = 1; a < argc; a++) {
+        if (!strcmp(argv[a], "-q"))
+            quick = 1;
+        else if (!strcmp(argv[a], "-n"))
+            force_nz = 1;
+        else {
+            fprintf(stderr, "vp_sums: unknown option '%s' (expected -q, -n)\n",
+                    argv[a]);
+            return 2;
+        }
+    }
     if (!vol || !box || !out || !f || fseek(f, 62, SEEK_SET) ||
         fread(vol, 1, n, f) != n) {
         fprintf(stderr, "vp_sums: cannot read '%s'\n", BRAIN);
@@ -100,6 +117,8 @@ int main(int argc, char **argv)
                            &vol[(z * dim[1] + y) * dim[0] + b.glo[0]], sx);
         }
         ctx = vp_context_new();
+        if (ctx && force_nz)
+            vp__nz_min_bytes(ctx, 0);
         if (!ctx || vp_volume_set(ctx, &b, VP_TYPE_UINT8, box)) {
             fprintf(stderr, "vp_sums: %s\n", ctx ? vp_error(ctx) : "no memory");
             return 1;
