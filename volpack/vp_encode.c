@@ -845,65 +845,36 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
             if (run >= rend)
                 break;
             {
-                size_t len = *run++, end = i + len;
+                /* the part [a, e) of the run [i, end) to shade */
+                size_t len = *run++, end = i + len, a = i, e = end;
                 if (len && (i < ilo || end > ihi)) {
                     /* a run reaching outside the owned cells: its part
                      * inside, shaded whole */
-                    size_t a = i > ilo ? i : ilo, e = end < ihi ? end : ihi;
-                    if (a < e) {
-                        if (hot)
-                            shade_span_g(ctx, r, vx + (a - i), e - a,
-                                         &px[(a + 1) * 2], 1);
-                        else
-                            shade_span(ctx, r, vx + (a - i), e - a,
-                                       &px[(a + 1) * vs]);
-                        if (nz)
-                            vp__bits_set(nz, a + 1, e + 1);
-                        if (x0 < 0)
-                            x0 = (int)a + 1;
-                        x1 = (int)e + 1;
-                    }
-                    vx += len;
-                    i = end;
+                    a = i > ilo ? i : ilo;
+                    e = end < ihi ? end : ihi;
                 } else if (skip && len) {
-                    /* shade from the run's first voxel some non-opaque
-                     * pixel reads; the rest of the run is shaded whole,
-                     * which is cheaper than testing every voxel */
-                    size_t f;
+                    /* from the run's first voxel some non-opaque pixel
+                     * reads; the rest of the run is shaded whole, which
+                     * is cheaper than testing every voxel */
                     if (nn < (long)i + 1)
                         nn = vp__first_needed(&vr, (long)i + 1);
-                    f = (long)end + 1 <= nn ? end : (size_t)nn - 1;
-                    if (f < end) {
-                        if (hot)
-                            shade_span_g(ctx, r, vx + (f - i), end - f,
-                                         &px[(f + 1) * 2], 1);
-                        else
-                            shade_span(ctx, r, vx + (f - i), end - f,
-                                       &px[(f + 1) * vs]);
-                        if (nz)
-                            vp__bits_set(nz, f + 1, end + 1);
-                        if (x0 < 0)
-                            x0 = (int)f + 1;
-                        x1 = (int)end + 1;
-                    }
-                    vx += len;
-                    i = end;
-                } else {
-                    if (len) {
-                        if (x0 < 0)
-                            x0 = (int)i + 1;
-                        if (nz)
-                            vp__bits_set(nz, i + 1, end + 1);
-                        if (hot)
-                            shade_span_g(ctx, r, vx, len, &px[(i + 1) * 2],
-                                         1);
-                        else
-                            shade_span(ctx, r, vx, len, &px[(i + 1) * vs]);
-                        x1 = (int)end + 1;
-                    }
-                    vx += len;
-                    i = end;
+                    a = (long)end + 1 <= nn ? end : (size_t)nn - 1;
                 }
+                if (a < e) {
+                    if (hot)
+                        shade_span_g(ctx, r, vx + (a - i), e - a,
+                                     &px[(a + 1) * 2], 1);
+                    else
+                        shade_span(ctx, r, vx + (a - i), e - a,
+                                   &px[(a + 1) * vs]);
+                    if (nz)
+                        vp__bits_set(nz, a + 1, e + 1);
+                    if (x0 < 0)
+                        x0 = (int)a + 1;
+                    x1 = (int)e + 1;
+                }
+                vx += len;
+                i = end;
             }
         }
         if (x0 >= 0) {
