@@ -53,6 +53,7 @@ void kd_grid_free(kd_grid *g)
     if (g == NULL)
         return;
     free(g->count);
+    free(g->sum);
     free(g);
 }
 
@@ -94,6 +95,8 @@ int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
     if (z1 > g->dim[2] || z0 > z1 || vz0 > z0 || z1 > vz1
         || vz1 > g->dim[2])
         return KD_ERR_ARG;
+    free(g->sum);               /* the counts change */
+    g->sum = NULL;
     for (a = 0; a < 3; a++) {
         if (!(tf->spacing[a] > 0))
             return KD_ERR_ARG;
@@ -157,6 +160,45 @@ static void cell_range(const kd_grid *g, const size_t lo[3],
     }
 }
 
+int kd_grid_prefix(kd_grid *g)
+{
+    size_t s0 = g->g[0] + 1, s1 = g->g[1] + 1, s2 = g->g[2] + 1, x, y, z;
+    uint64_t *s;
+
+    free(g->sum);
+    g->sum = NULL;
+    s = calloc(s0 * s1 * s2, sizeof *s);
+    if (s == NULL)
+        return KD_ERR_NOMEM;
+    /* S(x,y,z) = counts of cells [0,x) x [0,y) x [0,z): the row's running
+     * sum plus the two neighbours back in y and z, less their overlap */
+    for (z = 1; z < s2; z++)
+        for (y = 1; y < s1; y++) {
+            const uint64_t *c = g->count + ((z - 1) * g->g[1] + (y - 1))
+                                               * g->g[0];
+            uint64_t *o = s + (z * s1 + y) * s0, *oy = o - s0;
+            uint64_t *oz = o - s1 * s0, *oyz = oz - s0, row = 0;
+            for (x = 1; x < s0; x++) {
+                row += c[x - 1];
+                o[x] = row + oy[x] + oz[x] - oyz[x];
+            }
+        }
+    g->sum = s;
+    return 0;
+}
+
+/* Counts of the cell box [a, b) from the prefix sums (g->sum). */
+static uint64_t box_count(const kd_grid *g, const size_t a[3],
+                          const size_t b[3])
+{
+    size_t s0 = g->g[0] + 1, s1 = g->g[1] + 1;
+#define S(x, y, z) g->sum[((z) * s1 + (y)) * s0 + (x)]
+    return S(b[0], b[1], b[2]) - S(a[0], b[1], b[2]) - S(b[0], a[1], b[2])
+        - S(b[0], b[1], a[2]) + S(a[0], a[1], b[2]) + S(a[0], b[1], a[2])
+        + S(b[0], a[1], a[2]) - S(a[0], a[1], a[2]);
+#undef S
+}
+
 uint64_t kd_grid_sum(const kd_grid *g, const size_t lo[3],
                      const size_t hi[3])
 {
@@ -164,6 +206,8 @@ uint64_t kd_grid_sum(const kd_grid *g, const size_t lo[3],
     uint64_t s = 0;
 
     cell_range(g, lo, hi, clo, chi);
+    if (g->sum)
+        return box_count(g, clo, chi);
     for (z = clo[2]; z < chi[2]; z++)
         for (y = clo[1]; y < chi[1]; y++)
             for (x = clo[0]; x < chi[0]; x++)
@@ -171,19 +215,32 @@ uint64_t kd_grid_sum(const kd_grid *g, const size_t lo[3],
     return s;
 }
 
-/* Voxels of cell c (cells at the far faces may be cut short). */
-static uint64_t cell_voxels(const kd_grid *g, const size_t c[3])
+/* Voxels of the cell box [a, b) (cells at the far faces may be cut
+ * short). */
+static uint64_t box_voxels(const kd_grid *g, const size_t a[3],
+                           const size_t b[3])
 {
     uint64_t w = 1;
-    int b;
+    int k;
 
-    for (b = 0; b < 3; b++) {
-        size_t v0 = c[b] * g->cell, v1 = v0 + g->cell;
-        if (v1 > g->dim[b])
-            v1 = g->dim[b];
+    for (k = 0; k < 3; k++) {
+        size_t v0 = a[k] * g->cell, v1 = b[k] * g->cell;
+        if (v1 > g->dim[k])
+            v1 = g->dim[k];
         w *= v1 - v0;
     }
     return w;
+}
+
+/* Voxels of cell c. */
+static uint64_t cell_voxels(const kd_grid *g, const size_t c[3])
+{
+    size_t e[3];
+    int k;
+
+    for (k = 0; k < 3; k++)
+        e[k] = c[k] + 1;
+    return box_voxels(g, c, e);
 }
 
 int kd_grid_weigh(kd_grid *g, int P, const size_t (*lo)[3],
@@ -211,6 +268,9 @@ int kd_grid_weigh(kd_grid *g, int P, const size_t (*lo)[3],
                  "a measured time)", P);
         return KD_ERR_ARG;
     }
+    /* the sums over the old counts would mislead kd_grid_sum below */
+    free(g->sum);
+    g->sum = NULL;
     for (i = 0; i < P; i++) {
         size_t clo[3], chi[3], c[3];
         uint64_t sum = kd_grid_sum(g, lo[i], hi[i]), vox = 0;
@@ -425,18 +485,52 @@ static int split_axis(const size_t (*lo)[3], const size_t (*hi)[3],
 }
 
 typedef struct kd_move {
-    kd_job j;                   /* g = the weighed grid */
+    const kd_grid *g;           /* with prefix sums */
+    int P;
+    size_t (*mlo)[3], (*mhi)[3];        /* cell boxes of the bricks the
+                                           costs were measured on, owned */
+    double *f;                  /* brick j's weight per count (per voxel
+                                   where by_vox[j]), owned */
+    unsigned char *by_vox;      /* brick j held no count, owned */
     const size_t (*hold_lo)[3], (*hold_hi)[3];
-    size_t (*lo)[3], (*hi)[3];
+    size_t (*lo)[3], (*hi)[3];  /* the cuts being moved */
     double step;
+    char *err;
+    size_t errlen;
 } kd_move;
+
+/* Predicted time of the cell box [a, b): each measured brick's weight
+ * per count (or voxel) times the counts (voxels) the box shares with it,
+ * as the re-weighed grid of kd_grid_weigh would sum them, in
+ * O(P) lookups of the prefix sums. */
+static double box_weight(const kd_move *mv, const size_t a[3],
+                         const size_t b[3])
+{
+    double w = 0;
+    int j, k;
+
+    for (j = 0; j < mv->P; j++) {
+        size_t ia[3], ib[3];
+        for (k = 0; k < 3; k++) {
+            ia[k] = a[k] > mv->mlo[j][k] ? a[k] : mv->mlo[j][k];
+            ib[k] = b[k] < mv->mhi[j][k] ? b[k] : mv->mhi[j][k];
+            if (ia[k] >= ib[k])
+                break;
+        }
+        if (k < 3)
+            continue;
+        w += mv->f[j] * (double)(mv->by_vox[j] ? box_voxels(mv->g, ia, ib)
+                                               : box_count(mv->g, ia, ib));
+    }
+    return w;
+}
 
 static int move_node(kd_move *mv, int first, int n)
 {
-    const kd_grid *g = mv->j.g;
-    size_t blo[3], bhi[3], clo[3], chi[3], c0 = 0, cmin = 0, cmax, best;
+    const kd_grid *g = mv->g;
+    size_t blo[3], bhi[3], clo[3], chi[3], part[3], c0 = 0, cmin = 0, cmax;
+    size_t best;
     int nl = n / 2, a, i, k;
-    uint64_t tot, left = 0;
     double target, bestd = -1, c;
 
     if (n == 1)
@@ -444,7 +538,7 @@ static int move_node(kd_move *mv, int first, int n)
     a = split_axis((const size_t (*)[3])mv->lo, (const size_t (*)[3])mv->hi,
                    first, n);
     if (a < 0) {
-        snprintf(mv->j.err, mv->j.errlen, "kd move: bricks %d..%d are not "
+        snprintf(mv->err, mv->errlen, "kd move: bricks %d..%d are not "
                  "a k-d split in leaf order", first, first + n - 1);
         return KD_ERR_ARG;
     }
@@ -479,23 +573,29 @@ static int move_node(kd_move *mv, int first, int n)
                 cmax = mv->hi[i][a] - 1;
         }
     }
-    /* the balanced cell boundary along a */
+    /* the balanced cell boundary along a: the part of the box below it
+     * weighs nl/n of the whole */
     cell_range(g, blo, bhi, clo, chi);
-    tot = profile(&mv->j, clo, chi, a, 0);
-    target = (double)tot * nl / n;
+    target = box_weight(mv, clo, chi) * nl / n;
+    memcpy(part, chi, sizeof part);
     best = c0;
     for (k = 1; k < (int)(chi[a] - clo[a]); k++) {
         double d;
-        left += mv->j.prof[k - 1];
-        d = fabs((double)left - target);
+        part[a] = clo[a] + (size_t)k;
+        d = fabs(box_weight(mv, clo, part) - target);
         if (bestd < 0 || d < bestd) {
             bestd = d;
             best = (clo[a] + (size_t)k) * g->cell;
         }
     }
-    /* a fraction of the way, on a cell boundary inside [cmin, cmax] */
-    c = (double)c0 + mv->step * ((double)best - (double)c0);
-    best = (size_t)llround(c / (double)g->cell) * g->cell;
+    /* a fraction of the way, on the nearest cell boundary (halfway:
+     * the one toward the balance, so that a step of 1/2 closes a gap of
+     * one cell either way), inside [cmin, cmax] */
+    c = ((double)c0 + mv->step * ((double)best - (double)c0))
+        / (double)g->cell;
+    if (c - floor(c) == 0.5)
+        c = best > c0 ? ceil(c) : floor(c);
+    best = (size_t)llround(c) * g->cell;
     if (best < cmin)
         best = (cmin + g->cell - 1) / g->cell * g->cell;
     if (best > cmax)
@@ -513,13 +613,13 @@ static int move_node(kd_move *mv, int first, int n)
 }
 
 int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
-                 const size_t (*hold_hi)[3], size_t (*lo)[3],
+                 const size_t (*hold_hi)[3], const size_t (*meas_lo)[3],
+                 const size_t (*meas_hi)[3], size_t (*lo)[3],
                  size_t (*hi)[3], const double *cost, double step,
                  double *pred, char *err, size_t errlen)
 {
-    kd_grid *w;
     kd_move mv;
-    size_t n, maxg;
+    double total = 0;
     int i, a, rc;
 
     if (P < 1 || P > 1 << 20 || !(step > 0 && step <= 1)) {
@@ -527,7 +627,12 @@ int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
                  ">= 1 and 0 < step <= 1)", P, step);
         return KD_ERR_ARG;
     }
-    for (i = 0; i < P; i++)
+    if (g->sum == NULL) {
+        snprintf(err, errlen, "kd move: the grid has no prefix sums "
+                 "(expected kd_grid_prefix after the last count)");
+        return KD_ERR_ARG;
+    }
+    for (i = 0; i < P; i++) {
         for (a = 0; a < 3; a++)
             if (!(hold_lo[i][a] <= lo[i][a] && lo[i][a] < hi[i][a]
                   && hi[i][a] <= hold_hi[i][a]
@@ -537,47 +642,77 @@ int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
                          lo[i][a], hi[i][a], hold_lo[i][a], hold_hi[i][a]);
                 return KD_ERR_ARG;
             }
-    w = kd_grid_new(g->dim, g->cell);
-    if (w == NULL)
-        return KD_ERR_NOMEM;
-    n = g->g[0] * g->g[1] * g->g[2];
-    memcpy(w->count, g->count, n * sizeof *w->count);
-    rc = kd_grid_weigh(w, P, (const size_t (*)[3])lo,
-                       (const size_t (*)[3])hi, cost, err, errlen);
-    if (rc) {
-        kd_grid_free(w);
-        return rc;
+        for (a = 0; a < 3 && meas_lo; a++)
+            if (!(meas_lo[i][a] < meas_hi[i][a]
+                  && meas_hi[i][a] <= g->dim[a])) {
+                snprintf(err, errlen, "kd move: measured brick %d along "
+                         "axis %d: [%zu,%zu) (expected a part of [0,%zu))",
+                         i, a, meas_lo[i][a], meas_hi[i][a], g->dim[a]);
+                return KD_ERR_ARG;
+            }
+        if (!(cost[i] >= 0) || !isfinite(cost[i])) {
+            snprintf(err, errlen, "kd move: bad cost of brick %d: %g "
+                     "(expected a finite time >= 0)", i, cost[i]);
+            return KD_ERR_ARG;
+        }
+        total += cost[i];
+    }
+    if (!(total > 0)) {
+        snprintf(err, errlen, "kd move: all %d bricks cost 0 (expected "
+                 "a measured time)", P);
+        return KD_ERR_ARG;
     }
     memset(&mv, 0, sizeof mv);
-    maxg = w->g[0] > w->g[1] ? w->g[0] : w->g[1];
-    if (w->g[2] > maxg)
-        maxg = w->g[2];
-    mv.j.g = w;
-    mv.j.err = err;
-    mv.j.errlen = errlen;
-    mv.j.prof = calloc(maxg, sizeof *mv.j.prof);
+    mv.g = g;
+    mv.P = P;
+    mv.mlo = malloc((size_t)P * sizeof *mv.mlo);
+    mv.mhi = malloc((size_t)P * sizeof *mv.mhi);
+    mv.f = malloc((size_t)P * sizeof *mv.f);
+    mv.by_vox = malloc((size_t)P);
+    if (mv.mlo == NULL || mv.mhi == NULL || mv.f == NULL
+        || mv.by_vox == NULL) {
+        rc = KD_ERR_NOMEM;
+        goto out_free;
+    }
+    /* each measured brick's time spread over its counts (its voxels if
+     * it has none), as kd_grid_weigh would weigh a copy of the grid */
+    for (i = 0; i < P; i++) {
+        uint64_t w;
+        if (meas_lo)
+            cell_range(g, meas_lo[i], meas_hi[i], mv.mlo[i], mv.mhi[i]);
+        else
+            cell_range(g, lo[i], hi[i], mv.mlo[i], mv.mhi[i]);
+        w = box_count(g, mv.mlo[i], mv.mhi[i]);
+        mv.by_vox[i] = w == 0;
+        if (w == 0)
+            w = box_voxels(g, mv.mlo[i], mv.mhi[i]);
+        mv.f[i] = cost[i] / total / (double)(w ? w : 1);
+    }
+    mv.err = err;
+    mv.errlen = errlen;
     mv.hold_lo = hold_lo;
     mv.hold_hi = hold_hi;
     mv.lo = lo;
     mv.hi = hi;
     mv.step = step;
-    if (mv.j.prof == NULL) {
-        kd_grid_free(w);
-        return KD_ERR_NOMEM;
-    }
     rc = move_node(&mv, 0, P);
     if (rc == 0 && pred) {
         double mx = 0, sum = 0, t;
+        size_t clo[3], chi[3];
         for (i = 0; i < P; i++) {
-            t = (double)kd_grid_sum(w, lo[i], hi[i]);
+            cell_range(g, lo[i], hi[i], clo, chi);
+            t = box_weight(&mv, clo, chi);
             sum += t;
             if (t > mx)
                 mx = t;
         }
         *pred = sum > 0 ? mx * P / sum : 1.0;
     }
-    free(mv.j.prof);
-    kd_grid_free(w);
+out_free:
+    free(mv.mlo);
+    free(mv.mhi);
+    free(mv.f);
+    free(mv.by_vox);
     return rc;
 }
 

@@ -34,6 +34,9 @@ typedef struct kd_grid {
     size_t cell;        /* cell edge in voxels, >= 1 */
     size_t g[3];        /* cells per axis: ceil(dim / cell) */
     uint64_t *count;    /* g[0]*g[1]*g[2] non-empty counts, owned */
+    uint64_t *sum;      /* NULL, or (g[0]+1)(g[1]+1)(g[2]+1) prefix sums of
+                           count (kd_grid_prefix), owned: 8 bytes a cell
+                           more, at most 32 MiB */
 } kd_grid;
 
 /* A grid for a volume; cell 0 chooses the smallest edge that keeps the
@@ -62,6 +65,14 @@ typedef struct kd_tf {
  * volume's.  Returns 0, KD_ERR_ARG or KD_ERR_NOMEM. */
 int kd_grid_add_slab(kd_grid *g, size_t z0, size_t z1, const void *voxels,
                      size_t vz0, size_t vz1, int type, const kd_tf *tf);
+
+/* Build the prefix sums of the counts (a summed-area table: entry
+ * (x, y, z) holds the cells [0,x) x [0,y) x [0,z)), so that the count of
+ * any cell box takes 8 lookups: kd_grid_sum then costs O(1) and
+ * kd_move_cuts needs them.  Call after the last kd_grid_add_slab;
+ * kd_grid_add_slab and kd_grid_weigh drop them (the counts change).
+ * Returns 0 or KD_ERR_NOMEM (g keeps no sums then). */
+int kd_grid_prefix(kd_grid *g);
 
 /* Non-empty voxels in the cell-aligned box [lo, hi) (voxel coords). */
 uint64_t kd_grid_sum(const kd_grid *g, const size_t lo[3],
@@ -92,17 +103,26 @@ int kd_grid_weigh(kd_grid *g, int P, const size_t (*lo)[3],
  * cell-aligned except at the volume's far faces) within the boxes the
  * PEs hold, hold_lo[i], hold_hi[i] (each containing brick i), so that
  * the bricks' predicted times balance.  Cells are weighed as
- * kd_grid_weigh does with cost[i] (brick i's measured time); each cut,
+ * kd_grid_weigh does with cost[i], brick i's measured time on the
+ * bricks meas_lo[i], meas_hi[i] (a split of the volume as lo, hi are;
+ * NULL: lo, hi themselves; they differ when a frame was sent with
+ * moved cuts before the times of the one before came back), without a
+ * copy of the grid: a box's predicted time is
+ * summed from the prefix sums of g (kd_grid_prefix), O(P) lookups, so a
+ * move costs O(P log P) lookups per cell along each cut axis (at P = 2
+ * on a 128-cell axis, about 2000), whatever the grid's size.  Each cut,
  * parent first, moves the fraction step (0 < step <= 1) of the way to
  * where its two sides' weights stand as their brick counts (floor(n/2)
  * : the rest), on a cell boundary, and never so far that a brick leaves
  * its held box or empties.  lo, hi are updated in place; *pred (may be
  * NULL) is the predicted max/mean time after the move.  Returns 0,
- * KD_ERR_ARG (bad P, step or cost, bricks that are not a k-d split, a
- * held box that does not contain its brick; message in err) or
- * KD_ERR_NOMEM. */
+ * KD_ERR_ARG (bad P, step or cost, no prefix sums, a measured brick
+ * outside the volume, bricks that are not
+ * a k-d split, a held box that does not contain its brick; message in
+ * err) or KD_ERR_NOMEM. */
 int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
-                 const size_t (*hold_hi)[3], size_t (*lo)[3],
+                 const size_t (*hold_hi)[3], const size_t (*meas_lo)[3],
+                 const size_t (*meas_hi)[3], size_t (*lo)[3],
                  size_t (*hi)[3], const double *cost, double step,
                  double *pred, char *err, size_t errlen);
 

@@ -130,9 +130,14 @@ typedef struct master {
     int frame;                  /* frames sent so far */
     struct {
         int frame, width, height;
+        size_t own_lo[MSG_MAX_PES][3];  /* the boxes it was sent with */
+        size_t own_hi[MSG_MAX_PES][3];
     } sent_frame[MASTER_INFLIGHT];  /* sent, image not received, oldest
                                      * first (pvmrun.c) */
     int nsent;
+    size_t recv_lo[MSG_MAX_PES][3]; /* the boxes of the image received
+                                       last: what its times measured */
+    size_t recv_hi[MSG_MAX_PES][3];
     /* the frame pipeline (master.c): the frame sent last, whose image
      * comes back while the PEs render the next one */
     int pending;                /* 1: pending_* hold a frame in flight */

@@ -521,6 +521,8 @@ void pvmrun_send_frame(master *m, const scene *s, unsigned what)
     m->sent_frame[m->nsent].frame = f.frame;
     m->sent_frame[m->nsent].width = s->p.width;
     m->sent_frame[m->nsent].height = s->p.height;
+    memcpy(m->sent_frame[m->nsent].own_lo, m->own_lo, sizeof m->own_lo);
+    memcpy(m->sent_frame[m->nsent].own_hi, m->own_hi, sizeof m->own_hi);
     m->nsent++;
 }
 
@@ -542,6 +544,8 @@ void pvmrun_recv_image(master *m, msg_image *img)
                    img->frame, img->width, img->height, want, w, h);
     if (!(img->imbalance >= 1))     /* not measured by the PEs */
         img->imbalance = m->imbalance;
+    memcpy(m->recv_lo, m->sent_frame[0].own_lo, sizeof m->recv_lo);
+    memcpy(m->recv_hi, m->sent_frame[0].own_hi, sizeof m->recv_hi);
     m->nsent--;
     memmove(&m->sent_frame[0], &m->sent_frame[1],
             (size_t)m->nsent * sizeof m->sent_frame[0]);

@@ -98,6 +98,13 @@ static kd_grid *count_grid(const scene *s, const vp_volfile *vf, char *err,
         kd_grid_add_slab(g, z, z1, buf, lo[2], hi[2], vf->type, &tf);
     }
     free(buf);
+    /* box sums in O(1): the cut mover's (kd_move_cuts) */
+    if (kd_grid_prefix(g)) {
+        kd_grid_free(g);
+        snprintf(err, errlen, "out of memory for the k-d sums of '%s'",
+                 vf->path);
+        return NULL;
+    }
     return g;
 }
 
@@ -318,8 +325,12 @@ int setup_move_cuts(master *m, const msg_image *img, char *err,
      * render on a new axis copy pays its first touches: on the 2x orbit
      * 12.9 ms against 4.5) */
     step = mx * P / sum > 1.5 ? 0.125 : 0.5;
+    /* the times measured the boxes that frame was sent with; the frame
+     * in flight may have been sent with cuts moved since */
     if (kd_move_cuts(m->grid, P, (const size_t (*)[3])m->vol->lo,
-                     (const size_t (*)[3])m->vol->hi, lo, hi, img->pe_ms,
+                     (const size_t (*)[3])m->vol->hi,
+                     (const size_t (*)[3])m->recv_lo,
+                     (const size_t (*)[3])m->recv_hi, lo, hi, img->pe_ms,
                      step, &pred, err, errlen))
         return -1;
     if (memcmp(lo, m->own_lo, sizeof lo) == 0

@@ -167,6 +167,7 @@ static void test_move_cuts(void)
     memset(u, 200, 8 * 8 * 48);
     kd_grid_add_slab(g, 0, 48, u, 0, 48, VP_TYPE_UINT8,
                      scalar_tf(&tf, &r, 0.05f));
+    kd_grid_prefix(g);
 #define SET2(cut, h0, h1) do {                                            \
         for (a = 0; a < 3; a++) {                                        \
             lo[0][a] = hlo[0][a] = lo[1][a] = hlo[1][a] = 0;             \
@@ -178,26 +179,26 @@ static void test_move_cuts(void)
     } while (0)
     SET2(24, 40, 8);
     rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
-                      (const size_t (*)[3])hhi, lo, hi, cost, 1.0, &pred,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, 1.0, &pred,
                       err, sizeof err);
     tap_ok(rc == 0 && hi[0][2] == 32 && lo[1][2] == 32
            && fabs(pred - 1) < 1e-9, "moved cut: at z = %zu (expected 32), "
            "predicted imbalance %.3f %s", hi[0][2], pred, err);
     SET2(24, 40, 8);
     rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
-                      (const size_t (*)[3])hhi, lo, hi, cost, 0.5, NULL,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, 0.5, NULL,
                       err, sizeof err);
     tap_ok(rc == 0 && hi[0][2] == 28, "half a step: z = %zu (expected 28)",
            hi[0][2]);
     SET2(24, 28, 8);
     rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
-                      (const size_t (*)[3])hhi, lo, hi, cost, 1.0, NULL,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, 1.0, NULL,
                       err, sizeof err);
     tap_ok(rc == 0 && hi[0][2] == 28 && lo[1][2] == 28,
            "held box: the cut stops at z = %zu (expected 28)", hi[0][2]);
     SET2(24, 40, 30);
     rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
-                      (const size_t (*)[3])hhi, lo, hi, cost, 1.0, NULL,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, 1.0, NULL,
                       err, sizeof err);
     tap_ok(rc == KD_ERR_ARG && strstr(err, "not inside") != NULL,
            "a brick outside its held box is refused: %s", err);
@@ -211,7 +212,9 @@ static void test_move_cuts(void)
         fill_ball(v, d, 25, 18, 10, 9);
         kd_grid_add_slab(g, 0, d[2], v, 0, d[2], VP_TYPE_UINT8,
                          scalar_tf(&tf, &r, 0.1f));
-        rc = kd_split(g, 4, lo, hi, NULL, NULL, err, sizeof err);
+        rc = kd_grid_prefix(g);
+        if (rc == 0)
+            rc = kd_split(g, 4, lo, hi, NULL, NULL, err, sizeof err);
         for (k = 0; k < 4; k++)
             for (a = 0; a < 3; a++) {
                 hlo[k][a] = lo[k][a] > 6 ? lo[k][a] - 6 : 0;
@@ -219,7 +222,7 @@ static void test_move_cuts(void)
             }
         if (rc == 0)
             rc = kd_move_cuts(g, 4, (const size_t (*)[3])hlo,
-                              (const size_t (*)[3])hhi, lo, hi, cost, 1.0,
+                              (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, 1.0,
                               NULL, err, sizeof err);
         for (k = 0; k < 4 && rc == 0; k++) {
             for (a = 0; a < 3; a++)
@@ -238,6 +241,257 @@ static void test_move_cuts(void)
         free(v);
         free(own);
     }
+}
+
+/* Prefix sums: on a 37x29x23 ball with a speckle, cell 3 (the far cells
+ * cut short), kd_grid_sum over 300 random cell boxes with the sums must
+ * equal the voxels above the threshold counted straight from the array
+ * (the reference); kd_grid_add_slab drops the sums. */
+static void test_prefix(void)
+{
+    size_t d[3] = { 37, 29, 23 }, n = 37 * 29 * 23, i, x, y, z;
+    uint8_t *v = malloc(n);
+    unsigned seed = 7;
+    vp_ramp r;
+    kd_tf tf;
+    kd_grid *g = kd_grid_new(d, 3);
+    int k, a, bad = 0, rc;
+
+    memset(&r, 0, sizeof r);
+    r.n = 2, r.x[1] = 255, r.y[1] = 1;
+    fill_ball(v, d, 20, 12, 9, 10);
+    for (i = 0; i < n; i += 1 + (rand_r(&seed) % 13))
+        v[i] = 200;
+    kd_grid_add_slab(g, 0, d[2], v, 0, d[2], VP_TYPE_UINT8,
+                     scalar_tf(&tf, &r, 0.5f));
+    rc = kd_grid_prefix(g);
+    for (k = 0; k < 300 && rc == 0; k++) {
+        size_t lo[3], hi[3];
+        uint64_t ref = 0;
+        for (a = 0; a < 3; a++) {
+            size_t c0 = rand_r(&seed) % g->g[a];
+            size_t c1 = c0 + 1 + rand_r(&seed) % (g->g[a] - c0);
+            lo[a] = c0 * 3;
+            hi[a] = c1 * 3 < d[a] ? c1 * 3 : d[a];
+        }
+        for (z = lo[2]; z < hi[2]; z++)
+            for (y = lo[1]; y < hi[1]; y++)
+                for (x = lo[0]; x < hi[0]; x++)
+                    ref += v[(z * d[1] + y) * d[0] + x] > 127;
+        bad += kd_grid_sum(g, lo, hi) != ref;
+    }
+    tap_ok(rc == 0 && g->sum != NULL && bad == 0,
+           "prefix sums: %d of 300 boxes differ from the voxels counted",
+           bad);
+    kd_grid_add_slab(g, 0, 1, v, 0, 2, VP_TYPE_UINT8, &tf);
+    tap_ok(g->sum == NULL, "kd_grid_add_slab drops the prefix sums");
+    kd_grid_free(g);
+    free(v);
+}
+
+/* The cut of P = 2 bricks of g after a move at step 1, as the reference
+ * finds it: a copy of the counts re-weighed by kd_grid_weigh on the
+ * measured bricks, and the cell boundary along the split axis where the
+ * part below weighs nearest half. */
+static size_t ref_cut(const kd_grid *g, const size_t (*mlo)[3],
+                      const size_t (*mhi)[3], const double *cost, int axis,
+                      double *imb)
+{
+    kd_grid *w = kd_grid_new(g->dim, g->cell);
+    size_t lo[3] = { 0, 0, 0 }, hi[3], c, best = 0;
+    double tot, bestd = -1, left = 0;
+    char err[256];
+
+    memcpy(w->count, g->count,
+           g->g[0] * g->g[1] * g->g[2] * sizeof *w->count);
+    kd_grid_weigh(w, 2, mlo, mhi, cost, err, sizeof err);
+    memcpy(hi, g->dim, sizeof hi);
+    tot = (double)kd_grid_sum(w, lo, hi);
+    for (c = 1; c < g->g[axis]; c++) {
+        double dd;
+        hi[axis] = c * g->cell;
+        dd = fabs((double)kd_grid_sum(w, lo, hi) - tot / 2);
+        if (bestd < 0 || dd < bestd) {
+            bestd = dd;
+            best = c * g->cell;
+            left = (double)kd_grid_sum(w, lo, hi);
+        }
+    }
+    *imb = (left > tot - left ? left : tot - left) * 2 / tot;
+    kd_grid_free(w);
+    return best;
+}
+
+/* kd_move_cuts against the re-weighed copy (ref_cut) on an off-centre
+ * ball: from the split, and from cuts moved two cells since the
+ * measured bricks (the master's frame in flight): the same cut and
+ * predicted imbalance, without a copy of the grid. */
+static void test_move_ref(void)
+{
+    size_t d[3] = { 40, 36, 32 }, n = 40 * 36 * 32;
+    size_t lo[2][3], hi[2][3], mlo[2][3], mhi[2][3], hlo[2][3], hhi[2][3];
+    uint8_t *v = malloc(n);
+    double cost[2] = { 1.0, 2.5 }, pred = 0, imb = 0;
+    char err[256] = "";
+    vp_ramp r;
+    kd_tf tf;
+    kd_grid *g = kd_grid_new(d, 2);
+    size_t want;
+    int rc, a, ax;
+
+    memset(&r, 0, sizeof r);
+    r.n = 2, r.x[1] = 255, r.y[1] = 1;
+    fill_ball(v, d, 25, 18, 10, 9);
+    kd_grid_add_slab(g, 0, d[2], v, 0, d[2], VP_TYPE_UINT8,
+                     scalar_tf(&tf, &r, 0.1f));
+    rc = kd_split(g, 2, mlo, mhi, NULL, NULL, err, sizeof err);
+    rc |= kd_grid_prefix(g);
+    for (ax = 0; ax < 3 && mhi[0][ax] == d[ax]; ax++)
+        ;
+    for (a = 0; a < 3; a++)
+        hlo[0][a] = hlo[1][a] = 0, hhi[0][a] = hhi[1][a] = d[a];
+    want = ref_cut(g, (const size_t (*)[3])mlo, (const size_t (*)[3])mhi,
+                   cost, ax, &imb);
+    memcpy(lo, mlo, sizeof lo);
+    memcpy(hi, mhi, sizeof hi);
+    if (rc == 0)
+        rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                          (const size_t (*)[3])hhi, NULL, NULL, lo, hi,
+                          cost, 1.0, &pred, err, sizeof err);
+    tap_ok(rc == 0 && ax < 3 && hi[0][ax] == want && lo[1][ax] == want
+           && fabs(pred - imb) < 1e-9, "moved cut along %d: %zu, the "
+           "re-weighed copy's %zu (from %zu); predicted %.6f, %.6f %s", ax,
+           hi[0][ax], want, mhi[0][ax], pred, imb, err);
+    memcpy(lo, mlo, sizeof lo);
+    memcpy(hi, mhi, sizeof hi);
+    hi[0][ax] = lo[1][ax] = mhi[0][ax] - 4;
+    if (rc == 0)
+        rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                          (const size_t (*)[3])hhi,
+                          (const size_t (*)[3])mlo,
+                          (const size_t (*)[3])mhi, lo, hi, cost, 1.0,
+                          &pred, err, sizeof err);
+    tap_ok(rc == 0 && hi[0][ax] == want && fabs(pred - imb) < 1e-9,
+           "moved cut from cuts moved since the measured bricks: %zu "
+           "(expected %zu) %s", hi[0][ax], want, err);
+    kd_grid_free(g);
+    g = kd_grid_new(d, 2);
+    kd_grid_add_slab(g, 0, d[2], v, 0, d[2], VP_TYPE_UINT8, &tf);
+    rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost,
+                      1.0, NULL, err, sizeof err);
+    tap_ok(rc == KD_ERR_ARG && strstr(err, "prefix sums") != NULL,
+           "a grid without prefix sums is refused: %s", err);
+    kd_grid_free(g);
+    free(v);
+}
+
+/* Per-count cost of cells at cell x along axis 0 in frame k of a
+ * 36-frame orbit: a view-dependent ramp across the volume. */
+static double orbit_cost(const kd_grid *g, size_t cx, int k)
+{
+    double u = ((double)cx + 0.5) / (double)g->g[0] * 2 - 1;
+    return 1 + 0.9 * sin(2 * M_PI * k / 36) * u;
+}
+
+/* True time of the cells [c0, c1) along axis 0 (whole along 1, 2), from
+ * marg[x], the counts of the cells at x. */
+static double orbit_time(const kd_grid *g, const double *marg, size_t c0,
+                         size_t c1, int k)
+{
+    double t = 0;
+    size_t x;
+
+    for (x = c0; x < c1; x++)
+        t += marg[x] * orbit_cost(g, x, k);
+    return t;
+}
+
+/* An orbit through the cut mover: P = 2 on an off-centre ball cut
+ * across x, each frame's true times from orbit_cost, the cuts moved
+ * half a step after each frame as the master does (pipelined: the times
+ * of frame k come back after frame k+1 was sent with the cuts moved
+ * after frame k-1, so the move starts from those and weighs frame k's).
+ * Against the balanced cut of each frame found by trying every cell
+ * (the reference): after 4 frames the cut is never further from it
+ * than 2 drift + 1 cells (drift = the most the reference moves in a
+ * frame: a step-1/2 filter lags a ramp by (1 - s) / s drifts a move,
+ * twice with the frame in flight, and one cell is the rounding), and
+ * the cut turns back at most 4 times in 36 frames (the reference turns
+ * twice: the ramp's sine).  Measured: 1 cell, 2 turns; weighing the
+ * times on the cuts in flight instead of those measured (meas NULL, as
+ * the master did before) overshoots: 2 cells, 8 turns. */
+static void test_move_orbit(void)
+{
+    enum { N = 36 };
+    size_t d[3] = { 48, 40, 36 }, n = 48 * 40 * 36, opt[N], sent[N + 2];
+    size_t lo[2][3], hi[2][3], hlo[2][3], hhi[2][3], mlo[2][3], mhi[2][3];
+    uint8_t *v = malloc(n);
+    char err[256] = "";
+    vp_ramp r;
+    kd_tf tf;
+    kd_grid *g = kd_grid_new(d, 1);
+    double cost[2], drift = 0, worst = 0, e, marg[48] = { 0 };
+    int k, a, rc, turns = 0, dir = 0, wrong = getenv("KD_ORBIT_OLD") != 0;
+
+    memset(&r, 0, sizeof r);
+    r.n = 2, r.x[1] = 255, r.y[1] = 1;
+    fill_ball(v, d, 30, 20, 16, 13);
+    kd_grid_add_slab(g, 0, d[2], v, 0, d[2], VP_TYPE_UINT8,
+                     scalar_tf(&tf, &r, 0.1f));
+    rc = kd_grid_prefix(g);
+    for (k = 0; k < (int)(g->g[0] * g->g[1] * g->g[2]); k++)
+        marg[k % g->g[0]] += (double)g->count[k];
+    for (k = 0; k < N; k++) {   /* the reference: every cell tried */
+        double tot = orbit_time(g, marg, 0, g->g[0], k), bestd = -1;
+        size_t c;
+        for (c = 1; c < g->g[0]; c++) {
+            double dd = fabs(orbit_time(g, marg, 0, c, k) - tot / 2);
+            if (bestd < 0 || dd < bestd)
+                bestd = dd, opt[k] = c;
+        }
+        if (k > 0 && fabs((double)opt[k] - (double)opt[k - 1]) > drift)
+            drift = fabs((double)opt[k] - (double)opt[k - 1]);
+    }
+    for (a = 0; a < 3; a++) {
+        lo[0][a] = lo[1][a] = hlo[0][a] = hlo[1][a] = 0;
+        hi[0][a] = hi[1][a] = hhi[0][a] = hhi[1][a] = d[a];
+    }
+    /* sent[k]: the cut (in cells) frame k is rendered with */
+    sent[0] = sent[1] = 24;
+    for (k = 0; k < N && rc == 0; k++) {
+        hi[0][0] = lo[1][0] = sent[k + 1] * g->cell;
+        memcpy(mlo, lo, sizeof mlo);
+        memcpy(mhi, hi, sizeof mhi);
+        mhi[0][0] = mlo[1][0] = sent[k] * g->cell;
+        cost[0] = orbit_time(g, marg, 0, sent[k], k);
+        cost[1] = orbit_time(g, marg, sent[k], g->g[0], k);
+        rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                          (const size_t (*)[3])hhi,
+                          wrong ? NULL : (const size_t (*)[3])mlo,
+                          wrong ? NULL : (const size_t (*)[3])mhi, lo, hi,
+                          cost, 0.5, NULL, err, sizeof err);
+        sent[k + 2] = hi[0][0] / g->cell;
+    }
+    for (k = 1; k < N && rc == 0; k++) {
+        int s = sent[k] > sent[k - 1] ? 1 : sent[k] < sent[k - 1] ? -1 : 0;
+        if (s != 0 && dir != 0 && s != dir)
+            turns++;
+        if (s != 0)
+            dir = s;
+        e = fabs((double)sent[k] - (double)opt[k]);
+        if (k >= 4 && e > worst)
+            worst = e;
+        if (getenv("KD_ORBIT_LOG"))
+            printf("# frame %d cut %zu reference %zu\n", k, sent[k], opt[k]);
+    }
+    tap_ok(rc == 0 && drift >= 1 && worst <= 2 * drift + 1,
+           "orbit: the cut stays within %.0f cells of the balanced one "
+           "(expected <= 2 * %.0f + 1) %s", worst, drift, err);
+    tap_ok(rc == 0 && turns <= 4, "orbit: the cut turns back %d times in "
+           "%d frames (expected <= 4)", turns, N);
+    kd_grid_free(g);
+    free(v);
 }
 
 /* Rays from the viewer (toward -d) through random points must meet the
@@ -468,5 +722,8 @@ int main(void)
     test_gradient_cube();
     test_gradient_renderer();
     test_move_cuts();
+    test_prefix();
+    test_move_ref();
+    test_move_orbit();
     return tap_done();
 }

@@ -162,6 +162,8 @@ static int run_pes(int P, float *img[NFRAMES], double *imbalance,
             tf.spacing[a] = vf.spacing[a];
         kd_grid_add_slab(g, 0, vf.dim[2], voxels, 0, vf.dim[2], vf.type,
                          &tf);
+        if (kd_grid_prefix(g))
+            goto out;
     }
     if (kd_split(g, P, vol->lo, vol->hi, NULL, imbalance, err, sizeof err))
         goto out;
@@ -194,7 +196,8 @@ static int run_pes(int P, float *img[NFRAMES], double *imbalance,
             for (i = 0; i < P; i++)
                 cost[i] = 1 + (i + k) % 3;
             if (kd_move_cuts(g, P, (const size_t (*)[3])vol->lo,
-                             (const size_t (*)[3])vol->hi, own_lo, own_hi,
+                             (const size_t (*)[3])vol->hi, NULL, NULL,
+                             own_lo, own_hi,
                              cost, 1.0, NULL, err, sizeof err))
                 goto out;
             f.what |= MSG_FR_OWN;
