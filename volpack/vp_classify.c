@@ -99,6 +99,23 @@ int vp__tf_update(vp_context *ctx)
             }
         }
     }
+    /* 8-bit data: the level of every integer squared length S of a
+     * central-difference gradient (2 g per axis an integer, |2 g| <= 255),
+     * sqrt(S / 4) being exactly vp__gradient's magnitude; rebuilt only
+     * when the levels move */
+    if (ctx->type == VP_TYPE_UINT8 &&
+        (!ctx->gq_sq || ctx->gq_sq_n != ctx->gqn ||
+         memcmp(ctx->gq_sq_x, ctx->gqx, sizeof ctx->gqx))) {
+        if (!ctx->gq_sq)
+            ctx->gq_sq = malloc(VP_GQ_SQ * sizeof *ctx->gq_sq);
+        if (!ctx->gq_sq)
+            return vp__fail(ctx, VP_ERR_NOMEM,
+                            "no memory for the gradient level table");
+        for (size_t q = 0; q < VP_GQ_SQ; q++)
+            ctx->gq_sq[q] = (uint16_t)vp__gq_level(ctx, sqrt(q * 0.25));
+        ctx->gq_sq_n = ctx->gqn;
+        memcpy(ctx->gq_sq_x, ctx->gqx, sizeof ctx->gqx);
+    }
     /* float colour table over the colour ramp's ends */
     if (p->color.n >= 2) {
         ctx->cmin = p->color.x[0];
@@ -326,21 +343,77 @@ void vp__grad_free(vp_context *ctx)
     ctx->grad_built = 0;
 }
 
+/* The normal code of world gradient g (nonzero: its magnitude is not 0)
+ * at level q; sa >= 0 is the voxel's scalar opacity, and where it times
+ * the level's gradient opacity is at most minop (the voxel is never
+ * classified nonempty) the normal is not worked out. */
+static inline __attribute__((always_inline)) void
+grad_normal(const vp_context *ctx, const double g[3], int nonzero, float sa,
+            unsigned q, float minop, uint16_t *on)
+{
+    if (!nonzero || (sa >= 0.0f && sa * ctx->op_g[q] <= minop))
+        *on = VP_NZERO;
+    else
+        *on = (uint16_t)vp__normal_encode(-g[0], -g[1], -g[2]);
+}
+
+/* The level and normal code (on not NULL) of index gradient g
+ * (vp__gradient's arithmetic); sa and minop as for grad_normal. */
+static inline __attribute__((always_inline)) void
+grad_code(const vp_context *ctx, double g[3], float sa, float minop,
+          uint16_t *oq, uint16_t *on)
+{
+    double m;
+    unsigned q;
+    vp__grad_world(ctx, g);
+    m = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+    q = vp__gq_level(ctx, m);
+    *oq = (uint16_t)q;
+    if (on)
+        grad_normal(ctx, g, m > 0, sa, q, minop, on);
+}
+
 /* Gradient of one x row of the need-box with direct indexing; the
  * arithmetic is that of vp__gradient (same operands, same order), so the
  * cache, the classified copies and the brute-force path agree bit for
- * bit. */
-#define GRAD_ROW(T)                                                         \
+ * bit.  Voxels with both neighbours along every axis (most of a row)
+ * take central differences without testing which neighbours exist, and
+ * for 8-bit data with the identity gradient transform their level is
+ * looked up by the integer squared length (sq, vp__tf_update). */
+#define GRAD_ROW(T, SQ)                                                     \
     do {                                                                    \
         const T *d = (const T *)ctx->voxels;                               \
+        int inner = ylo && yhi && zlo && zhi;                               \
         for (size_t x = 0; x < n0; x++) {                                   \
-            size_t gx = ctx->nb_lo[0] + x, i = base + gx;                   \
-            int xlo = gx > b->glo[0], xhi = gx + 1 < b->ghi[0];             \
-            double g[3], m;                                                 \
-            if (skip && skip[(size_t)d[i]] <= ctx->p.min_opacity) {         \
+            size_t gx = lo0 + x, i = base + gx;                             \
+            int xlo = gx > glo0, xhi = gx + 1 < ghi0;                       \
+            float sa = skip ? skip[(size_t)d[i]] : -1.0f;                   \
+            double g[3];                                                    \
+            if (skip && sa <= minop) {                                      \
                 oq[x] = 0;                                                  \
                 if (on)                                                     \
                     on[x] = VP_NZERO;                                       \
+                continue;                                                   \
+            }                                                               \
+            if (SQ && sq && inner && xlo && xhi) {                          \
+                int ix = (int)d[i + 1] - (int)d[i - 1];                     \
+                int iy = (int)d[i + sy] - (int)d[i - sy];                   \
+                int iz = (int)d[i + sz] - (int)d[i - sz];                   \
+                unsigned q = sq[ix * ix + iy * iy + iz * iz];               \
+                oq[x] = (uint16_t)q;                                        \
+                if (on) {                                                   \
+                    g[0] = ix * 0.5;                                        \
+                    g[1] = iy * 0.5;                                        \
+                    g[2] = iz * 0.5;                                        \
+                    grad_normal(ctx, g, ix | iy | iz, sa, q, minop, &on[x]); \
+                }                                                           \
+                continue;                                                   \
+            }                                                               \
+            if (inner && xlo && xhi) {                                      \
+                g[0] = ((double)d[i + 1] - (double)d[i - 1]) * 0.5;         \
+                g[1] = ((double)d[i + sy] - (double)d[i - sy]) * 0.5;       \
+                g[2] = ((double)d[i + sz] - (double)d[i - sz]) * 0.5;       \
+                grad_code(ctx, g, sa, minop, &oq[x], on ? &on[x] : NULL);   \
                 continue;                                                   \
             }                                                               \
             g[0] = (xlo && xhi) ? ((double)d[i + 1] -                       \
@@ -355,13 +428,7 @@ void vp__grad_free(vp_context *ctx)
                                    (double)d[i - sz]) * 0.5                 \
                  : zhi ? (double)d[i + sz] - (double)d[i]                   \
                  : zlo ? (double)d[i] - (double)d[i - sz] : 0.0;            \
-            vp__grad_world(ctx, g);                                         \
-            m = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);              \
-            oq[x] = (uint16_t)vp__gq_level(ctx, m);                         \
-            if (on)                                                         \
-                on[x] = (uint16_t)(m > 0 ? vp__normal_encode(-g[0], -g[1],  \
-                                                             -g[2])         \
-                                         : VP_NZERO);                       \
+            grad_code(ctx, g, sa, minop, &oq[x], on ? &on[x] : NULL);       \
         }                                                                   \
     } while (0)
 
@@ -377,10 +444,14 @@ void vp__grad_row(const vp_context *ctx, size_t gy, size_t gz, uint16_t *oq,
     size_t base = (gz - b->glo[2]) * sz + (gy - b->glo[1]) * sy - b->glo[0];
     int ylo = gy > b->glo[1], yhi = gy + 1 < b->ghi[1];
     int zlo = gz > b->glo[2], zhi = gz + 1 < b->ghi[2];
+    /* locals: the stores to oq and on could otherwise alias them */
+    size_t lo0 = ctx->nb_lo[0], glo0 = b->glo[0], ghi0 = b->ghi[0];
+    float minop = ctx->p.min_opacity;
+    const uint16_t *sq = ctx->gw_ident ? ctx->gq_sq : NULL;
     switch (ctx->type) {
-    case VP_TYPE_UINT8: GRAD_ROW(uint8_t); break;
-    case VP_TYPE_UINT16: GRAD_ROW(uint16_t); break;
-    default: skip = NULL; GRAD_ROW(float); break;
+    case VP_TYPE_UINT8: GRAD_ROW(uint8_t, 1); break;
+    case VP_TYPE_UINT16: GRAD_ROW(uint16_t, 0); break;
+    default: skip = NULL; GRAD_ROW(float, 0); break;
     }
 }
 

@@ -126,6 +126,7 @@ void vp_context_free(vp_context *ctx)
     slice_free(&ctx->slice[0]);
     slice_free(&ctx->slice[1]);
     free(ctx->op_s);
+    free(ctx->gq_sq);
     free(ctx->ctab);
     free(ctx->sh_nrm);
     free(ctx->sh_diff);

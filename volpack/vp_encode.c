@@ -257,33 +257,33 @@ static inline int enc_opacity(enc *e, float a)
 }
 
 /* Run-length encode one row of classified voxels (src[0 .. ni), empty
- * where a == 0) as row `row` of r.  -1 on no memory. */
+ * where a == 0) as row `row` of r: a transparent run (possibly 0) and a
+ * nonempty one by turns, the last one always stored.  -1 on no memory. */
 static int enc_row(enc *e, const vp_cvox *src, size_t row)
 {
     vp_rle *r = e->r;
-    size_t ni = r->ni, len = 0, r0 = e->nrun, v0 = e->nv;
-    int in_run = 0;
+    size_t ni = r->ni, r0 = e->nrun, v0 = e->nv, i = 0;
     if (enc_reserve(e, ni))
         return -1;
-    for (size_t i = 0; i < ni; i++) {
-        int ne = src[i].a != 0.0f;
-        if (ne != in_run) {
-            r->runs[e->nrun++] = (uint16_t)len;
-            len = 0;
-            in_run = ne;
-        }
-        if (ne) {
+    for (;;) {
+        size_t t = i;
+        while (i < ni && src[i].a == 0.0f)
+            i++;
+        r->runs[e->nrun++] = (uint16_t)(i - t);
+        if (i == ni)
+            break;
+        for (t = i; i < ni && src[i].a != 0.0f; i++, e->nv++) {
             if (enc_opacity(e, src[i].a))
                 return -1;
             if (r->vn)
                 r->vn[e->nv] = src[i].n;
             if (r->vc)
                 r->vc[e->nv] = src[i].c;
-            e->nv++;
         }
-        len++;
+        r->runs[e->nrun++] = (uint16_t)(i - t);
+        if (i == ni)
+            break;
     }
-    r->runs[e->nrun++] = (uint16_t)len;
     r->row_run[row] = r0;
     r->row_vox[row] = v0;
     r->row_nrun[row] = (uint32_t)(e->nrun - r0);

@@ -48,6 +48,8 @@
  * whatever the data's type or range, and one outlier voxel stretches no
  * scale (same quantisation in every pre-classified path). */
 #define VP_GLEVELS 16384
+/* Squared lengths 4 |g|^2 of an 8-bit central difference: 0 .. 3 * 255^2. */
+#define VP_GQ_SQ (3u * 255u * 255u + 1u)
 /* Colour index for float data: VP_CLEVELS bins over the data range. */
 #define VP_CLEVELS 4096
 /* Opacity correction table resolution over alpha in [0, 1]. */
@@ -242,6 +244,11 @@ struct vp_context {
     float gqx[VP_MAX_RAMP];     /* the gradient ramp it was made for (0:
                                    no ramp, every level 0) */
     int gql;                    /* levels per ramp segment */
+    uint16_t *gq_sq;            /* uint8 data: level per squared length
+                                   4 |g|^2 of a central difference
+                                   (VP_GQ_SQ entries), OWNED; NULL */
+    int gq_sq_n;                /* the gqn and gqx it was made for */
+    float gq_sq_x[VP_MAX_RAMP];
     float *op_s;                /* scalar opacity table (int types),
                                    OWNED; NULL for float */
     size_t op_s_n;
@@ -408,7 +415,9 @@ void vp__grad_free(vp_context *ctx);
  * normal codes of the need-box row at global (gy, gz), x over the
  * need-box: what the cache holds for that row.  Unless transparent_too,
  * voxels of an integer type whose scalar opacity is at most min_opacity
- * (never classified nonempty) get level 0 and VP_NZERO instead. */
+ * (never classified nonempty) get level 0 and VP_NZERO instead, and
+ * those whose opacity with the gradient term is (also never nonempty)
+ * VP_NZERO. */
 void vp__grad_row(const vp_context *ctx, size_t gy, size_t gz, uint16_t *oq,
                   uint16_t *on, int transparent_too);
 /* Quantised gradient level of a world-space magnitude m (see
