@@ -59,6 +59,8 @@ void pe_free(pe *p)
     free(p->full);
     free(p->final);
     free(p->final8);
+    free(p->ahead_buf);
+    free(p->cur_buf);
     bswap_free(&p->bs);
     collect_free(&p->col);
     msg_buf_free(&p->sb);
@@ -143,6 +145,47 @@ int pe_volume(pe *p, const void *buf, size_t len)
     if (vp_volume_xform_set(p->ctx, m) < 0)
         return fail(p, PE_ERR_VOLUME, "volume '%s': %s", p->vol->vf.path,
                     vp_error(p->ctx));
+    return 0;
+}
+
+/* PE 0 with other PEs: if the master's next message is there, take it
+ * and pass it down the tree now (pe_ahead); 0 or PE_ERR_*.  At most
+ * one is held: the master has at most two frames in flight, and it
+ * sends no volume or quit before the image of this frame is back. */
+static int ahead_take(pe *p)
+{
+    void *buf;
+    size_t len;
+    int tag, rc;
+
+    if (p->c->rank != 0 || p->c->size < 2 || p->ahead)
+        return 0;
+    rc = comm_recv_timed(p->c, COMM_MASTER, COMM_ANY, 0, &buf, &len, NULL,
+                         &tag);
+    if (rc == COMM_ERR_TIMEOUT)
+        return 0;
+    if (rc)
+        return fail(p, PE_ERR_COMM, "receive from the master: %s",
+                    p->c->err);
+    if (len > p->ahead_cap) {
+        free(p->ahead_buf);
+        p->ahead_cap = 0;
+        p->ahead_buf = malloc(len);
+        if (p->ahead_buf == NULL)
+            return fail(p, PE_ERR_NOMEM, "out of memory for a %zu-byte "
+                        "message", len);
+        p->ahead_cap = len;
+    }
+    if (len > 0)
+        memcpy(p->ahead_buf, buf, len);
+    p->ahead_len = len;
+    p->ahead_tag = tag;
+    p->ahead = 1;
+    p->ahead_bytes = 0;
+    rc = collect_tree_forward(p->c, tag, buf, len, &p->ahead_bytes);
+    if (rc)
+        return fail(p, PE_ERR_COMM, "rebroadcast of a %s message: %s",
+                    msg_tag_name(tag), p->c->err);
     return 0;
 }
 
@@ -411,19 +454,20 @@ int pe_frame(pe *p, const void *buf, size_t len)
     rc = pe_composite(p, f.frame, order, im.w, im.h, &bbox);
     if (rc || p->c->rank != 0)
         return rc;
+    /* every piece is in: the others are done with this frame, and what
+     * they send for the next one cannot be taken for this one's */
+    rc = ahead_take(p);
+    if (rc)
+        return rc;
     return warp_send(p, f.frame, f.what, im.w, im.h);
 }
 
-int pe_handle(pe *p, int tag, const void *buf, size_t len)
+/* Act on a message that has been passed down the tree. */
+static int act(pe *p, int tag, const void *buf, size_t len)
 {
     char err[256];
     int rc;
 
-    p->bcast_bytes = 0;
-    rc = collect_tree_forward(p->c, tag, buf, len, &p->bcast_bytes);
-    if (rc)
-        return fail(p, PE_ERR_COMM, "rebroadcast of a %s message: %s",
-                    msg_tag_name(tag), p->c->err);
     switch (tag) {
     case MSG_TAG_VOLUME:
         return pe_volume(p, buf, len);
@@ -440,4 +484,40 @@ int pe_handle(pe *p, int tag, const void *buf, size_t len)
                     "the event loop (expected volume, frame or quit)", tag,
                     msg_tag_name(tag));
     }
+}
+
+int pe_handle(pe *p, int tag, const void *buf, size_t len)
+{
+    int rc;
+
+    p->bcast_bytes = 0;
+    rc = collect_tree_forward(p->c, tag, buf, len, &p->bcast_bytes);
+    if (rc)
+        return fail(p, PE_ERR_COMM, "rebroadcast of a %s message: %s",
+                    msg_tag_name(tag), p->c->err);
+    return act(p, tag, buf, len);
+}
+
+int pe_ahead(const pe *p)
+{
+    return p->ahead;
+}
+
+int pe_handle_ahead(pe *p)
+{
+    unsigned char *b = p->cur_buf;
+    size_t cap = p->cur_cap;
+
+    if (!p->ahead)
+        return fail(p, PE_ERR_MSG, "internal error: no message held "
+                    "ahead");
+    /* the held message moves to cur_buf, so that the frame it starts
+     * can take the next one into ahead_buf */
+    p->cur_buf = p->ahead_buf;
+    p->cur_cap = p->ahead_cap;
+    p->ahead_buf = b;
+    p->ahead_cap = cap;
+    p->ahead = 0;
+    p->bcast_bytes = p->ahead_bytes;
+    return act(p, p->ahead_tag, p->cur_buf, p->ahead_len);
 }

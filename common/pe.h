@@ -13,7 +13,9 @@
  * code runs as bin/slave over PVM and as threads over comm_loop in
  * tests/unit/test_pe.c.  The caller owns the event loop: it receives a
  * message (PE 0 from the master, the others from their tree parent,
- * collect_tree_parent) and hands it to pe_handle.
+ * collect_tree_parent) and hands it to pe_handle.  PE 0 may already
+ * hold the master's next message, taken during the frame before (see
+ * pe_ahead): then the loop hands that to pe_handle_ahead instead.
  *
  * Who calls it: slave/slave.c, tests/unit/test_pe.c, test_bswap.c.
  * Library code: returns errors (message in p->err), never prints or
@@ -76,6 +78,15 @@ typedef struct pe {
     size_t own_hi[MSG_MAX_PES][3];
     bswap_rect region;      /* last pe_composite: the region I own */
     uint64_t bcast_bytes;   /* rebroadcast bytes of the last message */
+    /* PE 0: the master's next message, taken and passed down the tree
+     * during a frame (pe_ahead), acted on after it */
+    int ahead;              /* 1: ahead_* hold such a message */
+    int ahead_tag;
+    unsigned char *ahead_buf;   /* owned */
+    size_t ahead_len, ahead_cap;
+    uint64_t ahead_bytes;   /* its rebroadcast bytes */
+    unsigned char *cur_buf; /* owned: the ahead message being acted on */
+    size_t cur_cap;
     double t_free;          /* clk_real_s() when my last frame ended, 0 */
     char err[1400];         /* message of the last error */
 } pe;
@@ -89,6 +100,24 @@ void pe_free(pe *p);                            /* NULL-safe */
  * on it: VOLUME (pe_volume), FRAME (pe_frame), QUIT.  Returns 0,
  * PE_QUIT, or a negative PE_ERR_* with the message in p->err. */
 int pe_handle(pe *p, int tag, const void *buf, size_t len);
+
+/* PE 0 with other PEs looks for the master's next message during a
+ * frame, once it has every PE's piece, and passes it down the tree at
+ * once, so that the others start on it while PE 0 still warps and sends
+ * the image: otherwise they would wait for that too (the master sends
+ * frame N+1 before image N is back).  Not earlier: taken right after
+ * PE 0's render, a PE's (empty) piece of frame N+1 reached PE 0's
+ * gather of frame N in 2 of about 20 runs of t2001/t2010 under load,
+ * over PVM only (cause not pinned down); once PE 0 holds every piece of
+ * frame N nothing of N+1 can be taken for it.  Returns
+ * 1 if p holds such a message: the event loop then calls
+ * pe_handle_ahead for it instead of receiving one from the master (the
+ * doorbell has rung for it as for any other). */
+int pe_ahead(const pe *p);
+
+/* Act on the message pe_ahead says is held (it has been passed on
+ * already); returns as pe_handle does. */
+int pe_handle_ahead(pe *p);
 
 /* A volume message (payload of MSG_TAG_VOLUME): read my brick and its
  * ghost border.  0 or a negative PE_ERR_*. */

@@ -82,6 +82,16 @@ static int handle(slave *s, int tag, const void *buf, size_t len)
     return rc == PE_QUIT;
 }
 
+/* handle for the message PE 0 took ahead (pe_ahead). */
+static int handle_ahead(slave *s)
+{
+    int rc = pe_handle_ahead(&s->pe);
+
+    if (rc < 0)
+        slave_fail(s, "%s", s->pe.err);
+    return rc == PE_QUIT;
+}
+
 static void setup(slave *s, const commpvm_self *self)
 {
     comm *tmp;
@@ -213,7 +223,13 @@ int main(int argc, char **argv)
             }
             if (rings < 0)
                 slave_fail(&s, "doorbell read failed");
+            /* a ring per message, also for one the frame before took
+             * ahead and passed on already (pe_ahead) */
             for (i = 0; i < rings && !quit; i++) {
+                if (pe_ahead(&s.pe)) {
+                    quit = handle_ahead(&s);
+                    continue;
+                }
                 next_message(&s, COMM_MASTER, &buf, &len, &tag);
                 quit = handle(&s, tag, buf, len);
             }

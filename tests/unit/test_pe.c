@@ -90,6 +90,11 @@ static void frame_params(vp_params *p, int k)
     }
 }
 
+/* messages PE 0 took ahead during a frame (pe_ahead) in the last run:
+ * the test queues them all at once, so with P > 1 every one after the
+ * first frame's should be */
+static int aheads;
+
 static int pe_main(comm *c, void *arg)
 {
     pe p;
@@ -100,6 +105,11 @@ static int pe_main(comm *c, void *arg)
     (void)arg;
     rc = pe_init(&p, c, NULL);
     while (rc == 0) {
+        if (pe_ahead(&p)) {     /* PE 0 took it during the frame before */
+            aheads++;           /* only PE 0's thread */
+            rc = pe_handle_ahead(&p);
+            continue;
+        }
         rc = comm_recv_timed(c, c->rank == 0 ? COMM_MASTER
                              : collect_tree_parent(c->rank), COMM_ANY, -1,
                              &buf, &len, NULL, &tag);
@@ -369,6 +379,7 @@ int main(void)
 
         for (k = 0; k < NFRAMES; k++)
             out[k] = P == 1 ? p1[k] : img[k];
+        aheads = 0;
         rc = run_pes(P, out, &imb, pe_main);
         for (k = 0; k < NFRAMES - 1 && rc == 0; k++) {
             double a = maxdiff(out[k], p1[k]), b = maxdiff(out[k], ref[k]);
@@ -381,6 +392,10 @@ int main(void)
                "P=%d (k-d imbalance %.2f), modes classified, phong, "
                "octree, brute, post: max diff %.3g vs P=1, %.3g vs one "
                "context (<= 1e-5)", P, imb, dp1, dref);
+        /* frames 2.. and the quit: NFRAMES messages */
+        tap_ok(P == 1 ? aheads == 0 : aheads == NFRAMES, "P=%d: PE 0 "
+               "passed %d of the master's messages on during the frame "
+               "before (expected %d)", P, aheads, P == 1 ? 0 : NFRAMES);
         /* m = 0.9, K = 1.4 */
         tap_ok(rc == 0 && dterm <= 2 * (1 - 0.9) * 1.4 + 1e-5,
                "P=%d early termination m=0.9: max diff %.3g vs P=1 "
