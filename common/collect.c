@@ -72,7 +72,7 @@ int collect_send(collect *k, comm *c, int frame, const float *img, int w,
                  const bswap_rect *data, int use_zlib, const msg_timing *t)
 {
     msg_piece m;
-    size_t raw, rw, y;
+    size_t raw, rw, y, row, stride;
     const void *payload;
     int rc;
 
@@ -88,20 +88,22 @@ int collect_send(collect *k, comm *c, int frame, const float *img, int w,
     rw = (size_t)(m.x1 - m.x0) * 4;
     raw = rw * (size_t)(m.y1 - m.y0) * sizeof(float);
     m.raw_len = raw;
-    /* gather the rect's rows contiguously */
-    if (grow((void **)&k->rows, &k->rowscap, raw ? raw : 1)) {
-        snprintf(k->err, sizeof k->err, "collect: no memory for %zu "
-                 "bytes", raw);
-        return COMM_ERR_NOMEM;
-    }
-    for (y = (size_t)m.y0; y < (size_t)m.y1; y++)
-        memcpy(k->rows + (y - (size_t)m.y0) * rw,
-               img + (y * (size_t)w + (size_t)m.x0) * 4,
-               rw * sizeof(float));
-    payload = k->rows;
+    /* raw: the rect's rows go straight from the image into the message */
+    payload = img + ((size_t)m.y0 * (size_t)w + (size_t)m.x0) * 4;
+    row = rw * sizeof(float);
+    stride = (size_t)w * 4 * sizeof(float);
     m.data_len = raw;
     if (use_zlib && raw > 0) {
         uLongf zl = compressBound((uLong)raw);
+        /* zlib: the rows contiguously first */
+        if (grow((void **)&k->rows, &k->rowscap, raw)) {
+            snprintf(k->err, sizeof k->err, "collect: no memory for %zu "
+                     "bytes", raw);
+            return COMM_ERR_NOMEM;
+        }
+        for (y = (size_t)m.y0; y < (size_t)m.y1; y++)
+            memcpy(k->rows + (y - (size_t)m.y0) * rw,
+                   img + (y * (size_t)w + (size_t)m.x0) * 4, row);
         if (grow((void **)&k->z, &k->zcap, zl)) {
             snprintf(k->err, sizeof k->err, "collect: no memory for %lu "
                      "bytes", (unsigned long)zl);
@@ -116,15 +118,13 @@ int collect_send(collect *k, comm *c, int frame, const float *img, int w,
         m.zlib = 1;
         m.data_len = zl;
         payload = k->z;
+        row = stride = zl;
     }
     m.t = *t;
-    /* the header is small and fixed: count the whole message */
-    if (msg_pack_piece(&k->sb, &m, payload)) {
-        snprintf(k->err, sizeof k->err, "collect: no memory to pack");
-        return COMM_ERR_NOMEM;
-    }
-    m.t.collect_bytes = k->sb.len;
-    if (msg_pack_piece(&k->sb, &m, payload)) {
+    /* the message counts its own bytes */
+    m.t.collect_bytes = msg_piece_size(&m);
+    if (m.t.collect_bytes == 0
+        || msg_pack_piece(&k->sb, &m, payload, row, stride)) {
         snprintf(k->err, sizeof k->err, "collect: no memory to pack");
         return COMM_ERR_NOMEM;
     }
@@ -147,25 +147,35 @@ static void place(float *out, int w, const msg_piece *m, const float *rows)
                rows + (y - (size_t)m->y0) * rw, rw * sizeof(float));
 }
 
-int collect_gather(collect *k, comm *c, int frame, const float *own_img,
-                   const bswap_rect *own, float *out, int w, int h,
-                   msg_timing *times)
+/* Zero img (w x h RGBA floats) outside the rect r. */
+static void clear_outside(float *img, int w, int h, const bswap_rect *r)
+{
+    size_t row = (size_t)w * 4, y;
+    size_t y0 = 0, y1 = 0, x0 = 0, x1 = 0;
+
+    if (!bswap_rect_empty(r)) {
+        y0 = (size_t)r->y0, y1 = (size_t)r->y1;
+        x0 = (size_t)r->x0 * 4, x1 = (size_t)r->x1 * 4;
+    }
+    memset(img, 0, y0 * row * sizeof(float));
+    for (y = y0; y < y1; y++) {
+        memset(img + y * row, 0, x0 * sizeof(float));
+        memset(img + y * row + x1, 0, (row - x1) * sizeof(float));
+    }
+    memset(img + y1 * row, 0, ((size_t)h - y1) * row * sizeof(float));
+}
+
+int collect_gather(collect *k, comm *c, int frame, float *img,
+                   const bswap_rect *own, int w, int h, msg_timing *times)
 {
     unsigned char seen[MSG_MAX_PES];
     msg_piece m;
     int i, rc, from;
     char e[200];
 
-    memset(out, 0, (size_t)w * (size_t)h * 4 * sizeof(float));
+    /* my rect stays where binary-swap left it */
+    clear_outside(img, w, h, own);
     memset(seen, 0, sizeof seen);
-    if (!bswap_rect_empty(own)) {
-        int y;
-        size_t rw = (size_t)(own->x1 - own->x0) * 4;
-        for (y = own->y0; y < own->y1; y++)
-            memcpy(out + ((size_t)y * (size_t)w + (size_t)own->x0) * 4,
-                   own_img + ((size_t)y * (size_t)w + (size_t)own->x0) * 4,
-                   rw * sizeof(float));
-    }
     for (i = 1; i < c->size; i++) {
         void *buf;
         size_t len;
@@ -213,7 +223,7 @@ int collect_gather(collect *k, comm *c, int frame, const float *own_img,
         } else {
             rows = (const float *)m.data;
         }
-        place(out, w, &m, rows);
+        place(img, w, &m, rows);
     }
     return 0;
 }

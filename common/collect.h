@@ -48,12 +48,13 @@ void collect_free(collect *k);
 int collect_send(collect *k, comm *c, int frame, const float *img, int w,
                  const bswap_rect *data, int use_zlib, const msg_timing *t);
 
-/* PE 0: place its own data rect (from own_img) into out (w*h*4 floats,
- * cleared first), then receive the pieces of the other c->size-1 PEs and
- * place them.  times[pe] (size c->size, may be NULL) receives every PE's
- * timing (times[0] is left alone).  Returns 0 or COMM_ERR_*. */
-int collect_gather(collect *k, comm *c, int frame, const float *own_img,
-                   const bswap_rect *own, float *out, int w, int h,
-                   msg_timing *times);
+/* PE 0: assemble the intermediate image in img (w*h*4 floats), which
+ * holds PE 0's own data rect own: clear everything outside own, then
+ * receive the pieces of the other c->size-1 PEs and place them.  In
+ * place, so no second image is touched or copied.  times[pe] (size
+ * c->size, may be NULL) receives every PE's timing (times[0] is left
+ * alone).  Returns 0 or COMM_ERR_*. */
+int collect_gather(collect *k, comm *c, int frame, float *img,
+                   const bswap_rect *own, int w, int h, msg_timing *times);
 
 #endif

@@ -799,7 +799,8 @@ static void get_timing(msg_rd *r, msg_timing *t)
 
 /* ---- piece ---- */
 
-int msg_pack_piece(msg_buf *b, const msg_piece *m, const void *data)
+/* A piece's message up to its payload. */
+static void put_piece_head(msg_buf *b, const msg_piece *m)
 {
     msg_buf_reset(b);
     msg_put_header(b, MSG_TAG_PIECE);
@@ -813,8 +814,36 @@ int msg_pack_piece(msg_buf *b, const msg_piece *m, const void *data)
     msg_put_u64(b, m->raw_len);
     msg_put_u64(b, m->data_len);
     put_timing(b, &m->t);
-    msg_put_bytes(b, data, (size_t)m->data_len);
+}
+
+int msg_pack_piece(msg_buf *b, const msg_piece *m, const void *data,
+                   size_t row_bytes, size_t stride)
+{
+    const unsigned char *src = data;
+    unsigned char *q;
+    size_t left = (size_t)m->data_len;
+
+    put_piece_head(b, m);
+    q = msg_put_space(b, left);
+    for (; q && left > 0 && row_bytes > 0; src += stride) {
+        size_t n = left < row_bytes ? left : row_bytes;
+        memcpy(q, src, n);
+        q += n;
+        left -= n;
+    }
     return finish(b);
+}
+
+size_t msg_piece_size(const msg_piece *m)
+{
+    msg_buf b;
+    size_t n;
+
+    msg_buf_init(&b);
+    put_piece_head(&b, m);
+    n = b.err ? 0 : b.len + (size_t)m->data_len;
+    msg_buf_free(&b);
+    return n;
 }
 
 int msg_unpack_piece(msg_piece *m, const void *buf, size_t len, char *err,

@@ -228,8 +228,14 @@ int msg_unpack_frame(msg_frame *f, vp_params *p, const void *buf,
                      size_t len, char *err, size_t errlen);
 int msg_pack_quit(msg_buf *b);
 int msg_unpack_quit(const void *buf, size_t len, char *err, size_t errlen);
-/* data (data_len bytes) is appended after the header. */
-int msg_pack_piece(msg_buf *b, const msg_piece *m, const void *data);
+/* The payload (m->data_len bytes) is appended after the header, read as
+ * rows of row_bytes bytes, each stride bytes after the one before (a
+ * block in one piece: row_bytes = stride = data_len), so that a rect of
+ * an image is packed straight from the image. */
+int msg_pack_piece(msg_buf *b, const msg_piece *m, const void *data,
+                   size_t row_bytes, size_t stride);
+/* The length msg_pack_piece gives m's message (0 on no memory). */
+size_t msg_piece_size(const msg_piece *m);
 int msg_unpack_piece(msg_piece *m, const void *buf, size_t len, char *err,
                      size_t errlen);
 /* pixels: width*height*4 floats or *3 or *4 bytes, as m->format says */

@@ -56,7 +56,6 @@ void pe_free(pe *p)
     free(p->vol);
     free(p->voxels);
     free(p->img);
-    free(p->full);
     free(p->final);
     free(p->final8);
     free(p->ahead_buf);
@@ -271,7 +270,6 @@ int pe_composite(pe *p, int frame, const int *order, int w, int h,
                  bswap_rect *bbox)
 {
     msg_timing *t = &p->times[p->c->rank];
-    size_t n = (size_t)w * (size_t)h * 4;
     double t0;
     int rc;
 
@@ -290,10 +288,7 @@ int pe_composite(pe *p, int frame, const int *order, int w, int h,
         return 0;
     }
     t0 = clk_mono_ms();
-    if (reserve(p, &p->full, &p->full_cap, n ? n : 4))
-        return PE_ERR_NOMEM;
-    rc = collect_gather(&p->col, p->c, frame, p->img, bbox, p->full, w, h,
-                        p->times);
+    rc = collect_gather(&p->col, p->c, frame, p->img, bbox, w, h, p->times);
     if (rc)
         return fail(p, PE_ERR_COMM, "frame %d: %s", frame, p->col.err);
     /* collect ends when the intermediate image is assembled; the single
@@ -343,7 +338,7 @@ static int warp_send(pe *p, int frame, unsigned what, int w, int h)
     if (reserve(p, &p->final, &p->final_cap, fn))
         return PE_ERR_NOMEM;
     t0 = clk_mono_ms();
-    if (vp_warp(p->ctx, p->full, w, h, p->final) < 0)
+    if (vp_warp(p->ctx, p->img, w, h, p->final) < 0)
         return fail(p, PE_ERR_RENDER, "frame %d: warp: %s", frame,
                     vp_error(p->ctx));
     t->warp_ms = clk_mono_ms() - t0;

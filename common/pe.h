@@ -59,10 +59,9 @@ typedef struct pe {
     vp_context *ctx;        /* owned */
     void *voxels;           /* owned: my brick plus ghost border */
     vp_params p;            /* current parameters */
-    float *img;             /* owned: my intermediate image copy */
+    float *img;             /* owned: my intermediate image copy; at
+                             * PE 0 the assembled one after collect */
     size_t img_cap;         /* floats */
-    float *full;            /* owned, PE 0: assembled intermediate */
-    size_t full_cap;
     float *final;           /* owned, PE 0: warped image */
     size_t final_cap;
     unsigned char *final8;  /* owned, PE 0: it in 8 bits (MSG_FR_RGB8,
@@ -135,7 +134,7 @@ int pe_image_reserve(pe *p, int w, int h);
 /* Composite p->img (w x h, *bbox its non-empty rectangle) with the other
  * PEs' by binary-swap in visibility order (order[k] = rank at position k,
  * the same on every PE), then collect: PE 0 assembles the intermediate
- * image in p->full, the others send their piece with p->times[rank].
+ * image in p->img, the others send their piece with p->times[rank].
  * Sets p->region, and the composite/collect fields of p->times[rank].
  * 0 or PE_ERR_COMM / PE_ERR_NOMEM. */
 int pe_composite(pe *p, int frame, const int *order, int w, int h,

@@ -86,7 +86,7 @@ int main(int argc, char **argv)
     pc.x1 = 2;
     pc.y1 = 2;
     pc.raw_len = pc.data_len = sizeof data;
-    msg_pack_piece(&b, &pc, data);
+    msg_pack_piece(&b, &pc, data, sizeof data, sizeof data);
     put(dir, "piece", 5, &b);
     memset(&im, 0, sizeof im);
     memset(px, 0, sizeof px);

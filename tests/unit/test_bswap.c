@@ -66,7 +66,7 @@ static int pe_main(comm *c, void *arg)
         s->bytes[c->rank] = p.bs.bytes_sent;
         s->region[c->rank] = p.region;
         if (c->rank == 0)
-            memcpy(s->result, p.full, (size_t)s->w * s->h * 16);
+            memcpy(s->result, p.img, (size_t)s->w * s->h * 16);
     }
     if (rc)
         fprintf(stderr, "pe %d: %s\n", c->rank, p.err);

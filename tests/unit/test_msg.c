@@ -198,13 +198,28 @@ static void test_piece_image_error(void)
     m.raw_len = m.data_len = sizeof px;
     m.t.render_ms = 12.5;
     m.t.composite_bytes = 999;
-    msg_pack_piece(&b, &m, px);
+    msg_pack_piece(&b, &m, px, sizeof px, sizeof px);
     rc = msg_unpack_piece(&z, b.p, b.len, err, sizeof err);
     tap_ok(rc == 0 && z.pe == 2 && z.x1 == 6 && z.t.render_ms == 12.5
            && z.t.composite_bytes == 999
-           && memcmp(z.data, px, sizeof px) == 0, "piece round trip");
+           && memcmp(z.data, px, sizeof px) == 0
+           && msg_piece_size(&m) == b.len, "piece round trip, %zu bytes "
+           "as msg_piece_size says (%zu)", b.len, msg_piece_size(&m));
+    {   /* the same 2x3 rect packed straight out of a 5-pixel-wide image:
+         * its rows are px's */
+        float wide[3 * 5 * 4];
+        int y;
+        memset(wide, 0, sizeof wide);
+        for (y = 0; y < 3; y++)
+            memcpy(wide + (y * 5 + 1) * 4, px + y * 2 * 4, 2 * 16);
+        msg_pack_piece(&b, &m, wide + 4, 2 * 16, 5 * 16);
+        rc = msg_unpack_piece(&z, b.p, b.len, err, sizeof err);
+        tap_ok(rc == 0 && z.data_len == sizeof px
+               && memcmp(z.data, px, sizeof px) == 0, "piece packed from "
+               "rows 80 bytes apart equals the contiguous one");
+    }
     m.raw_len = 10;
-    msg_pack_piece(&b, &m, px);
+    msg_pack_piece(&b, &m, px, sizeof px, sizeof px);
     rc = msg_unpack_piece(&z, b.p, b.len, err, sizeof err);
     tap_ok(rc == -1 && strstr(err, "raw length 10") != NULL,
            "piece with inconsistent length rejected: %s", err);
