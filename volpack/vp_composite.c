@@ -76,7 +76,8 @@ static int slices_prepare(vp_context *ctx)
 }
 
 /* Zero the nonempty spans of padded rows [p0, p1) of slice s (and their
- * nonempty bits). */
+ * nonempty bits, which only a frame with nz_on sets: the slice is
+ * cleared in the frame that filled it). */
 static void rows_clear(vp_context *ctx, vp_slice *s, size_t p0, size_t p1)
 {
     size_t pw = vp__nb_perm(ctx, 0) + 2;
@@ -86,7 +87,8 @@ static void rows_clear(vp_context *ctx, vp_slice *s, size_t p0, size_t p1)
                    (size_t)s->sx0[j] * ctx->vst, 0,
                    (size_t)(s->sx1[j] - s->sx0[j]) * ctx->vst *
                    sizeof(float));
-            memset(vp__slice_nz(s, j), 0, s->nz_wpr * sizeof(uint64_t));
+            if (ctx->nz_on)
+                memset(vp__slice_nz(s, j), 0, s->nz_wpr * sizeof(uint64_t));
         }
         s->sx0[j] = 1;
         s->sx1[j] = 0;
@@ -149,31 +151,37 @@ static vp_slice *slice_get(vp_context *ctx, int k, int keep)
     return s;
 }
 
+/* Widen the cells [*c0, *c1) (*n: any yet) by those padded row p of ss
+ * touches. */
+static inline void cells_add(const vp_slice *ss, long p, int *n, int *c0,
+                             int *c1)
+{
+    int u0 = ss->sx0[p] - 1, u1 = ss->sx1[p];
+    if (u0 + 1 >= u1)
+        return;
+    if (!*n) {
+        *c0 = u0;
+        *c1 = u1;
+        *n = 1;
+    } else {
+        if (u0 < *c0) *c0 = u0;
+        if (u1 > *c1) *c1 = u1;
+    }
+}
+
 /* The cells row lj (padded local perm j) of the plane samples: the union
  * of the nonempty voxel spans of the slice rows read (a voxel span [x0,
  * x1) touches the cell corners [x0 - 1, x1)), as padded local corners
  * [*c0, *c1); 0 when there is none. */
-static int cells(const vp_slice *s0, const vp_slice *s1, long lj, int *c0,
-                 int *c1)
+static inline int cells(const vp_slice *s0, const vp_slice *s1, long lj,
+                        int *c0, int *c1)
 {
     int n = 0;
-    for (int q = 0; q < 4; q++) {
-        const vp_slice *ss = q < 2 ? s0 : s1;
-        long u0, u1;
-        if (!ss)
-            break;
-        u0 = ss->sx0[lj + (q & 1)] - 1;
-        u1 = ss->sx1[lj + (q & 1)];
-        if (u0 + 1 >= u1)
-            continue;
-        if (!n) {
-            *c0 = (int)u0;
-            *c1 = (int)u1;
-            n = 1;
-        } else {
-            if (u0 < *c0) *c0 = (int)u0;
-            if (u1 > *c1) *c1 = (int)u1;
-        }
+    cells_add(s0, lj, &n, c0, c1);
+    cells_add(s0, lj + 1, &n, c0, c1);
+    if (s1) {
+        cells_add(s1, lj, &n, c0, c1);
+        cells_add(s1, lj + 1, &n, c0, c1);
     }
     return n;
 }
@@ -181,8 +189,8 @@ static int cells(const vp_slice *s0, const vp_slice *s1, long lj, int *c0,
 /* The same for the post path: only cells whose voxels are all filled, in
  * every row read (the intersection of the spans; a voxel span [x0, x1)
  * holds the corners [x0, x1 - 1)). */
-static int cells_post(const vp_slice *s0, const vp_slice *s1, long lj,
-                      int *c0, int *c1)
+static inline int cells_post(const vp_slice *s0, const vp_slice *s1,
+                             long lj, int *c0, int *c1)
 {
     int lo = 0, hi = 1 << 30;
     for (int q = 0; q < 4; q++) {
@@ -309,12 +317,13 @@ static void plane_rows(vp_context *ctx, const vp_plane *pl,
     for (long b = b0; b < b1; b++) {
         float wy;
         long fj = plane_fj(pl, b, &wy), lj;
-        int c0, c1;
+        int c0 = 0, c1 = 0;
         vp_row r;
         if (fj < pl->clj || fj >= pl->chj)
             continue;
         lj = fj - pl->j0 + 1;
-        if (!(pl->is_post ? cells_post : cells)(s0, s1, lj, &c0, &c1))
+        if (!(pl->is_post ? cells_post(s0, s1, lj, &c0, &c1)
+                          : cells(s0, s1, lj, &c0, &c1)))
             continue;
         /* cells as global corners, owned only */
         r.x0 = c0 - 1 + pl->i0;

@@ -797,10 +797,13 @@ static void shade_span(const vp_context *ctx, const vp_rle *r, size_t vx,
  * reads it for an opaque pixel). */
 /* vp__rle_fill's body; hot (a constant at each call) inlines the span
  * loop for palette-coded opacities (grey, constant colour, shaded: the
- * common case, VolPack's rendervolume scene), else calls shade_span. */
+ * common case, VolPack's rendervolume scene), else calls shade_span;
+ * clip (a constant too) when the owned cells may end inside a run (a
+ * brick holding a margin beyond its cuts), else no run is tested for
+ * it. */
 static inline __attribute__((always_inline)) void
 rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
-              const int hot)
+              const int hot, const int clip)
 {
     const vp_rle *r = &ctx->rle[ctx->v.axis];
     size_t kk = (size_t)k - vp__nb_lo_perm(ctx, 2), pw = r->ni + 2;
@@ -828,8 +831,8 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
         const uint16_t *run = &r->runs[r->sl_run[kk] + r->rr_run[rq]];
         const uint16_t *rend = &r->runs[r->sl_run[kk] + r->rr_run[rq + 1]];
         size_t vx = r->sl_vox[kk] + r->rr_vox[rq];
-        float *px = vp__slice_row(s, j + 1, pw, vs);
-        uint64_t *nz = ctx->nz_on ? vp__slice_nz(s, j + 1) : NULL;
+        float *px;
+        uint64_t *nz;
         size_t i = 0;
         int x0 = -1, x1 = -1;
         long nn = -1;       /* first voxel >= i that a non-opaque pixel
@@ -840,6 +843,8 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
             continue;
         if (skip && !vp__vis_rows_at(ctx, ibk, jbk, j0 + (long)j, i0, &vr))
             continue;
+        px = vp__slice_row(s, j + 1, pw, vs);
+        nz = ctx->nz_on ? vp__slice_nz(s, j + 1) : NULL;
         while (run < rend) {
             i += *run++;
             if (run >= rend)
@@ -847,7 +852,7 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
             {
                 /* the part [a, e) of the run [i, end) to shade */
                 size_t len = *run++, end = i + len, a = i, e = end;
-                if (len && (i < ilo || end > ihi)) {
+                if (clip && len && (i < ilo || end > ihi)) {
                     /* a run reaching outside the owned cells: its part
                      * inside, shaded whole */
                     a = i > ilo ? i : ilo;
@@ -889,8 +894,12 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s, size_t j0,
                   size_t j1)
 {
     const vp_rle *r = &ctx->rle[ctx->v.axis];
-    if (ctx->grey && ctx->sh_mode == 1 && r->vq && r->vn)
-        rle_fill_body(ctx, k, s, j0, j1, 1);
+    long cl, ch, i0 = (long)vp__nb_lo_perm(ctx, 0);
+    vp__brick_cells(ctx, 0, &cl, &ch);
+    if (cl > i0 || ch + 1 - i0 < (long)r->ni)
+        rle_fill_body(ctx, k, s, j0, j1, 0, 1);
+    else if (ctx->grey && ctx->sh_mode == 1 && r->vq && r->vn)
+        rle_fill_body(ctx, k, s, j0, j1, 1, 0);
     else
-        rle_fill_body(ctx, k, s, j0, j1, 0);
+        rle_fill_body(ctx, k, s, j0, j1, 0, 0);
 }
