@@ -749,13 +749,15 @@ shade_span_g(const vp_context *ctx, const vp_rle *r, size_t vx, size_t n,
         return;
     }
     if (!ctx->grey && ctx->sh_mode == 1) {
+        /* four floats at once: the entry's colour and the next float
+         * (sh_comb ends in one more), times a; then the alpha over it */
         const float *restrict t = ctx->sh_comb;
         for (size_t q = 0; q < n; q++) {
-            const float *col = &t[(size_t)(vn ? vn[q] : VP_NZERO) * 3];
             float a = SPAN_A(q);
-            px[4 * q] = a * col[0];
-            px[4 * q + 1] = a * col[1];
-            px[4 * q + 2] = a * col[2];
+            vf4 c;
+            memcpy(&c, &t[(size_t)(vn ? vn[q] : VP_NZERO) * 3], sizeof c);
+            c *= a;
+            memcpy(&px[4 * q], &c, sizeof c);
             px[4 * q + 3] = a;
         }
         return;

@@ -55,6 +55,11 @@
 /* Opacity correction table resolution over alpha in [0, 1]. */
 #define VP_OCLEVELS 4096
 
+/* Four lanes of float, GCC/Clang vector extensions (SSE2 on x86-64,
+ * plain code elsewhere): the shading tables (vp_shade.c) and the
+ * colour fill's voxels (vp_encode.c). */
+typedef float vf4 __attribute__((vector_size(16)));
+
 /* One classified voxel (8 bytes): opacity (float: tiny opacities over
  * thousands of slices must not be quantised), normal code, colour index
  * (scalar for integer types, bin for float). */
@@ -267,7 +272,9 @@ struct vp_context {
     float *sh_diff;             /* VP_NCODES*3 diffuse per normal, OWNED */
     float *sh_spec;             /* VP_NCODES*3 specular, OWNED */
     float *sh_comb;             /* VP_NCODES*3 min(1, ambient + c*diffuse +
-                                   specular) for a constant colour c, OWNED */
+                                   specular) for a constant colour c, and
+                                   one float 0 after (so that four floats
+                                   load from any entry), OWNED */
     float *sh_comb1;            /* VP_NCODES: sh_comb's red channel, for
                                    grey frames (a smaller table), OWNED */
     int sh_mode;                /* 0 unshaded, 1 shaded constant colour

@@ -23,9 +23,8 @@
 
 #include "vp_internal.h"
 
-/* Four lanes of float, GCC/Clang vector extensions (SSE2 on x86-64,
- * plain code elsewhere): a shading table has 16384 independent entries. */
-typedef float vf4 __attribute__((vector_size(16)));
+/* A shading table has 16384 independent entries: four at a time (vf4,
+ * vp_internal.h, and its lanes as integers). */
 typedef int32_t vi4 __attribute__((vector_size(16)));
 
 static inline vf4 vf4_of(float a)
@@ -268,7 +267,7 @@ int vp__shade_update(vp_context *ctx)
         if (p->shading && ctx->ctab_const) {
             const float *tc = ctx->ctab;
             if (!ctx->sh_comb)
-                ctx->sh_comb = malloc(VP_NCODES * 3 * sizeof(float));
+                ctx->sh_comb = malloc((VP_NCODES * 3 + 1) * sizeof(float));
             if (!ctx->sh_comb1)
                 ctx->sh_comb1 = malloc(VP_NCODES * sizeof(float));
             if (!ctx->sh_comb || !ctx->sh_comb1)
@@ -280,6 +279,7 @@ int vp__shade_update(vp_context *ctx)
                                 + ctx->sh_spec[3 * i + c];
                     ctx->sh_comb[3 * i + c] = col < 1.0f ? col : 1.0f;
                 }
+            ctx->sh_comb[VP_NCODES * 3] = 0.0f;
             for (size_t i = 0; i < (size_t)VP_NCODES; i++)
                 ctx->sh_comb1[i] = ctx->sh_comb[i * 3];
             ctx->sh_mode = 1;
