@@ -20,18 +20,23 @@
  * axis 2's transposed.
  */
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "vp_internal.h"
 
-/* ---- the block pool (see vp_pool) ---- */
+/* ---- the block pool (see vp_pool) ----
+ * Two axes' copies are built at the same time (vp__rle_build), so the
+ * pool is taken and given back under a lock (a few dozen times a build;
+ * one lock for every context: never contended for long). */
+static pthread_mutex_t pool_mu = PTHREAD_MUTEX_INITIALIZER;
 #define POOL_HDR 16     /* header holding the usable size; keeps 16-byte
                            alignment */
 
 /* A block of at least bytes: the smallest pooled one that is not more
  * than twice too big, else fresh memory. */
-static void *pool_alloc(vp_pool *pl, size_t bytes)
+static void *pool_take(vp_pool *pl, size_t bytes)
 {
     int best = -1;
     char *b;
@@ -63,7 +68,7 @@ static size_t pool_size(const void *p)
 
 /* Give a block back (NULL-safe); when the pool is full the smallest
  * block goes back to the system. */
-static void pool_free(vp_pool *pl, void *p)
+static void pool_give(vp_pool *pl, void *p)
 {
     int slot = -1;
     char *b;
@@ -87,6 +92,22 @@ static void pool_free(vp_pool *pl, void *p)
     }
     pl->blk[slot] = b;
     pl->sz[slot] = pool_size(p);
+}
+
+static void *pool_alloc(vp_pool *pl, size_t bytes)
+{
+    void *p;
+    pthread_mutex_lock(&pool_mu);
+    p = pool_take(pl, bytes);
+    pthread_mutex_unlock(&pool_mu);
+    return p;
+}
+
+static void pool_free(vp_pool *pl, void *p)
+{
+    pthread_mutex_lock(&pool_mu);
+    pool_give(pl, p);
+    pthread_mutex_unlock(&pool_mu);
 }
 
 static void *pool_zalloc(vp_pool *pl, size_t bytes)
@@ -519,24 +540,30 @@ static void derive_plane(const vp_context *ctx, int c, size_t pl,
         decode_row(r2, c == 1 ? u : pl, c == 1 ? pl : u, &scr[u], ni);
 }
 
+/* The voxel count of the classification's copies when one is built,
+ * else NVOX_UNKNOWN (read before two axes are built at once). */
+#define NVOX_UNKNOWN ((size_t)-1)
+static size_t nvox_known(const vp_context *ctx)
+{
+    size_t nvk = NVOX_UNKNOWN;
+    for (int a = 0; a < 3; a++)
+        if (ctx->rle[a].built)
+            nvk = ctx->rle[a].nvox;
+    return nvk;
+}
+
 /* The arrays of axis c's copy at their first sizes.  When another axis
- * of the same classification is built, its voxel count is this one's
- * too (the same voxels), and a row of ni voxels holds at most 2 runs per
- * nonempty voxel plus one, so nothing grows; otherwise the last build of
- * this axis (a TF change rebuilds about the same) plus an eighth.
- * -1 on no memory. */
-static int enc_alloc(vp_context *ctx, int c, enc *e)
+ * of the same classification is built (nvk, its voxel count, is not
+ * NVOX_UNKNOWN), this one has the same voxels, and a row of ni voxels
+ * holds at most 2 runs per nonempty voxel plus one, so nothing grows;
+ * otherwise the last build of this axis (a TF change rebuilds about the
+ * same) plus an eighth.  -1 on no memory. */
+static int enc_alloc(vp_context *ctx, int c, size_t nvk, enc *e)
 {
     vp_rle *r = &ctx->rle[c];
     vp_pool *po = &ctx->pool;
-    size_t nrows = r->nj * r->nk, nvk = 0, hv, hr;
-    int known = 0;
-    for (int a = 0; a < 3; a++)
-        if (ctx->rle[a].built) {
-            known = 1;
-            nvk = ctx->rle[a].nvox;
-        }
-    if (known) {
+    size_t nrows = r->nj * r->nk, hv, hr;
+    if (nvk != NVOX_UNKNOWN) {
         hv = nvk + r->ni;
         hr = nrows + 2 * nvk + r->ni + 2;
     } else {
@@ -573,8 +600,10 @@ static int enc_alloc(vp_context *ctx, int c, enc *e)
  * a scratch plane of perm rows, and each finished row is run-length
  * encoded (enc_row); rows are stored in build order, found through
  * per-row offsets, then put in slice order (row_order, axis 0 only) and
- * the offsets compacted.  Errors: VP_ERR_NOMEM. */
-static int encode_axis(vp_context *ctx, int c)
+ * the offsets compacted.  nvk: nvox_known's, read before.  Writes only
+ * ctx->rle[c] and the pool, so that two axes can be encoded at once;
+ * -1 on no memory (the caller reports it). */
+static int encode_axis(vp_context *ctx, int c, size_t nvk)
 {
     vp_rle *r = &ctx->rle[c];
     vp_pool *po = &ctx->pool;
@@ -596,7 +625,7 @@ static int encode_axis(vp_context *ctx, int c)
     r->nj = nb[pm[1]];
     r->nk = nb[pm[2]];
     nrows = r->nj * r->nk;
-    ok = enc_alloc(ctx, c, &e) == 0;
+    ok = enc_alloc(ctx, c, nvk, &e) == 0;
     scr = pool_alloc(po, prow * r->ni * sizeof(vp_cvox));
     if (!derive && ctx->need_grad) {
         g.q = pool_alloc(po, UT * nb[0] * sizeof *g.q);
@@ -647,10 +676,9 @@ static int encode_axis(vp_context *ctx, int c)
     if (compact_rows(po, r))
         goto out_nomem;
     r->built = 1;
-    return VP_OK;
+    return 0;
 out_nomem:
-    return vp__fail(ctx, VP_ERR_NOMEM,
-                    "no memory for the classified volume (axis %d)", c);
+    return -1;
 }
 
 static int rle_build_axis(vp_context *ctx, int c);
@@ -661,26 +689,70 @@ void vp_classify_axes_set(vp_context *ctx, int all)
         ctx->rle_lazy = !all;
 }
 
+/* One axis encoded by a second thread (vp__rle_build). */
+typedef struct axis_job {
+    vp_context *ctx;        /* BORROWED; the job writes only rle[c] */
+    int c;                  /* the axis */
+    size_t nvk;             /* nvox_known's */
+    int rc;                 /* encode_axis's */
+} axis_job;
+
+static void *axis_job_run(void *arg)
+{
+    axis_job *j = arg;
+    j->rc = encode_axis(j->ctx, j->c, j->nvk);
+    return NULL;
+}
+
+/* What building axis c's copy from the volume or from another copy
+ * rebuilt (the stats' flags). */
+static void rle_built(vp_context *ctx)
+{
+    /* gradients (and normals) computed while classifying */
+    if (ctx->need_grad && !(ctx->gq && (ctx->nc || !ctx->need_norm)))
+        ctx->st.rebuilt |= VP_BUILT_GRADIENT |
+                           (ctx->need_norm ? VP_BUILT_NORMALS : 0u);
+    ctx->st.rebuilt |= VP_BUILT_CLASSIFIED;
+}
+
 /* Make the classified copies, reclassifying when the classification
  * changed: all three, as VolPack classifies its three copies, so that an
  * orbit never stalls at an axis switch (a transfer-function change pays
  * for three; mode octree is the path for exploring transfer functions),
  * axis 2 first, from the volume, then axes 0 and 1 transposed from it
- * (derive_plane: the gradients are computed once; axis 0's reordering
- * copy meets only axis 2, so the peak is that of the three finished
- * copies), then the pool's leftover blocks go back to the system; or
- * only the current axis when lazy.  Errors: VP_ERR_NOMEM. */
+ * (derive_plane: the gradients are computed once), the two at the same
+ * time in two threads (each reads only axis 2's copy and writes its
+ * own; the images do not depend on the order), then the pool's leftover
+ * blocks go back to the system; or only the current axis when lazy.
+ * Errors: VP_ERR_NOMEM. */
 int vp__rle_build(vp_context *ctx)
 {
-    int rc, built = 0;
+    int rc, built;
     if (ctx->rle_lazy)
         return rle_build_axis(ctx, ctx->v.axis);
-    for (int q = 0; q < 3; q++) {
-        int c = (q + 2) % 3;
-        built += !ctx->rle_valid || !ctx->rle[c].built;
+    built = !ctx->rle_valid || !ctx->rle[0].built || !ctx->rle[1].built ||
+            !ctx->rle[2].built;
+    if ((rc = rle_build_axis(ctx, 2)))
+        return rc;
+    if (!ctx->rle[0].built && !ctx->rle[1].built) {
+        axis_job j = { ctx, 1, nvox_known(ctx), 0 };
+        pthread_t th;
+        int threaded = pthread_create(&th, NULL, axis_job_run, &j) == 0;
+        int rc0 = encode_axis(ctx, 0, j.nvk);
+        if (threaded)
+            pthread_join(th, NULL);
+        else
+            axis_job_run(&j);
+        if (rc0 || j.rc) {
+            vp__rle_free(ctx);
+            return vp__fail(ctx, VP_ERR_NOMEM, "no memory for the "
+                            "classified volume (axis %d)", rc0 ? 0 : 1);
+        }
+        rle_built(ctx);
+    }
+    for (int c = 0; c < 2; c++)
         if ((rc = rle_build_axis(ctx, c)))
             return rc;
-    }
     if (built)
         vp__pool_destroy(&ctx->pool);
     return VP_OK;
@@ -689,22 +761,18 @@ int vp__rle_build(vp_context *ctx)
 /* The classified copy for principal axis c (vp__rle_build). */
 static int rle_build_axis(vp_context *ctx, int c)
 {
-    int rc;
     if (!ctx->rle_valid) {
         vp__rle_free(ctx);
         ctx->rle_valid = 1;
     }
     if (ctx->rle[c].built)
         return VP_OK;
-    if ((rc = encode_axis(ctx, c))) {
+    if (encode_axis(ctx, c, nvox_known(ctx))) {
         vp__rle_free(ctx);
-        return rc;
+        return vp__fail(ctx, VP_ERR_NOMEM,
+                        "no memory for the classified volume (axis %d)", c);
     }
-    /* gradients (and normals) computed while classifying */
-    if (ctx->need_grad && !(ctx->gq && (ctx->nc || !ctx->need_norm)))
-        ctx->st.rebuilt |= VP_BUILT_GRADIENT |
-                           (ctx->need_norm ? VP_BUILT_NORMALS : 0u);
-    ctx->st.rebuilt |= VP_BUILT_CLASSIFIED;
+    rle_built(ctx);
     return VP_OK;
 }
 
