@@ -110,6 +110,11 @@ static void pool_free(vp_pool *pl, void *p)
     pthread_mutex_unlock(&pool_mu);
 }
 
+/* Below twice this many planes an axis is classified by one thread. */
+#ifndef VP_SPLIT_PLANES
+#define VP_SPLIT_PLANES 4
+#endif
+
 static void *pool_zalloc(vp_pool *pl, size_t bytes)
 {
     void *p = pool_alloc(pl, bytes);
@@ -197,12 +202,14 @@ static void *enc_resize(vp_pool *po, void *p, size_t n, size_t want,
     return np;
 }
 
-/* Room for one more row (ni voxels, ni + 2 runs).  -1 on no memory. */
-static int enc_reserve(enc *e, size_t ni)
+/* Room for nr more runs and nv more voxels: each array grows to twice
+ * its size plus what is asked for, or to exactly what is needed when
+ * exact.  -1 on no memory. */
+static int enc_room(enc *e, size_t nr, size_t nv, int exact)
 {
     vp_rle *r = e->r;
-    if (e->nrun + ni + 2 > e->run_cap) {
-        size_t want = e->run_cap * 2 + ni + 2;
+    if (e->nrun + nr > e->run_cap) {
+        size_t want = exact ? e->nrun + nr : e->run_cap * 2 + nr;
         uint16_t *np = enc_resize(e->po, r->runs, e->nrun, want,
                                   sizeof *np);
         if (!np)
@@ -210,8 +217,8 @@ static int enc_reserve(enc *e, size_t ni)
         r->runs = np;
         e->run_cap = want;
     }
-    if (e->nv + ni > e->vox_cap) {
-        size_t want = e->vox_cap * 2 + ni, n = e->nv;
+    if (e->nv + nv > e->vox_cap) {
+        size_t want = exact ? e->nv + nv : e->vox_cap * 2 + nv, n = e->nv;
         void *a = r->vq ? enc_resize(e->po, r->vq, n, want, 2)
                         : enc_resize(e->po, r->va, n, want, 4);
         uint16_t *vn = r->vn ? enc_resize(e->po, r->vn, n, want, 2) : NULL;
@@ -227,6 +234,12 @@ static int enc_reserve(enc *e, size_t ni)
         e->vox_cap = want;
     }
     return 0;
+}
+
+/* Room for one more row (ni voxels, ni + 2 runs).  -1 on no memory. */
+static int enc_reserve(enc *e, size_t ni)
+{
+    return enc_room(e, ni + 2, ni, 0);
 }
 
 /* More than VP_PAL_MAX distinct opacities: the voxels coded so far become
@@ -248,32 +261,39 @@ static int enc_to_float(enc *e)
     return 0;
 }
 
-/* Store opacity a as voxel e->nv.  -1 on no memory. */
-static inline int enc_opacity(enc *e, float a)
+/* The palette index of opacity a, added when new; -1 when the palette
+ * is full. */
+static inline long pal_index(enc *e, float a)
 {
     vp_rle *r = e->r;
     uint32_t u, h;
-    if (!r->vq) {
-        r->va[e->nv] = a;
-        return 0;
-    }
     memcpy(&u, &a, sizeof u);
     h = (u * 2654435761u) >> 15;    /* top 17 bits */
     while (e->used[h] && e->key[h] != u)
         h = (h + 1) & (PAL_SLOTS - 1);
     if (!e->used[h]) {
-        if (r->npal == VP_PAL_MAX) {
-            if (enc_to_float(e))
-                return -1;
-            r->va[e->nv] = a;
-            return 0;
-        }
+        if (r->npal == VP_PAL_MAX)
+            return -1;
         e->used[h] = 1;
         e->key[h] = u;
         e->idx[h] = (uint16_t)r->npal;
         r->pal[r->npal++] = a;
     }
-    r->vq[e->nv] = e->idx[h];
+    return e->idx[h];
+}
+
+/* Store opacity a as voxel e->nv.  -1 on no memory. */
+static inline int enc_opacity(enc *e, float a)
+{
+    vp_rle *r = e->r;
+    long q;
+    if (r->vq && (q = pal_index(e, a)) >= 0) {
+        r->vq[e->nv] = (uint16_t)q;
+        return 0;
+    }
+    if (r->vq && enc_to_float(e))
+        return -1;
+    r->va[e->nv] = a;
     return 0;
 }
 
@@ -552,6 +572,44 @@ static size_t nvox_known(const vp_context *ctx)
     return nvk;
 }
 
+/* The run and voxel arrays of r (hv voxels, hr runs) and the palette,
+ * an encoder e for them.  -1 on no memory (what was allocated is in r
+ * and e). */
+static int enc_alloc_vox(vp_context *ctx, vp_rle *r, size_t hv, size_t hr,
+                         enc *e)
+{
+    vp_pool *po = &ctx->pool;
+    memset(e, 0, sizeof *e);
+    e->r = r;
+    e->po = po;
+    e->run_cap = hr;
+    e->vox_cap = hv;
+    r->va = NULL;
+    r->npal = 0;
+    r->runs = pool_alloc(po, hr * sizeof(uint16_t));
+    r->vq = pool_alloc(po, hv * sizeof(uint16_t));
+    r->pal = pool_alloc(po, VP_PAL_MAX * sizeof(float));
+    r->vn = ctx->need_norm ? pool_alloc(po, hv * sizeof(uint16_t)) : NULL;
+    r->vc = !ctx->ctab_const ? pool_alloc(po, hv * sizeof(uint16_t)) : NULL;
+    e->key = pool_alloc(po, PAL_SLOTS * sizeof *e->key);
+    e->idx = pool_alloc(po, PAL_SLOTS * sizeof *e->idx);
+    e->used = pool_zalloc(po, PAL_SLOTS);
+    return !r->runs || !r->vq || !r->pal || (ctx->need_norm && !r->vn) ||
+           (!ctx->ctab_const && !r->vc) || !e->key || !e->idx || !e->used
+           ? -1 : 0;
+}
+
+/* Give back an encoder's palette hash. */
+static void enc_free(enc *e)
+{
+    pool_free(e->po, e->key);
+    pool_free(e->po, e->idx);
+    pool_free(e->po, e->used);
+    e->key = NULL;
+    e->idx = NULL;
+    e->used = NULL;
+}
+
 /* The arrays of axis c's copy at their first sizes.  When another axis
  * of the same classification is built (nvk, its voxel count, is not
  * NVOX_UNKNOWN), this one has the same voxels, and a row of ni voxels
@@ -572,37 +630,150 @@ static int enc_alloc(vp_context *ctx, int c, size_t nvk, enc *e)
         if (hv < 4096) hv = 4096;
         if (hr < nrows * 2 + 64) hr = nrows * 2 + 64;
     }
-    memset(e, 0, sizeof *e);
-    e->r = r;
-    e->po = po;
-    e->run_cap = hr;
-    e->vox_cap = hv;
     r->row_run = pool_alloc(po, (nrows + 1) * sizeof(size_t));
     r->row_vox = pool_alloc(po, (nrows + 1) * sizeof(size_t));
     r->row_nrun = pool_alloc(po, nrows * sizeof(uint32_t));
     r->row_nvox = pool_alloc(po, nrows * sizeof(uint32_t));
-    r->runs = pool_alloc(po, hr * sizeof(uint16_t));
-    r->vq = pool_alloc(po, hv * sizeof(uint16_t));
-    r->pal = pool_alloc(po, VP_PAL_MAX * sizeof(float));
-    r->vn = ctx->need_norm ? pool_alloc(po, hv * sizeof(uint16_t)) : NULL;
-    r->vc = !ctx->ctab_const ? pool_alloc(po, hv * sizeof(uint16_t)) : NULL;
-    e->key = pool_alloc(po, PAL_SLOTS * sizeof *e->key);
-    e->idx = pool_alloc(po, PAL_SLOTS * sizeof *e->idx);
-    e->used = pool_zalloc(po, PAL_SLOTS);
-    return !r->row_run || !r->row_vox || !r->row_nrun || !r->row_nvox ||
-           !r->runs || !r->vq || !r->pal || (ctx->need_norm && !r->vn) ||
-           (!ctx->ctab_const && !r->vc) || !e->key || !e->idx || !e->used
-           ? -1 : 0;
+    return enc_alloc_vox(ctx, r, hv, hr, e) || !r->row_run ||
+           !r->row_vox || !r->row_nrun || !r->row_nvox ? -1 : 0;
 }
 
-/* Encode principal axis c: the need-box is classified plane by plane in
- * storage order (cache friendly whatever the axis, classify_plane) into
- * a scratch plane of perm rows, and each finished row is run-length
- * encoded (enc_row); rows are stored in build order, found through
- * per-row offsets, then put in slice order (row_order, axis 0 only) and
- * the offsets compacted.  nvk: nvox_known's, read before.  Writes only
- * ctx->rle[c] and the pool, so that two axes can be encoded at once;
- * -1 on no memory (the caller reports it). */
+/* Row (k, j) of axis c's copy of scratch row q of plane pl. */
+static size_t plane_row(int c, size_t nj, size_t pl, size_t q)
+{
+    return c == 0 ? q * nj + pl : pl * nj + q;
+}
+
+/* Planes [pl0, pl1) of axis c (z planes for c = 2 and 0, y planes for
+ * c = 1) classified from the volume, or transposed from axis 2's copy
+ * when it is built, into a scratch plane of perm rows, each finished row
+ * run-length encoded by e (enc_row).  -1 on no memory. */
+static int encode_planes(const vp_context *ctx, int c, enc *e, size_t pl0,
+                         size_t pl1)
+{
+    vp_rle *r = e->r;
+    vp_pool *po = e->po;
+    size_t nb0 = ctx->nb_hi[0] - ctx->nb_lo[0];
+    size_t prow = c == 0 ? nb0 : r->nj;     /* scratch rows per plane */
+    int derive = c != 2 && ctx->rle[2].built;
+    vp_cvox *scr = pool_alloc(po, prow * r->ni * sizeof *scr);
+    grad_rows g = { NULL, NULL };
+    int ok = scr != NULL;
+    if (!derive && ctx->need_grad) {
+        g.q = pool_alloc(po, UT * nb0 * sizeof *g.q);
+        g.n = pool_alloc(po, UT * nb0 * sizeof *g.n);
+        ok = ok && g.q && g.n;
+    }
+    for (size_t pl = pl0; ok && pl < pl1; pl++) {
+        if (derive)
+            derive_plane(ctx, c, pl, scr, r->ni);
+        else
+            classify_plane(ctx, c, pl, scr, r->ni, &g);
+        for (size_t q = 0; ok && q < prow; q++)
+            ok = enc_row(e, &scr[q * r->ni],
+                         plane_row(c, r->nj, pl, q)) == 0;
+    }
+    pool_free(po, scr);
+    pool_free(po, g.q);
+    pool_free(po, g.n);
+    return ok ? 0 : -1;
+}
+
+/* Planes encoded by a second thread into their own arrays (r, sharing
+ * the copy's row arrays), with their own palette. */
+typedef struct plane_job {
+    const vp_context *ctx;  /* BORROWED */
+    int c;
+    size_t pl0, pl1;        /* the planes */
+    vp_rle r;               /* runs, voxels, palette OWNED; rows BORROWED */
+    enc e;
+    int rc;
+} plane_job;
+
+static void *plane_job_run(void *arg)
+{
+    plane_job *j = arg;
+    j->rc = encode_planes(j->ctx, j->c, &j->e, j->pl0, j->pl1);
+    return NULL;
+}
+
+/* Give back a job's arrays (NULL-safe fields). */
+static void plane_job_free(plane_job *j)
+{
+    vp_pool *po = j->e.po;
+    vp_rle *r1 = &j->r;
+    pool_free(po, r1->runs);
+    pool_free(po, r1->vq);
+    pool_free(po, r1->va);
+    pool_free(po, r1->pal);
+    pool_free(po, r1->vn);
+    pool_free(po, r1->vc);
+    enc_free(&j->e);
+}
+
+/* Append the job's runs and voxels (planes [j->pl0, j->pl1)) to e's:
+ * its opacities as indices of e's palette, or both as floats when the
+ * two palettes together hold more than VP_PAL_MAX (the opacities are
+ * the same floats either way), its rows' offsets moved past e's.  The
+ * job's arrays are given back.  -1 on no memory. */
+static int enc_merge(enc *e, plane_job *j, size_t prow)
+{
+    vp_rle *r = e->r, *r1 = &j->r;
+    size_t nr = e->nrun, nv = e->nv, n1 = j->e.nv;
+    uint16_t *map = NULL;
+    int rc = -1;
+    if (r->vq && r1->vq) {
+        map = pool_alloc(e->po, (r1->npal + 1) * sizeof *map);
+        if (!map)
+            goto out_free_job;
+        for (size_t p = 0; p < r1->npal && map; p++) {
+            long q = pal_index(e, r1->pal[p]);
+            if (q < 0) {
+                pool_free(e->po, map);
+                map = NULL;
+            } else {
+                map[p] = (uint16_t)q;
+            }
+        }
+    }
+    if (r->vq && !map && enc_to_float(e))
+        goto out_free_job;
+    if (enc_room(e, j->e.nrun, n1, 1))
+        goto out_free_job;
+    memcpy(&r->runs[nr], r1->runs, j->e.nrun * sizeof *r->runs);
+    for (size_t v = 0; v < n1; v++) {
+        if (map)
+            r->vq[nv + v] = map[r1->vq[v]];
+        else
+            r->va[nv + v] = r1->vq ? r1->pal[r1->vq[v]] : r1->va[v];
+    }
+    if (r->vn)
+        memcpy(&r->vn[nv], r1->vn, n1 * sizeof *r->vn);
+    if (r->vc)
+        memcpy(&r->vc[nv], r1->vc, n1 * sizeof *r->vc);
+    for (size_t pl = j->pl0; pl < j->pl1; pl++)
+        for (size_t q = 0; q < prow; q++) {
+            size_t row = plane_row(j->c, r->nj, pl, q);
+            r->row_run[row] += nr;
+            r->row_vox[row] += nv;
+        }
+    e->nrun += j->e.nrun;
+    e->nv += n1;
+    rc = 0;
+out_free_job:
+    pool_free(e->po, map);
+    plane_job_free(j);
+    return rc;
+}
+
+/* Encode principal axis c: the need-box's planes in storage order
+ * (cache friendly whatever the axis, encode_planes); from the volume,
+ * the second half of the planes in a second thread with its own arrays,
+ * appended after the join (enc_merge).  Rows are stored in build order,
+ * found through per-row offsets, then put in slice order (row_order,
+ * axis 0 only) and the offsets compacted.  nvk: nvox_known's, read
+ * before.  Writes only ctx->rle[c] and the pool, so that two axes can be
+ * encoded at once; -1 on no memory (the caller reports it). */
 static int encode_axis(vp_context *ctx, int c, size_t nvk)
 {
     vp_rle *r = &ctx->rle[c];
@@ -611,14 +782,10 @@ static int encode_axis(vp_context *ctx, int c, size_t nvk)
     size_t nb[3] = { ctx->nb_hi[0] - ctx->nb_lo[0],
                      ctx->nb_hi[1] - ctx->nb_lo[1],
                      ctx->nb_hi[2] - ctx->nb_lo[2] };
-    /* plane loop: z planes for c = 2 and 0, y planes for c = 1 */
     size_t nplanes = c == 1 ? nb[1] : nb[2];
-    size_t prow = c == 0 ? nb[0] : nb[pm[1]];   /* scratch rows per plane */
+    size_t prow = c == 0 ? nb[0] : nb[pm[1]];
     size_t nrows;
-    /* axes 0 and 1 are axis 2's copy transposed, when it is built */
     int derive = c != 2 && ctx->rle[2].built;
-    vp_cvox *scr;
-    grad_rows g = { NULL, NULL };
     enc e;
     int ok;
     r->ni = nb[pm[0]];
@@ -626,29 +793,35 @@ static int encode_axis(vp_context *ctx, int c, size_t nvk)
     r->nk = nb[pm[2]];
     nrows = r->nj * r->nk;
     ok = enc_alloc(ctx, c, nvk, &e) == 0;
-    scr = pool_alloc(po, prow * r->ni * sizeof(vp_cvox));
-    if (!derive && ctx->need_grad) {
-        g.q = pool_alloc(po, UT * nb[0] * sizeof *g.q);
-        g.n = pool_alloc(po, UT * nb[0] * sizeof *g.n);
-        ok = ok && g.q && g.n;
-    }
-    for (size_t pl = 0; ok && scr && pl < nplanes; pl++) {
-        if (derive)
-            derive_plane(ctx, c, pl, scr, r->ni);
+    if (ok && !derive && nplanes >= 2 * VP_SPLIT_PLANES) {
+        plane_job j;
+        pthread_t th;
+        int threaded;
+        memset(&j, 0, sizeof j);
+        j.ctx = ctx;
+        j.c = c;
+        j.pl0 = nplanes / 2;
+        j.pl1 = nplanes;
+        j.r = *r;
+        j.rc = enc_alloc_vox(ctx, &j.r, e.vox_cap / 2 + r->ni,
+                             e.run_cap / 2 + r->ni + 2, &j.e);
+        threaded = j.rc == 0 &&
+                   pthread_create(&th, NULL, plane_job_run, &j) == 0;
+        ok = encode_planes(ctx, c, &e, 0, j.pl0) == 0;
+        if (threaded)
+            pthread_join(th, NULL);
+        else if (j.rc == 0)
+            plane_job_run(&j);
+        if (ok && j.rc == 0)
+            ok = enc_merge(&e, &j, prow) == 0;
         else
-            classify_plane(ctx, c, pl, scr, r->ni, &g);
-        for (size_t q = 0; ok && q < prow; q++)
-            /* perm (k, j) of scratch row q */
-            ok = enc_row(&e, &scr[q * r->ni],
-                         c == 0 ? q * r->nj + pl : pl * r->nj + q) == 0;
+            plane_job_free(&j);
+        ok = ok && j.rc == 0;
+    } else if (ok) {
+        ok = encode_planes(ctx, c, &e, 0, nplanes) == 0;
     }
-    pool_free(po, scr);
-    pool_free(po, g.q);
-    pool_free(po, g.n);
-    pool_free(po, e.key);
-    pool_free(po, e.idx);
-    pool_free(po, e.used);
-    if (!ok || !scr)
+    enc_free(&e);
+    if (!ok)
         goto out_nomem;
     r->nruns = e.nrun;
     r->nvox = e.nv;
