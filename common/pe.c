@@ -374,9 +374,8 @@ int pe_frame(pe *p, const void *buf, size_t len)
     msg_timing *t = &p->times[p->c->rank];
     vp_interm im;
     bswap_rect bbox;
-    int order[MSG_MAX_PES], y, rc;
+    int order[MSG_MAX_PES], rc;
     double t0, c0;
-    size_t n, rw;
 
     if (p->vol == NULL)
         return fail(p, PE_ERR_MSG, "frame message before the volume");
@@ -411,7 +410,7 @@ int pe_frame(pe *p, const void *buf, size_t len)
 
     t0 = clk_mono_ms();
     c0 = clk_cpu_ms();
-    if (vp_render_interm(p->ctx, &im) < 0)
+    if (vp_render_interm_keep(p->ctx, &im) < 0)
         return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
                     vp_error(p->ctx));
     t->render_ms = clk_mono_ms() - t0;
@@ -423,25 +422,20 @@ int pe_frame(pe *p, const void *buf, size_t len)
         /* the work of this brick for this view, without the
          * classification and unaffected by other processes' load */
         t0 = clk_cpu_ms();
-        if (vp_render_interm(p->ctx, &im) < 0)
+        if (vp_render_interm_keep(p->ctx, &im) < 0)
             return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
                         vp_error(p->ctx));
         t->balance_ms = clk_cpu_ms() - t0;
     }
 
-    /* my copy of the intermediate image: zero outside the bbox */
-    n = (size_t)im.w * (size_t)im.h * 4;
+    /* my copy of the intermediate image, RGBA, zero outside the bbox
+     * (one pass over the frame; a grey one is expanded in the bbox) */
     if (pe_image_reserve(p, im.w, im.h))
         return PE_ERR_NOMEM;
-    memset(p->img, 0, n * sizeof(float));
+    if (vp_interm_copy(p->ctx, p->img, im.w, im.h) < 0)
+        return fail(p, PE_ERR_RENDER, "frame %d: %s", f.frame,
+                    vp_error(p->ctx));
     bbox.x0 = im.x0, bbox.y0 = im.y0, bbox.x1 = im.x1, bbox.y1 = im.y1;
-    if (!bswap_rect_empty(&bbox)) {
-        rw = (size_t)(bbox.x1 - bbox.x0) * 4;
-        for (y = bbox.y0; y < bbox.y1; y++) {
-            size_t off = ((size_t)y * (size_t)im.w + (size_t)bbox.x0) * 4;
-            memcpy(p->img + off, im.rgba + off, rw * sizeof(float));
-        }
-    }
 
     rc = brick_order(p, order);
     if (rc)

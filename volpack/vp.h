@@ -453,8 +453,23 @@ typedef struct vp_interm {
 
 /* Render the context's brick into its intermediate image.  The returned
  * vp_interm points into the context and stays valid until the next
- * render or free. */
+ * render or free; it is read-only (the next render clears only what
+ * this one wrote). */
 int vp_render_interm(vp_context *ctx, vp_interm *out);
+
+/* vp_render_interm without making the context's image RGBA: a grey
+ * frame stays in (luminance, alpha) pairs, and out->rgba is NULL (the
+ * frame and its box are set); vp_interm_copy then gives the RGBA image.
+ * For the parallel renderer's PEs, which copy the image anyway: the
+ * whole-frame expansion cost each PE as much as the whole volume's. */
+int vp_render_interm_keep(vp_context *ctx, vp_interm *out);
+
+/* The intermediate image of this context's last render (w x h, as that
+ * render's vp_interm) as premultiplied RGBA into dst (w*h*4 floats): the
+ * box's pixels, zero elsewhere; a grey frame is expanded within the box
+ * only.  Errors: VP_ERR_BAD_VALUE (no render yet, another size, dst
+ * NULL). */
+int vp_interm_copy(vp_context *ctx, float *dst, int w, int h);
 
 /* The intermediate frame geometry for the current view (same for every
  * brick); does not render. */

@@ -429,6 +429,24 @@ static int slice_banded(vp_context *ctx, int k)
     return VP_OK;
 }
 
+/* Zero the intermediate image for this frame (w x h, ctx->vst floats a
+ * pixel): where the frame before left the same layout, only the box it
+ * wrote, else the whole.  A brick's box is a part of the image, which
+ * each PE cleared whole every frame, as much as the whole volume's. */
+static void interm_clear(vp_context *ctx)
+{
+    const vp_view *v = &ctx->v;
+    size_t w = (size_t)v->w, vs = (size_t)ctx->vst;
+    if (ctx->zvs != ctx->vst || ctx->zw != v->w || ctx->zh != v->h) {
+        memset(ctx->interm, 0, w * (size_t)v->h * vs * sizeof(float));
+    } else if (ctx->bx0 < ctx->bx1) {
+        for (size_t y = (size_t)ctx->by0; y < (size_t)ctx->by1; y++)
+            memset(ctx->interm + (y * w + (size_t)ctx->bx0) * vs, 0,
+                   (size_t)(ctx->bx1 - ctx->bx0) * vs * sizeof(float));
+    }
+    ctx->zvs = 0;   /* known again when the composite completes */
+}
+
 /* Composite the brick's slices front to back into ctx->interm. */
 int vp__composite(vp_context *ctx)
 {
@@ -437,15 +455,20 @@ int vp__composite(vp_context *ctx)
     long kl, kh, nkg = (long)ctx->brick.dim[v->perm[2]];
     long knb = (long)ctx->nb_hi[v->perm[2]];
     size_t n = (size_t)v->w * (size_t)v->h * 4;
+    float *old = ctx->interm;
     ctx->interm = vp__grow(ctx->interm, &ctx->interm_cap, n, sizeof(float));
-    if (!ctx->interm)
+    if (!ctx->interm) {
+        ctx->zvs = 0;
         return vp__fail(ctx, VP_ERR_NOMEM,
                         "no memory for the %dx%d intermediate image", v->w,
                         v->h);
+    }
+    if (ctx->interm != old)
+        ctx->zvs = 0;
     /* a grey frame uses half of it until it is expanded */
     /* post-classified slices hold 4 values a voxel whatever the colour */
     ctx->vst = ctx->grey && ctx->p.mode != VP_MODE_POST ? 2 : 4;
-    memset(ctx->interm, 0, n / 4 * (size_t)ctx->vst * sizeof(float));
+    interm_clear(ctx);
     ctx->iw = v->w;
     ctx->ih = v->h;
     ctx->bx0 = v->w;
@@ -517,6 +540,10 @@ int vp__composite(vp_context *ctx)
     if (ctx->bx0 >= ctx->bx1 || ctx->by0 >= ctx->by1)
         ctx->bx0 = ctx->by0 = ctx->bx1 = ctx->by1 = 0;
     ctx->interm_vs = ctx->vst;
+    /* every pixel the kernels changed is inside the box they reported */
+    ctx->zw = v->w;
+    ctx->zh = v->h;
+    ctx->zvs = ctx->vst;
     if (ctx->vst == 2 && !ctx->keep_grey) {
         /* (luminance, alpha) pairs to RGBA, in place from the end */
         float *im = ctx->interm;
@@ -533,6 +560,7 @@ int vp__composite(vp_context *ctx)
             im[1] = im[2] = im[0];
         }
         ctx->interm_vs = 4;
+        ctx->zvs = 4;       /* zero pairs became zero pixels */
     }
     return VP_OK;
 }

@@ -331,6 +331,10 @@ struct vp_context {
     int keep_grey;              /* set by vp_render around compositing:
                                    leave a grey frame unexpanded */
     int bx0, by0, bx1, by1;     /* nonempty box of the last render */
+    int zw, zh, zvs;            /* interm's floats [0, zw * zh * zvs) are
+                                   zero outside the box above (laid out
+                                   zw x zh, zvs floats a pixel); zvs 0:
+                                   nothing known */
     uint64_t *opq;              /* opaque-pixel bitmap: opq_wpr words per
                                    intermediate row, bit a set when pixel a
                                    reached max_ray_opacity; bits at and past

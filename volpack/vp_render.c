@@ -7,6 +7,8 @@
  * composite the slices (vp_composite.c, its row kernels in vp_kernel.c)
  * and warp the intermediate image to the final one (vp_warp.c).
  */
+#include <string.h>
+
 #include "vp_internal.h"
 
 /* Build what the current mode needs, shade, and composite. */
@@ -71,16 +73,67 @@ int vp_render_interm(vp_context *ctx, vp_interm *out)
     return VP_OK;
 }
 
+/* vp_render_interm leaving a grey frame in (luminance, alpha) pairs. */
+static int render_keep(vp_context *ctx, vp_interm *out)
+{
+    int rc;
+    ctx->keep_grey = 1;
+    rc = vp_render_interm(ctx, out);
+    ctx->keep_grey = 0;
+    return rc;
+}
+
+int vp_render_interm_keep(vp_context *ctx, vp_interm *out)
+{
+    vp__begin(ctx);
+    int rc = render_keep(ctx, out);
+    if (rc == VP_OK)
+        out->rgba = NULL;
+    return rc;
+}
+
+int vp_interm_copy(vp_context *ctx, float *dst, int w, int h)
+{
+    vp__begin(ctx);
+    const float *im = ctx->interm;
+    size_t W = (size_t)w, vs = (size_t)ctx->interm_vs;
+    int x0 = ctx->bx0, x1 = ctx->bx1, y0 = ctx->by0, y1 = ctx->by1;
+    if (!im || w != ctx->iw || h != ctx->ih || !dst)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "vp_interm_copy: %dx%d image (expected the %dx%d "
+                        "of the last render)", w, h, ctx->iw, ctx->ih);
+    if (x0 >= x1)
+        y0 = y1 = 0;
+    /* rows above and below the box, then each box row: zero, the box's
+     * pixels, zero */
+    memset(dst, 0, (size_t)y0 * W * 4 * sizeof(float));
+    for (size_t y = (size_t)y0; y < (size_t)y1; y++) {
+        float *d = dst + y * W * 4;
+        const float *s = im + y * W * vs;
+        memset(d, 0, (size_t)x0 * 4 * sizeof(float));
+        if (vs == 4) {
+            memcpy(d + (size_t)x0 * 4, s + (size_t)x0 * 4,
+                   (size_t)(x1 - x0) * 4 * sizeof(float));
+        } else {
+            for (size_t x = (size_t)x0; x < (size_t)x1; x++) {
+                d[4 * x] = d[4 * x + 1] = d[4 * x + 2] = s[2 * x];
+                d[4 * x + 3] = s[2 * x + 1];
+            }
+        }
+        memset(d + (size_t)x1 * 4, 0, (W - (size_t)x1) * 4 * sizeof(float));
+    }
+    memset(dst + (size_t)y1 * W * 4, 0,
+           (size_t)(h - y1) * W * 4 * sizeof(float));
+    return VP_OK;
+}
+
 /* Render straight to the final image; a grey frame's intermediate image
  * is warped from its (luminance, alpha) form, without expanding it. */
 int vp_render(vp_context *ctx, float *out)
 {
     vp__begin(ctx);
     vp_interm im;
-    int rc;
-    ctx->keep_grey = 1;
-    rc = vp_render_interm(ctx, &im);
-    ctx->keep_grey = 0;
+    int rc = render_keep(ctx, &im);
     if (rc)
         return rc;
     return vp_warp(ctx, im.rgba, im.w, im.h, out);

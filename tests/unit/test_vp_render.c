@@ -11,6 +11,9 @@
  *     vp_over in k-d visibility order (vp_brick_order_key at each node),
  *     equals the whole-volume intermediate image within 1e-4.
  *  3. Small and odd cases render without error.
+ *  4. One context rendering frame after frame (it clears only what the
+ *     frame before wrote) equals fresh contexts bit for bit, through
+ *     vp_render_interm and vp_render_interm_keep + vp_interm_copy.
  */
 #include <math.h>
 #include <stdio.h>
@@ -297,6 +300,65 @@ static double brick_diff(const uint8_t *vol, const size_t dim[3], int P,
     return md;
 }
 
+/* ---- 4. one context frame after frame against fresh contexts ---- */
+
+/* A context that renders frame after frame clears only what the frame
+ * before wrote, and vp_interm_copy expands a grey frame within its box
+ * only: over a sequence that changes the view (all three principal
+ * axes), the colour kind (grey pairs, RGBA), the image size and the
+ * entry point (vp_render_interm, which expands in place, and
+ * vp_render_interm_keep), each frame's RGBA image must equal bit for bit
+ * that of a fresh context, which clears everything.  For the whole
+ * volume and for a brick owning half of it (x < 20).  Returns the number
+ * of frames that differ (-1 when a render fails). */
+static int reuse_diff(const uint8_t *vol, const size_t dim[3], int half)
+{
+    static const char axes[6] = { 'y', 'x', 'y', 'z', 'x', 'y' };
+    static const double degs[6] = { 25, 100, 80, 10, 30, 170 };
+    vp_context *ctx = vp_context_new();
+    vp_brick b;
+    vp_params p;
+    int bad = 0;
+    whole_brick(&b, dim);
+    if (half)
+        b.hi[0] = 20;
+    scene_params(&p, 1, 1.0f);
+    if (vp_volume_set(ctx, &b, VP_TYPE_UINT8, vol))
+        bad = -1;
+    for (int f = 0; f < 12 && bad >= 0; f++) {
+        vp_context *fresh = vp_context_new();
+        vp_interm im, ref;
+        float *cp = NULL;
+        int keep = f % 3 != 2;
+        rot(p.view, axes[f % 6], degs[f % 6]);
+        p.color.n = f % 4 == 3 ? 2 : 0;     /* colour ramp, or grey */
+        p.width = p.height = f == 7 ? 130 : 96;
+        if (vp_volume_set(fresh, &b, VP_TYPE_UINT8, vol) ||
+            vp_params_set(ctx, &p) || vp_params_set(fresh, &p) ||
+            (keep ? vp_render_interm_keep(ctx, &im)
+                  : vp_render_interm(ctx, &im)) ||
+            vp_render_interm(fresh, &ref) || im.w != ref.w ||
+            im.h != ref.h || !(cp = malloc((size_t)im.w * im.h * 4 *
+                                           sizeof(float))) ||
+            vp_interm_copy(ctx, cp, im.w, im.h)) {
+            tap_diag("frame %d: %s%s", f, vp_error(ctx), vp_error(fresh));
+            bad = -1;
+        } else if (memcmp(cp, ref.rgba, (size_t)im.w * im.h * 4 *
+                          sizeof(float)) ||
+                   (!keep && memcmp(im.rgba, ref.rgba, (size_t)im.w *
+                                    im.h * 4 * sizeof(float)))) {
+            tap_diag("frame %d (%s, %s) differs from a fresh context's", f,
+                     p.color.n ? "colour" : "grey",
+                     keep ? "keep + copy" : "expanded");
+            bad++;
+        }
+        free(cp);
+        vp_context_free(fresh);
+    }
+    vp_context_free(ctx);
+    return bad;
+}
+
 int main(void)
 {
     double e32, e64, e128, m32, m64, m128;
@@ -341,6 +403,18 @@ int main(void)
                        spv, (double)sc, flat ? "vp_brick_order on the "
                        "leaves" : "k-d tree order", md);
             }
+        }
+        free(vol);
+    }
+    {
+        size_t dim[3] = { 41, 36, 30 };
+        uint8_t *vol = blobs(dim);
+        for (int half = 0; half < 2; half++) {
+            int bad = reuse_diff(vol, dim, half);
+            tap_ok(bad == 0, "%s: 12 frames in one context (views, grey/"
+                   "colour, sizes, keep + copy / expanded) equal fresh "
+                   "contexts' bit for bit (%d differ)",
+                   half ? "half brick" : "whole volume", bad);
         }
         free(vol);
     }
