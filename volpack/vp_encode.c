@@ -1097,16 +1097,19 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
                 size_t len = *run++, end = i + len, a = i, e = end;
                 if (clip && len && (i < ilo || end > ihi)) {
                     /* a run reaching outside the owned cells: its part
-                     * inside, shaded whole */
+                     * inside */
                     a = i > ilo ? i : ilo;
                     e = end < ihi ? end : ihi;
-                } else if (skip && len) {
-                    /* from the run's first voxel some non-opaque pixel
-                     * reads; the rest of the run is shaded whole, which
-                     * is cheaper than testing every voxel */
-                    if (nn < (long)i + 1)
-                        nn = vp__first_needed(&vr, (long)i + 1);
-                    a = (long)end + 1 <= nn ? end : (size_t)nn - 1;
+                }
+                if (skip && a < e) {
+                    /* from the first voxel some non-opaque pixel reads
+                     * (of the part inside the owned cells too: shading
+                     * it whole cost a PE holding a margin 10-20 % more);
+                     * the rest is shaded whole, which is cheaper than
+                     * testing every voxel */
+                    if (nn < (long)a + 1)
+                        nn = vp__first_needed(&vr, (long)a + 1);
+                    a = (long)e + 1 <= nn ? e : (size_t)nn - 1;
                 }
                 if (a < e) {
                     if (hot)
@@ -1138,11 +1141,16 @@ void vp__rle_fill(vp_context *ctx, int k, vp_slice *s, size_t j0,
 {
     const vp_rle *r = &ctx->rle[ctx->v.axis];
     long cl, ch, i0 = (long)vp__nb_lo_perm(ctx, 0);
+    int hot = ctx->grey && ctx->sh_mode == 1 && r->vq && r->vn, clip;
     vp__brick_cells(ctx, 0, &cl, &ch);
-    if (cl > i0 || ch + 1 - i0 < (long)r->ni)
-        rle_fill_body(ctx, k, s, j0, j1, 0, 1);
-    else if (ctx->grey && ctx->sh_mode == 1 && r->vq && r->vn)
+    clip = cl > i0 || ch + 1 - i0 < (long)r->ni;
+    /* a PE holding a margin (clip) takes the inlined span loop too */
+    if (hot && clip)
+        rle_fill_body(ctx, k, s, j0, j1, 1, 1);
+    else if (hot)
         rle_fill_body(ctx, k, s, j0, j1, 1, 0);
+    else if (clip)
+        rle_fill_body(ctx, k, s, j0, j1, 0, 1);
     else
         rle_fill_body(ctx, k, s, j0, j1, 0, 0);
 }
