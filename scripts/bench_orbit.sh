@@ -26,7 +26,9 @@
 # copy (built once, about 1 GB in build/volcache, 4 GB per run),
 # BENCH_SIZES (default "512 1024"; quick "512"), BENCH_SCALES (the
 # volumes by upsampling factor, default "1 2 4", quick "1 2"; overrides
-# BENCH_8X), BENCH_E2E_ONLY=1 stops after table 1.  Upsampled copies are
+# BENCH_8X), BENCH_E2E_ONLY=1 stops after table 1, BENCH_MASTER_ARGS
+# adds options to every master run (e.g. "--balance-margin 8" for an A/B
+# of the moving cuts).  Upsampled copies are
 # cached in build/volcache (make clean removes them).
 set -eu
 TOP=$(cd "$(dirname "$0")/.." && pwd)
@@ -84,7 +86,8 @@ run() {
     scene_of "$2" "$3" >"$d/scene.txt"
     PVM_TMP=$(mktemp -d /tmp/pvmt.XXXXXX)
     export PVM_TMP
-    if ! timeout 1200 "$BIN/master" -n "$1" --quiet -o "$d/f%04d.png" \
+    # shellcheck disable=SC2086
+    if ! timeout 1200 "$BIN/master" -n "$1" ${BENCH_MASTER_ARGS:-} --quiet -o "$d/f%04d.png" \
         --timing "$d/t.csv" "$d/scene.txt" <"$work/orbit.txt" \
         >"$d/out.txt" 2>"$d/err.txt"; then
         echo "bench_orbit: run $4 failed:" >&2
