@@ -373,6 +373,42 @@ grad_code(const vp_context *ctx, double g[3], float sa, float minop,
         grad_normal(ctx, g, m > 0, sa, q, minop, on);
 }
 
+/* The inner voxels [xa, xb) of a row of 8-bit data (both neighbours
+ * along every axis, the identity gradient transform; d at the row's
+ * first voxel, the other arguments as in vp__grad_row), their levels
+ * looked up by the integer squared length: GRAD_ROW's arithmetic, with
+ * 2 g an integer per axis and sqrt(S / 4) exactly its magnitude. */
+static void grad_row_u8(const vp_context *ctx, const uint8_t *d, size_t sy,
+                        size_t sz, size_t xa, size_t xb, const float *skip,
+                        const uint16_t *sq, float minop, uint16_t *oq,
+                        uint16_t *on)
+{
+    for (size_t x = xa; x < xb; x++) {
+        const uint8_t *v = &d[x];
+        float sa = skip ? skip[*v] : -1.0f;
+        int ix, iy, iz;
+        unsigned q;
+        double g[3];
+        if (skip && sa <= minop) {
+            oq[x] = 0;
+            if (on)
+                on[x] = VP_NZERO;
+            continue;
+        }
+        ix = (int)v[1] - (int)v[-1];
+        iy = (int)v[sy] - (int)v[-(ptrdiff_t)sy];
+        iz = (int)v[sz] - (int)v[-(ptrdiff_t)sz];
+        q = sq[ix * ix + iy * iy + iz * iz];
+        oq[x] = (uint16_t)q;
+        if (!on)
+            continue;
+        g[0] = ix * 0.5;
+        g[1] = iy * 0.5;
+        g[2] = iz * 0.5;
+        grad_normal(ctx, g, ix | iy | iz, sa, q, minop, &on[x]);
+    }
+}
+
 /* Gradient of one x row of the need-box with direct indexing; the
  * arithmetic is that of vp__gradient (same operands, same order), so the
  * cache, the classified copies and the brute-force path agree bit for
@@ -380,11 +416,11 @@ grad_code(const vp_context *ctx, double g[3], float sa, float minop,
  * take central differences without testing which neighbours exist, and
  * for 8-bit data with the identity gradient transform their level is
  * looked up by the integer squared length (sq, vp__tf_update). */
-#define GRAD_ROW(T, SQ)                                                     \
+#define GRAD_ROW(T, xa, xb)                                                 \
     do {                                                                    \
         const T *d = (const T *)ctx->voxels;                               \
         int inner = ylo && yhi && zlo && zhi;                               \
-        for (size_t x = 0; x < n0; x++) {                                   \
+        for (size_t x = xa; x < xb; x++) {                                  \
             size_t gx = lo0 + x, i = base + gx;                             \
             int xlo = gx > glo0, xhi = gx + 1 < ghi0;                       \
             float sa = skip ? skip[(size_t)d[i]] : -1.0f;                   \
@@ -393,20 +429,6 @@ grad_code(const vp_context *ctx, double g[3], float sa, float minop,
                 oq[x] = 0;                                                  \
                 if (on)                                                     \
                     on[x] = VP_NZERO;                                       \
-                continue;                                                   \
-            }                                                               \
-            if (SQ && sq && inner && xlo && xhi) {                          \
-                int ix = (int)d[i + 1] - (int)d[i - 1];                     \
-                int iy = (int)d[i + sy] - (int)d[i - sy];                   \
-                int iz = (int)d[i + sz] - (int)d[i - sz];                   \
-                unsigned q = sq[ix * ix + iy * iy + iz * iz];               \
-                oq[x] = (uint16_t)q;                                        \
-                if (on) {                                                   \
-                    g[0] = ix * 0.5;                                        \
-                    g[1] = iy * 0.5;                                        \
-                    g[2] = iz * 0.5;                                        \
-                    grad_normal(ctx, g, ix | iy | iz, sa, q, minop, &on[x]); \
-                }                                                           \
                 continue;                                                   \
             }                                                               \
             if (inner && xlo && xhi) {                                      \
@@ -449,9 +471,25 @@ void vp__grad_row(const vp_context *ctx, size_t gy, size_t gz, uint16_t *oq,
     float minop = ctx->p.min_opacity;
     const uint16_t *sq = ctx->gw_ident ? ctx->gq_sq : NULL;
     switch (ctx->type) {
-    case VP_TYPE_UINT8: GRAD_ROW(uint8_t, 1); break;
-    case VP_TYPE_UINT16: GRAD_ROW(uint16_t, 0); break;
-    default: skip = NULL; GRAD_ROW(float, 0); break;
+    case VP_TYPE_UINT8:
+        if (sq && ylo && yhi && zlo && zhi) {
+            /* the inner x [xa, xb): glo0 < lo0 + x < ghi0 - 1 */
+            size_t xa = glo0 + 1 > lo0 ? glo0 + 1 - lo0 : 0;
+            size_t xb = ghi0 - 1 > lo0 ? ghi0 - 1 - lo0 : 0;
+            if (xb > n0)
+                xb = n0;
+            if (xa > xb)
+                xa = xb;
+            GRAD_ROW(uint8_t, 0, xa);
+            grad_row_u8(ctx, (const uint8_t *)ctx->voxels + (base + lo0), sy,
+                        sz, xa, xb, skip, sq, minop, oq, on);
+            GRAD_ROW(uint8_t, xb, n0);
+        } else {
+            GRAD_ROW(uint8_t, 0, n0);
+        }
+        break;
+    case VP_TYPE_UINT16: GRAD_ROW(uint16_t, 0, n0); break;
+    default: skip = NULL; GRAD_ROW(float, 0, n0); break;
     }
 }
 
