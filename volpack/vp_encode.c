@@ -1090,8 +1090,8 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
         nz = ctx->nz_on ? vp__slice_nz(s, j + 1) : NULL;
         while (run < rend) {
             i += *run++;
-            if (run >= rend)
-                break;
+            if (run >= rend || (clip && i >= ihi))
+                break;          /* (past the owned cells: nothing more) */
             {
                 /* the part [a, e) of the run [i, end) to shade */
                 size_t len = *run++, end = i + len, a = i, e = end;
