@@ -85,10 +85,17 @@ static int reserve(pe *p, float **f, size_t *cap, size_t n)
     return 0;
 }
 
+/* When it must grow, room for the largest frame of any view
+ * (p->img_most), so that an orbit, whose frames grow towards 45 degrees,
+ * fills the block instead of moving it. */
 int pe_image_reserve(pe *p, int w, int h)
 {
     size_t n = (size_t)w * (size_t)h * 4;
 
+    if (n <= p->img_cap)
+        return 0;
+    if (n < p->img_most * 4)
+        n = p->img_most * 4;
     return reserve(p, &p->img, &p->img_cap, n ? n : 4);
 }
 
@@ -430,6 +437,7 @@ int pe_frame(pe *p, const void *buf, size_t len)
 
     /* my copy of the intermediate image, RGBA, zero outside the bbox
      * (one pass over the frame; a grey one is expanded in the bbox) */
+    p->img_most = im.max_px;
     if (pe_image_reserve(p, im.w, im.h))
         return PE_ERR_NOMEM;
     if (vp_interm_copy(p->ctx, p->img, im.w, im.h) < 0)

@@ -62,6 +62,9 @@ typedef struct pe {
     float *img;             /* owned: my intermediate image copy; at
                              * PE 0 the assembled one after collect */
     size_t img_cap;         /* floats */
+    size_t img_most;        /* pixels: the largest intermediate frame of
+                               any view at this scale (vp_interm.max_px),
+                               what img reserves when it grows */
     float *final;           /* owned, PE 0: warped image */
     size_t final_cap;
     unsigned char *final8;  /* owned, PE 0: it in 8 bits (MSG_FR_RGB8,
@@ -127,8 +130,8 @@ int pe_volume(pe *p, const void *buf, size_t len);
  * PE_ERR_*. */
 int pe_frame(pe *p, const void *buf, size_t len);
 
-/* Make p->img hold a w x h RGBA float image (contents undefined).
- * 0 or PE_ERR_NOMEM. */
+/* Make p->img hold a w x h RGBA float image (contents undefined), with
+ * room for p->img_most pixels when it grows.  0 or PE_ERR_NOMEM. */
 int pe_image_reserve(pe *p, int w, int h);
 
 /* Composite p->img (w x h, *bbox its non-empty rectangle) with the other

@@ -449,6 +449,10 @@ typedef struct vp_interm {
     int w, h;           /* full intermediate frame size */
     int x0, y0, x1, y1; /* bounding box of non-empty pixels, [x0,x1) */
     float *rgba;        /* w*h*4, premultiplied; OWNED by the context */
+    size_t max_px;      /* the largest w*h of any view direction at this
+                           image scale: a copy reserved for it once is
+                           never moved over an orbit (a moved block pays
+                           its first touches again) */
 } vp_interm;
 
 /* Render the context's brick into its intermediate image.  The returned

@@ -29,34 +29,46 @@
 
 #include "vp_internal.h"
 
-/* Size the ring slices for the need-box and clear the spans. */
+/* Size the ring slices for the need-box and clear the spans.  A slice
+ * that must grow gets room for the largest of the three axes' slices at
+ * once: an orbit that starts on a smaller one then fills the same
+ * blocks after an axis switch (calloc'd pages are touched only where a
+ * fill writes) instead of paying first touches for new ones. */
 static int slices_prepare(vp_context *ctx)
 {
     size_t pw = vp__nb_perm(ctx, 0) + 2, ph = vp__nb_perm(ctx, 1) + 2;
-    size_t want = pw * ph * 4;
+    size_t want = pw * ph * 4, nzw = pw / 64 + 2;
+    size_t most = 0, most_nz = 0, most_h = 0;
+    for (int c = 0; c < 3; c++) {
+        size_t a = ctx->nb_hi[(c + 1) % 3] - ctx->nb_lo[(c + 1) % 3] + 2;
+        size_t b = ctx->nb_hi[(c + 2) % 3] - ctx->nb_lo[(c + 2) % 3] + 2;
+        most = a * b * 4 > most ? a * b * 4 : most;
+        most_nz = b * (a / 64 + 2) > most_nz ? b * (a / 64 + 2) : most_nz;
+        most_h = b > most_h ? b : most_h;
+    }
     for (int r = 0; r < 2; r++) {
         vp_slice *s = &ctx->slice[r];
         if (want > s->px_cap || !s->px) {
             free(s->px);
-            s->px = calloc(want, sizeof(float));
-            s->px_cap = s->px ? want : 0;
+            s->px = calloc(most, sizeof(float));
+            s->px_cap = s->px ? most : 0;
         } else if (!ctx->slices_clean) {
             memset(s->px, 0, want * sizeof(float));
         }
-        s->nz_wpr = pw / 64 + 2;
-        if (ph * s->nz_wpr > s->nz_cap || !s->nz) {
+        s->nz_wpr = nzw;
+        if (ph * nzw > s->nz_cap || !s->nz) {
             free(s->nz);
-            s->nz = calloc(ph * s->nz_wpr, sizeof(uint64_t));
-            s->nz_cap = s->nz ? ph * s->nz_wpr : 0;
+            s->nz = calloc(most_nz, sizeof(uint64_t));
+            s->nz_cap = s->nz ? most_nz : 0;
         } else if (!ctx->slices_clean) {
             memset(s->nz, 0, s->nz_cap * sizeof(uint64_t));
         }
         if (ph > s->rows_cap || !s->sx0) {
             free(s->sx0);
             free(s->sx1);
-            s->sx0 = malloc(ph * sizeof(int));
-            s->sx1 = malloc(ph * sizeof(int));
-            s->rows_cap = ph;
+            s->sx0 = malloc(most_h * sizeof(int));
+            s->sx1 = malloc(most_h * sizeof(int));
+            s->rows_cap = most_h;
         }
         if (!s->px || !s->sx0 || !s->sx1 || !s->nz) {
             s->px_cap = s->rows_cap = s->nz_cap = 0;
@@ -455,16 +467,22 @@ int vp__composite(vp_context *ctx)
     long kl, kh, nkg = (long)ctx->brick.dim[v->perm[2]];
     long knb = (long)ctx->nb_hi[v->perm[2]];
     size_t n = (size_t)v->w * (size_t)v->h * 4;
-    float *old = ctx->interm;
-    ctx->interm = vp__grow(ctx->interm, &ctx->interm_cap, n, sizeof(float));
-    if (!ctx->interm) {
+    /* room for this scale's largest frame from the first view on: only
+     * the pages a frame uses are touched, and as an orbit turns towards
+     * 45 degrees the frame grows into them instead of moving to a new
+     * block (which first touches cost again: a whole frame's 11 MB on
+     * the 4x volume, 47-57 ms against 22 a frame) */
+    if (n > ctx->interm_cap) {
+        free(ctx->interm);      /* nothing in it is kept */
         ctx->zvs = 0;
+        ctx->interm = malloc(v->max_px * 4 * sizeof(float));
+        ctx->interm_cap = ctx->interm ? v->max_px * 4 : 0;
+    }
+    if (!ctx->interm) {
         return vp__fail(ctx, VP_ERR_NOMEM,
                         "no memory for the %dx%d intermediate image", v->w,
                         v->h);
     }
-    if (ctx->interm != old)
-        ctx->zvs = 0;
     /* a grey frame uses half of it until it is expanded */
     /* post-classified slices hold 4 values a voxel whatever the colour */
     ctx->vst = ctx->grey && ctx->p.mode != VP_MODE_POST ? 2 : 4;

@@ -38,10 +38,11 @@ double vp__now_ms(void)
 
 /* Grow *ptr to hold want elements of elem bytes; returns the (possibly
  * moved) block or NULL on no memory (the old block is then freed).  A
- * new block gets half again what is asked, from the first on: over an
- * orbit the intermediate image grows a few pixels a view, and each new
- * block is paid for by first touches of its pages (about 20 us a page
- * on the machines measured). */
+ * new block gets half again what is asked, from the first on: buffers
+ * that follow the view's frame width grow a few pixels a view over an
+ * orbit, and each new block is paid for by first touches of its pages
+ * (about 20 us a page on the machines measured; the intermediate image
+ * itself reserves its largest frame instead, vp_view.max_px). */
 void vp__nz_min_bytes(vp_context *ctx, size_t bytes)
 {
     ctx->nz_min_bytes = bytes;

@@ -70,6 +70,9 @@ typedef struct vp_cvox {
 } vp_cvox;
 
 /* Factored view (vp_view.c). */
+/* the largest intermediate frame, pixels */
+#define VP_INTERM_MAX_PX (1u << 28)
+
 typedef struct vp_view {
     int axis;               /* principal axis c (0 x, 1 y, 2 z) */
     int perm[3];            /* perm[0] = object axis of i, [1] j, [2] k */
@@ -82,6 +85,12 @@ typedef struct vp_view {
     double oa, ob;          /* sheared a = sa*(i - shi*k) + oa, b =
                                sb*(j - shj*k) + ob */
     int w, h;               /* intermediate frame (global) */
+    size_t max_px;          /* the largest w * h of any view direction at
+                               this scale (at least w * h): what the
+                               intermediate image reserves once, so that
+                               an orbit never moves it (a moved block is
+                               paid for again by first touches, about 20 us
+                               a 4 KiB page on the machines measured) */
     double A[3][4];         /* object -> (U, V, eye z) */
     double wa[2][3];        /* image (U,V,1) -> sheared (a, b) */
     double spacing;         /* ray length per unit k, world units */

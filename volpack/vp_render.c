@@ -70,6 +70,7 @@ int vp_render_interm(vp_context *ctx, vp_interm *out)
     out->x1 = ctx->bx1;
     out->y1 = ctx->by1;
     out->rgba = ctx->interm;
+    out->max_px = ctx->v.max_px;
     return VP_OK;
 }
 

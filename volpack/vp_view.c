@@ -32,6 +32,81 @@ static int inv3(const double m[3][3], double r[3][3])
     return 0;
 }
 
+/* Sheared pixels per voxel along perm i and j (object axes pm[0] and
+ * pm[1]): image_scale along the finer of the two in-slice axes, more
+ * along the coarser one, by their world spacing ratio (at most 16): a
+ * slice with 4 mm voxels one way and 1 mm the other gets 4 pixels a voxel
+ * the coarse way, so the intermediate image resolves world lengths alike
+ * on both axes; image_scale for equal spacings. */
+static void view_scales(const vp_context *ctx, const int pm[3], double *sa,
+                        double *sb)
+{
+    double len[2], lmin, r[2], s = ctx->p.image_scale;
+    for (int q = 0; q < 2; q++) {
+        int k = pm[q];
+        len[q] = sqrt(ctx->xf[k] * ctx->xf[k] +
+                      ctx->xf[4 + k] * ctx->xf[4 + k] +
+                      ctx->xf[8 + k] * ctx->xf[8 + k]);
+    }
+    lmin = len[0] < len[1] ? len[0] : len[1];
+    for (int q = 0; q < 2; q++) {
+        r[q] = len[q] / lmin;
+        if (r[q] > 16.0)
+            r[q] = 16.0;
+    }
+    *sa = ctx->xf_ident || len[0] == len[1] ? s : s * r[0];
+    *sb = ctx->xf_ident || len[0] == len[1] ? s : s * r[1];
+}
+
+/* The sheared frame of principal axis pm[2] at shears shi, shj and
+ * scales sa, sb: the offsets oa, ob of sheared (a, b) and the size
+ * fw x fh (unchecked).  Samples lie at i in [-1, ni), k in [0, nk-1], or
+ * with several slices per voxel in [-0.5, nk - 0.5] (the sample planes
+ * cover the whole box, see vp__composite). */
+static void view_frame(const vp_context *ctx, const int pm[3], double shi,
+                       double shj, double sa, double sb, double *oa,
+                       double *ob, double *fw, double *fh)
+{
+    const size_t *dim = ctx->brick.dim;
+    double ext[2][2];
+    for (int q = 0; q < 2; q++) {
+        double sh = q == 0 ? shi : shj;
+        double klo = ctx->p.slices_per_voxel > 1 ? -0.5 : 0.0;
+        double khi = (double)dim[pm[2]] - 1.0 - klo;
+        double n = (double)dim[pm[q]], s0 = sh * klo, s1 = sh * khi;
+        ext[q][0] = -1.0 - (s0 > s1 ? s0 : s1);
+        ext[q][1] = n - (s0 < s1 ? s0 : s1);
+    }
+    *oa = -floor(sa * ext[0][0]);
+    *ob = -floor(sb * ext[1][0]);
+    *fw = ceil(sa * ext[0][1] + *oa) + 1.0;
+    *fh = ceil(sb * ext[1][1] + *ob) + 1.0;
+}
+
+/* The most pixels the frame takes over every view direction at the
+ * current scale (vp_view.max_px).  The principal axis is the ray's
+ * largest component, so |shi| and |shj| are at most 1, and the frame's
+ * width grows with |shi| (ceil(sa e1) - floor(sa e0) + 1, each term
+ * monotone), its height with |shj|: the largest frame of an axis is at
+ * shear +-1 (the two signs round apart by up to a pixel). */
+static size_t view_max_px(const vp_context *ctx)
+{
+    double most = 0.0;
+    for (int c = 0; c < 3; c++) {
+        int pm[3] = {(c + 1) % 3, (c + 2) % 3, c};
+        double sa, sb, oa, ob, fw, fh, w = 0.0, h = 0.0;
+        view_scales(ctx, pm, &sa, &sb);
+        for (int sg = -1; sg <= 1; sg += 2) {
+            view_frame(ctx, pm, sg, sg, sa, sb, &oa, &ob, &fw, &fh);
+            w = fw > w ? fw : w;
+            h = fh > h ? fh : h;
+        }
+        most = w * h > most ? w * h : most;
+    }
+    return most < (double)VP_INTERM_MAX_PX ? (size_t)most
+                                           : (size_t)VP_INTERM_MAX_PX;
+}
+
 /* Factor the current view; fills ctx->v.  Errors: VP_ERR_STATE,
  * VP_ERR_BAD_VALUE (singular view, intermediate frame too large). */
 int vp__view_update(vp_context *ctx)
@@ -39,7 +114,7 @@ int vp__view_update(vp_context *ctx)
     vp_view *v = &ctx->v;
     const vp_params *p = &ctx->p;
     const size_t *dim = ctx->brick.dim;
-    double maxd, L[3][3], Li[3][3], d[3], S, s, ext[2][2];
+    double maxd, L[3][3], Li[3][3], d[3], S, s;
     int c, pm[3];
     if (!ctx->have_volume || !ctx->have_params)
         return vp__fail(ctx, VP_ERR_STATE,
@@ -145,54 +220,24 @@ int vp__view_update(vp_context *ctx)
         for (int k = 0; k < 3; k++)
             v->toward[k] = -d[k] / l;
     }
-    /* sheared pixels per voxel along perm i and j: image_scale along the
-     * finer of the two in-slice axes, more along the coarser one, by
-     * their world spacing ratio (at most 16): a slice with 4 mm voxels
-     * one way and 1 mm the other gets 4 pixels a voxel the coarse way, so
-     * the intermediate image resolves world lengths alike on both axes;
-     * 1 for equal spacings */
+    view_scales(ctx, pm, &v->sa, &v->sb);
+    v->scale = v->sa;
+    s = p->image_scale;
     {
-        double len[2], lmin, r[2];
-        for (int q = 0; q < 2; q++) {
-            int k = pm[q];
-            len[q] = sqrt(ctx->xf[k] * ctx->xf[k] +
-                          ctx->xf[4 + k] * ctx->xf[4 + k] +
-                          ctx->xf[8 + k] * ctx->xf[8 + k]);
-        }
-        lmin = len[0] < len[1] ? len[0] : len[1];
-        for (int q = 0; q < 2; q++) {
-            r[q] = len[q] / lmin;
-            if (r[q] > 16.0)
-                r[q] = 16.0;
-        }
-        s = p->image_scale;
-        v->sa = ctx->xf_ident || len[0] == len[1] ? s : s * r[0];
-        v->sb = ctx->xf_ident || len[0] == len[1] ? s : s * r[1];
-        v->scale = v->sa;
-    }
-    /* sheared extents: samples lie at i in [-1, ni), k in [0, nk-1], or
-     * with several slices per voxel in [-0.5, nk - 0.5] (the sample
-     * planes cover the whole box, see vp__composite) */
-    for (int q = 0; q < 2; q++) {
-        double sh = q == 0 ? v->shi : v->shj;
-        double klo = p->slices_per_voxel > 1 ? -0.5 : 0.0;
-        double khi = (double)dim[c] - 1.0 - klo;
-        double n = (double)dim[pm[q]], s0 = sh * klo, s1 = sh * khi;
-        ext[q][0] = -1.0 - (s0 > s1 ? s0 : s1);
-        ext[q][1] = n - (s0 < s1 ? s0 : s1);
-    }
-    v->oa = -floor(v->sa * ext[0][0]);
-    v->ob = -floor(v->sb * ext[1][0]);
-    {
-        double fw = ceil(v->sa * ext[0][1] + v->oa) + 1.0;
-        double fh = ceil(v->sb * ext[1][1] + v->ob) + 1.0;
-        if (fw * fh > (double)(1u << 28) || fw > 65536 || fh > 65536)
+        double fw, fh;
+        view_frame(ctx, pm, v->shi, v->shj, v->sa, v->sb, &v->oa, &v->ob,
+                   &fw, &fh);
+        if (fw * fh > (double)VP_INTERM_MAX_PX || fw > 65536 ||
+            fh > 65536)
             return vp__fail(ctx, VP_ERR_BAD_VALUE,
                             "intermediate image %.0fx%.0f too large (lower "
                             "'image_scale' %g)", fw, fh, s);
         v->w = (int)fw;
         v->h = (int)fh;
     }
+    v->max_px = view_max_px(ctx);
+    if (v->max_px < (size_t)v->w * (size_t)v->h)
+        v->max_px = (size_t)v->w * (size_t)v->h;
     /* warp: sheared (a, b) -> image (U, V) is affine; invert it */
     {
         double m00 = v->A[0][pm[0]] / v->sa, m01 = v->A[0][pm[1]] / v->sb;
