@@ -341,10 +341,34 @@ struct run {
     vp_volfile vf;
     void *voxels;           /* owned */
     char volkey[1100];      /* the volume currently loaded */
-    float *image;           /* owned, width*height*4 */
+    unsigned char *image;   /* owned: the frame in the PNG's 8 bits,
+                               width*height*(alpha ? 4 : 3) */
     size_t image_len;
+    const float *bg;        /* the frame's background (RGB PNGs) */
+    int width;              /* the frame's width */
+    double conv_ms, conv_cpu_ms;    /* the frame's conversion to 8 bits */
     int frame;
 };
+
+/* vp_render_bands' band function: rows [y0, y1) of the float frame to
+ * the 8 bits of r->image, the PNG's conversion (png_out.c), timed with
+ * the write.  The renderer then needs no float frame: at 512^2 that is
+ * 4 MB, against a band's 128 KB. */
+static int frame_band(void *arg, int y0, int y1, const float *rgba)
+{
+    struct run *r = arg;
+    int W = r->width;
+    size_t ch = r->alpha ? 4 : 3, npix = (size_t)(y1 - y0) * (size_t)W;
+    unsigned char *o = r->image + (size_t)y0 * (size_t)W * ch;
+    double t0 = clk_mono_ms(), c0 = clk_cpu_ms();
+    if (r->alpha)
+        png_out_to_rgba8(o, rgba, npix);
+    else
+        png_out_to_rgb8(o, rgba, npix, r->bg);
+    r->conv_ms += clk_mono_ms() - t0;
+    r->conv_cpu_ms += clk_cpu_ms() - c0;
+    return 0;
+}
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -389,7 +413,7 @@ static int render_frame(frameloop *fl, scene *s, const char *file,
     struct run *r = fl->arg;
     char err[2400], name[2100], where[1200], fx[128], built[128];
     double t0, t1, times[1000], wt, c0, wc;
-    size_t need = (size_t)s->p.width * s->p.height * 4;
+    size_t need = (size_t)s->p.width * s->p.height * (r->alpha ? 4 : 3);
     int i;
     vp_stats st;
 
@@ -401,28 +425,31 @@ static int render_frame(frameloop *fl, scene *s, const char *file,
         die("frame %d: %s", r->frame, vp_error(r->ctx));
     if (need > r->image_len) {
         free(r->image);
-        r->image = malloc(need * sizeof(float));
+        r->image = malloc(need);
         if (!r->image)
             die("out of memory for a %dx%d image", s->p.width, s->p.height);
         r->image_len = need;
     }
+    r->bg = s->p.background;
+    r->width = s->p.width;
     for (i = 0; i < r->repeat; i++) {
+        r->conv_ms = r->conv_cpu_ms = 0;
         t0 = clk_mono_ms();
-        if (vp_render(r->ctx, r->image) < 0)
+        if (vp_render_bands(r->ctx, VP_BAND_ROWS, frame_band, r) < 0)
             die("frame %d: %s", r->frame, vp_error(r->ctx));
-        times[i] = clk_mono_ms() - t0;
+        times[i] = clk_mono_ms() - t0 - r->conv_ms;
         if (i == 0)
             vp_stats_get(r->ctx, &st);
     }
     qsort(times, (size_t)r->repeat, sizeof times[0], cmp_double);
     t0 = clk_mono_ms();
     c0 = clk_cpu_ms();
-    if (png_out_write(name, s->p.width, s->p.height, r->image,
-                      s->p.background, r->alpha, err, sizeof err) < 0)
+    if (png_out_write8(name, s->p.width, s->p.height, r->alpha ? 4 : 3,
+                       r->image, err, sizeof err) < 0)
         die("%s", err);
     t1 = clk_mono_ms();
-    wt = t1 - t0;
-    wc = clk_cpu_ms() - c0;
+    wt = t1 - t0 + r->conv_ms;
+    wc = clk_cpu_ms() - c0 + r->conv_cpu_ms;
     vp_effects_names(st.effects, fx, sizeof fx);
     vp_built_names(st.rebuilt, built, sizeof built);
     if (r->timing) {

@@ -484,8 +484,31 @@ int vp_interm_size(vp_context *ctx, int *w, int *h);
 int vp_warp(vp_context *ctx, const float *interm_rgba, int w, int h,
             float *out);
 
+/* vp_warp for final rows [y0, y1) only: out holds (y1 - y0) rows of
+ * width*4 floats, what vp_warp writes in those rows.  An image other
+ * than the context's own is scanned for its nonempty box at each call.
+ * Errors as vp_warp's, and VP_ERR_BAD_VALUE for rows outside
+ * [0, height). */
+int vp_warp_rows(vp_context *ctx, const float *interm_rgba, int w, int h,
+                 int y0, int y1, float *out);
+
 /* Render the whole brick straight to the final image (interm + warp). */
 int vp_render(vp_context *ctx, float *out);
+
+/* vp_render a band of rows at a time, for a caller that keeps the
+ * frame in another form (8 bits for a PNG, say) and so needs no float
+ * frame (4 MB at 512^2, against 256 KB for VolPack's 8-bit grey image):
+ * after compositing, each band of `rows` final rows (the last may be
+ * shorter) is warped into a buffer the context owns, and band(arg, y0,
+ * y1, rgba) receives rows [y0, y1), rgba holding what vp_render writes
+ * in them, valid during the call.  A non-zero return from band stops
+ * the frame and is returned as it is (the context records no error);
+ * otherwise 0 or VP_ERR_* as vp_render. */
+typedef int (*vp_band_fn)(void *arg, int y0, int y1, const float *rgba);
+/* rows a band: 16 rows 1024 wide are 256 KB of floats, still in the
+ * cache when the band function reads them */
+#define VP_BAND_ROWS 16
+int vp_render_bands(vp_context *ctx, int rows, vp_band_fn band, void *arg);
 
 /* Visibility order of bricks for the current view: a brick with a smaller
  * key lies in front of one with a larger key.  Defined for bricks from a

@@ -137,6 +137,7 @@ void vp_context_free(vp_context *ctx)
     free(ctx->dc_a);
     free(ctx->dc_b);
     free(ctx->interm);
+    free(ctx->band);
     free(ctx->scratch);
     free(ctx->scratch_fi);
     free(ctx->opq);

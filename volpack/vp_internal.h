@@ -334,6 +334,9 @@ struct vp_context {
 
     float *interm;              /* intermediate image, OWNED */
     size_t interm_cap;          /* floats */
+    float *band;                /* vp_render_bands' rows of the final
+                                   image, RGBA */
+    size_t band_cap;            /* floats */
     int iw, ih;                 /* its frame */
     int interm_vs;              /* floats per pixel it holds now: 4, or 2
                                    when a grey frame was left unexpanded */

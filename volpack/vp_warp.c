@@ -53,18 +53,19 @@ static void interm_box(const float *im, int w, int h, int box[4])
 #define WARP_FRAC 4294967296.0
 #define WARP_OFF 1048576L
 
-/* Warp rows [0, H) of the final image from an intermediate image of vs
- * floats per pixel (4: RGBA; 2: grey (luminance, alpha), written out as
- * RGBA) whose nonempty box is box. */
+/* Warp rows [y0, y1) of the W-wide final image into out (row y at
+ * out + (y - y0) W 4) from an intermediate image of vs floats per pixel
+ * (4: RGBA; 2: grey (luminance, alpha), written out as RGBA) whose
+ * nonempty box is box. */
 static void warp_rows(const vp_view *v, const float *im, int w, int h,
-                      int vs, const int box[4], int W, int H,
+                      int vs, const int box[4], int W, int y0, int y1,
                       float *restrict out)
 {
     double da = v->wa[0][0], db = v->wa[1][0];
     int64_t dA = (int64_t)llround(da * WARP_FRAC);
     int64_t dB = (int64_t)llround(db * WARP_FRAC);
-    for (int y = 0; y < H; y++) {
-        float *o = &out[(size_t)y * W * 4];
+    for (int y = y0; y < y1; y++) {
+        float *o = &out[(size_t)(y - y0) * W * 4];
         double V = y + 0.5;
         double ra = v->wa[0][1] * V + v->wa[0][2] + v->wa[0][0] * 0.5;
         double rb = v->wa[1][1] * V + v->wa[1][2] + v->wa[1][0] * 0.5;
@@ -198,8 +199,10 @@ static void warp_rows(const vp_view *v, const float *im, int w, int h,
  * Only final pixels whose footprint meets the nonempty box of the
  * intermediate image are computed; the rest are cleared.  The context's
  * own intermediate image may still be in grey (luminance, alpha) form
- * when vp_render left it so. */
-int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
+ * when vp_render left it so.  The warp time is the call's, summed over
+ * the bands of a frame after the first (y0 = 0). */
+int vp_warp_rows(vp_context *ctx, const float *im, int w, int h, int y0,
+                 int y1, float *out)
 {
     vp__begin(ctx);
     const vp_view *v = &ctx->v;
@@ -215,6 +218,12 @@ int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
         return vp__fail(ctx, VP_ERR_BAD_VALUE,
                         "vp_warp: intermediate image %dx%d (expected %dx%d "
                         "for this view)", w, h, v->w, v->h);
+    if (y0 < 0 || y1 > H || y0 >= y1)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "vp_warp: rows [%d, %d) (expected 0 <= y0 < y1 <= "
+                        "%d)", y0, y1, H);
+    if (y0 == 0)
+        ctx->st.warp_ms = 0;
     if (im == ctx->interm && ctx->iw == w && ctx->ih == h) {
         box[0] = ctx->bx0;
         box[1] = ctx->by0;
@@ -224,16 +233,18 @@ int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
     } else {
         interm_box(im, w, h, box);
     }
-    if (box[0] >= box[2] || box[1] >= box[3]) {
-        memset(out, 0, (size_t)W * H * 4 * sizeof(float));
-        goto done;
-    }
-    warp_rows(v, im, w, h, vs, box, W, H, out);
-done:
-    ctx->st.warp_ms = vp__now_ms() - t0;
+    if (box[0] >= box[2] || box[1] >= box[3])
+        memset(out, 0, (size_t)(y1 - y0) * W * 4 * sizeof(float));
+    else
+        warp_rows(v, im, w, h, vs, box, W, y0, y1, out);
+    ctx->st.warp_ms += vp__now_ms() - t0;
     return VP_OK;
 }
 
+int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
+{
+    return vp_warp_rows(ctx, im, w, h, 0, ctx->p.height, out);
+}
 
 void vp_over(float *front, const float *back, int w, int x0, int y0,
              int x1, int y1)

@@ -19,8 +19,9 @@
  *   bench_vp -m ours|volpack -s SCALE
  *
  * -m: peak memory of one renderer alone (this process: the volume, the
- * classified copies of all three axes, one 512^2 frame), printed as
- * "peak_bytes voxels".
+ * classified copies of all three axes, one 512^2 frame, ours in 8-bit
+ * RGB through vp_render_bands as vprender writes it, VolPack's in 8-bit
+ * grey), printed as "peak_bytes voxels".
  * -O VIEWS measures orbits instead (what an animation does): every frame
  * a new view, VIEWS views around the y axis, each renderer rebuilding
  * its view-dependent tables (our shading tables, VolPack's vpShadeTable)
@@ -36,6 +37,7 @@
 #include <time.h>
 
 #include "clock.h"
+#include "png_out.h"
 #include "vp.h"
 #include "vptest.h"
 #ifdef HAVE_VOLPACK
@@ -84,11 +86,28 @@ typedef struct side_ours {
     vp_params p;
     int img, mode, rgb;
     float *out;
+    unsigned char *out8;    /* set: frames as vprender draws them, in the
+                               PNG's 8 bits through vp_render_bands */
 } side_ours;
+
+static int ours_band(void *arg, int y0, int y1, const float *rgba)
+{
+    side_ours *o = arg;
+    png_out_to_rgb8(o->out8 + (size_t)y0 * (size_t)o->img * 3, rgba,
+                    (size_t)(y1 - y0) * (size_t)o->img, o->p.background);
+    return 0;
+}
+
+/* One frame of ours, into o->out, or into o->out8 when that is set */
+static int ours_draw(side_ours *o)
+{
+    return o->out8 ? vp_render_bands(o->ctx, VP_BAND_ROWS, ours_band, o)
+                   : vp_render(o->ctx, o->out);
+}
 
 static int ours_setup(side_ours *o, const unsigned char *vol,
                       const size_t dim[3], int img, int mode, int rgb,
-                      float *out, result *r)
+                      float *out, unsigned char *out8, result *r)
 {
     vp_brick b;
     vp_stats st;
@@ -97,12 +116,13 @@ static int ours_setup(side_ours *o, const unsigned char *vol,
     o->mode = mode;
     o->rgb = rgb;
     o->out = out;
+    o->out8 = out8;
     memset(&b, 0, sizeof b);
     for (int d = 0; d < 3; d++)
         b.dim[d] = b.hi[d] = b.ghi[d] = dim[d];
     params_of(&o->p, img, mode, 0, rgb);
     if (!o->ctx || vp_volume_set(o->ctx, &b, VP_TYPE_UINT8, vol) ||
-        vp_params_set(o->ctx, &o->p) || vp_render(o->ctx, out)) {
+        vp_params_set(o->ctx, &o->p) || ours_draw(o)) {
         fprintf(stderr, "bench_vp: %s\n", o->ctx ? vp_error(o->ctx) : "");
         vp_context_free(o->ctx);
         o->ctx = NULL;
@@ -117,7 +137,7 @@ static int ours_setup(side_ours *o, const unsigned char *vol,
 static double ours_frame(side_ours *o)
 {
     double t0 = clk_mono_ms();
-    vp_render(o->ctx, o->out);
+    ours_draw(o);
     return clk_mono_ms() - t0;
 }
 
@@ -127,7 +147,7 @@ static double ours_tf(side_ours *o, int which)
     double t0 = clk_mono_ms();
     params_of(&o->p, o->img, o->mode, which, o->rgb);
     vp_params_set(o->ctx, &o->p);
-    vp_render(o->ctx, o->out);
+    ours_draw(o);
     return clk_mono_ms() - t0;
 }
 
@@ -275,7 +295,7 @@ static result measure(const unsigned char *vol, const size_t dim[3],
     *clbytes = 0;
 #endif
     *vrender = *vtf = -1;
-    if (ours_setup(&o, vol, dim, img, mode, rgb, out, &r))
+    if (ours_setup(&o, vol, dim, img, mode, rgb, out, NULL, &r))
         goto done;
     for (int i = 0; i < runs; i++) {
         /* each side renders an untimed frame first, so that it is timed
@@ -353,7 +373,7 @@ static double orbit_frame_ours(side_ours *o, int k, int n)
     double t0 = clk_mono_ms();
     orbit_ours(&o->p, k, n);
     vp_params_set(o->ctx, &o->p);
-    vp_render(o->ctx, o->out);
+    ours_draw(o);
     return clk_mono_ms() - t0;
 }
 
@@ -394,7 +414,8 @@ static void measure_orbit(const unsigned char *vol, const size_t dim[3],
     side_vp w;
     have_v = volpack_setup(&w, vol, dim, img, 0, rgb) == 0;
 #endif
-    if (!to || !tv || !q || !sho || !shv || ours_setup(&o, vol, dim, img, 0, rgb, out, &r))
+    if (!to || !tv || !q || !sho || !shv || ours_setup(&o, vol, dim, img, 0, rgb, out, NULL,
+                                                  &r))
         goto out_free;
     /* untimed orbit: every axis classified, caches warm */
     for (i = 0; i < nv; i++) {
@@ -472,7 +493,9 @@ int main(int argc, char **argv)
         size_t dim[3] = { bd[0] * (size_t)atoi(scales), bd[1] *
                           (size_t)atoi(scales), bd[2] * (size_t)atoi(scales) };
         unsigned char *vol = brain;
-        float *out = malloc((size_t)512 * 512 * 4 * sizeof(float));
+        /* ours: the frame as vprender keeps it, in 8 bits (VolPack's is
+         * 8-bit grey) */
+        unsigned char *out8 = malloc((size_t)512 * 512 * 3);
         struct rusage ru;
         char err[256];
         result r;
@@ -487,7 +510,7 @@ int main(int argc, char **argv)
             free(brain);
         }
         if (!strcmp(memwho, "ours")) {
-            if (ours_setup(&o, vol, dim, 512, 0, 0, out, &r))
+            if (!out8 || ours_setup(&o, vol, dim, 512, 0, 0, NULL, out8, &r))
                 return 1;
             for (int k = 0; k < 4; k++)     /* every axis built */
                 orbit_frame_ours(&o, k, 4);
