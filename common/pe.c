@@ -304,30 +304,53 @@ int pe_composite(pe *p, int frame, const int *order, int w, int h,
     return 0;
 }
 
+/* vp_warp_bands' band function: final rows [y0, y1) to the 8 bits of
+ * p->final8 (ch channels a pixel) */
+typedef struct band8 {
+    pe *p;
+    size_t ch;
+} band8;
+
+static int band_to_8bit(void *arg, int y0, int y1, const float *rgba)
+{
+    band8 *b = arg;
+    size_t W = (size_t)b->p->p.width, npix = (size_t)(y1 - y0) * W;
+    unsigned char *o = b->p->final8 + (size_t)y0 * W * b->ch;
+
+    if (b->ch == 4)
+        png_out_to_rgba8(o, rgba, npix);
+    else
+        png_out_to_rgb8(o, rgba, npix, b->p->p.background);
+    return 0;
+}
+
 /* PE 0: the final image in the 8 bits a PNG holds (what: MSG_FR_RGB8
- * or MSG_FR_RGBA8), into p->final8.  Done here, once, rather than by the
+ * or MSG_FR_RGBA8), into p->final8, warped a band at a time: no float
+ * frame (4 MB at 512^2) is held.  Done here, once, rather than by the
  * master: the message is 3-4 bytes a pixel instead of 16, which every
  * copy on the way (pack, socket, unpack) pays for. */
-static int final_to_8bit(pe *p, unsigned what, size_t npix, int *format)
+static int warp_to_8bit(pe *p, int frame, unsigned what, int w, int h,
+                        int *format)
 {
-    size_t ch = what & MSG_FR_RGBA8 ? 4 : 3;
+    size_t npix = (size_t)p->p.width * (size_t)p->p.height;
+    band8 b;
 
-    if (p->final8_cap < npix * ch) {
+    b.p = p;
+    b.ch = what & MSG_FR_RGBA8 ? 4 : 3;
+    if (p->final8_cap < npix * b.ch) {
         free(p->final8);
         p->final8_cap = 0;
-        p->final8 = malloc(npix * ch);
+        p->final8 = malloc(npix * b.ch);
         if (p->final8 == NULL)
             return fail(p, PE_ERR_NOMEM, "out of memory for a %zu-byte "
-                        "image", npix * ch);
-        p->final8_cap = npix * ch;
+                        "image", npix * b.ch);
+        p->final8_cap = npix * b.ch;
     }
-    if (ch == 4) {
-        png_out_to_rgba8(p->final8, p->final, npix);
-        *format = MSG_IMG_RGBA8;
-    } else {
-        png_out_to_rgb8(p->final8, p->final, npix, p->p.background);
-        *format = MSG_IMG_RGB8;
-    }
+    *format = b.ch == 4 ? MSG_IMG_RGBA8 : MSG_IMG_RGB8;
+    if (vp_warp_bands(p->ctx, p->img, w, h, VP_BAND_ROWS, band_to_8bit,
+                      &b) < 0)
+        return fail(p, PE_ERR_RENDER, "frame %d: warp: %s", frame,
+                    vp_error(p->ctx));
     return 0;
 }
 
@@ -339,17 +362,24 @@ static int warp_send(pe *p, int frame, unsigned what, int w, int h)
     msg_timing *t = &p->times[0];
     size_t fn = (size_t)p->p.width * (size_t)p->p.height * 4;
     msg_image mi;
-    double t0;
-    int rc, i;
+    vp_stats st;
+    int rc, i, format = MSG_IMG_FLOAT;
 
-    if (reserve(p, &p->final, &p->final_cap, fn))
-        return PE_ERR_NOMEM;
-    t0 = clk_mono_ms();
-    if (vp_warp(p->ctx, p->img, w, h, p->final) < 0)
-        return fail(p, PE_ERR_RENDER, "frame %d: warp: %s", frame,
-                    vp_error(p->ctx));
-    t->warp_ms = clk_mono_ms() - t0;
+    if (what & (MSG_FR_RGB8 | MSG_FR_RGBA8)) {
+        if ((rc = warp_to_8bit(p, frame, what, w, h, &format)))
+            return rc;
+    } else {
+        if (reserve(p, &p->final, &p->final_cap, fn))
+            return PE_ERR_NOMEM;
+        if (vp_warp(p->ctx, p->img, w, h, p->final) < 0)
+            return fail(p, PE_ERR_RENDER, "frame %d: warp: %s", frame,
+                        vp_error(p->ctx));
+    }
+    /* the warp alone, not the conversion to 8 bits */
+    vp_stats_get(p->ctx, &st);
+    t->warp_ms = st.warp_ms;
     memset(&mi, 0, sizeof mi);
+    mi.format = format;
     reduce_times(p, &mi.tmax);
     mi.frame = frame;
     mi.width = p->p.width;
@@ -360,10 +390,6 @@ static int warp_send(pe *p, int frame, unsigned what, int w, int h)
     mi.npes = p->c->size;
     for (i = 0; i < p->c->size; i++)
         mi.pe_ms[i] = p->times[i].balance_ms;
-    mi.format = MSG_IMG_FLOAT;
-    if ((what & (MSG_FR_RGB8 | MSG_FR_RGBA8))
-        && final_to_8bit(p, what, fn / 4, &mi.format))
-        return PE_ERR_NOMEM;
     if (msg_pack_image(&p->sb, &mi, mi.format == MSG_IMG_FLOAT
                        ? (const void *)p->final : p->final8))
         return fail(p, PE_ERR_NOMEM, "out of memory for the image message");

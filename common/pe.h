@@ -65,7 +65,9 @@ typedef struct pe {
     size_t img_most;        /* pixels: the largest intermediate frame of
                                any view at this scale (vp_interm.max_px),
                                what img reserves when it grows */
-    float *final;           /* owned, PE 0: warped image */
+    float *final;           /* owned, PE 0: warped image, when the
+                             * master asks for floats (8-bit frames are
+                             * warped a band at a time into final8) */
     size_t final_cap;
     unsigned char *final8;  /* owned, PE 0: it in 8 bits (MSG_FR_RGB8,
                              * MSG_FR_RGBA8), what the master writes */

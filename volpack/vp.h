@@ -484,14 +484,6 @@ int vp_interm_size(vp_context *ctx, int *w, int *h);
 int vp_warp(vp_context *ctx, const float *interm_rgba, int w, int h,
             float *out);
 
-/* vp_warp for final rows [y0, y1) only: out holds (y1 - y0) rows of
- * width*4 floats, what vp_warp writes in those rows.  An image other
- * than the context's own is scanned for its nonempty box at each call.
- * Errors as vp_warp's, and VP_ERR_BAD_VALUE for rows outside
- * [0, height). */
-int vp_warp_rows(vp_context *ctx, const float *interm_rgba, int w, int h,
-                 int y0, int y1, float *out);
-
 /* Render the whole brick straight to the final image (interm + warp). */
 int vp_render(vp_context *ctx, float *out);
 
@@ -509,6 +501,12 @@ typedef int (*vp_band_fn)(void *arg, int y0, int y1, const float *rgba);
  * cache when the band function reads them */
 #define VP_BAND_ROWS 16
 int vp_render_bands(vp_context *ctx, int rows, vp_band_fn band, void *arg);
+
+/* vp_warp a band of rows at a time, as vp_render_bands does (the same
+ * band function and returns), from an intermediate image of this view
+ * (the context's own, or one composited from bricks'). */
+int vp_warp_bands(vp_context *ctx, const float *interm_rgba, int w, int h,
+                  int rows, vp_band_fn band, void *arg);
 
 /* Visibility order of bricks for the current view: a brick with a smaller
  * key lies in front of one with a larger key.  Defined for bricks from a

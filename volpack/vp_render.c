@@ -144,7 +144,7 @@ int vp_render_bands(vp_context *ctx, int rows, vp_band_fn band, void *arg)
 {
     vp__begin(ctx);
     vp_interm im;
-    int rc, W = ctx->p.width, H = ctx->p.height;
+    int rc;
     if (rows < 1 || !band)
         return vp__fail(ctx, VP_ERR_BAD_VALUE,
                         "vp_render_bands: %d rows a band (expected >= 1 and "
@@ -154,19 +154,5 @@ int vp_render_bands(vp_context *ctx, int rows, vp_band_fn band, void *arg)
     ctx->keep_grey = 0;
     if (rc)
         return rc;
-    if (rows > H)
-        rows = H;
-    ctx->band = vp__grow(ctx->band, &ctx->band_cap,
-                         (size_t)rows * (size_t)W * 4, sizeof(float));
-    if (!ctx->band)
-        return vp__fail(ctx, VP_ERR_NOMEM, "no memory for a band of %d "
-                        "rows of %d pixels", rows, W);
-    for (int y0 = 0; y0 < H; y0 += rows) {
-        int y1 = y0 + rows < H ? y0 + rows : H;
-        if ((rc = vp_warp_rows(ctx, im.rgba, im.w, im.h, y0, y1, ctx->band)))
-            return rc;
-        if ((rc = band(arg, y0, y1, ctx->band)))
-            return rc;
-    }
-    return VP_OK;
+    return vp_warp_bands(ctx, im.rgba, im.w, im.h, rows, band, arg);
 }

@@ -199,15 +199,13 @@ static void warp_rows(const vp_view *v, const float *im, int w, int h,
  * Only final pixels whose footprint meets the nonempty box of the
  * intermediate image are computed; the rest are cleared.  The context's
  * own intermediate image may still be in grey (luminance, alpha) form
- * when vp_render left it so.  The warp time is the call's, summed over
- * the bands of a frame after the first (y0 = 0). */
-int vp_warp_rows(vp_context *ctx, const float *im, int w, int h, int y0,
-                 int y1, float *out)
+ * when vp_render left it so.  warp_begin checks the call, finds the box
+ * (once a frame) and the floats a pixel. */
+static int warp_begin(vp_context *ctx, const float *im, int w, int h,
+                      const void *out, int box[4], int *vs)
 {
-    vp__begin(ctx);
     const vp_view *v = &ctx->v;
-    int W = ctx->p.width, H = ctx->p.height, rc, box[4], vs = 4;
-    double t0 = vp__now_ms();
+    int rc;
     if (!ctx->have_params || !ctx->have_volume)
         return vp__fail(ctx, VP_ERR_STATE,
                         "vp_warp: call vp_volume_set and vp_params_set "
@@ -218,32 +216,73 @@ int vp_warp_rows(vp_context *ctx, const float *im, int w, int h, int y0,
         return vp__fail(ctx, VP_ERR_BAD_VALUE,
                         "vp_warp: intermediate image %dx%d (expected %dx%d "
                         "for this view)", w, h, v->w, v->h);
-    if (y0 < 0 || y1 > H || y0 >= y1)
-        return vp__fail(ctx, VP_ERR_BAD_VALUE,
-                        "vp_warp: rows [%d, %d) (expected 0 <= y0 < y1 <= "
-                        "%d)", y0, y1, H);
-    if (y0 == 0)
-        ctx->st.warp_ms = 0;
+    *vs = 4;
     if (im == ctx->interm && ctx->iw == w && ctx->ih == h) {
         box[0] = ctx->bx0;
         box[1] = ctx->by0;
         box[2] = ctx->bx1;
         box[3] = ctx->by1;
-        vs = ctx->interm_vs;
+        *vs = ctx->interm_vs;
     } else {
         interm_box(im, w, h, box);
     }
+    return VP_OK;
+}
+
+/* Final rows [y0, y1) into out (row y0 first). */
+static void warp_band(vp_context *ctx, const float *im, int w, int h,
+                      int vs, const int box[4], int y0, int y1, float *out)
+{
+    int W = ctx->p.width;
+    double t0 = vp__now_ms();
     if (box[0] >= box[2] || box[1] >= box[3])
         memset(out, 0, (size_t)(y1 - y0) * W * 4 * sizeof(float));
     else
-        warp_rows(v, im, w, h, vs, box, W, y0, y1, out);
+        warp_rows(&ctx->v, im, w, h, vs, box, W, y0, y1, out);
     ctx->st.warp_ms += vp__now_ms() - t0;
-    return VP_OK;
 }
 
 int vp_warp(vp_context *ctx, const float *im, int w, int h, float *out)
 {
-    return vp_warp_rows(ctx, im, w, h, 0, ctx->p.height, out);
+    vp__begin(ctx);
+    int box[4], vs, rc;
+    double t0 = vp__now_ms();
+    if ((rc = warp_begin(ctx, im, w, h, out, box, &vs)))
+        return rc;
+    warp_band(ctx, im, w, h, vs, box, 0, ctx->p.height, out);
+    ctx->st.warp_ms = vp__now_ms() - t0;
+    return VP_OK;
+}
+
+int vp_warp_bands(vp_context *ctx, const float *im, int w, int h, int rows,
+                  vp_band_fn band, void *arg)
+{
+    vp__begin(ctx);
+    int box[4], vs, rc, W = ctx->p.width, H = ctx->p.height;
+    double t0 = vp__now_ms();
+    if (rows < 1 || !band)
+        return vp__fail(ctx, VP_ERR_BAD_VALUE,
+                        "vp_warp_bands: %d rows a band (expected >= 1 and "
+                        "a band function)", rows);
+    if ((rc = warp_begin(ctx, im, w, h, band, box, &vs)))
+        return rc;
+    if (rows > H)
+        rows = H;
+    ctx->band = vp__grow(ctx->band, &ctx->band_cap,
+                         (size_t)rows * (size_t)W * 4, sizeof(float));
+    if (!ctx->band)
+        return vp__fail(ctx, VP_ERR_NOMEM, "no memory for a band of %d "
+                        "rows of %d pixels", rows, W);
+    /* the warp's time: finding the box and warping the bands, not what
+     * the band function does */
+    ctx->st.warp_ms = vp__now_ms() - t0;
+    for (int y0 = 0; y0 < H; y0 += rows) {
+        int y1 = y0 + rows < H ? y0 + rows : H;
+        warp_band(ctx, im, w, h, vs, box, y0, y1, ctx->band);
+        if ((rc = band(arg, y0, y1, ctx->band)))
+            return rc;
+    }
+    return VP_OK;
 }
 
 void vp_over(float *front, const float *back, int w, int x0, int y0,

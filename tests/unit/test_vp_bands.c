@@ -8,7 +8,8 @@
  * pairs), at views on all three principal axes, and for an empty frame.
  * The bands must cover [0, height) in order, each `rows` high but the
  * last; a band function's non-zero return stops the frame and comes back
- * as it is; a band height below 1 is refused.
+ * as it is; a band height below 1 is refused.  vp_warp_bands from a copy
+ * of an intermediate image (what a PE warps) must give vp_warp's rows.
  */
 #include <math.h>
 #include <stdio.h>
@@ -113,6 +114,34 @@ int main(void)
     tap_ok(same, "every band of heights 1, 7, %d, %d and %d is vp_render's "
            "rows, bit for bit, in order (grey and colour, 3 axes, an empty "
            "frame)", VP_BAND_ROWS, H, H + 5);
+    {
+        /* from an image that is not the context's own (a PE's composite
+         * of bricks): its box is found from its pixels */
+        vp_interm im;
+        float *copy = NULL;
+        double a = 0;
+        int good;
+        p.opacity_scalar.x[0] = 50;     /* not the empty frame */
+        good = vp_params_set(ctx[0], &p) == 0 &&
+               vp_render_interm(ctx[0], &im) == 0;
+        size_t bytes = (size_t)im.w * (size_t)im.h * 4 * sizeof(float);
+        if (good && (copy = malloc(bytes)) != NULL) {
+            memcpy(copy, im.rgba, bytes);
+            good = vp_warp(ctx[0], copy, im.w, im.h, want) == 0;
+            memset(&c, 0, sizeof c);
+            c.want = want;
+            c.rows = 7;
+            c.same = 1;
+            good &= vp_warp_bands(ctx[0], copy, im.w, im.h, 7, band, &c) ==
+                    0 && c.same && c.next == H;
+            for (size_t i = 3; i < (size_t)W * H * 4; i += 4)
+                a += want[i];
+        }
+        tap_ok(good && copy && a > 0.05 * W * H, "vp_warp_bands from a copy "
+               "of the intermediate image gives vp_warp's rows, bit for bit "
+               "(alpha sum %.0f)", a);
+        free(copy);
+    }
     memset(&c, 0, sizeof c);
     c.want = want;
     c.rows = 5;
