@@ -149,10 +149,8 @@ int vp_render_bands(vp_context *ctx, int rows, vp_band_fn band, void *arg)
         return vp__fail(ctx, VP_ERR_BAD_VALUE,
                         "vp_render_bands: %d rows a band (expected >= 1 and "
                         "a band function)", rows);
-    ctx->keep_grey = 1;     /* the warp reads grey pairs as they are */
-    rc = vp_render_interm(ctx, &im);
-    ctx->keep_grey = 0;
-    if (rc)
+    /* the warp reads grey pairs as they are */
+    if ((rc = render_keep(ctx, &im)))
         return rc;
     return vp_warp_bands(ctx, im.rgba, im.w, im.h, rows, band, arg);
 }
