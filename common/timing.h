@@ -4,8 +4,8 @@
  * header names the columns (README, "Timing CSV"), each frame appends one
  * row and flushes it, so a run that stops early leaves whole rows.
  *
- * Who calls it: master/frames.c, master/vprender.c.  Library code: never
- * prints or exits.
+ * Who calls it: master/frames.c, master/vprender.c, and the benchmarks
+ * (timing_median).  Library code: never prints or exits.
  */
 #ifndef TIMING_H
 #define TIMING_H
@@ -52,5 +52,9 @@ FILE *timing_open(const char *path, char *err, size_t errlen);
 
 /* Append r and flush.  0, or -1 (errno set) when the write failed. */
 int timing_write(FILE *f, const timing_row *r);
+
+/* The median of v[0..n) (n >= 1), sorting v in place: the one median of
+ * the frames summary and the benchmarks. */
+double timing_median(double *v, size_t n);
 
 #endif

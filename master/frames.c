@@ -116,20 +116,12 @@ void frames_progress(const master *m)
                 secs > 0 ? m->frame / secs : 0.0);
 }
 
-static int cmp_d(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 static double median_of(const master *m, size_t off, double *scratch)
 {
     int i;
     for (i = 0; i < m->nrows; i++)
         scratch[i] = *(const double *)((const char *)&m->rows[i] + off);
-    qsort(scratch, (size_t)m->nrows, sizeof *scratch, cmp_d);
-    return m->nrows % 2 ? scratch[m->nrows / 2]
-        : (scratch[m->nrows / 2 - 1] + scratch[m->nrows / 2]) / 2;
+    return timing_median(scratch, (size_t)m->nrows);
 }
 
 void frames_summary(master *m)

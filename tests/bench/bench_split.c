@@ -22,19 +22,13 @@
 #include <string.h>
 
 #include "clock.h"
+#include "timing.h"
 #include "scene.h"
 #include "vp.h"
 
-static int cmpd(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 static double median(double *v, int n)
 {
-    qsort(v, (size_t)n, sizeof *v, cmpd);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+    return timing_median(v, (size_t)n);
 }
 
 /* The timed renders (the second orbit), apart for callgrind's

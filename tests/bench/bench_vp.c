@@ -37,6 +37,7 @@
 #include <time.h>
 
 #include "clock.h"
+#include "timing.h"
 #include "png_out.h"
 #include "vp.h"
 #include "vptest.h"
@@ -46,16 +47,9 @@
 
 #define BRAIN "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
 
-static int cmpd(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 static double median(double *v, int n)
 {
-    qsort(v, (size_t)n, sizeof *v, cmpd);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+    return timing_median(v, (size_t)n);
 }
 
 /* the coloured light of the RGB rows */
