@@ -243,11 +243,35 @@ static uint64_t cell_voxels(const kd_grid *g, const size_t c[3])
     return box_voxels(g, c, e);
 }
 
+/* The sum of P measured brick times into *total; -1 with err set (who:
+ * the caller's name) when one is negative or not finite, or all are 0. */
+static int cost_total(const char *who, const double *cost, int P,
+                      double *total, char *err, size_t errlen)
+{
+    int i;
+
+    *total = 0;
+    for (i = 0; i < P; i++) {
+        if (!(cost[i] >= 0) || !isfinite(cost[i])) {
+            snprintf(err, errlen, "%s: bad cost of brick %d: %g (expected "
+                     "a finite time >= 0)", who, i, cost[i]);
+            return -1;
+        }
+        *total += cost[i];
+    }
+    if (!(*total > 0)) {
+        snprintf(err, errlen, "%s: all %d bricks cost 0 (expected a "
+                 "measured time)", who, P);
+        return -1;
+    }
+    return 0;
+}
+
 int kd_grid_weigh(kd_grid *g, int P, const size_t (*lo)[3],
                   const size_t (*hi)[3], const double *cost, char *err,
                   size_t errlen)
 {
-    double total = 0;
+    double total;
     int i;
 
     if (P < 1) {
@@ -255,19 +279,8 @@ int kd_grid_weigh(kd_grid *g, int P, const size_t (*lo)[3],
                  "(expected >= 1)", P);
         return KD_ERR_ARG;
     }
-    for (i = 0; i < P; i++) {
-        if (!(cost[i] >= 0) || !isfinite(cost[i])) {
-            snprintf(err, errlen, "kd weigh: bad cost of brick %d: %g "
-                     "(expected a finite time >= 0)", i, cost[i]);
-            return KD_ERR_ARG;
-        }
-        total += cost[i];
-    }
-    if (!(total > 0)) {
-        snprintf(err, errlen, "kd weigh: all %d bricks cost 0 (expected "
-                 "a measured time)", P);
+    if (cost_total("kd weigh", cost, P, &total, err, errlen) != 0)
         return KD_ERR_ARG;
-    }
     /* the sums over the old counts would mislead kd_grid_sum below */
     free(g->sum);
     g->sum = NULL;
@@ -619,7 +632,7 @@ int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
                  double *pred, char *err, size_t errlen)
 {
     kd_move mv;
-    double total = 0;
+    double total;
     int i, a, rc;
 
     if (P < 1 || P > 1 << 20 || !(step > 0 && step <= 1)) {
@@ -650,18 +663,9 @@ int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
                          i, a, meas_lo[i][a], meas_hi[i][a], g->dim[a]);
                 return KD_ERR_ARG;
             }
-        if (!(cost[i] >= 0) || !isfinite(cost[i])) {
-            snprintf(err, errlen, "kd move: bad cost of brick %d: %g "
-                     "(expected a finite time >= 0)", i, cost[i]);
-            return KD_ERR_ARG;
-        }
-        total += cost[i];
     }
-    if (!(total > 0)) {
-        snprintf(err, errlen, "kd move: all %d bricks cost 0 (expected "
-                 "a measured time)", P);
+    if (cost_total("kd move", cost, P, &total, err, errlen) != 0)
         return KD_ERR_ARG;
-    }
     memset(&mv, 0, sizeof mv);
     mv.g = g;
     mv.P = P;
