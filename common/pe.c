@@ -154,6 +154,18 @@ int pe_volume(pe *p, const void *buf, size_t len)
     return 0;
 }
 
+/* Pass a message from my tree parent (or the master) down the tree,
+ * *bytes = what was sent; 0 or PE_ERR_COMM. */
+static int forward(pe *p, int tag, const void *buf, size_t len,
+                   uint64_t *bytes)
+{
+    *bytes = 0;
+    if (collect_tree_forward(p->c, tag, buf, len, bytes))
+        return fail(p, PE_ERR_COMM, "rebroadcast of a %s message: %s",
+                    msg_tag_name(tag), p->c->err);
+    return 0;
+}
+
 /* PE 0 with other PEs: if the master's next message is there, take it
  * and pass it down the tree now (pe_ahead); 0 or PE_ERR_*.  At most
  * one is held: the master has at most two frames in flight, and it
@@ -187,12 +199,7 @@ static int ahead_take(pe *p)
     p->ahead_len = len;
     p->ahead_tag = tag;
     p->ahead = 1;
-    p->ahead_bytes = 0;
-    rc = collect_tree_forward(p->c, tag, buf, len, &p->ahead_bytes);
-    if (rc)
-        return fail(p, PE_ERR_COMM, "rebroadcast of a %s message: %s",
-                    msg_tag_name(tag), p->c->err);
-    return 0;
+    return forward(p, tag, buf, len, &p->ahead_bytes);
 }
 
 /* Visibility order of the PEs' bricks for the current view: walk the
@@ -513,11 +520,9 @@ int pe_handle(pe *p, int tag, const void *buf, size_t len)
 {
     int rc;
 
-    p->bcast_bytes = 0;
-    rc = collect_tree_forward(p->c, tag, buf, len, &p->bcast_bytes);
+    rc = forward(p, tag, buf, len, &p->bcast_bytes);
     if (rc)
-        return fail(p, PE_ERR_COMM, "rebroadcast of a %s message: %s",
-                    msg_tag_name(tag), p->c->err);
+        return rc;
     return act(p, tag, buf, len);
 }
 
