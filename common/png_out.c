@@ -97,6 +97,51 @@ static int put_chunk(FILE *f, const char *type, const unsigned char *data,
     return 0;
 }
 
+/* What a writer keeps across frames: the filtered rows, the zlib
+ * stream, the 8-bit pixels of a float frame and the compressor, each
+ * grown to the largest frame seen and then reused.  Allocating them for
+ * every frame made each write touch fresh pages (the first write of a
+ * run cost twice the CPU of later ones) and, at 1024^2, copy them. */
+struct png_out {
+    unsigned char *raw, *z, *pix;
+    size_t raw_cap, z_cap, pix_cap;
+    struct libdeflate_compressor *cz;
+    int cz_level;               /* the level cz was made for */
+};
+
+png_out *png_out_new(void)
+{
+    return calloc(1, sizeof(png_out));
+}
+
+void png_out_free(png_out *po)
+{
+    if (po == NULL)
+        return;
+    libdeflate_free_compressor(po->cz);
+    free(po->raw);
+    free(po->z);
+    free(po->pix);
+    free(po);
+}
+
+/* Make *buf hold at least n bytes (its old contents are not kept).
+ * Returns 0 or -1. */
+static int grow(unsigned char **buf, size_t *cap, size_t n)
+{
+    unsigned char *p;
+
+    if (n <= *cap)
+        return 0;
+    p = malloc(n);
+    if (p == NULL)
+        return -1;
+    free(*buf);
+    *buf = p;
+    *cap = n;
+    return 0;
+}
+
 /* Rows of 8-bit pixels with `channels` channels written to path through
  * outfile.c (a temporary file renamed into place, or in place for a
  * device or FIFO) as a PNG: IHDR, the zlib stream in IDAT chunks, IEND.
@@ -109,23 +154,30 @@ static int put_chunk(FILE *f, const char *type, const unsigned char *data,
  * Level 0: filter None and stored deflate blocks; else the Up filter
  * (measured against None, Sub, Paeth and all five: as fast as Sub,
  * 9-15 % smaller; Paeth 20 % slower). */
-static int write_rows(const char *path, int w, int h, int channels,
-                      const unsigned char *pix, char *err, size_t errlen)
+static int write_rows(png_out *po, const char *path, int w, int h,
+                      int channels, const unsigned char *pix, char *err,
+                      size_t errlen)
 {
     size_t rowlen = (size_t)w * (size_t)channels, stride = rowlen + 1;
     size_t rawlen = stride * (size_t)h, cap, zlen, off, i;
-    unsigned char *raw = NULL, *z = NULL, ihdr[13];
-    struct libdeflate_compressor *cz = NULL;
+    unsigned char ihdr[13];
     outfile of;
     FILE *f;
     int y;
 
-    raw = malloc(rawlen);
-    cz = libdeflate_alloc_compressor(png_level);
-    if (raw == NULL || cz == NULL)
+    if (po->cz == NULL || po->cz_level != png_level) {
+        libdeflate_free_compressor(po->cz);
+        po->cz = libdeflate_alloc_compressor(png_level);
+        po->cz_level = png_level;
+        if (po->cz == NULL)
+            goto out_nomem;
+    }
+    cap = libdeflate_zlib_compress_bound(po->cz, rawlen);
+    if (grow(&po->raw, &po->raw_cap, rawlen) != 0
+        || grow(&po->z, &po->z_cap, cap) != 0)
         goto out_nomem;
     for (y = 0; y < h; y++) {
-        unsigned char *r = raw + (size_t)y * stride;
+        unsigned char *r = po->raw + (size_t)y * stride;
         const unsigned char *cur = pix + (size_t)y * rowlen;
         if (png_level == 0 || y == 0) {
             /* filter None; Up of the first row equals None */
@@ -138,23 +190,15 @@ static int write_rows(const char *path, int w, int h, int channels,
                 r[1 + i] = (unsigned char)(cur[i] - up[i]);
         }
     }
-    cap = libdeflate_zlib_compress_bound(cz, rawlen);
-    z = malloc(cap);
-    if (z == NULL)
-        goto out_nomem;
-    zlen = libdeflate_zlib_compress(cz, raw, rawlen, z, cap);
+    zlen = libdeflate_zlib_compress(po->cz, po->raw, rawlen, po->z, cap);
     if (zlen == 0) {
         snprintf(err, errlen, "cannot write '%s': the compressor's output "
                  "exceeded its own bound (%zu bytes)", path, cap);
-        goto out_free;
+        return -1;
     }
-    libdeflate_free_compressor(cz);
-    cz = NULL;
-    free(raw);
-    raw = NULL;
 
     if (outfile_open(&of, &f, path, err, errlen) != 0)
-        goto out_free;
+        return -1;
     put_be32(ihdr, (uint32_t)w);
     put_be32(ihdr + 4, (uint32_t)h);
     ihdr[8] = 8;                /* bit depth */
@@ -166,25 +210,37 @@ static int write_rows(const char *path, int w, int h, int channels,
     /* IDAT chunks of at most 1 GiB (a chunk's length is below 2^31) */
     for (off = 0; off < zlen; off += 1u << 30) {
         size_t n = zlen - off < (1u << 30) ? zlen - off : (1u << 30);
-        if (put_chunk(f, "IDAT", z + off, n) != 0)
+        if (put_chunk(f, "IDAT", po->z + off, n) != 0)
             goto out_io;
     }
     if (put_chunk(f, "IEND", NULL, 0) != 0)
         goto out_io;
-    free(z);
     return outfile_commit(&of, f, err, errlen);
 
 out_io:
     snprintf(err, errlen, "cannot write '%s': %s", path, strerror(errno));
     outfile_abort(&of, f);
-    goto out_free;
+    return -1;
 out_nomem:
     snprintf(err, errlen, "cannot write '%s': out of memory", path);
-out_free:
-    libdeflate_free_compressor(cz);
-    free(raw);
-    free(z);
     return -1;
+}
+
+/* write_rows through po, or through a state of its own when po is NULL */
+static int write_with(png_out *po, const char *path, int w, int h,
+                      int channels, const unsigned char *pix, char *err,
+                      size_t errlen)
+{
+    png_out *own = po ? NULL : png_out_new();
+    int rc;
+
+    if (po == NULL && own == NULL) {
+        snprintf(err, errlen, "cannot write '%s': out of memory", path);
+        return -1;
+    }
+    rc = write_rows(po ? po : own, path, w, h, channels, pix, err, errlen);
+    png_out_free(own);
+    return rc;
 }
 
 void png_out_to_rgba8(unsigned char *out, const float *rgba, size_t npix)
@@ -202,46 +258,57 @@ void png_out_to_rgba8(unsigned char *out, const float *rgba, size_t npix)
     }
 }
 
-int png_out_write8(const char *path, int w, int h, int channels,
-                   const unsigned char *pix, char *err, size_t errlen)
+/* w x h at least 1x1, else -1 with err naming path */
+static int size_check(const char *path, int w, int h, char *err,
+                      size_t errlen)
 {
-    if (w < 1 || h < 1) {
-        snprintf(err, errlen, "cannot write '%s': image size %dx%d", path, w,
-                 h);
+    if (w >= 1 && h >= 1)
+        return 0;
+    snprintf(err, errlen, "cannot write '%s': image size %dx%d (expected "
+             "at least 1x1)", path, w, h);
+    return -1;
+}
+
+int png_out_write8(png_out *po, const char *path, int w, int h,
+                   int channels, const unsigned char *pix, char *err,
+                   size_t errlen)
+{
+    if (size_check(path, w, h, err, errlen) != 0)
         return -1;
-    }
     if (channels != 1 && channels != 3 && channels != 4) {
         snprintf(err, errlen, "cannot write '%s': %d channels (expected 1, "
                  "3 or 4)", path, channels);
         return -1;
     }
-    return write_rows(path, w, h, channels, pix, err, errlen);
+    return write_with(po, path, w, h, channels, pix, err, errlen);
 }
 
-int png_out_write(const char *path, int w, int h, const float *rgba,
-                  const float bg[3], int keep_alpha, char *err, size_t errlen)
+int png_out_write(png_out *po, const char *path, int w, int h,
+                  const float *rgba, const float bg[3], int keep_alpha,
+                  char *err, size_t errlen)
 {
     size_t npix = (size_t)w * (size_t)h;
-    int ch = keep_alpha ? 4 : 3, rc;
-    unsigned char *pix;
+    int ch = keep_alpha ? 4 : 3, rc = -1;
+    png_out *own = NULL;
 
-    if (w < 1 || h < 1) {
-        snprintf(err, errlen, "cannot write '%s': image size %dx%d", path, w,
-                 h);
+    if (size_check(path, w, h, err, errlen) != 0)
         return -1;
-    }
-    pix = malloc(npix * (size_t)ch);
-    if (!pix) {
-        snprintf(err, errlen, "cannot write '%s': out of memory", path);
-        return -1;
-    }
+    if (po == NULL && (po = own = png_out_new()) == NULL)
+        goto out_nomem;
+    if (grow(&po->pix, &po->pix_cap, npix * (size_t)ch) != 0)
+        goto out_nomem;
     if (keep_alpha)
-        png_out_to_rgba8(pix, rgba, npix);
+        png_out_to_rgba8(po->pix, rgba, npix);
     else
-        png_out_to_rgb8(pix, rgba, npix, bg);
-    rc = write_rows(path, w, h, ch, pix, err, errlen);
-    free(pix);
+        png_out_to_rgb8(po->pix, rgba, npix, bg);
+    rc = write_rows(po, path, w, h, ch, po->pix, err, errlen);
+    png_out_free(own);
     return rc;
+
+out_nomem:
+    snprintf(err, errlen, "cannot write '%s': out of memory", path);
+    png_out_free(own);
+    return -1;
 }
 
 int png_out_write_grey(const char *path, int w, int h, const float *v,
@@ -251,11 +318,8 @@ int png_out_write_grey(const char *path, int w, int h, const float *v,
     unsigned char *pix;
     int rc;
 
-    if (w < 1 || h < 1) {
-        snprintf(err, errlen, "cannot write '%s': image size %dx%d", path, w,
-                 h);
+    if (size_check(path, w, h, err, errlen) != 0)
         return -1;
-    }
     pix = malloc(npix);
     if (!pix) {
         snprintf(err, errlen, "cannot write '%s': out of memory", path);
@@ -263,7 +327,7 @@ int png_out_write_grey(const char *path, int w, int h, const float *v,
     }
     for (i = 0; i < npix; i++)
         pix[i] = to8(v[i]);
-    rc = write_rows(path, w, h, 1, pix, err, errlen);
+    rc = write_with(NULL, path, w, h, 1, pix, err, errlen);
     free(pix);
     return rc;
 }

@@ -11,6 +11,16 @@
 
 #include <stddef.h>
 
+/* A writer's state kept from frame to frame (its buffers and its
+ * compressor, grown to the largest frame and reused): one per thread
+ * that writes a sequence of frames.  The write functions take one, or
+ * NULL for a one-off write with a state of its own. */
+typedef struct png_out png_out;
+
+/* A new state (NULL when out of memory); png_out_free(NULL) is a no-op. */
+png_out *png_out_new(void);
+void png_out_free(png_out *po);
+
 /* Write a w x h premultiplied float RGBA image (rows top first, 0..1) as
  * an 8-bit PNG.  keep_alpha != 0 writes RGBA (un-premultiplied); else RGB
  * composited over bg (bg may be NULL for black).  Written through
@@ -18,14 +28,16 @@
  * in its directory and a rename (readers never see half a frame), a
  * device or FIFO in place; other kinds are refused.  Returns 0 or -1
  * with err set (naming PATH). */
-int png_out_write(const char *path, int w, int h, const float *rgba,
-                  const float bg[3], int keep_alpha, char *err, size_t errlen);
+int png_out_write(png_out *po, const char *path, int w, int h,
+                  const float *rgba, const float bg[3], int keep_alpha,
+                  char *err, size_t errlen);
 
 /* Write w x h 8-bit pixels of 1 (grey), 3 (RGB) or 4 (RGBA, not
  * premultiplied) channels, rows top first, as png_out_write does.
  * Returns 0 or -1 with err set. */
-int png_out_write8(const char *path, int w, int h, int channels,
-                   const unsigned char *pix, char *err, size_t errlen);
+int png_out_write8(png_out *po, const char *path, int w, int h,
+                   int channels, const unsigned char *pix, char *err,
+                   size_t errlen);
 
 /* Compression level for every PNG written from now on (0..9, default 1:
  * the Up filter with deflate level 1; 0 stores the pixels unfiltered and

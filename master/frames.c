@@ -20,14 +20,15 @@
 #include "png_out.h"
 #include "timing.h"
 
-int frames_write(master *m, const char *name, const msg_image *img,
-                 const scene *s, char *err, size_t errlen)
+int frames_write(master *m, png_out *po, const char *name,
+                 const msg_image *img, const scene *s, char *err,
+                 size_t errlen)
 {
     if (img->format != MSG_IMG_FLOAT)  /* PE 0 quantised it already */
-        return png_out_write8(name, img->width, img->height,
+        return png_out_write8(po, name, img->width, img->height,
                               img->format == MSG_IMG_RGBA8 ? 4 : 3,
                               img->pix8, err, errlen) < 0 ? -1 : 0;
-    return png_out_write(name, img->width, img->height, img->rgba,
+    return png_out_write(po, name, img->width, img->height, img->rgba,
                          s->p.background, m->o.alpha, err, errlen) < 0
         ? -1 : 0;
 }

@@ -29,6 +29,7 @@
 #include "kd.h"
 #include "msg.h"
 #include "opt.h"
+#include "png_out.h"
 #include "scene.h"
 #include "vp.h"
 
@@ -249,9 +250,11 @@ void pvmrun_quit(master *m);                   /* orderly end */
 void pvmrun_abort(master *m);                  /* kill slaves, halt */
 
 /* frames.c */
-/* Write the frame as PNG (temp file + rename); 0 or -1 with err. */
-int frames_write(master *m, const char *name, const msg_image *img,
-                 const scene *s, char *err, size_t errlen);
+/* Write the frame as PNG (temp file + rename) through po (the writer's
+ * state kept across frames, or NULL); 0 or -1 with err. */
+int frames_write(master *m, png_out *po, const char *name,
+                 const msg_image *img, const scene *s, char *err,
+                 size_t errlen);
 void frames_timing_open(master *m);            /* dies on failure */
 /* The master's own cost of one frame (writer.c), for its timing row. */
 typedef struct master_cost {

@@ -336,7 +336,7 @@ static int save(master *m, web_shared *sh, const scene *s,
             snprintf(err, sizeof err, "no frame yet");
             goto out_err;
         }
-        if (png_out_write(path, fk->w, fk->h, fk->rgba, fk->bg, m->o.alpha,
+        if (png_out_write(NULL, path, fk->w, fk->h, fk->rgba, fk->bg, m->o.alpha,
                           err, sizeof err) < 0)
             goto out_err;
     }

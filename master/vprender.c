@@ -344,6 +344,7 @@ struct run {
     unsigned char *image;   /* owned: the frame in the PNG's 8 bits,
                                width*height*(alpha ? 4 : 3) */
     size_t image_len;
+    png_out *png;           /* owned: the PNG writer's state, kept */
     const float *bg;        /* the frame's background (RGB PNGs) */
     int width;              /* the frame's width */
     double conv_ms, conv_cpu_ms;    /* the frame's conversion to 8 bits */
@@ -444,7 +445,7 @@ static int render_frame(frameloop *fl, scene *s, const char *file,
     qsort(times, (size_t)r->repeat, sizeof times[0], cmp_double);
     t0 = clk_mono_ms();
     c0 = clk_cpu_ms();
-    if (png_out_write8(name, s->p.width, s->p.height, r->alpha ? 4 : 3,
+    if (png_out_write8(r->png, name, s->p.width, s->p.height, r->alpha ? 4 : 3,
                        r->image, err, sizeof err) < 0)
         die("%s", err);
     t1 = clk_mono_ms();
@@ -621,7 +622,8 @@ int main(int argc, char **argv)
         check_scene_file(&r, s, scene_path);
     }
     r.ctx = vp_context_new();
-    if (!r.ctx)
+    r.png = png_out_new();
+    if (!r.ctx || !r.png)
         die("out of memory");
     if (timing_path) {
         char err[1200];
@@ -636,6 +638,7 @@ int main(int argc, char **argv)
     if (r.timing && fclose(r.timing) != 0)
         die("cannot write '%s': %s", timing_path, strerror(errno));
     vp_context_free(r.ctx);
+    png_out_free(r.png);
     free(r.voxels);
     free(r.image);
     free(s);

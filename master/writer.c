@@ -36,6 +36,8 @@ struct master_writer {
     scene s;                /* copy: the look the frame was rendered with */
     void *buf;              /* owned: receive buffer holding img */
     size_t cap;
+    png_out *png;           /* owned: the PNG encoder's buffers and
+                               compressor, used by the thread only */
     master *m;              /* borrowed, only m->o is read by the thread */
     master_cost cost;       /* the frame's (the writer fills write_*) */
     int rc;
@@ -56,8 +58,8 @@ static void *writer_main(void *arg)
         {
             double t0 = clk_mono_ms(), c0 = clk_cpu_ms();
             w->err[0] = '\0';
-            w->rc = frames_write(w->m, w->name, &w->img, &w->s, w->err,
-                                 sizeof w->err);
+            w->rc = frames_write(w->m, w->png, w->name, &w->img, &w->s,
+                                 w->err, sizeof w->err);
             w->cost.write_ms = clk_mono_ms() - t0;
             w->cost.write_cpu_ms = clk_cpu_ms() - c0;
         }
@@ -81,9 +83,13 @@ static master_writer *writer_get(master *m)
     if (w == NULL)
         master_die(m, "out of memory");
     w->m = m;
+    w->png = png_out_new();
+    if (w->png == NULL)
+        master_die(m, "out of memory");
     pthread_mutex_init(&w->mu, NULL);
     pthread_cond_init(&w->cv, NULL);
     if (pthread_create(&w->th, NULL, writer_main, w) != 0) {
+        png_out_free(w->png);
         free(w);
         master_die(m, "cannot start the frame writer thread");
     }
@@ -171,6 +177,7 @@ void writer_stop(master *m)
     pthread_join(w->th, NULL);
     pthread_mutex_destroy(&w->mu);
     pthread_cond_destroy(&w->cv);
+    png_out_free(w->png);
     free(w->buf);
     free(w);
     m->writer = NULL;

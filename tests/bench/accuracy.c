@@ -278,7 +278,7 @@ static void write_png(const char *dir, const char *name, const char *what,
 {
     char path[1200], err[256];
     snprintf(path, sizeof path, "%s/%s_%s.png", dir, what, name);
-    if (png_out_write(path, p->width, p->height, img, p->background, 0, err,
+    if (png_out_write(NULL, path, p->width, p->height, img, p->background, 0, err,
                       sizeof err) < 0)
         fprintf(stderr, "accuracy: warning: %s\n", err);
 }

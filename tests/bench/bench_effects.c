@@ -361,7 +361,7 @@ static void write_png_rgba(const bench_opts *o, const char *name,
     if (!o->pngdir)
         return;
     snprintf(path, sizeof path, "%s/%s.png", o->pngdir, name);
-    if (png_out_write(path, IMG, IMG, img, black, 0, err, sizeof err) < 0)
+    if (png_out_write(NULL, path, IMG, IMG, img, black, 0, err, sizeof err) < 0)
         fprintf(stderr, "bench_effects: %s\n", err);
 }
 

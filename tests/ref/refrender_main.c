@@ -183,7 +183,7 @@ static int render_frame(const scene *s, struct loaded *ld, const ref_opts *o,
         snprintf(name, sizeof name, "ref%04d.png", frame);
     for (i = 0; i < npx * 4; i++)
         f[i] = (float)img[i];
-    if (png_out_write(name, p->width, p->height, f, p->background, 0, err,
+    if (png_out_write(NULL, name, p->width, p->height, f, p->background, 0, err,
                       sizeof err) < 0) {
         fprintf(stderr, "refrender: error: %s\n", err);
         goto out_free;

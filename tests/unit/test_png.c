@@ -74,7 +74,7 @@ int main(void)
                 int ok;
                 err[0] = '\0';
                 fill(pix, n, (unsigned)(w * 31 + ch));
-                ok = png_out_write8(path, w, h, ch, pix, err, sizeof err) == 0
+                ok = png_out_write8(NULL, path, w, h, ch, pix, err, sizeof err) == 0
                     && same_as_read(path, w, h, ch, pix, err, sizeof err);
                 tap_ok(ok, "level %d, %dx%d, %d channel(s): libpng reads "
                        "back what was written %s", levels[li], w, h, ch, err);
@@ -87,10 +87,10 @@ int main(void)
         struct stat s0, s1;
         memset(pix, 90, sizeof pix);
         png_out_level_set(0);
-        png_out_write8(path, 64, 64, 3, pix, err, sizeof err);
+        png_out_write8(NULL, path, 64, 64, 3, pix, err, sizeof err);
         stat(path, &s0);
         png_out_level_set(1);
-        png_out_write8(path, 64, 64, 3, pix, err, sizeof err);
+        png_out_write8(NULL, path, 64, 64, 3, pix, err, sizeof err);
         stat(path, &s1);
         tap_ok(s0.st_size > 64 * 64 * 3 && s1.st_size < 1000, "level 0 "
                "stores (%lld bytes > the pixels' %d), level 1 compresses "
@@ -107,7 +107,7 @@ int main(void)
         static const float bg[3] = { 0.2f, 0.4f, 1 };
         unsigned char want[3 * 2 * 4];
         png_out_to_rgb8(want, f, 6, bg);
-        tap_ok(png_out_write(path, 3, 2, f, bg, 0, err, sizeof err) == 0
+        tap_ok(png_out_write(NULL, path, 3, 2, f, bg, 0, err, sizeof err) == 0
                && same_as_read(path, 3, 2, 3, want, err, sizeof err),
                "float RGB over a background: as png_out_to_rgb8 %s", err);
         tap_ok(want[0] == 153 && want[1] == 115 && want[2] == 128,
@@ -115,7 +115,7 @@ int main(void)
                "(153, 115, 128), got (%d, %d, %d)", want[0], want[1],
                want[2]);
         png_out_to_rgba8(want, f, 6);
-        tap_ok(png_out_write(path, 3, 2, f, NULL, 1, err, sizeof err) == 0
+        tap_ok(png_out_write(NULL, path, 3, 2, f, NULL, 1, err, sizeof err) == 0
                && same_as_read(path, 3, 2, 4, want, err, sizeof err),
                "float RGBA: as png_out_to_rgba8 %s", err);
         tap_ok(want[0] == 255 && want[1] == 128 && want[3] == 128
@@ -124,17 +124,53 @@ int main(void)
                " alpha 0 -> 0; got (%d, %d, %d, %d)", want[0], want[1],
                want[2], want[3]);
     }
+    {   /* one state kept across frames, as the master's writer keeps it:
+         * frames that grow, shrink, change channels and level (its
+         * buffers and compressor reused or replaced) each read back as
+         * written; and a float frame through the same state */
+        static const int seq[][4] = { { 33, 17, 3, 1 }, { 256, 64, 4, 1 },
+                                      { 7, 3, 1, 1 }, { 256, 64, 3, 9 },
+                                      { 300, 70, 4, 0 }, { 1, 1, 3, 1 } };
+        png_out *po = png_out_new();
+        size_t k;
+        int all = po != NULL;
+        for (k = 0; all && k < sizeof seq / sizeof seq[0]; k++) {
+            int w = seq[k][0], h = seq[k][1], ch = seq[k][2];
+            size_t n = (size_t)w * (size_t)h * (size_t)ch;
+            unsigned char *pix = malloc(n);
+            err[0] = '\0';
+            fill(pix, n, (unsigned)(k + 5));
+            png_out_level_set(seq[k][3]);
+            all = pix && png_out_write8(po, path, w, h, ch, pix, err,
+                                        sizeof err) == 0
+                && same_as_read(path, w, h, ch, pix, err, sizeof err);
+            free(pix);
+        }
+        tap_ok(all, "one state across %zu frames of changing size, "
+               "channels and level: each reads back as written %s", k, err);
+        {
+            float f[4 * 3] = { 0.5f, 0.25f, 0, 0.5f, 1, 1, 1, 1, 0, 0, 0, 0 };
+            unsigned char want[4 * 3];
+            png_out_to_rgba8(want, f, 3);
+            tap_ok(png_out_write(po, path, 3, 1, f, NULL, 1, err,
+                                 sizeof err) == 0
+                   && same_as_read(path, 3, 1, 4, want, err, sizeof err),
+                   "a float frame through the kept state %s", err);
+        }
+        png_out_level_set(1);
+        png_out_free(po);
+    }
     {
         unsigned char px[4] = { 1, 2, 3, 4 };
         char bad[128];
-        tap_ok(png_out_write8(path, 1, 1, 2, px, err, sizeof err) == -1
+        tap_ok(png_out_write8(NULL, path, 1, 1, 2, px, err, sizeof err) == -1
                && strstr(err, "2 channels") && strstr(err, path),
                "2 channels refused: %s", err);
         snprintf(bad, sizeof bad, "%s/no/such/dir/x.png", dir);
-        tap_ok(png_out_write8(bad, 1, 1, 3, px, err, sizeof err) == -1
+        tap_ok(png_out_write8(NULL, bad, 1, 1, 3, px, err, sizeof err) == -1
                && strstr(err, bad) != NULL,
                "an unwritable path is refused naming it: %s", err);
-        tap_ok(png_out_write8(path, 0, 1, 3, px, err, sizeof err) == -1
+        tap_ok(png_out_write8(NULL, path, 0, 1, 3, px, err, sizeof err) == -1
                && strstr(err, "0x1") != NULL, "a 0x1 image is refused: %s",
                err);
     }
