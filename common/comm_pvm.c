@@ -10,6 +10,13 @@
  * pack large payloads with PvmDataInPlace (one fragment, no copy; see
  * common/pvm-notes.md §3: 8-25x faster than the default packing) and small
  * ones with PvmDataRaw.
+ *
+ * With shared memory on (commpvm_shm_set), a payload of COMM_SHM_MIN
+ * bytes or more for a task on this host goes through a shared memory
+ * slot (comm_shm.c) and the PVM message carries only its reference,
+ * under the tag plus COMM_SHM_TAG; the receive returns a pointer into
+ * the slot, released at the next receive.  Across hosts, and when all
+ * slots toward a peer are still held, payloads travel inline as before.
  */
 #include <errno.h>
 #include <signal.h>
@@ -23,6 +30,7 @@
 #include <pvm3.h>
 
 #include "comm_pvm.h"
+#include "comm_shm.h"
 
 #define INPLACE_MIN 16384   /* bytes: below this Raw packing is faster */
 
@@ -304,6 +312,11 @@ void commpvm_halt(void)
 
 /* ---- the communicator ---- */
 
+/* The PVM tag of a message that carries a comm_shm_ref: the comm tag
+ * plus this bit (comm tags stay below it). */
+#define COMM_SHM_TAG (1 << 20)
+_Static_assert(COMM_TAG_MAX < COMM_SHM_TAG, "comm tags reach COMM_SHM_TAG");
+
 typedef struct pvm_comm {
     comm c;                 /* first: comm* is a pvm_comm* */
     int *tids;              /* size entries, owned */
@@ -312,6 +325,13 @@ typedef struct pvm_comm {
     int dead;               /* tid seen in the last exit notification */
     unsigned char *buf;     /* last received payload, owned, reused */
     size_t cap;
+    comm_shm *shm;          /* owned; NULL: shared memory off */
+    unsigned char *local;   /* size + 1 flags, owned: peer (rank, [size]
+                               the master) runs on my host */
+    void *held;             /* the last receive's payload when it lies
+                               in a shared memory slot, else NULL */
+    size_t held_len;
+    commpvm_shm_stats st;
 } pvm_comm;
 
 /* Matching state for pvm_recvf (libpvm is single-threaded). */
@@ -325,9 +345,19 @@ static int comm_match(int mid, int tid, int tag)
         return 0;
     if (mtag == match_exit_tag && match_exit_tag > 0)
         return 1;
+    if (mtag & COMM_SHM_TAG)        /* a reference: match its comm tag */
+        mtag &= ~COMM_SHM_TAG;
     if ((tid == -1 || tid == src) && (tag == -1 || tag == mtag))
         return 1;
     return 0;
+}
+
+/* Index of a rank in pc->local and the shm peers: [size] the master. */
+static int peer_of(const pvm_comm *pc, int rank)
+{
+    if (rank == COMM_MASTER)
+        return pc->c.size;
+    return rank >= 0 && rank < pc->c.size ? rank : -1;
 }
 
 static int tid_of(const pvm_comm *pc, int rank)
@@ -353,16 +383,59 @@ int commpvm_rank_of(const comm *c, int tid)
     return COMM_ANY;
 }
 
-void commpvm_buf_swap(comm *c, void **buf, size_t *cap)
+/* Give the slot the last receive returned back to its sender. */
+static void held_release(pvm_comm *pc)
+{
+    if (pc->held)
+        comm_shm_release(pc->shm);
+    pc->held = NULL;
+}
+
+/* Make pc->buf hold n bytes and a 0; 0 or -1. */
+static int buf_grow(pvm_comm *pc, size_t n)
+{
+    unsigned char *q;
+
+    if (n + 1 <= pc->cap)
+        return 0;
+    q = realloc(pc->buf, n + 1);
+    if (q == NULL)
+        return -1;
+    pc->buf = q;
+    pc->cap = n + 1;
+    return 0;
+}
+
+const void *commpvm_last_payload(const comm *c)
+{
+    const pvm_comm *pc = (const pvm_comm *)c;
+    return pc->held ? pc->held : pc->buf;
+}
+
+int commpvm_buf_swap(comm *c, void **buf, size_t *cap)
 {
     pvm_comm *pc = (pvm_comm *)c;
-    unsigned char *b = pc->buf;
-    size_t n = pc->cap;
+    unsigned char *b;
+    size_t n;
+
+    if (pc->held) {
+        /* a slot is the sender's: the caller gets a copy it can own */
+        if (buf_grow(pc, pc->held_len)) {
+            snprintf(c->err, sizeof c->err, "no memory for a copy of %zu "
+                     "bytes", pc->held_len);
+            return COMM_ERR_NOMEM;
+        }
+        memcpy(pc->buf, pc->held, pc->held_len + 1);
+        held_release(pc);
+    }
+    b = pc->buf;
+    n = pc->cap;
 
     pc->buf = *buf;
     pc->cap = *buf ? *cap : 0;
     *buf = b;
     *cap = n;
+    return 0;
 }
 
 int commpvm_dead_tid(const comm *c)
@@ -381,6 +454,29 @@ static int pvm_comm_send(comm *c, int dest, int tag, const void *buf,
                  "or length %zu", dest, tag, len);
         return COMM_ERR_ARG;
     }
+    if (pc->shm && len >= COMM_SHM_MIN && pc->local[peer_of(pc, dest)]) {
+        comm_shm_ref ref;
+        char e[200];
+        rc = comm_shm_put(pc->shm, peer_of(pc, dest), buf, len, &ref, e,
+                          sizeof e);
+        if (rc == 1) {
+            rc = pvm_initsend(PvmDataRaw);
+            if (rc >= 0)
+                rc = pvm_pkbyte((char *)&ref, (int)sizeof ref, 1);
+            if (rc >= 0)
+                rc = pvm_send(tid, tag | COMM_SHM_TAG);
+            if (rc >= 0) {
+                pc->st.shm_msgs++;
+                pc->st.shm_bytes += len;
+                return 0;
+            }
+            snprintf(c->err, sizeof c->err, "pvm_send of a shared memory "
+                     "reference to t%x (tag %d, %zu bytes): %s", tid, tag,
+                     len, commpvm_strerror(rc));
+            return COMM_ERR_SYS;
+        }
+        pc->st.inline_msgs++;   /* slots held: this one goes inline */
+    }
     rc = pvm_initsend(len >= INPLACE_MIN ? PvmDataInPlace : PvmDataRaw);
     if (rc >= 0 && len > 0)
         rc = pvm_pkbyte((char *)buf, (int)len, 1);
@@ -391,6 +487,40 @@ static int pvm_comm_send(comm *c, int dest, int tag, const void *buf,
                  "bytes): %s", tid, tag, len, commpvm_strerror(rc));
         return COMM_ERR_SYS;
     }
+    return 0;
+}
+
+/* pvm_comm_recv for a message bufid that carries a shared memory
+ * reference: *buf points into the slot, held until the next receive. */
+static int shm_take(pvm_comm *pc, int bufid, int blen, int btag, int bsrc,
+                    void **buf, size_t *len, int *from, int *got_tag)
+{
+    comm *c = &pc->c;
+    comm_shm_ref ref;
+    int rank = commpvm_rank_of(c, bsrc), rc;
+    char e[200];
+
+    memset(&ref, 0, sizeof ref);
+    rc = blen == (int)sizeof ref ? pvm_upkbyte((char *)&ref, blen, 1) : -1;
+    pvm_freebuf(bufid);
+    if (rc < 0 || pc->shm == NULL || peer_of(pc, rank) < 0) {
+        snprintf(c->err, sizeof c->err, "recv: bad shared memory reference "
+                 "from t%x (%d bytes, expected %zu, from a peer with "
+                 "shared memory on)", bsrc, blen, sizeof ref);
+        return COMM_ERR_ARG;
+    }
+    rc = comm_shm_get(pc->shm, peer_of(pc, rank), &ref, buf, e, sizeof e);
+    if (rc) {
+        snprintf(c->err, sizeof c->err, "recv from t%x: %s", bsrc, e);
+        return rc;
+    }
+    pc->held = *buf;
+    pc->held_len = (size_t)ref.len;
+    *len = (size_t)ref.len;
+    if (from)
+        *from = rank;
+    if (got_tag)
+        *got_tag = btag & ~COMM_SHM_TAG;
     return 0;
 }
 
@@ -436,16 +566,16 @@ static int pvm_comm_recv(comm *c, int src, int tag, int timeout_ms,
         snprintf(c->err, sizeof c->err, "task t%x exited", dead);
         return COMM_ERR_PEER_DIED;
     }
-    if ((size_t)blen + 1 > pc->cap) {
-        unsigned char *q = realloc(pc->buf, (size_t)blen + 1);
-        if (q == NULL) {
-            pvm_freebuf(bufid);
-            snprintf(c->err, sizeof c->err, "recv: no memory for %d bytes",
-                     blen);
-            return COMM_ERR_NOMEM;
-        }
-        pc->buf = q;
-        pc->cap = (size_t)blen + 1;
+    /* the payload before is no longer needed: its slot goes back */
+    held_release(pc);
+    if (btag & COMM_SHM_TAG)
+        return shm_take(pc, bufid, blen, btag, bsrc, buf, len, from,
+                        got_tag);
+    if (buf_grow(pc, (size_t)blen)) {
+        pvm_freebuf(bufid);
+        snprintf(c->err, sizeof c->err, "recv: no memory for %d bytes",
+                 blen);
+        return COMM_ERR_NOMEM;
     }
     rc = blen > 0 ? pvm_upkbyte((char *)pc->buf, blen, 1) : 0;
     pvm_freebuf(bufid);
@@ -500,9 +630,47 @@ void commpvm_comm_free(comm *c)
     pvm_comm *pc = (pvm_comm *)c;
     if (pc == NULL)
         return;
+    comm_shm_free(pc->shm);
+    free(pc->local);
     free(pc->tids);
     free(pc->buf);
     free(pc);
+}
+
+int commpvm_shm_set(comm *c, int on)
+{
+    pvm_comm *pc = (pvm_comm *)c;
+    int me = pvm_mytid(), i;
+
+    held_release(pc);
+    comm_shm_free(pc->shm);
+    pc->shm = NULL;
+    free(pc->local);
+    pc->local = NULL;
+    if (!on)
+        return 0;
+    pc->local = calloc((size_t)c->size + 1, 1);
+    pc->shm = comm_shm_new(c->size + 1);
+    if (pc->local == NULL || pc->shm == NULL) {
+        comm_shm_free(pc->shm);
+        pc->shm = NULL;
+        snprintf(c->err, sizeof c->err, "out of memory for shared memory "
+                 "slots");
+        return COMM_ERR_NOMEM;
+    }
+    for (i = 0; i <= c->size; i++) {
+        int tid = i == c->size ? pc->master : pc->tids[i];
+        pc->local[i] = tid != me && commpvm_same_host(me, tid);
+    }
+    return 0;
+}
+
+void commpvm_shm_stats_get(const comm *c, commpvm_shm_stats *st)
+{
+    const pvm_comm *pc = (const pvm_comm *)c;
+
+    *st = pc->st;
+    st->mapped_bytes = pc->shm ? comm_shm_mapped(pc->shm) : 0;
 }
 
 /* pid of a task on this VM (for diagnostics and tests), or -1. */

@@ -13,6 +13,7 @@
 #define COMM_PVM_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "comm.h"
 
@@ -78,8 +79,29 @@ void commpvm_comm_free(comm *c);                /* NULL-safe */
 int commpvm_dead_tid(const comm *c);
 /* Take over the buffer the last receive on c returned: swap it with the
  * caller's *buf (capacity *cap, may be NULL/0), which c receives into
- * from now on.  The caller owns (and frees) what it gets back. */
-void commpvm_buf_swap(comm *c, void **buf, size_t *cap);
+ * from now on.  The caller owns (and frees) what it gets back.  A
+ * payload that arrived in shared memory is copied out first (its slot
+ * goes back to the sender).  0, or COMM_ERR_NOMEM (nothing swapped). */
+int commpvm_buf_swap(comm *c, void **buf, size_t *cap);
+/* Where the last receive's payload lies (in c's buffer or in a slot):
+ * pointers into it keep their offset from here after commpvm_buf_swap,
+ * in the buffer the caller got back. */
+const void *commpvm_last_payload(const comm *c);
+/* Big payloads (COMM_SHM_MIN bytes and more) to tasks on my host
+ * through shared memory (common/comm_shm.h) when on, else inline in the
+ * PVM message; receiving either kind needs it on.  Call after
+ * commpvm_comm_new, on the master and every PE alike.  0 or
+ * COMM_ERR_NOMEM. */
+int commpvm_shm_set(comm *c, int on);
+/* What went through shared memory since commpvm_shm_set. */
+typedef struct commpvm_shm_stats {
+    uint64_t shm_msgs;          /* payloads sent through a slot */
+    uint64_t shm_bytes;
+    uint64_t inline_msgs;       /* big local payloads sent inline because
+                                   every slot toward the peer was held */
+    size_t mapped_bytes;        /* shared memory mapped now */
+} commpvm_shm_stats;
+void commpvm_shm_stats_get(const comm *c, commpvm_shm_stats *st);
 /* Rank (0..size-1) of a tid, COMM_MASTER for the master, or COMM_ANY. */
 int commpvm_rank_of(const comm *c, int tid);
 /* 1 if two tasks run on the same host (pvm_tidtohost), else 0. */

@@ -353,8 +353,9 @@ int msg_unpack_init(msg_init *m, const void *buf, size_t len, char *err,
     if (m->delay_ms < 0 || m->delay_ms > 600000)
         return bad_int(err, errlen, "init", "delay_ms", m->delay_ms, 0,
                        600000);
-    if (m->flags & ~(unsigned)(MSG_F_ZLIB | MSG_F_DIRECT | MSG_F_STATS))
-        return bad_int(err, errlen, "init", "flags", (long)m->flags, 0, 7);
+    if (m->flags & ~(unsigned)MSG_F_ALL)
+        return bad_int(err, errlen, "init", "flags", (long)m->flags, 0,
+                       MSG_F_ALL);
     return 0;
 }
 

@@ -42,7 +42,10 @@ enum {                      /* msg_init.flags */
     MSG_F_ZLIB = 1u << 0,   /* compress collect pieces from other hosts */
     MSG_F_DIRECT = 1u << 1, /* PvmRouteDirect between tasks */
     MSG_F_STATS = 1u << 2,  /* send renderer statistics */
-    MSG_F_ZLIB_LOCAL = 1u << 3  /* compress on PE 0's host as well */
+    MSG_F_ZLIB_LOCAL = 1u << 3, /* compress on PE 0's host as well */
+    MSG_F_SHM = 1u << 4,    /* big payloads through shared memory between
+                               tasks of one host (common/comm_shm.h) */
+    MSG_F_ALL = (1u << 5) - 1   /* every flag above */
 };
 
 enum {                      /* msg_frame.what: the settings of the

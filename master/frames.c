@@ -158,10 +158,11 @@ void frames_summary(master *m)
         cb += m->rows[k].composite_bytes;
         kb += m->rows[k].collect_bytes;
     }
-    printf("master: %d frames on %d PEs (zlib %s, route %s); median ms "
-           "per phase, max over PEs:\n", m->nrows, m->o.npes,
+    printf("master: %d frames on %d PEs (zlib %s, route %s, shm %s); "
+           "median ms per phase, max over PEs:\n", m->nrows, m->o.npes,
            m->o.no_zlib ? "off" : m->o.zlib_local ? "on" : "across hosts",
-           m->o.no_direct ? "via pvmd" : "direct");
+           m->o.no_direct ? "via pvmd" : "direct",
+           m->o.no_shm ? "off" : "on one host");
     printf("| PEs |");
     for (i = 0; i < sizeof ph / sizeof ph[0]; i++)
         printf(" %s |", ph[i].name);

@@ -64,6 +64,11 @@ static const opt opts[] = {
     { "--zlib", OPT_FLAG, 0, 1, "off", NULL, OFF(zlib_local),
       "compress collect pieces on PE 0's host too (costs more than it "
       "saves there: memory is faster than zlib)" },
+    { "--no-shm", OPT_FLAG, 0, 1, "off", NULL, OFF(no_shm),
+      "send big payloads (binary-swap and collect pieces, the final "
+      "image) inside PVM messages also between processes on one host "
+      "(default: through shared memory there, PVM carrying a small "
+      "reference; across hosts always inside PVM messages)" },
     { "--no-direct", OPT_FLAG, 0, 1, "off", NULL, OFF(no_direct),
       "route messages through the pvmds (default: PvmRouteDirect up to "
       "128 PEs, through the pvmds above)" },

@@ -52,6 +52,7 @@ typedef struct master_opts {
     int no_zlib;            /* --no-zlib */
     int zlib_local;         /* --zlib */
     int no_direct;          /* --no-direct */
+    int no_shm;             /* --no-shm */
     int frag_size;          /* --frag-size, PvmFragSize bytes */
     const char *slave;      /* --slave PATH (default: next to master) */
     int timeout_s;          /* --timeout */

@@ -406,7 +406,7 @@ void pvmrun_start(master *m)
     commpvm_notify_exit(m->tids, m->o.npes, MSG_TAG_EXIT);
     m->c = commpvm_comm_new(COMM_MASTER, m->o.npes, m->tids, m->mytid,
                             MSG_TAG_EXIT);
-    if (m->c == NULL)
+    if (m->c == NULL || commpvm_shm_set(m->c, !m->o.no_shm))
         master_die(m, "out of memory");
     get_cookie(m, cookie);
     memset(&in, 0, sizeof in);
@@ -416,7 +416,8 @@ void pvmrun_start(master *m)
     in.flags = (m->o.no_zlib ? 0 : MSG_F_ZLIB)
         | (m->o.zlib_local && !m->o.no_zlib ? MSG_F_ZLIB_LOCAL : 0)
         | (m->o.no_direct ? 0 : MSG_F_DIRECT) | (m->o.stats ? MSG_F_STATS
-                                                  : 0);
+                                                  : 0)
+        | (m->o.no_shm ? 0 : MSG_F_SHM);
     in.frag_size = m->o.frag_size;
     in.delay_ms = m->o.delay_ms;
     for (i = 0; i < m->o.npes; i++) {

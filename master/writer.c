@@ -8,7 +8,8 @@
  *
  * The image bytes are not copied: the main thread swaps the receive
  * buffer that holds frame N (comm_pvm.c) with the writer's previous one,
- * so the next receive goes to the other buffer.  libpvm is not
+ * so the next receive goes to the other buffer (an image that came
+ * through shared memory is copied once into it, freeing the slot).  libpvm is not
  * thread-safe; the writer thread never calls it.
  *
  * Timing: a frame's row (frames_record) is written when its write has
@@ -149,9 +150,23 @@ void writer_submit(master *m, const char *name, msg_image *img,
     }
     /* the writer takes the bytes img points into; the next receive goes
      * to the buffer of the frame just written */
-    commpvm_buf_swap(m->c, &w->buf, &w->cap);
+    {
+        const unsigned char *at = commpvm_last_payload(m->c);
+        size_t off_f = img->rgba ? (size_t)((const unsigned char *)img->rgba
+                                            - at) : 0;
+        size_t off_8 = img->pix8 ? (size_t)(img->pix8 - at) : 0;
+
+        if (commpvm_buf_swap(m->c, &w->buf, &w->cap))
+            master_die(m, "frame %d: %s", img->frame, m->c->err);
+        w->img = *img;
+        /* the same bytes, now in w->buf */
+        if (img->rgba)
+            w->img.rgba = (const float *)(void *)((unsigned char *)w->buf
+                                                  + off_f);
+        if (img->pix8)
+            w->img.pix8 = (unsigned char *)w->buf + off_8;
+    }
     snprintf(w->name, sizeof w->name, "%s", name);
-    w->img = *img;
     w->s = *s;
     w->cost.total_ms = clk_mono_ms() - t0;
     w->cost.main_cpu_ms = clk_cpu_ms() - c0;

@@ -131,6 +131,8 @@ static void setup(slave *s, const commpvm_self *self)
         slave_fail(s, "init message for t%x (master t%x) received by t%x "
                    "(parent t%x)", s->init.tids[s->init.rank],
                    s->init.master_tid, self->tid, self->parent);
+    if (commpvm_shm_set(s->c, (s->init.flags & MSG_F_SHM) != 0))
+        slave_fail(s, "%s", s->c->err);
     if (commpvm_route_set((s->init.flags & MSG_F_DIRECT) != 0,
                           s->init.frag_size, err, sizeof err))
         slave_fail(s, "%s", err);
