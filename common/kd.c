@@ -505,6 +505,8 @@ typedef struct kd_move {
     double *f;                  /* brick j's weight per count (per voxel
                                    where by_vox[j]), owned */
     unsigned char *by_vox;      /* brick j held no count, owned */
+    double *ext;                /* brick j's fixed time (its PE's serial
+                                   work), on the scale of f, owned */
     const size_t (*hold_lo)[3], (*hold_hi)[3];
     size_t (*lo)[3], (*hi)[3];  /* the cuts being moved */
     double step;
@@ -587,9 +589,18 @@ static int move_node(kd_move *mv, int first, int n)
         }
     }
     /* the balanced cell boundary along a: the part of the box below it
-     * weighs nl/n of the whole */
+     * and the fixed times of its bricks weigh nl/n of the whole and all
+     * fixed times (a PE's serial work does not move with its cells) */
     cell_range(g, blo, bhi, clo, chi);
-    target = box_weight(mv, clo, chi) * nl / n;
+    {
+        double el = 0, e = 0;
+        for (i = first; i < first + n; i++) {
+            e += mv->ext[i];
+            if (i < first + nl)
+                el += mv->ext[i];
+        }
+        target = (box_weight(mv, clo, chi) + e) * nl / n - el;
+    }
     memcpy(part, chi, sizeof part);
     best = c0;
     for (k = 1; k < (int)(chi[a] - clo[a]); k++) {
@@ -628,8 +639,8 @@ static int move_node(kd_move *mv, int first, int n)
 int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
                  const size_t (*hold_hi)[3], const size_t (*meas_lo)[3],
                  const size_t (*meas_hi)[3], size_t (*lo)[3],
-                 size_t (*hi)[3], const double *cost, double step,
-                 double *pred, char *err, size_t errlen)
+                 size_t (*hi)[3], const double *cost, const double *extra,
+                 double step, double *pred, char *err, size_t errlen)
 {
     kd_move mv;
     double total;
@@ -666,6 +677,13 @@ int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
     }
     if (cost_total("kd move", cost, P, &total, err, errlen) != 0)
         return KD_ERR_ARG;
+    for (i = 0; extra && i < P; i++) {
+        if (!(extra[i] >= 0) || !isfinite(extra[i])) {
+            snprintf(err, errlen, "kd move: bad fixed time of brick %d: %g "
+                     "(expected a finite time >= 0)", i, extra[i]);
+            return KD_ERR_ARG;
+        }
+    }
     memset(&mv, 0, sizeof mv);
     mv.g = g;
     mv.P = P;
@@ -673,8 +691,9 @@ int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
     mv.mhi = malloc((size_t)P * sizeof *mv.mhi);
     mv.f = malloc((size_t)P * sizeof *mv.f);
     mv.by_vox = malloc((size_t)P);
+    mv.ext = malloc((size_t)P * sizeof *mv.ext);
     if (mv.mlo == NULL || mv.mhi == NULL || mv.f == NULL
-        || mv.by_vox == NULL) {
+        || mv.by_vox == NULL || mv.ext == NULL) {
         rc = KD_ERR_NOMEM;
         goto out_free;
     }
@@ -691,6 +710,7 @@ int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
         if (w == 0)
             w = box_voxels(g, mv.mlo[i], mv.mhi[i]);
         mv.f[i] = cost[i] / total / (double)(w ? w : 1);
+        mv.ext[i] = extra ? extra[i] / total : 0;
     }
     mv.err = err;
     mv.errlen = errlen;
@@ -705,7 +725,7 @@ int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
         size_t clo[3], chi[3];
         for (i = 0; i < P; i++) {
             cell_range(g, lo[i], hi[i], clo, chi);
-            t = box_weight(&mv, clo, chi);
+            t = box_weight(&mv, clo, chi) + mv.ext[i];
             sum += t;
             if (t > mx)
                 mx = t;
@@ -717,7 +737,36 @@ out_free:
     free(mv.mhi);
     free(mv.f);
     free(mv.by_vox);
+    free(mv.ext);
     return rc;
+}
+
+int kd_view_key(const double view[16], const double xf[12])
+{
+    double L[3][3], t[3], det;
+    int r, k, q, a = 2;
+
+    /* index -> eye, L = view * xf; the direction toward the viewer in
+     * index space is L^-1 (0, 0, 1), the cross product of L's first two
+     * rows over det L */
+    for (r = 0; r < 3; r++)
+        for (k = 0; k < 3; k++) {
+            L[r][k] = 0;
+            for (q = 0; q < 3; q++)
+                L[r][k] += view[r * 4 + q] * xf[q * 4 + k];
+        }
+    t[0] = L[0][1] * L[1][2] - L[0][2] * L[1][1];
+    t[1] = L[0][2] * L[1][0] - L[0][0] * L[1][2];
+    t[2] = L[0][0] * L[1][1] - L[0][1] * L[1][0];
+    det = L[2][0] * t[0] + L[2][1] * t[1] + L[2][2] * t[2];
+    if (!(fabs(det) > 1e-300))
+        return -1;
+    /* ties as the renderer breaks them (vp_view.c) */
+    if (fabs(t[0]) > fabs(t[2]))
+        a = 0;
+    if (fabs(t[1]) > fabs(t[a]))
+        a = 1;
+    return 2 * a + ((t[a] > 0) == (det > 0));
 }
 
 /* Order bricks [first, first+n) into out; returns the count or -1. */

@@ -106,7 +106,11 @@ int kd_grid_weigh(kd_grid *g, int P, const size_t (*lo)[3],
  * kd_grid_weigh does with cost[i], brick i's measured time on the
  * bricks meas_lo[i], meas_hi[i] (a split of the volume as lo, hi are;
  * NULL: lo, hi themselves; they differ when a frame was sent with
- * moved cuts before the times of the one before came back), without a
+ * moved cuts before the times of the one before came back), and
+ * extra[i] (NULL: none) a fixed time PE i spends each frame whatever
+ * its brick (PE 0's warp and image send), which the brick's cells must
+ * make up for: each side of a cut weighs its cells plus its bricks'
+ * fixed times.  Without a
  * copy of the grid: a box's predicted time is
  * summed from the prefix sums of g (kd_grid_prefix), O(P) lookups, so a
  * move costs O(P log P) lookups per cell along each cut axis (at P = 2
@@ -123,8 +127,20 @@ int kd_grid_weigh(kd_grid *g, int P, const size_t (*lo)[3],
 int kd_move_cuts(const kd_grid *g, int P, const size_t (*hold_lo)[3],
                  const size_t (*hold_hi)[3], const size_t (*meas_lo)[3],
                  const size_t (*meas_hi)[3], size_t (*lo)[3],
-                 size_t (*hi)[3], const double *cost, double step,
-                 double *pred, char *err, size_t errlen);
+                 size_t (*hi)[3], const double *cost, const double *extra,
+                 double step, double *pred, char *err, size_t errlen);
+
+/* The view's key for balancing: 2 * a + s, where a is the index axis
+ * (0..2) along which the direction toward the viewer has its largest
+ * component and s is 1 when that component is positive, else 0: the
+ * principal viewing axis and side of the shear-warp factorisation (Lacroute
+ * & Levoy 1994), which decide how a brick's cells are visited and so
+ * what they cost.  view is the 4x4 world-to-eye matrix (row-major, eye
+ * +z toward the viewer), xf the 3x4 index-to-world transform
+ * (vp_volfile_xform); the direction is that of vp_view_toward.  -1 when
+ * the two make a singular map. */
+int kd_view_key(const double view[16], const double xf[12]);
+#define KD_VIEW_KEYS 6          /* keys kd_view_key returns: 0..5 */
 
 /* Front-to-back visibility order of the P bricks of kd_split (in its
  * leaf order) for parallel rays: toward_viewer is the direction to the

@@ -923,6 +923,7 @@ int msg_pack_image(msg_buf *b, const msg_image *m, const void *pixels)
     msg_put_i32(b, m->npes);
     for (i = 0; i < m->npes && i < MSG_MAX_PES; i++)
         msg_put_f64(b, m->pe_ms[i]);
+    msg_put_f64(b, m->serial_ms);
     msg_put_i32(b, m->format);
     if (m->format == MSG_IMG_FLOAT)
         msg_put_floats(b, pixels, npix * 4);
@@ -957,8 +958,14 @@ int msg_unpack_image(msg_image *m, const void *buf, size_t len, char *err,
                        MSG_MAX_PES);
     for (i = 0; i < m->npes; i++)
         m->pe_ms[i] = msg_get_f64(&r);
+    m->serial_ms = msg_get_f64(&r);
     if (r.err)
         return check_end(&r, "image", err, errlen);
+    if (!(m->serial_ms >= 0 && m->serial_ms < 1e9)) {
+        snprintf(err, errlen, "image message: bad value for 'serial_ms': "
+                 "%g (expected 0..1e9 ms)", m->serial_ms);
+        return -1;
+    }
     if (m->width < 1 || m->width > 8192)
         return bad_int(err, errlen, "image", "width", m->width, 1, 8192);
     if (m->height < 1 || m->height > 8192)

@@ -201,6 +201,11 @@ typedef struct msg_image {
     double imbalance;           /* max/mean non-empty voxels, >= 1 */
     int npes;                   /* entries of pe_ms, 1..MSG_MAX_PES */
     double pe_ms[MSG_MAX_PES];  /* each PE's balance_ms */
+    double serial_ms;           /* PE 0's thread CPU ms for its work that
+                                   the others do not wait for, last
+                                   measured (the frame before's warp,
+                                   8-bit conversion, pack and send of
+                                   the image), >= 0 */
     int format;                 /* MSG_IMG_*: which pointer is set */
     const float *rgba;          /* borrowed: width*height*4 floats, or
                                  * NULL */

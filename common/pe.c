@@ -371,6 +371,7 @@ static int warp_send(pe *p, int frame, unsigned what, int w, int h)
     msg_image mi;
     vp_stats st;
     int rc, i, format = MSG_IMG_FLOAT;
+    double c0 = clk_cpu_ms();
 
     if (what & (MSG_FR_RGB8 | MSG_FR_RGBA8)) {
         if ((rc = warp_to_8bit(p, frame, what, w, h, &format)))
@@ -397,6 +398,7 @@ static int warp_send(pe *p, int frame, unsigned what, int w, int h)
     mi.npes = p->c->size;
     for (i = 0; i < p->c->size; i++)
         mi.pe_ms[i] = p->times[i].balance_ms;
+    mi.serial_ms = p->serial_ms;
     if (msg_pack_image(&p->sb, &mi, mi.format == MSG_IMG_FLOAT
                        ? (const void *)p->final : p->final8))
         return fail(p, PE_ERR_NOMEM, "out of memory for the image message");
@@ -404,6 +406,9 @@ static int warp_send(pe *p, int frame, unsigned what, int w, int h)
     if (rc)
         return fail(p, PE_ERR_COMM, "frame %d: send image: %s", frame,
                     p->c->err);
+    /* the other PEs render the next frame meanwhile: the balancer
+     * counts it in PE 0's load (kd_move_cuts' fixed times) */
+    p->serial_ms = dmax(0, clk_cpu_ms() - c0);
     return 0;
 }
 

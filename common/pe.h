@@ -92,6 +92,8 @@ typedef struct pe {
     unsigned char *cur_buf; /* owned: the ahead message being acted on */
     size_t cur_cap;
     double t_free;          /* clk_real_s() when my last frame ended, 0 */
+    double serial_ms;       /* PE 0: thread CPU ms of its last image's
+                               warp, conversion, pack and send, 0 */
     char err[1400];         /* message of the last error */
 } pe;
 

@@ -22,7 +22,7 @@ FILE *timing_open(const char *path, char *err, size_t errlen)
                 "write_ms,total_ms,composite_bytes,collect_bytes,imbalance,"
                 "pe_render_ms,classify_ms,shade_ms,vp_composite_ms,warp_ms,"
                 "nonempty_voxels,bytes_per_voxel,effects,rebuilt,write_cpu_ms,"
-                "main_cpu_ms\n") < 0
+                "main_cpu_ms,pe0_serial_ms\n") < 0
         || fflush(f) != 0) {
         snprintf(err, errlen, "cannot write '%s': %s", path,
                  strerror(errno));
@@ -46,7 +46,7 @@ int timing_write(FILE *f, const timing_row *r)
     vp_effects_names(r->effects, fx, sizeof fx);
     vp_built_names(r->rebuilt, built, sizeof built);
     if (fprintf(f, "%d,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%llu,%llu,%.4f,%s,"
-                "%.3f,%.3f,%.3f,%.3f,%llu,%.3f,%s,%s,%.3f,%.3f\n", r->frame,
+                "%.3f,%.3f,%.3f,%.3f,%llu,%.3f,%s,%s,%.3f,%.3f,%.3f\n", r->frame,
                 r->pes,
                 r->setup_ms, r->render_ms, r->composite_ms, r->collect_ms,
                 r->write_ms, r->total_ms,
@@ -54,7 +54,8 @@ int timing_write(FILE *f, const timing_row *r)
                 (unsigned long long)r->collect_bytes, r->imbalance, pes,
                 r->classify_ms, r->shade_ms, r->vp_composite_ms, r->warp_ms,
                 (unsigned long long)r->nonempty_voxels, r->bytes_per_voxel,
-                fx, built, r->write_cpu_ms, r->main_cpu_ms) < 0)
+                fx, built, r->write_cpu_ms, r->main_cpu_ms,
+                r->pe0_serial_ms) < 0)
         return -1;
     return fflush(f) != 0 ? -1 : 0;
 }

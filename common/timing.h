@@ -44,6 +44,10 @@ typedef struct timing_row {
     double main_cpu_ms;         /* the master's main thread's CPU time for
                                  * the frame (receive, send, hand over);
                                  * vprender: 0 */
+    double pe0_serial_ms;       /* PE 0's CPU time for the image of the
+                                   frame before (warp, conversion, send),
+                                   which the balancer adds to its load;
+                                   vprender: 0 */
 } timing_row;
 
 /* Create path and write the header.  Returns the stream, or NULL with

@@ -84,6 +84,7 @@ void frames_record(master *m, const msg_image *img, const master_cost *c)
         t.imbalance = img->imbalance;
         t.npe_ms = img->npes;
         t.pe_ms = img->pe_ms;
+        t.pe0_serial_ms = img->serial_ms;
         t.classify_ms = img->tmax.classify_ms;
         t.shade_ms = img->tmax.shade_ms;
         t.vp_composite_ms = img->tmax.vp_composite_ms;

@@ -128,10 +128,20 @@ typedef struct master {
                                        hi: own plus the margin) */
     size_t own_hi[MSG_MAX_PES][3];
     int own_send;               /* the next frame carries the boxes */
+    /* the cuts learnt for each view key (kd_view_key: principal axis
+     * and side), so that an orbit's axis switch takes the cuts that
+     * balanced that axis before, not the other axis's (setup.c) */
+    double xf[12];              /* the volume's index-to-world map */
+    int key_set[KD_VIEW_KEYS];  /* 1: key_lo, hi hold cuts for it */
+    size_t key_lo[KD_VIEW_KEYS][MSG_MAX_PES][3];
+    size_t key_hi[KD_VIEW_KEYS][MSG_MAX_PES][3];
+    size_t split_lo[MSG_MAX_PES][3];    /* the k-d split as made: the */
+    size_t split_hi[MSG_MAX_PES][3];    /* cuts of a key not yet seen */
     /* frames */
     int frame;                  /* frames sent so far */
     struct {
         int frame, width, height;
+        int key;                        /* its view key, -1 unknown */
         size_t own_lo[MSG_MAX_PES][3];  /* the boxes it was sent with */
         size_t own_hi[MSG_MAX_PES][3];
     } sent_frame[MASTER_INFLIGHT];  /* sent, image not received, oldest
@@ -140,6 +150,7 @@ typedef struct master {
     size_t recv_lo[MSG_MAX_PES][3]; /* the boxes of the image received
                                        last: what its times measured */
     size_t recv_hi[MSG_MAX_PES][3];
+    int recv_key;               /* and its view key, -1 unknown */
     /* the frame pipeline (master.c): the frame sent last, whose image
      * comes back while the PEs render the next one */
     int pending;                /* 1: pending_* hold a frame in flight */
@@ -193,11 +204,21 @@ int setup_balance_time(master *m, const double *pe_ms, int *redo,
 void setup_hold(master *m);
 
 /* With --balance-margin at P > 1: after a frame, move the k-d cuts
- * inside the held bricks toward the balance of the PEs' measured times
- * (img->pe_ms; kd_move_cuts, half a step a frame, an eighth after an
- * outlier); the next frame sent carries the boxes.  0 or -1 with err. */
+ * learnt for that frame's view key (the cuts it was rendered with at a
+ * key's first frame) inside the held bricks toward the balance of the
+ * PEs' measured times (img->pe_ms, with PE 0's serial work
+ * img->serial_ms as its fixed time; kd_move_cuts, half a step a frame,
+ * an eighth after an outlier); the next frame sent with that key
+ * carries them (setup_view_cuts).  0 or -1 with err. */
 int setup_move_cuts(master *m, const msg_image *img, char *err,
                     size_t errlen);
+
+/* Before a frame with view p is sent: its view key (kd_view_key), and
+ * with --balance-margin at P > 1 the cuts learnt for that key (the
+ * split as made for a key not seen yet) as the boxes the PEs composite,
+ * sent with the frame when they change.  Returns the key, -1 if the
+ * view gives none. */
+int setup_view_cuts(master *m, const vp_params *p);
 
 /* hosts.c */
 /* Read --hosts FILE and --host NAME into m->hosts and check every entry

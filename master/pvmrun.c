@@ -507,6 +507,7 @@ void pvmrun_send_frame(master *m, const scene *s, unsigned what)
                    MASTER_INFLIGHT);
     f.frame = ++m->frame;
     f.what = what;
+    m->sent_frame[m->nsent].key = setup_view_cuts(m, &s->p);
     if (m->own_send && m->o.npes > 1) {
         f.what |= MSG_FR_OWN;
         f.nown = m->o.npes;
@@ -547,6 +548,7 @@ void pvmrun_recv_image(master *m, msg_image *img)
         img->imbalance = m->imbalance;
     memcpy(m->recv_lo, m->sent_frame[0].own_lo, sizeof m->recv_lo);
     memcpy(m->recv_hi, m->sent_frame[0].own_hi, sizeof m->recv_hi);
+    m->recv_key = m->sent_frame[0].key;
     m->nsent--;
     memmove(&m->sent_frame[0], &m->sent_frame[1],
             (size_t)m->nsent * sizeof m->sent_frame[0]);

@@ -285,7 +285,12 @@ void setup_hold(master *m)
 
     memcpy(m->own_lo, m->vol->lo, sizeof m->own_lo);
     memcpy(m->own_hi, m->vol->hi, sizeof m->own_hi);
+    memcpy(m->split_lo, m->vol->lo, sizeof m->split_lo);
+    memcpy(m->split_hi, m->vol->hi, sizeof m->split_hi);
     m->own_send = 1;
+    /* new bricks: what was learnt on the old ones does not hold */
+    memset(m->key_set, 0, sizeof m->key_set);
+    vp_volfile_xform(&m->vol->vf, m->xf);
     if (P < 2 || m->o.balance_margin <= 0 || m->grid == NULL)
         return;
     for (a = 0; a < 3; a++) {
@@ -301,25 +306,81 @@ void setup_hold(master *m)
     }
 }
 
+/* --verbose: the boxes of P PEs, " pe i [x0,x1)x[y0,y1)x[z0,z1)" each,
+ * and the end of the line */
+static void print_boxes(const size_t (*lo)[3], const size_t (*hi)[3],
+                        int P)
+{
+    int i;
+
+    for (i = 0; i < P; i++)
+        fprintf(stderr, " pe %d [%zu,%zu)x[%zu,%zu)x[%zu,%zu)", i,
+                lo[i][0], hi[i][0], lo[i][1], hi[i][1], lo[i][2], hi[i][2]);
+    fprintf(stderr, "\n");
+}
+
+int setup_view_cuts(master *m, const vp_params *p)
+{
+    int k = kd_view_key(p->view, m->xf), P = m->o.npes, use;
+    size_t (*lo)[3] = m->split_lo, (*hi)[3] = m->split_hi;
+
+    if (k < 0 || P < 2 || m->o.balance_margin <= 0 || m->grid == NULL)
+        return k;
+    /* a key not seen yet takes the other side's cuts along the same
+     * axis (the slices run the same way; an orbit around y alternates
+     * +z, +x, -z, -x), else the split as made */
+    use = m->key_set[k] ? k : k ^ 1;
+    if (m->key_set[use]) {
+        lo = m->key_lo[use];
+        hi = m->key_hi[use];
+    }
+    if (memcmp(lo, m->own_lo, (size_t)P * sizeof *lo) != 0
+        || memcmp(hi, m->own_hi, (size_t)P * sizeof *hi) != 0) {
+        memcpy(m->own_lo, lo, (size_t)P * sizeof *lo);
+        memcpy(m->own_hi, hi, (size_t)P * sizeof *hi);
+        m->own_send = 1;
+    }
+    if (m->o.verbose) {
+        fprintf(stderr, "master: frame %d: view key %d, sent with the cuts "
+                "of %s:", m->frame, k, m->key_set[use] ? use == k
+                ? "its key" : "the other side" : "the split");
+        print_boxes((const size_t (*)[3])m->own_lo,
+                    (const size_t (*)[3])m->own_hi, P);
+    }
+    return k;
+}
+
 int setup_move_cuts(master *m, const msg_image *img, char *err,
                     size_t errlen)
 {
     static size_t lo[MSG_MAX_PES][3], hi[MSG_MAX_PES][3];
-    double sum = 0, mx = 0, pred, step;
-    int i, P = m->o.npes;
+    double sum = 0, mx = 0, pred, step, extra[MSG_MAX_PES], load;
+    int i, P = m->o.npes, k = m->recv_key;
 
-    if (P < 2 || m->o.balance_margin <= 0 || m->grid == NULL
+    if (P < 2 || m->o.balance_margin <= 0 || m->grid == NULL || k < 0
         || img->npes != P || (img->tmax.rebuilt & VP_BUILT_CLASSIFIED))
         return 0;
+    /* PE 0 renders the next frame only after its warp and image send,
+     * while the others start at once: that is part of its load */
+    memset(extra, 0, (size_t)P * sizeof *extra);
+    extra[0] = img->serial_ms;
     for (i = 0; i < P; i++) {
-        sum += img->pe_ms[i];
-        if (img->pe_ms[i] > mx)
-            mx = img->pe_ms[i];
+        load = img->pe_ms[i] + extra[i];
+        sum += load;
+        if (load > mx)
+            mx = load;
     }
     if (!(sum > 0))
         return 0;
-    memcpy(lo, m->own_lo, sizeof lo);
-    memcpy(hi, m->own_hi, sizeof hi);
+    /* the cuts learnt for this view key; at its first frame, the ones
+     * that frame was rendered with */
+    if (m->key_set[k]) {
+        memcpy(lo, m->key_lo[k], (size_t)P * sizeof *lo);
+        memcpy(hi, m->key_hi[k], (size_t)P * sizeof *hi);
+    } else {
+        memcpy(lo, m->recv_lo, (size_t)P * sizeof *lo);
+        memcpy(hi, m->recv_hi, (size_t)P * sizeof *hi);
+    }
     /* half a step: a frame's times are noisy and the next view differs;
      * an eighth when one PE took more than 1.5x the mean (the first
      * render on a new axis copy pays its first touches: on the 2x orbit
@@ -331,24 +392,19 @@ int setup_move_cuts(master *m, const msg_image *img, char *err,
                      (const size_t (*)[3])m->vol->hi,
                      (const size_t (*)[3])m->recv_lo,
                      (const size_t (*)[3])m->recv_hi, lo, hi, img->pe_ms,
-                     step, &pred, err, errlen))
+                     extra, step, &pred, err, errlen))
         return -1;
-    if (memcmp(lo, m->own_lo, sizeof lo) == 0
-        && memcmp(hi, m->own_hi, sizeof hi) == 0)
-        return 0;
-    memcpy(m->own_lo, lo, sizeof lo);
-    memcpy(m->own_hi, hi, sizeof hi);
-    m->own_send = 1;
+    memcpy(m->key_lo[k], lo, (size_t)P * sizeof *lo);
+    memcpy(m->key_hi[k], hi, (size_t)P * sizeof *hi);
+    m->key_set[k] = 1;
     if (m->o.verbose) {
-        fprintf(stderr, "master: frame %d: render times", m->frame);
+        fprintf(stderr, "master: frame %d (view key %d): render times",
+                img->frame, k);
         for (i = 0; i < P; i++)
             fprintf(stderr, " %.2f", img->pe_ms[i]);
-        fprintf(stderr, " ms; cuts moved, predicted %.3f:", pred);
-        for (i = 0; i < P; i++)
-            fprintf(stderr, " pe %d [%zu,%zu)x[%zu,%zu)x[%zu,%zu)", i,
-                    lo[i][0], hi[i][0], lo[i][1], hi[i][1], lo[i][2],
-                    hi[i][2]);
-        fprintf(stderr, "\n");
+        fprintf(stderr, " ms, pe 0 serial %.2f ms; cuts for the key, "
+                "predicted %.3f:", img->serial_ms, pred);
+        print_boxes((const size_t (*)[3])lo, (const size_t (*)[3])hi, P);
     }
     return 0;
 }

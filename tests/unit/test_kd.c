@@ -179,26 +179,26 @@ static void test_move_cuts(void)
     } while (0)
     SET2(24, 40, 8);
     rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
-                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, 1.0, &pred,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, NULL, 1.0, &pred,
                       err, sizeof err);
     tap_ok(rc == 0 && hi[0][2] == 32 && lo[1][2] == 32
            && fabs(pred - 1) < 1e-9, "moved cut: at z = %zu (expected 32), "
            "predicted imbalance %.3f %s", hi[0][2], pred, err);
     SET2(24, 40, 8);
     rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
-                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, 0.5, NULL,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, NULL, 0.5, NULL,
                       err, sizeof err);
     tap_ok(rc == 0 && hi[0][2] == 28, "half a step: z = %zu (expected 28)",
            hi[0][2]);
     SET2(24, 28, 8);
     rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
-                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, 1.0, NULL,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, NULL, 1.0, NULL,
                       err, sizeof err);
     tap_ok(rc == 0 && hi[0][2] == 28 && lo[1][2] == 28,
            "held box: the cut stops at z = %zu (expected 28)", hi[0][2]);
     SET2(24, 40, 30);
     rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
-                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, 1.0, NULL,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, NULL, 1.0, NULL,
                       err, sizeof err);
     tap_ok(rc == KD_ERR_ARG && strstr(err, "not inside") != NULL,
            "a brick outside its held box is refused: %s", err);
@@ -222,7 +222,7 @@ static void test_move_cuts(void)
             }
         if (rc == 0)
             rc = kd_move_cuts(g, 4, (const size_t (*)[3])hlo,
-                              (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, 1.0,
+                              (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, NULL, 1.0,
                               NULL, err, sizeof err);
         for (k = 0; k < 4 && rc == 0; k++) {
             for (a = 0; a < 3; a++)
@@ -241,6 +241,133 @@ static void test_move_cuts(void)
         free(v);
         free(own);
     }
+}
+
+/* Fixed times (a PE's serial work, kd_move_cuts' extra): on a uniform
+ * slab, bricks that cost the same per count, PE 0 with a fixed time of
+ * a third of the total must get a third of the counts less than PE 1
+ * (closed form: (1 - e) / 2 of the counts, e = the fixed time's share),
+ * the cut at z = 16 of 48; the same on PE 1 puts it at 32; a negative
+ * fixed time is refused. */
+static void test_move_extra(void)
+{
+    size_t t[3] = { 8, 8, 48 }, lo[2][3], hi[2][3], hlo[2][3], hhi[2][3];
+    uint8_t *u = malloc(8 * 8 * 48);
+    double cost[2] = { 1, 1 }, ex0[2] = { 2.0 / 3, 0 }, ex1[2] = { 0, 2.0 / 3 };
+    double bad[2] = { -1, 0 }, pred = 0;
+    char err[256] = "";
+    vp_ramp r;
+    kd_tf tf;
+    kd_grid *g = kd_grid_new(t, 4);
+    int rc, a;
+
+    memset(&r, 0, sizeof r);
+    r.n = 2, r.x[1] = 255, r.y[1] = 1;
+    memset(u, 200, 8 * 8 * 48);
+    kd_grid_add_slab(g, 0, 48, u, 0, 48, VP_TYPE_UINT8,
+                     scalar_tf(&tf, &r, 0.05f));
+    kd_grid_prefix(g);
+#define SETX() do {                                                               for (a = 0; a < 3; a++) {                                                    lo[0][a] = hlo[0][a] = lo[1][a] = hlo[1][a] = 0;                         hi[0][a] = hhi[0][a] = hi[1][a] = hhi[1][a] = t[a];                  }                                                                        hi[0][2] = lo[1][2] = 24;                                            } while (0)
+    SETX();
+    rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost,
+                      ex0, 1.0, &pred, err, sizeof err);
+    tap_ok(rc == 0 && hi[0][2] == 16 && lo[1][2] == 16
+           && fabs(pred - 1) < 1e-9, "fixed time on pe 0: cut at z = %zu "
+           "(expected 16), predicted %.4f (expected 1) %s", hi[0][2], pred,
+           err);
+    SETX();
+    rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost,
+                      ex1, 1.0, &pred, err, sizeof err);
+    tap_ok(rc == 0 && hi[0][2] == 32 && fabs(pred - 1) < 1e-9,
+           "fixed time on pe 1: cut at z = %zu (expected 32), predicted "
+           "%.4f %s", hi[0][2], pred, err);
+    SETX();
+    rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost,
+                      bad, 1.0, &pred, err, sizeof err);
+    tap_ok(rc == KD_ERR_ARG && strstr(err, "fixed time of brick 0: -1")
+           && hi[0][2] == 24, "a negative fixed time is refused: %s", err);
+#undef SETX
+    kd_grid_free(g);
+    free(u);
+}
+
+/* kd_view_key against the renderer: over 600 random views and three
+ * index-to-world maps (identity, anisotropic spacing with refinement,
+ * a permuted and mirrored one as patient orientations give), the key
+ * must name the axis of the largest component of vp_view_toward's
+ * direction and its sign (views within 1e-6 of a tie left out). */
+static void test_view_key(void)
+{
+    static const double maps[3][12] = {
+        { 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0 },
+        { 1, 0, 0, 0, 0, 1.5, 0, 0, 0, 0, 3, 0 },
+        { 0, -1, 0, 0, 0, 0, 2, 0, 1.2, 0, 0, 0 },
+    };
+    size_t d[3] = { 20, 16, 12 }, n = 20 * 16 * 12;
+    uint8_t *v = malloc(n);
+    unsigned seed = 7;
+    int mi, k, bad = 0, tried = 0, seen[KD_VIEW_KEYS] = { 0 }, all = 1;
+    char err[512] = "";
+
+    fill_ball(v, d, 10, 8, 6, 5);
+    for (mi = 0; mi < 3; mi++) {
+        vp_context *ctx = vp_context_new();
+        vp_params p;
+        vp_brick b;
+
+        memset(&b, 0, sizeof b);
+        for (k = 0; k < 3; k++)
+            b.dim[k] = b.hi[k] = b.ghi[k] = d[k];
+        vp_params_default(&p);
+        if (ctx == NULL || vp_volume_set(ctx, &b, VP_TYPE_UINT8, v) < 0
+            || vp_volume_xform_set(ctx, maps[mi]) < 0) {
+            bad++;
+            vp_context_free(ctx);
+            continue;
+        }
+        for (k = 0; k < 200; k++) {
+            double t[3], m1, m2;
+            int a = 2, key, want;
+            vp_params_default(&p);
+            vp_view_rotate(p.view, 0, rand_r(&seed) % 3600 / 10.0);
+            vp_view_rotate(p.view, 1, rand_r(&seed) % 3600 / 10.0);
+            vp_view_rotate(p.view, 2, rand_r(&seed) % 3600 / 10.0);
+            if (vp_params_set(ctx, &p) < 0 || vp_view_toward(ctx, t) < 0) {
+                snprintf(err, sizeof err, "%s", vp_error(ctx));
+                bad++;
+                continue;
+            }
+            if (fabs(t[0]) > fabs(t[2]))
+                a = 0;
+            if (fabs(t[1]) > fabs(t[a]))
+                a = 1;
+            m1 = fabs(t[a]);
+            m2 = fmax(fabs(t[(a + 1) % 3]), fabs(t[(a + 2) % 3]));
+            if (m1 - m2 < 1e-6)
+                continue;
+            tried++;
+            want = 2 * a + (t[a] > 0);
+            key = kd_view_key(p.view, maps[mi]);
+            bad += key != want;
+            if (key >= 0 && key < KD_VIEW_KEYS)
+                seen[key] = 1;
+        }
+        vp_context_free(ctx);
+    }
+    for (k = 0; k < KD_VIEW_KEYS; k++)
+        all &= seen[k];
+    tap_ok(bad == 0 && tried > 500 && all, "view key = principal axis and "
+           "side of vp_view_toward on %d views (%d differ; every key "
+           "seen: %d) %s", tried, bad, all, err);
+    {
+        double zero[16] = { 0 };
+        tap_ok(kd_view_key(zero, maps[0]) == -1,
+               "a singular view has no key");
+    }
+    free(v);
 }
 
 /* Prefix sums: on a 37x29x23 ball with a speckle, cell 3 (the far cells
@@ -357,7 +484,7 @@ static void test_move_ref(void)
     if (rc == 0)
         rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
                           (const size_t (*)[3])hhi, NULL, NULL, lo, hi,
-                          cost, 1.0, &pred, err, sizeof err);
+                          cost, NULL, 1.0, &pred, err, sizeof err);
     tap_ok(rc == 0 && ax < 3 && hi[0][ax] == want && lo[1][ax] == want
            && fabs(pred - imb) < 1e-9, "moved cut along %d: %zu, the "
            "re-weighed copy's %zu (from %zu); predicted %.6f, %.6f %s", ax,
@@ -369,7 +496,7 @@ static void test_move_ref(void)
         rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
                           (const size_t (*)[3])hhi,
                           (const size_t (*)[3])mlo,
-                          (const size_t (*)[3])mhi, lo, hi, cost, 1.0,
+                          (const size_t (*)[3])mhi, lo, hi, cost, NULL, 1.0,
                           &pred, err, sizeof err);
     tap_ok(rc == 0 && hi[0][ax] == want && fabs(pred - imb) < 1e-9,
            "moved cut from cuts moved since the measured bricks: %zu "
@@ -378,7 +505,7 @@ static void test_move_ref(void)
     g = kd_grid_new(d, 2);
     kd_grid_add_slab(g, 0, d[2], v, 0, d[2], VP_TYPE_UINT8, &tf);
     rc = kd_move_cuts(g, 2, (const size_t (*)[3])hlo,
-                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost,
+                      (const size_t (*)[3])hhi, NULL, NULL, lo, hi, cost, NULL,
                       1.0, NULL, err, sizeof err);
     tap_ok(rc == KD_ERR_ARG && strstr(err, "prefix sums") != NULL,
            "a grid without prefix sums is refused: %s", err);
@@ -470,7 +597,7 @@ static void test_move_orbit(void)
                           (const size_t (*)[3])hhi,
                           wrong ? NULL : (const size_t (*)[3])mlo,
                           wrong ? NULL : (const size_t (*)[3])mhi, lo, hi,
-                          cost, 0.5, NULL, err, sizeof err);
+                          cost, NULL, 0.5, NULL, err, sizeof err);
         sent[k + 2] = hi[0][0] / g->cell;
     }
     for (k = 1; k < N && rc == 0; k++) {
@@ -722,6 +849,8 @@ int main(void)
     test_gradient_cube();
     test_gradient_renderer();
     test_move_cuts();
+    test_move_extra();
+    test_view_key();
     test_prefix();
     test_move_ref();
     test_move_orbit();

@@ -234,12 +234,20 @@ static void test_piece_image_error(void)
     im.imbalance = 1.07;
     im.npes = 3;
     im.pe_ms[0] = 1.5, im.pe_ms[1] = 2.25, im.pe_ms[2] = 40;
+    im.serial_ms = 2.75;
     msg_pack_image(&b, &im, img);
     rc = msg_unpack_image(&iz, b.p, b.len, err, sizeof err);
     tap_ok(rc == 0 && iz.width == 4 && iz.tmax.collect_ms == 3.25
            && iz.imbalance == 1.07 && iz.npes == 3 && iz.pe_ms[1] == 2.25
-           && iz.pe_ms[2] == 40 && memcmp(iz.rgba, img, sizeof img) == 0,
+           && iz.pe_ms[2] == 40 && iz.serial_ms == 2.75
+           && memcmp(iz.rgba, img, sizeof img) == 0,
            "image round trip");
+    im.serial_ms = -1;
+    msg_pack_image(&b, &im, img);
+    rc = msg_unpack_image(&iz, b.p, b.len, err, sizeof err);
+    tap_ok(rc == -1 && strstr(err, "'serial_ms': -1") != NULL,
+           "image with a negative serial time rejected: %s", err);
+    im.serial_ms = 0;
     im.npes = 0;
     msg_pack_image(&b, &im, img);
     rc = msg_unpack_image(&iz, b.p, b.len, err, sizeof err);

@@ -208,7 +208,7 @@ static int run_pes(int P, float *img[NFRAMES], double *imbalance,
             if (kd_move_cuts(g, P, (const size_t (*)[3])vol->lo,
                              (const size_t (*)[3])vol->hi, NULL, NULL,
                              own_lo, own_hi,
-                             cost, 1.0, NULL, err, sizeof err))
+                             cost, NULL, 1.0, NULL, err, sizeof err))
                 goto out;
             f.what |= MSG_FR_OWN;
             f.nown = P;
