@@ -126,43 +126,49 @@ bswap_rect bswap_region_of(int pos, int P, int w, int h)
     return r;
 }
 
-/* Pack the rectangle of img into b->sb: rect header then rows. */
-static int pack_rect(bswap *b, const float *img, int w,
+/* Pack the rectangle of img into sb (empty): rect header then rows. */
+static int pack_rect(msg_buf *sb, const float *img, int w,
                      const bswap_rect *r)
 {
     int y;
 
-    msg_buf_reset(&b->sb);
-    msg_put_header(&b->sb, MSG_TAG_SWAP);
-    msg_put_i32(&b->sb, r->x0);
-    msg_put_i32(&b->sb, r->y0);
-    msg_put_i32(&b->sb, r->x1);
-    msg_put_i32(&b->sb, r->y1);
+    msg_put_header(sb, MSG_TAG_SWAP);
+    msg_put_i32(sb, r->x0);
+    msg_put_i32(sb, r->y0);
+    msg_put_i32(sb, r->x1);
+    msg_put_i32(sb, r->y1);
     if (!bswap_rect_empty(r))
         for (y = r->y0; y < r->y1; y++)
-            msg_put_floats(&b->sb,
+            msg_put_floats(sb,
                            img + ((size_t)y * (size_t)w + (size_t)r->x0) * 4,
                            (size_t)(r->x1 - r->x0) * 4);
-    return b->sb.err ? COMM_ERR_NOMEM : 0;
+    return sb->err ? COMM_ERR_NOMEM : 0;
 }
 
-/* Send my pixels of rect to rank dest. */
+/* Send my pixels of rect to rank dest, packed straight into the
+ * transport's room for it when it has one (comm_send_space). */
 static int send_rect(bswap *b, comm *c, int dest, int tag, const float *img,
                      int w, const bswap_rect *r)
 {
-    int rc = pack_rect(b, img, w, r);
+    /* header (3 words), the rect (4), the pixels */
+    size_t need = 7 * 4 + (bswap_rect_empty(r) ? 0
+                           : (size_t)(r->x1 - r->x0)
+                                 * (size_t)(r->y1 - r->y0) * 16);
+    msg_buf room, *sb = msg_buf_into(&room, comm_send_space(c, dest, need),
+                                     need, &b->sb);
+    int rc = pack_rect(sb, img, w, r);
     if (rc) {
         snprintf(b->err, sizeof b->err, "binary-swap: no memory for a "
                  "%dx%d piece", r->x1 - r->x0, r->y1 - r->y0);
         return rc;
     }
-    rc = comm_send(c, dest, tag, b->sb.p, b->sb.len);
+    rc = comm_send(c, dest, tag, sb->p, sb->len);
     if (rc) {
         snprintf(b->err, sizeof b->err, "binary-swap: send to pe %d: %s",
                  dest, c->err);
         return rc;
     }
-    b->bytes_sent += b->sb.len;
+    b->bytes_sent += sb->len;
     return 0;
 }
 

@@ -72,6 +72,7 @@ int collect_send(collect *k, comm *c, int frame, const float *img, int w,
                  const bswap_rect *data, int use_zlib, const msg_timing *t)
 {
     msg_piece m;
+    msg_buf room, *sb;
     size_t raw, rw, y, row, stride;
     const void *payload;
     int rc;
@@ -123,18 +124,24 @@ int collect_send(collect *k, comm *c, int frame, const float *img, int w,
     m.t = *t;
     /* the message counts its own bytes */
     m.t.collect_bytes = msg_piece_size(&m);
-    if (m.t.collect_bytes == 0
-        || msg_pack_piece(&k->sb, &m, payload, row, stride)) {
+    if (m.t.collect_bytes == 0) {
         snprintf(k->err, sizeof k->err, "collect: no memory to pack");
         return COMM_ERR_NOMEM;
     }
-    rc = comm_send(c, 0, MSG_TAG_PIECE, k->sb.p, k->sb.len);
+    /* packed straight into the transport's room when it has one */
+    sb = msg_buf_into(&room, comm_send_space(c, 0, m.t.collect_bytes),
+                      m.t.collect_bytes, &k->sb);
+    if (msg_pack_piece(sb, &m, payload, row, stride)) {
+        snprintf(k->err, sizeof k->err, "collect: no memory to pack");
+        return COMM_ERR_NOMEM;
+    }
+    rc = comm_send(c, 0, MSG_TAG_PIECE, sb->p, sb->len);
     if (rc) {
         snprintf(k->err, sizeof k->err, "collect: send to pe 0: %s",
                  c->err);
         return rc;
     }
-    k->bytes_sent = k->sb.len;
+    k->bytes_sent = sb->len;
     return 0;
 }
 

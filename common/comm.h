@@ -52,6 +52,13 @@ struct comm {
      * returns COMM_ERR_PEER_DIED if a task it watches exits). */
     int (*recv)(comm *c, int src, int tag, int timeout_ms, void **buf,
                 size_t *len, int *from, int *got_tag);
+    /* Optional (NULL: none): room for len bytes in which the caller
+     * may build its next message to dest, so that a send of exactly
+     * that room (at most len bytes) to dest moves no bytes (a shared
+     * memory slot, comm_pvm.c; the queued copy, comm_loop.c).  Returns
+     * NULL when the transport has none for it: build the message in
+     * your own buffer then.  Valid until the next send on c. */
+    void *(*send_space)(comm *c, int dest, size_t len);
     void *impl;                 /* transport state, owned */
     uint64_t bytes_sent;        /* running total, for the timing tables */
     char err[256];              /* message of the last error */
@@ -61,6 +68,8 @@ struct comm {
 int comm_send(comm *c, int dest, int tag, const void *buf, size_t len);
 int comm_recv(comm *c, int src, int tag, void **buf, size_t *len,
               int *from);
+/* c->send_space, or NULL when the transport has none. */
+void *comm_send_space(comm *c, int dest, size_t len);
 int comm_recv_timed(comm *c, int src, int tag, int timeout_ms, void **buf,
                     size_t *len, int *from, int *got_tag);
 

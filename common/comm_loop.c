@@ -37,6 +37,9 @@ typedef struct loop_ep {
     comm c;                     /* first: a comm* is a loop_ep* */
     comm_loop *lp;              /* borrowed back pointer */
     unsigned char *last;        /* payload of the last recv, owned */
+    unsigned char *room;        /* loop_space's, owned until sent */
+    size_t room_len;
+    int room_dest;
 } loop_ep;
 
 struct comm_loop {
@@ -72,13 +75,21 @@ static int loop_send(comm *c, int dest, int tag, const void *buf,
     m = calloc(1, sizeof *m);
     if (m == NULL)
         return COMM_ERR_NOMEM;
-    m->data = malloc(len ? len : 1);
-    if (m->data == NULL) {
-        free(m);
-        return COMM_ERR_NOMEM;
+    if (buf == ep->room && buf != NULL && dest == ep->room_dest
+        && len <= ep->room_len) {
+        m->data = ep->room;     /* built in place: queued as it is */
+        ep->room = NULL;
+    } else {
+        m->data = malloc(len ? len : 1);
+        if (m->data == NULL) {
+            free(m);
+            return COMM_ERR_NOMEM;
+        }
+        if (len)
+            memcpy(m->data, buf, len);
     }
-    if (len)
-        memcpy(m->data, buf, len);
+    free(ep->room);             /* a room not sent is dropped */
+    ep->room = NULL;
     m->len = len;
     m->src = c->rank;
     m->tag = tag;
@@ -92,6 +103,19 @@ static int loop_send(comm *c, int dest, int tag, const void *buf,
     pthread_cond_broadcast(&b->cv);
     pthread_mutex_unlock(&b->mu);
     return 0;
+}
+
+/* comm.send_space: the message's own storage, queued without a copy
+ * by the send that follows. */
+static void *loop_space(comm *c, int dest, size_t len)
+{
+    loop_ep *ep = (loop_ep *)c;
+
+    free(ep->room);
+    ep->room = malloc(len ? len : 1);
+    ep->room_len = len;
+    ep->room_dest = dest;
+    return ep->room;
 }
 
 /* Unlink and return the first message matching src/tag, or NULL. */
@@ -186,6 +210,7 @@ comm_loop *comm_loop_new(int size)
         lp->ep[i].c.size = size;
         lp->ep[i].c.send = loop_send;
         lp->ep[i].c.recv = loop_recv;
+        lp->ep[i].c.send_space = loop_space;
     }
     return lp;
 }
@@ -204,6 +229,7 @@ void comm_loop_free(comm_loop *lp)
             free(m);
         }
         free(lp->ep[i].last);
+        free(lp->ep[i].room);
         pthread_mutex_destroy(&lp->box[i].mu);
         pthread_cond_destroy(&lp->box[i].cv);
     }
@@ -288,6 +314,11 @@ int comm_send(comm *c, int dest, int tag, const void *buf, size_t len)
     if (rc == 0)
         c->bytes_sent += len;
     return rc;
+}
+
+void *comm_send_space(comm *c, int dest, size_t len)
+{
+    return c->send_space ? c->send_space(c, dest, len) : NULL;
 }
 
 int comm_recv(comm *c, int src, int tag, void **buf, size_t *len,

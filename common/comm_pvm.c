@@ -457,8 +457,11 @@ static int pvm_comm_send(comm *c, int dest, int tag, const void *buf,
     if (pc->shm && len >= COMM_SHM_MIN && pc->local[peer_of(pc, dest)]) {
         comm_shm_ref ref;
         char e[200];
-        rc = comm_shm_put(pc->shm, peer_of(pc, dest), buf, len, &ref, e,
-                          sizeof e);
+        /* built in the room send_space gave: no copy */
+        rc = comm_shm_commit(pc->shm, peer_of(pc, dest), buf, len, &ref);
+        if (rc == 0)
+            rc = comm_shm_put(pc->shm, peer_of(pc, dest), buf, len, &ref, e,
+                              sizeof e);
         if (rc == 1) {
             rc = pvm_initsend(PvmDataRaw);
             if (rc >= 0)
@@ -488,6 +491,20 @@ static int pvm_comm_send(comm *c, int dest, int tag, const void *buf,
         return COMM_ERR_SYS;
     }
     return 0;
+}
+
+/* comm.send_space: a shared memory slot for a big payload to a task on
+ * my host, else NULL. */
+static void *pvm_comm_space(comm *c, int dest, size_t len)
+{
+    pvm_comm *pc = (pvm_comm *)c;
+    int peer = peer_of(pc, dest);
+    char e[200];
+
+    if (pc->shm == NULL || len < COMM_SHM_MIN || peer < 0
+        || !pc->local[peer])
+        return NULL;
+    return comm_shm_reserve(pc->shm, peer, len, e, sizeof e);
 }
 
 /* pvm_comm_recv for a message bufid that carries a shared memory
@@ -612,6 +629,7 @@ comm *commpvm_comm_new(int rank, int size, const int *tids, int master,
     pc->c.size = size;
     pc->c.send = pvm_comm_send;
     pc->c.recv = pvm_comm_recv;
+    pc->c.send_space = pvm_comm_space;
     pc->c.impl = pc;
     /* our matcher stays installed: it is the default one plus exit
      * notifications */
@@ -670,7 +688,9 @@ void commpvm_shm_stats_get(const comm *c, commpvm_shm_stats *st)
     const pvm_comm *pc = (const pvm_comm *)c;
 
     *st = pc->st;
-    st->mapped_bytes = pc->shm ? comm_shm_mapped(pc->shm) : 0;
+    st->mapped_bytes = pc->shm ? comm_shm_mapped(pc->shm, &st->slots_made,
+                                                 &st->slots_opened)
+                               : 0;
 }
 
 /* pid of a task on this VM (for diagnostics and tests), or -1. */

@@ -99,6 +99,8 @@ typedef struct commpvm_shm_stats {
     uint64_t shm_bytes;
     uint64_t inline_msgs;       /* big local payloads sent inline because
                                    every slot toward the peer was held */
+    uint64_t slots_made;        /* slot files made (and grown) */
+    uint64_t slots_opened;      /* peers' slot files mapped */
     size_t mapped_bytes;        /* shared memory mapped now */
 } commpvm_shm_stats;
 void commpvm_shm_stats_get(const comm *c, commpvm_shm_stats *st);

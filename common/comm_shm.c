@@ -48,6 +48,10 @@ struct comm_shm {
     slot *tx;                   /* npeers * COMM_SHM_SLOTS, owned */
     slot *rx;                   /* npeers * COMM_SHM_SLOTS, owned */
     slot_ctl *held;             /* rx: the slot the last get returned */
+    slot *resv;                 /* tx: the slot comm_shm_reserve gave */
+    int resv_peer, resv_slot;
+    uint64_t made;              /* slot files made (tx) */
+    uint64_t opened;            /* peers' slot files mapped (rx) */
     uint64_t next_gen;
 };
 
@@ -146,6 +150,7 @@ static int slot_make(comm_shm *s, slot *sl, size_t need, char *err,
     }
     sl->maplen = len;
     sl->fd = fd;
+    s->made++;
     sl->gen = s->next_gen++;
     sl->cap = cap;
     c = ctl_of(sl);
@@ -163,16 +168,17 @@ static int slot_free_now(const slot *sl)
                == 0;
 }
 
-int comm_shm_put(comm_shm *s, int peer, const void *buf, size_t len,
-                 comm_shm_ref *ref, char *err, size_t errlen)
+void *comm_shm_reserve(comm_shm *s, int peer, size_t len, char *err,
+                       size_t errlen)
 {
-    slot *sl = NULL, *base;
+    slot *base;
     int k, pick = -1;
 
+    s->resv = NULL;
     if (peer < 0 || peer >= s->npeers) {
         snprintf(err, errlen, "shared memory: bad peer %d (expected "
                  "0..%d)", peer, s->npeers - 1);
-        return COMM_ERR_ARG;
+        return NULL;
     }
     base = s->tx + (size_t)peer * COMM_SHM_SLOTS;
     /* a released slot that fits; else a released (or unused) one to
@@ -189,15 +195,27 @@ int comm_shm_put(comm_shm *s, int peer, const void *buf, size_t len,
         if (pick < 0) {
             snprintf(err, errlen, "shared memory: all %d slots toward "
                      "peer %d are held", COMM_SHM_SLOTS, peer);
-            return 0;
+            return NULL;
         }
         if (slot_make(s, &base[pick], len, err, errlen))
-            return 0;
+            return NULL;
     }
-    sl = &base[pick];
+    s->resv = &base[pick];
+    s->resv_peer = peer;
+    s->resv_slot = pick;
+    return s->resv->map + CTL_BYTES;
+}
+
+int comm_shm_commit(comm_shm *s, int peer, const void *data, size_t len,
+                    comm_shm_ref *ref)
+{
+    slot *sl = s->resv;
+
+    if (sl == NULL || peer != s->resv_peer || data != sl->map + CTL_BYTES
+        || len > sl->cap)
+        return 0;
+    s->resv = NULL;
     atomic_store_explicit(&ctl_of(sl)->busy, 1, memory_order_relaxed);
-    if (len)
-        memcpy(sl->map + CTL_BYTES, buf, len);
     sl->map[CTL_BYTES + len] = 0;
     /* the bytes before the reference that tells the receiver of them */
     atomic_thread_fence(memory_order_release);
@@ -205,11 +223,29 @@ int comm_shm_put(comm_shm *s, int peer, const void *buf, size_t len,
     ref->magic = COMM_SHM_MAGIC;
     ref->pid = (int32_t)getpid();
     ref->fd = sl->fd;
-    ref->slot = (uint32_t)pick;
+    ref->slot = (uint32_t)s->resv_slot;
     ref->gen = sl->gen;
     ref->cap = sl->cap;
     ref->len = len;
     return 1;
+}
+
+int comm_shm_put(comm_shm *s, int peer, const void *buf, size_t len,
+                 comm_shm_ref *ref, char *err, size_t errlen)
+{
+    void *d;
+
+    if (peer < 0 || peer >= s->npeers) {
+        snprintf(err, errlen, "shared memory: bad peer %d (expected "
+                 "0..%d)", peer, s->npeers - 1);
+        return COMM_ERR_ARG;
+    }
+    d = comm_shm_reserve(s, peer, len, err, errlen);
+    if (d == NULL)
+        return 0;
+    if (len)
+        memcpy(d, buf, len);
+    return comm_shm_commit(s, peer, d, len, ref);
 }
 
 /* Map the sender's slot file ref names into sl; 0 or COMM_ERR_*. */
@@ -294,6 +330,7 @@ int comm_shm_get(comm_shm *s, int peer, const comm_shm_ref *ref,
         rc = slot_open(sl, ref, err, errlen);
         if (rc)
             return rc;
+        s->opened++;
     }
     c = ctl_of(sl);
     if (c->magic != COMM_SHM_MAGIC || c->gen != ref->gen
@@ -321,11 +358,16 @@ void comm_shm_release(comm_shm *s)
     s->held = NULL;
 }
 
-size_t comm_shm_mapped(const comm_shm *s)
+size_t comm_shm_mapped(const comm_shm *s, uint64_t *made,
+                       uint64_t *opened)
 {
     size_t n = (size_t)s->npeers * COMM_SHM_SLOTS, i, sum = 0;
 
     for (i = 0; i < n; i++)
         sum += s->tx[i].maplen + s->rx[i].maplen;
+    if (made)
+        *made = s->made;
+    if (opened)
+        *opened = s->opened;
     return sum;
 }

@@ -63,6 +63,19 @@ void comm_shm_free(comm_shm *s);        /* NULL-safe; unmaps, closes */
 int comm_shm_put(comm_shm *s, int peer, const void *buf, size_t len,
                  comm_shm_ref *ref, char *err, size_t errlen);
 
+/* Sender, without a copy: room for len bytes in a released slot
+ * toward peer, to build the payload in; NULL when every slot is held or
+ * none can be had (the reason in err).  Valid until the next reserve or
+ * put. */
+void *comm_shm_reserve(comm_shm *s, int peer, size_t len, char *err,
+                       size_t errlen);
+/* Sender: hand the len bytes built at data, which must be the room the
+ * last comm_shm_reserve gave for peer (len at most what it asked for),
+ * to the receiver: fills *ref, returns 1; 0 when data is not that
+ * room. */
+int comm_shm_commit(comm_shm *s, int peer, const void *data, size_t len,
+                    comm_shm_ref *ref);
+
 /* Receiver: the payload *ref (received from peer) names, mapped on
  * first use; *data is valid and the slot held until comm_shm_release.
  * A previous payload still held is released first.  Returns 0,
@@ -76,7 +89,9 @@ int comm_shm_get(comm_shm *s, int peer, const comm_shm_ref *ref,
 void comm_shm_release(comm_shm *s);
 
 /* Bytes of shared memory this process has mapped (its own slots and its
- * peers'), for diagnostics and tests. */
-size_t comm_shm_mapped(const comm_shm *s);
+ * peers'), for diagnostics and tests; *made (may be NULL) receives how
+ * many slot files it made, *opened how many of its peers' it mapped. */
+size_t comm_shm_mapped(const comm_shm *s, uint64_t *made,
+                       uint64_t *opened);
 
 #endif

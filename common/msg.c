@@ -19,8 +19,22 @@ void msg_buf_init(msg_buf *b)
 
 void msg_buf_free(msg_buf *b)
 {
-    free(b->p);
+    if (!b->fixed)
+        free(b->p);
     memset(b, 0, sizeof *b);
+}
+
+msg_buf *msg_buf_into(msg_buf *tmp, void *space, size_t cap, msg_buf *own)
+{
+    if (space == NULL) {
+        msg_buf_reset(own);
+        return own;
+    }
+    memset(tmp, 0, sizeof *tmp);
+    tmp->p = space;
+    tmp->cap = cap;
+    tmp->fixed = 1;
+    return tmp;
 }
 
 void msg_buf_reset(msg_buf *b)
@@ -35,6 +49,10 @@ unsigned char *msg_put_space(msg_buf *b, size_t n)
 
     if (b->err)
         return NULL;
+    if (b->len + n > b->cap && b->fixed) {
+        b->err = 1;
+        return NULL;
+    }
     if (b->len + n > b->cap) {
         size_t cap = b->cap ? b->cap : 256;
         while (cap < b->len + n)
@@ -907,12 +925,11 @@ static size_t image_pixel_bytes(int format)
         : format == MSG_IMG_RGBA8 ? 4 : 0;
 }
 
-int msg_pack_image(msg_buf *b, const msg_image *m, const void *pixels)
+/* Everything of an image message before its pixels. */
+static void put_image_head(msg_buf *b, const msg_image *m)
 {
-    size_t npix = (size_t)m->width * (size_t)m->height;
     int i;
 
-    msg_buf_reset(b);
     msg_put_header(b, MSG_TAG_IMAGE);
     msg_put_i32(b, m->frame);
     msg_put_i32(b, m->width);
@@ -925,11 +942,31 @@ int msg_pack_image(msg_buf *b, const msg_image *m, const void *pixels)
         msg_put_f64(b, m->pe_ms[i]);
     msg_put_f64(b, m->serial_ms);
     msg_put_i32(b, m->format);
+}
+
+int msg_pack_image(msg_buf *b, const msg_image *m, const void *pixels)
+{
+    size_t npix = (size_t)m->width * (size_t)m->height;
+
+    msg_buf_reset(b);
+    put_image_head(b, m);
     if (m->format == MSG_IMG_FLOAT)
         msg_put_floats(b, pixels, npix * 4);
     else
         msg_put_bytes(b, pixels, npix * image_pixel_bytes(m->format));
     return finish(b);
+}
+
+size_t msg_image_size(const msg_image *m)
+{
+    size_t npix = (size_t)m->width * (size_t)m->height, n;
+    msg_buf b;
+
+    msg_buf_init(&b);
+    put_image_head(&b, m);
+    n = b.err ? 0 : b.len + npix * image_pixel_bytes(m->format);
+    msg_buf_free(&b);
+    return n;
 }
 
 int msg_unpack_image(msg_image *m, const void *buf, size_t len, char *err,

@@ -76,15 +76,22 @@ enum {                      /* msg_image.format: how the pixels travel */
 
 /* ---- growable writer and bounded reader ---- */
 typedef struct msg_buf {
-    unsigned char *p;       /* owned */
+    unsigned char *p;       /* owned, or borrowed when fixed */
     size_t len;             /* bytes written */
     size_t cap;
-    int err;                /* sticky: 1 after an allocation failure */
+    int err;                /* sticky: 1 after an allocation failure
+                               (fixed: after writing past cap) */
+    int fixed;              /* 1: p is borrowed storage of cap bytes
+                               (msg_buf_into), never grown or freed */
 } msg_buf;
 
 void msg_buf_init(msg_buf *b);
 void msg_buf_free(msg_buf *b);              /* keeps b reusable */
 void msg_buf_reset(msg_buf *b);             /* len = 0, keeps memory */
+/* The writer to build a message in: tmp over the cap bytes at space
+ * (borrowed, e.g. comm_send_space's) when space is not NULL, else own,
+ * reset.  Either way it starts empty. */
+msg_buf *msg_buf_into(msg_buf *tmp, void *space, size_t cap, msg_buf *own);
 void msg_put_u32(msg_buf *b, uint32_t v);
 void msg_put_i32(msg_buf *b, int32_t v);
 void msg_put_u64(msg_buf *b, uint64_t v);
@@ -248,6 +255,8 @@ int msg_unpack_piece(msg_piece *m, const void *buf, size_t len, char *err,
                      size_t errlen);
 /* pixels: width*height*4 floats or *3 or *4 bytes, as m->format says */
 int msg_pack_image(msg_buf *b, const msg_image *m, const void *pixels);
+/* The length msg_pack_image gives m (0 on no memory). */
+size_t msg_image_size(const msg_image *m);
 int msg_unpack_image(msg_image *m, const void *buf, size_t len, char *err,
                      size_t errlen);
 int msg_pack_error(msg_buf *b, const msg_error *m);

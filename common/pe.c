@@ -369,6 +369,8 @@ static int warp_send(pe *p, int frame, unsigned what, int w, int h)
     msg_timing *t = &p->times[0];
     size_t fn = (size_t)p->p.width * (size_t)p->p.height * 4;
     msg_image mi;
+    msg_buf room, *sb;
+    size_t need;
     vp_stats st;
     int rc, i, format = MSG_IMG_FLOAT;
     double c0 = clk_cpu_ms();
@@ -399,10 +401,14 @@ static int warp_send(pe *p, int frame, unsigned what, int w, int h)
     for (i = 0; i < p->c->size; i++)
         mi.pe_ms[i] = p->times[i].balance_ms;
     mi.serial_ms = p->serial_ms;
-    if (msg_pack_image(&p->sb, &mi, mi.format == MSG_IMG_FLOAT
+    /* packed straight into the transport's room when it has one */
+    need = msg_image_size(&mi);
+    sb = msg_buf_into(&room, need ? comm_send_space(p->c, COMM_MASTER, need)
+                                  : NULL, need, &p->sb);
+    if (msg_pack_image(sb, &mi, mi.format == MSG_IMG_FLOAT
                        ? (const void *)p->final : p->final8))
         return fail(p, PE_ERR_NOMEM, "out of memory for the image message");
-    rc = comm_send(p->c, COMM_MASTER, MSG_TAG_IMAGE, p->sb.p, p->sb.len);
+    rc = comm_send(p->c, COMM_MASTER, MSG_TAG_IMAGE, sb->p, sb->len);
     if (rc)
         return fail(p, PE_ERR_COMM, "frame %d: send image: %s", frame,
                     p->c->err);

@@ -243,6 +243,19 @@ int main(int argc, char **argv)
     }
     if (bfd >= 0)
         close(bfd);
+    if (s.init.flags & MSG_F_STATS) {
+        commpvm_shm_stats st;
+        commpvm_shm_stats_get(s.c, &st);
+        fprintf(stderr, "slave: pe %d: shared memory: %llu payloads "
+                "(%.1f MB), %llu big ones inline (slots held), %llu slot "
+                "files made, %llu of the peers' mapped, %.1f MB mapped\n",
+                s.init.rank, (unsigned long long)st.shm_msgs,
+                (double)st.shm_bytes / 1e6,
+                (unsigned long long)st.inline_msgs,
+                (unsigned long long)st.slots_made,
+                (unsigned long long)st.slots_opened,
+                (double)st.mapped_bytes / 1e6);
+    }
     pe_free(&s.pe);
     commpvm_comm_free(s.c);
     commpvm_exit();

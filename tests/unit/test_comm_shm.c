@@ -6,6 +6,8 @@
  *  - a payload arrives byte for byte, with the 0 after it;
  *  - a slot the receiver holds is never written: with every slot toward
  *    a peer held, put says "send inline"; after a release it is reused;
+ *  - a payload built in a reserved room arrives without a copy, and
+ *    only that room commits;
  *  - a payload larger than a slot grows it (a new file) and still
  *    arrives right; the receiver remaps it;
  *  - references that name no slot of ours are refused with a message
@@ -95,8 +97,37 @@ static void round_trip(void)
     tap_ok(rc == 0 && same(d, 4 * n, 7), "the grown slot is remapped and "
            "right (rc %d %s)", rc, rc ? err : "");
     comm_shm_release(rx);
-    tap_ok(comm_shm_mapped(tx) > 0 && comm_shm_mapped(rx) > 0,
-           "slots mapped on both sides");
+    {
+        uint64_t made = 0, opened = 0;
+        size_t mt = comm_shm_mapped(tx, &made, NULL);
+        size_t mr = comm_shm_mapped(rx, NULL, &opened);
+        tap_ok(mt > 0 && mr > 0 && made == 4
+               && opened == 4, "slots mapped on both sides: 4 made (3, "
+               "then one grown), 4 opened (made %llu, opened %llu)",
+               (unsigned long long)made, (unsigned long long)opened);
+    }
+
+    /* built in place: reserve, write, commit */
+    {
+        unsigned char *room = comm_shm_reserve(tx, 1, n, err, sizeof err);
+        comm_shm_ref in;
+        tap_ok(room != NULL, "reserve: room in a released slot");
+        if (room) {
+            pattern(room, n - 9, 21);
+            tap_ok(comm_shm_commit(tx, 1, b, n - 9, &in) == 0,
+                   "commit of other bytes than the room refused");
+            tap_ok(comm_shm_commit(tx, 1, room, n - 9, &in) == 1
+                   && in.len == n - 9, "commit of the room (shorter than "
+                   "asked)");
+            rc = comm_shm_get(rx, 0, &in, &d, err, sizeof err);
+            tap_ok(rc == 0 && same(d, n - 9, 21),
+                   "the bytes built in the room "
+                   "arrive, then a 0");
+            comm_shm_release(rx);
+            tap_ok(comm_shm_commit(tx, 1, room, n - 9, &in) == 0,
+                   "a room is committed once");
+        }
+    }
 
     /* references that name no slot */
     {
