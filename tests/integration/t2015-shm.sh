@@ -1,5 +1,5 @@
 #!/bin/sh
-# t2014: big payloads through shared memory between processes of one
+# t2015: big payloads through shared memory between processes of one
 # host (common/comm_shm.c), and --no-shm, which sends them inside the PVM
 # messages as before.
 #  1. The same frames, byte for byte, with and without shared memory at
