@@ -5,6 +5,7 @@
 #   make check-unit the unit tests without the slow ones (seconds)
 #   make demo       render the default scene with the master and its slaves
 #   make bench      benchmarks: orbits P = 1 vs 2, VolPack, VTK (QUICK=1: short)
+#   make bench-png  PNG encoders: speed against size on orbit frames
 #   make bench-web  latency of the browser viewer (master --serve)
 #   make accuracy   accuracy-versus-time report in build/accuracy/
 #   make install PREFIX=/usr/local DESTDIR=   (and make uninstall, same args)
@@ -121,7 +122,7 @@ FUZZ_CC    ?= clang
 FUZZ_DIR   := build/fuzz
 
 .SECONDARY:
-.PHONY: all deps check check-unit check-integration demo bench bench-web accuracy \
+.PHONY: all deps check check-unit check-integration demo bench bench-png bench-web accuracy \
         install uninstall deb clean distclean tests
 all: $(BINS)
 	@mkdir -p bin
@@ -280,6 +281,10 @@ demo: all
 
 bench: all tests
 	@BUILD=$(BUILD) BENCH_QUICK=$(QUICK) sh scripts/bench.sh
+
+# Speed against size of the PNG encoders on orbit frames (bench_png).
+bench-png: all tests
+	@BUILD=$(BUILD) sh scripts/bench_png.sh
 
 # Latency of the browser viewer (master --serve) in headless Chromium.
 bench-web: all

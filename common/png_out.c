@@ -1,10 +1,12 @@
 /*
- * png_out.c: PNG writing (our chunk writer around libdeflate's zlib
- * compressor) and reading (libpng; the only file that includes png.h).
+ * png_out.c: PNG writing (our chunk writer around our deflate encoder,
+ * pngz.c, or libdeflate's zlib compressor) and reading (libpng; the
+ * only file that includes png.h).
  * See png_out.h.
  */
 #include "png_out.h"
 #include "outfile.h"
+#include "pngz.h"
 
 #include <errno.h>
 #include <libdeflate.h>
@@ -58,8 +60,8 @@ static void on_png_warning(png_structp png, png_const_charp text)
     (void)text;
 }
 
-/* zlib level of every PNG written after png_out_level_set (process-wide;
- * set it before any writer thread starts) */
+/* compression level of every PNG written after png_out_level_set
+ * (process-wide; set it before any writer thread starts) */
 static int png_level = 1;
 
 int png_out_level_set(int level)
@@ -105,7 +107,8 @@ static int put_chunk(FILE *f, const char *type, const unsigned char *data,
 struct png_out {
     unsigned char *raw, *z, *pix;
     size_t raw_cap, z_cap, pix_cap;
-    struct libdeflate_compressor *cz;
+    pngz *pz;                   /* level 1 */
+    struct libdeflate_compressor *cz;   /* levels 0 and 2..9 */
     int cz_level;               /* the level cz was made for */
 };
 
@@ -118,6 +121,7 @@ void png_out_free(png_out *po)
 {
     if (po == NULL)
         return;
+    pngz_free(po->pz);
     libdeflate_free_compressor(po->cz);
     free(po->raw);
     free(po->z);
@@ -146,14 +150,17 @@ static int grow(unsigned char **buf, size_t *cap, size_t n)
  * outfile.c (a temporary file renamed into place, or in place for a
  * device or FIFO) as a PNG: IHDR, the zlib stream in IDAT chunks, IEND.
  *
- * The encoder is our own chunk writer around libdeflate's one-shot zlib
- * compressor (libpng stays the reader).  Measured on rendered frames
- * against libpng at the same level and filter (CPU time of the whole
- * write, in turns; README, "PNG frames"): 25 % less CPU and 10 % smaller
- * at level 1, and the master's writer thread shares the PEs' cores.
- * Level 0: filter None and stored deflate blocks; else the Up filter
- * (measured against None, Sub, Paeth and all five: as fast as Sub,
- * 9-15 % smaller; Paeth 20 % slower). */
+ * Our own chunk writer (libpng stays the reader) around one of two
+ * compressors, by level (README, "PNG frames": measured on orbit frames
+ * in turns by CPU time, tests/bench/bench_png.c):
+ *   1     our encoder (pngz.c), the default: 2.1x (512^2) to 2.2x
+ *         (1024^2) less CPU than libdeflate's level 1 on RGB frames,
+ *         1.7x on RGBA, within 3 % (RGB) and 7 % (RGBA) of its size;
+ *   2..9  libdeflate's levels, smaller and slower;
+ *   0     libdeflate's stored blocks and the filter None.
+ * Levels 1..9 use the Up filter (measured against None, Sub, Paeth and
+ * all five with zlib: as fast as Sub, 9-15 % smaller; Paeth 20 %
+ * slower). */
 static int write_rows(png_out *po, const char *path, int w, int h,
                       int channels, const unsigned char *pix, char *err,
                       size_t errlen)
@@ -165,14 +172,20 @@ static int write_rows(png_out *po, const char *path, int w, int h,
     FILE *f;
     int y;
 
-    if (po->cz == NULL || po->cz_level != png_level) {
-        libdeflate_free_compressor(po->cz);
-        po->cz = libdeflate_alloc_compressor(png_level);
-        po->cz_level = png_level;
-        if (po->cz == NULL)
+    if (png_level == 1) {
+        if (po->pz == NULL && (po->pz = pngz_new()) == NULL)
             goto out_nomem;
+        cap = pngz_bound(rawlen);
+    } else {
+        if (po->cz == NULL || po->cz_level != png_level) {
+            libdeflate_free_compressor(po->cz);
+            po->cz = libdeflate_alloc_compressor(png_level);
+            po->cz_level = png_level;
+            if (po->cz == NULL)
+                goto out_nomem;
+        }
+        cap = libdeflate_zlib_compress_bound(po->cz, rawlen);
     }
-    cap = libdeflate_zlib_compress_bound(po->cz, rawlen);
     if (grow(&po->raw, &po->raw_cap, rawlen) != 0
         || grow(&po->z, &po->z_cap, cap) != 0)
         goto out_nomem;
@@ -190,7 +203,11 @@ static int write_rows(png_out *po, const char *path, int w, int h,
                 r[1 + i] = (unsigned char)(cur[i] - up[i]);
         }
     }
-    zlen = libdeflate_zlib_compress(po->cz, po->raw, rawlen, po->z, cap);
+    if (png_level == 1)
+        zlen = pngz_compress(po->pz, po->z, cap, po->raw, rawlen,
+                             (size_t)channels, stride);
+    else
+        zlen = libdeflate_zlib_compress(po->cz, po->raw, rawlen, po->z, cap);
     if (zlen == 0) {
         snprintf(err, errlen, "cannot write '%s': the compressor's output "
                  "exceeded its own bound (%zu bytes)", path, cap);

@@ -1,7 +1,7 @@
 /*
  * png_out.h: PNG frames in and out.  Written by our own chunk writer
- * around libdeflate (faster than libpng's zlib path, README "PNG
- * frames"), read by libpng; png_out.c is the only file that includes
+ * around our own deflate encoder (pngz.h) or libdeflate (both faster
+ * than libpng's zlib path, README "PNG frames"), read by libpng; png_out.c is the only file that includes
  * png.h, and libpng's setjmp stays inside each function and becomes a
  * return code.  Used by the master, the single-process renderer, the
  * reference renderer and tests.
@@ -39,12 +39,13 @@ int png_out_write8(png_out *po, const char *path, int w, int h,
                    int channels, const unsigned char *pix, char *err,
                    size_t errlen);
 
-/* Compression level for every PNG written from now on (0..9, default 1:
- * the Up filter with deflate level 1; 0 stores the pixels unfiltered and
- * uncompressed, the fastest for frames that are post-processed; the
- * levels are libdeflate's, which at 1-9 are zlib's speed/size
- * trade-offs).  Call before writing starts (not thread-safe).  Returns 0
- * or -1 for a level out of range. */
+/* Compression level for every PNG written from now on (0..9, default
+ * 1): 1 is our own deflate encoder (pngz.h), the fastest that
+ * compresses; 2..9 are libdeflate's levels, smaller and slower (its
+ * levels keep zlib's speed/size trade-offs); 0 stores the pixels
+ * unfiltered and uncompressed, the fastest for frames that are
+ * post-processed; 1..9 use the Up filter.  Call before writing starts
+ * (not thread-safe).  Returns 0 or -1 for a level out of range. */
 int png_out_level_set(int level);
 
 /* Write a grey (1 channel) PNG from w*h floats 0..1, same conventions. */

@@ -14,7 +14,8 @@
 #include <string.h>
 
 #define PNGZ_TOKENS 65536       /* tokens a block */
-#define MIN_RUN 3               /* shortest match at the pixel distance */
+#define MIN_RUN 4               /* shortest match (4 bytes compared at
+                                   once) */
 #define MIN_UP 6                /* at the row distance, whose code carries
                                    9 or more extra bits */
 #define MAX_MATCH 258
@@ -31,7 +32,6 @@
 #define HASH_BITS 14            /* the table of 4-byte sequences: 11 to
                                    15 bits measured within 1 % of speed,
                                    6 % of size on frames */
-#define MIN_HASH 4
 
 struct pngz {
     uint32_t tok[PNGZ_TOKENS];
@@ -388,6 +388,13 @@ static inline size_t match_len(const unsigned char *a,
     return k;
 }
 
+static inline uint32_t load32(const unsigned char *p)
+{
+    uint32_t v;
+    memcpy(&v, p, 4);
+    return v;
+}
+
 /* The code of distance d (1..32768) in the token's bits 5-9 and 15-27:
  * codes 2k and 2k+1 (k >= 1) cover d - 1 in [2^k, 2^(k+1)), k - 1 extra
  * bits each (3.2.5). */
@@ -430,24 +437,25 @@ size_t pngz_compress(pngz *z, unsigned char *out, size_t cap,
             size_t max = n - i < MAX_MATCH ? n - i : MAX_MATCH, l = 0, l2;
             uint32_t dist = dpix;
             const unsigned char *p = in + i;
-            if (i >= bpp && max >= MIN_RUN && p[0] == p[-(ptrdiff_t)bpp])
-                l = match_len(p, p - bpp, max);
-            if (up && i >= up && l < max && max >= MIN_UP
-                && p[0] == p[-(ptrdiff_t)up]
-                && (l2 = match_len(p, p - up, max)) > l && l2 >= MIN_UP) {
-                l = l2;
-                dist = dup;
-            }
-            if (l < MIN_HASH && max >= MIN_HASH) {
-                /* the last place the next 4 bytes were seen */
-                uint32_t key, hv, c;
-                memcpy(&key, p, 4);
-                hv = (key * 0x9e3779b1u) >> (32 - HASH_BITS);
+            if (max >= 4) {
+                /* the next 4 bytes against the pixel before, the row
+                 * above and the last place they were seen: one compare
+                 * each, a match extended only where 4 bytes agree */
+                uint32_t cur = load32(p), hv, c;
+                hv = (cur * 0x9e3779b1u) >> (32 - HASH_BITS);
                 c = z->head[hv];
                 z->head[hv] = (uint32_t)(i + 1);
-                if (c > 0 && i + 1 - c <= WINDOW && i + 1 - c != bpp
-                    && memcmp(in + c - 1, p, 4) == 0
-                    && (l2 = match_len(p, in + c - 1, max)) > l) {
+                if (i >= bpp && cur == load32(p - bpp))
+                    l = 4 + match_len(p + 4, p + 4 - bpp, max - 4);
+                if (up && i >= up && l < max && cur == load32(p - up)
+                    && (l2 = 4 + match_len(p + 4, p + 4 - up, max - 4)) > l
+                    && l2 >= MIN_UP) {
+                    l = l2;
+                    dist = dup;
+                }
+                if (l < 8 && c > 0 && i + 1 - c <= WINDOW
+                    && cur == load32(in + c - 1)
+                    && (l2 = 4 + match_len(p + 4, in + c + 3, max - 4)) > l) {
                     l = l2;
                     dist = dist_bits(i + 1 - c);
                 }

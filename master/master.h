@@ -46,7 +46,7 @@ typedef struct master_opts {
     const char *pattern;    /* -o, printf pattern with one %d */
     int same_name;          /* --same-name: frames may share a name */
     int alpha;              /* --alpha */
-    int png_level;          /* --png-level, zlib 0..9 */
+    int png_level;          /* --png-level 0..9 (png_out_level_set) */
     const char *timing;     /* --timing FILE.csv */
     int stats;              /* --stats */
     int no_zlib;            /* --no-zlib */

@@ -1,10 +1,11 @@
 /*
  * test_png.c: common/png_out.h: the PNG writer (our chunk writer around
- * libdeflate) against libpng's reader, an independent decoder that
+ * our encoder or libdeflate) against libpng's reader, an independent decoder that
  * checks every chunk's CRC, the zlib stream's Adler-32 and the filter
  * bytes.  Every colour type we write (grey, RGB, RGBA), sizes of one
- * pixel and odd widths, levels 0 (stored, filter None), 1 and 9 (the Up
- * filter): what libpng reads back equals, byte for byte, what was
+ * pixel and odd widths, levels 0 (stored, filter None), 1 (our encoder,
+ * pngz.c) and 2 and 9 (libdeflate's), the last three with the Up
+ * filter: what libpng reads back equals, byte for byte, what was
  * written.  The float entry points quantise as png_out_to_rgb8/rgba8
  * say; a bad channel count and an unwritable path are refused naming
  * the file.
@@ -55,7 +56,7 @@ int main(void)
 {
     static const int sizes[][2] = { { 1, 1 }, { 7, 3 }, { 33, 17 },
                                     { 256, 64 } };
-    static const int levels[] = { 0, 1, 9 };
+    static const int levels[] = { 0, 1, 2, 9 };
     static const int chans[] = { 1, 3, 4 };
     const char *dir = tap_tmpdir("test_png");
     char path[96], err[600];
