@@ -13,7 +13,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PNGZ_TOKENS 65536       /* tokens a block */
+#define PNGZ_TOKENS 16384       /* tokens a block: 8K-64K measured within
+                                   0.5 % of size on frames */
 #define MIN_RUN 4               /* shortest match (4 bytes compared at
                                    once) */
 #define MIN_UP 6                /* at the row distance, whose code carries
@@ -83,11 +84,12 @@ void pngz_free(pngz *z)
 
 size_t pngz_bound(size_t n)
 {
-    /* every block no larger than stored: 5 bytes and a partial byte for
-     * each stored piece of at most 65535 bytes (at most two pieces more
-     * than n / 65535: blocks hold 65536 tokens of a byte or more), the
-     * zlib header and Adler-32 */
-    return n + 6 * (2 * (n / 65535) + 3) + 16;
+    /* no block larger than stored: 5 bytes and a partial byte for each
+     * stored piece of at most 65535 bytes, a piece more than n / 65535
+     * for each block (blocks hold PNGZ_TOKENS tokens of a byte or more,
+     * so there are at most n / PNGZ_TOKENS + 1); the zlib header and
+     * Adler-32 */
+    return n + 6 * (n / 65535 + n / PNGZ_TOKENS + 2) + 16;
 }
 
 /* ---- the bit writer (least significant bit first, 3.1.1) ---- */
