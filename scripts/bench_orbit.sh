@@ -118,6 +118,14 @@ run() {
             v[7, n] = v[8, n] - (v[1, n] + v[2, n] + v[3, n] + v[4, n] + v[6, n])
             v[9, n] = $c["write_cpu_ms"]; v[10, n] = $c["main_cpu_ms"]
             s += v[8, n]
+            # the PE load: render CPU, PE 0 with its serial work for
+            # the image (what --balance-margin balances); max/mean
+            k = split($c["pe_render_ms"], pe, " ")
+            if (k > 0 && ("pe0_serial_ms" in c)) pe[1] += $c["pe0_serial_ms"]
+            lm = 0; ls = 0
+            for (i = 1; i <= k; i++) { ls += pe[i]; if (pe[i] > lm) lm = pe[i] }
+            bal[n] = ls > 0 ? lm * k / ls : 1
+            if (bal[n] > balw) balw = bal[n]
         }
         END {
             np = split(ph, name, " ")
@@ -132,7 +140,7 @@ run() {
                 if (v[k, w] - m[k] > v[wp, w] - m[wp]) wp = k
             printf "%.3f %.2f %d %s %.1f", s / n, v[8, w] / m[8], fr[w], name[wp], v[wp, w] - m[wp]
             for (k = 1; k <= np; k++) printf " %.2f", m[k]
-            printf "\n"
+            printf " %.3f %.3f\n", median(bal, n), balw
         }' "$d/t.csv"
     rm -f "$d"/f*.png
 }
@@ -147,11 +155,14 @@ echo "first (the sum of these is the run's wall time), fps = 1000 / ms;"
 echo "medians over $ROUNDS rounds in turns; speed-up = median of the per-round"
 echo "ratio P=1 / P=2; worst = the slowest frame after the first over the median"
 echo "(median over the rounds), and in the round where it was largest: that"
-echo "frame's index and the phase that exceeded its own median most there."
+echo "frame's index and the phase that exceeded its own median most there;"
+echo "PE load = per frame after the first, the P=2 PEs' max/mean thread CPU"
+echo "(render, PE 0 with its warp and image send), median and worst frame"
+echo "(median over the rounds)."
 echo "Load average at the start: $(cut -d' ' -f1-3 /proc/loadavg)."
 echo
-echo "| volume | image | P=1 ms | P=1 fps | P=2 ms | P=2 fps | speed-up | worst/median P=1 | P=2 | worst frame P=1 | P=2 |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| volume | image | P=1 ms | P=1 fps | P=2 ms | P=2 fps | speed-up | worst/median P=1 | P=2 | worst frame P=1 | P=2 | P=2 PE load median | worst |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 : >"$work/phases"
 for sc in $SCALES; do
     v=$(vol_of $sc)
@@ -170,6 +181,7 @@ for sc in $SCALES; do
         done
         a=$(med <"$work/r1") b=$(med <"$work/r2") q=$(med <"$work/q")
         w1=$(cut -d' ' -f2 "$work/x1" | med) w2=$(cut -d' ' -f2 "$work/x2" | med)
+        l2=$(cut -d' ' -f16 "$work/x2" | med) lw2=$(cut -d' ' -f17 "$work/x2" | med)
         # the round with the largest worst/median: "frame F: PHASE +MS"
         f1=$(sort -k2,2g "$work/x1" | tail -1 | awk '{ printf "%d: %s +%.1f ms", $3, $4, $5 }')
         f2=$(sort -k2,2g "$work/x2" | tail -1 | awk '{ printf "%d: %s +%.1f ms", $3, $4, $5 }')
@@ -185,8 +197,8 @@ for sc in $SCALES; do
         done
         echo "$sc $size $a $b" >>"$work/e2e"
         awk -v d="$(dims_of $sc)" -v s=$size -v a=$a -v b=$b -v q=$q -v w1=$w1 -v w2=$w2 \
-            -v f1="$f1" -v f2="$f2" 'BEGIN {
-            printf "| %s | %d^2 | %.1f | %.1f | %.1f | %.1f | %.2f | %.2f | %.2f | %s | %s |\n", d, s, a, 1000 / a, b, 1000 / b, q, w1, w2, f1, f2 }'
+            -v f1="$f1" -v f2="$f2" -v l2="$l2" -v lw2="$lw2" 'BEGIN {
+            printf "| %s | %d^2 | %.1f | %.1f | %.1f | %.1f | %.2f | %.2f | %.2f | %s | %s | %.3f | %.3f |\n", d, s, a, 1000 / a, b, 1000 / b, q, w1, w2, f1, f2, l2, lw2 }'
     done
 done
 echo
