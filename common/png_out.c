@@ -153,9 +153,9 @@ static int grow(unsigned char **buf, size_t *cap, size_t n)
  * Our own chunk writer (libpng stays the reader) around one of two
  * compressors, by level (README, "PNG frames": measured on orbit frames
  * in turns by CPU time, tests/bench/bench_png.c):
- *   1     our encoder (pngz.c), the default: 2.1x (512^2) to 2.2x
- *         (1024^2) less CPU than libdeflate's level 1 on RGB frames,
- *         1.7x on RGBA, within 3 % (RGB) and 7 % (RGBA) of its size;
+ *   1     our encoder (pngz.c), the default: 0.36-0.72x the CPU of
+ *         libdeflate's level 1 on orbit frames (grey and colour, RGB
+ *         and RGBA, 512^2 and 1024^2), -3 % to +18 % of its size;
  *   2..9  libdeflate's levels, smaller and slower;
  *   0     libdeflate's stored blocks and the filter None.
  * Levels 1..9 use the Up filter (measured against None, Sub, Paeth and

@@ -51,10 +51,10 @@ static const opt opts[] = {
       "write RGBA PNGs (default: RGB over the background)" },
     { "--png-level", OPT_INT, 0, 9, "1", "N", OFF(png_level),
       "compression of the PNG frames (Up filter): 1 our own deflate "
-      "encoder, measured fastest (2x less CPU than libdeflate's level 1, "
-      "3-7 % larger); 2..9 libdeflate's levels, smaller and slower (9: "
-      "15-25 % below 1, 20x the CPU); 0 uncompressed (8x larger; for "
-      "batch runs that post-process)" },
+      "encoder, measured fastest (about half the CPU of libdeflate's "
+      "level 1 on orbit frames, 0-18 % larger); 2..9 libdeflate's levels, "
+      "smaller and slower (9: 15-25 % below 1, 15-40x the CPU); 0 "
+      "uncompressed (8x larger; for batch runs that post-process)" },
     { "--timing", OPT_STR, 0, 0, "none", "FILE.csv", OFF(timing),
       "write one CSV row of per-phase times (max over PEs) per frame" },
     { "--stats", OPT_FLAG, 0, 1, "off", NULL, OFF(stats),
