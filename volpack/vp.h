@@ -552,6 +552,9 @@ typedef struct vp_stats {
                                    (classified and brute paths; 0 on the
                                    octree and post paths, which never
                                    classify voxels: use vp_count_nonempty) */
+    size_t shaded_voxels;       /* voxels the classified and octree fills
+                                   shaded this frame (not those only opaque
+                                   pixels or other bricks' pixels read) */
     unsigned rebuilt;           /* VP_BUILT_* bits built this frame */
     unsigned effects;           /* VP_FX_* bits active this frame */
 } vp_stats;

@@ -54,6 +54,26 @@ void vp__brick_cells(const vp_context *ctx, int d, long *cl, long *ch)
         *cl = -1;
 }
 
+void vp__vis_slice(const vp_context *ctx, long ib, long jb, long i0,
+                   vp_vis_rows *vr)
+{
+    const vp_view *v = &ctx->v;
+    long cl, ch;
+    /* the cell with global corner fi sits at pixel fi + oa - ib; the
+     * padded-local index of voxel fi is fi - i0 + 1 */
+    vr->r0 = vr->r1 = NULL;
+    vr->ca = (long)v->oa - ib + i0 - 1;
+    vp__brick_cells(ctx, 0, &cl, &ch);
+    vr->lo = cl + (long)v->oa - ib;
+    vr->hi = ch + (long)v->oa - ib;
+    if (vr->lo < 0)
+        vr->lo = 0;
+    if (vr->hi > v->w)
+        vr->hi = v->w;
+    vp__brick_cells(ctx, 1, &vr->clj, &vr->chj);
+    vr->rb = (long)v->ob - jb;
+}
+
 /* The front-to-back ray direction in object space, per unit perm k. */
 static void ray_dir(const vp_view *v, double d[3])
 {

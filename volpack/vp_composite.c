@@ -500,7 +500,8 @@ int vp__composite(vp_context *ctx)
     if (!ctx->opq)
         return vp__fail(ctx, VP_ERR_NOMEM, "no memory for opaque pixels");
     memset(ctx->opq, 0, ctx->opq_wpr * (size_t)v->h * sizeof(uint64_t));
-    ctx->skip_on = v->sa == 1.0 && v->sb == 1.0 && spv == 1;
+    ctx->skip_on = v->sa == 1.0 && v->sb == 1.0 && spv == 1 &&
+                   !ctx->skip_off;
     if (ctx->p.mode == VP_MODE_POST && (rc = vp__post_open(ctx)))
         return rc;
     /* Sample planes: with spv slices per voxel, nk * spv planes at perm

@@ -48,6 +48,11 @@ void vp__nz_min_bytes(vp_context *ctx, size_t bytes)
     ctx->nz_min_bytes = bytes;
 }
 
+void vp__skip_off(vp_context *ctx, int off)
+{
+    ctx->skip_off = off;
+}
+
 void *vp__grow(void *ptr, size_t *cap, size_t want, size_t elem)
 {
     void *np;

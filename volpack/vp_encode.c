@@ -1052,11 +1052,14 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
     size_t kk = (size_t)k - vp__nb_lo_perm(ctx, 2), pw = r->ni + 2;
     long i0 = (long)vp__nb_lo_perm(ctx, 0), j0 = (long)vp__nb_lo_perm(ctx, 1);
     int skip = ctx->skip_on, vs = ctx->vst;
-    long ibk = (long)floor(ctx->v.shi * k), jbk = (long)floor(ctx->v.shj * k);
     long cl, ch;
     size_t ilo, ihi;
+    vp_vis_rows vr = { 0 };
     if (k < (int)vp__nb_lo_perm(ctx, 2) || kk >= r->nk)
         return;
+    if (skip)
+        vp__vis_slice(ctx, (long)floor(ctx->v.shi * k),
+                      (long)floor(ctx->v.shj * k), i0, &vr);
     /* only the voxels the owned cells read (vp_brick_own): cells
      * [cl, ch) read voxels [cl, ch] */
     vp__brick_cells(ctx, 1, &cl, &ch);
@@ -1081,10 +1084,9 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
         long nn = -1;       /* first voxel >= i that a non-opaque pixel
                                reads (padded local); opacities do not change
                                while the slice is filled */
-        vp_vis_rows vr = { NULL, NULL, 0, 0 };
         if (r->rr_vox[rq + 1] == r->rr_vox[rq])
             continue;
-        if (skip && !vp__vis_rows_at(ctx, ibk, jbk, j0 + (long)j, i0, &vr))
+        if (skip && !vp__vis_row(ctx, j0 + (long)j, &vr))
             continue;
         px = vp__slice_row(s, j + 1, pw, vs);
         nz = ctx->nz_on ? vp__slice_nz(s, j + 1) : NULL;
@@ -1112,6 +1114,7 @@ rle_fill_body(vp_context *ctx, int k, vp_slice *s, size_t jl, size_t jh,
                     a = (long)e + 1 <= nn ? e : (size_t)nn - 1;
                 }
                 if (a < e) {
+                    ctx->st.shaded_voxels += e - a;
                     if (hot)
                         shade_span_g(ctx, r, vx + (a - i), e - a,
                                      &px[(a + 1) * 2], 1);

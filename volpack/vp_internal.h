@@ -356,6 +356,7 @@ struct vp_context {
     int skip_on;                /* unit scale, 1 slice per voxel: the fill
                                    may leave voxels seen only by opaque
                                    pixels unshaded */
+    int skip_off;               /* never (vp__skip_off, tests) */
     float *scratch;             /* per-plane sample weights along a (non-unit
                                    image_scale), OWNED */
     size_t scratch_cap;
@@ -390,6 +391,9 @@ void *vp__grow(void *ptr, size_t *cap, size_t want, size_t elem);
  * the tests that check both ways give the same image). */
 #define VP_NZ_MIN_BYTES ((size_t)1 << 20)
 void vp__nz_min_bytes(vp_context *ctx, size_t bytes);
+/* Shade every nonempty voxel, as if no pixel were opaque (off: 1), for
+ * the tests that check the skipping leaves the image as it is. */
+void vp__skip_off(vp_context *ctx, int off);
 size_t vp__tsize(int type);
 
 /* vp_context.c: make (b, type, voxels, transform m) the volume in use and
@@ -742,28 +746,38 @@ void vp__kernel_choose(const vp_context *ctx, vp_plane *pl, int unit,
 /* Is voxel i of perm row j (padded-local indices li, lj) read by a pixel
  * that is not yet opaque?  With unit scale the voxel feeds pixels
  * a = li - 1 + ca - 1 .. li - 1 + ca of rows lj - 1 + cb - 1 .. + cb
- * (ca, cb: the plane's integer shifts). */
+ * (ca, cb: the plane's integer shifts).  Only the pixels of the cells
+ * the brick owns count (the others are never composited here, so
+ * they count as opaque): a brick's voxels at its cut feed its
+ * neighbour's pixels too, and those never become opaque in this brick,
+ * which had every run starting at the cut shaded whole (on the views
+ * whose rows run across a cut, 1.5x the voxels the whole volume shades
+ * there). */
 typedef struct vp_vis_rows {
     const uint64_t *r0, *r1; /* opaque bits of the two pixel rows, NULL =
-                                outside the frame */
+                                outside the frame or not owned */
     long ca;            /* pixel a of the cell with padded-local corner 0 */
-    long w;
+    long lo, hi;        /* pixels [lo, hi) of the owned cells, in the
+                           frame */
+    long rb;            /* pixel row of cell row 0 */
+    long clj, chj;      /* the owned cell rows */
 } vp_vis_rows;
 
 /* The first voxel (padded local) >= li read by a non-opaque pixel of
- * either row, in one scan of the opaque bitmaps.  Voxel l is read by pixels l - 1 + ca and l + ca of both
- * rows, so with z the first pixel >= li - 1 + ca that is not opaque in
- * both rows (rows outside the frame count as opaque), it is
- * max(li, z - ca); 1 << 40 when there is none. */
+ * either row, in one scan of the opaque bitmaps.  Voxel l is read by
+ * pixels l - 1 + ca and l + ca of both rows, so with z the first pixel
+ * >= li - 1 + ca in [lo, hi) that is not opaque in both rows (rows
+ * outside the frame count as opaque), it is max(li, z - ca); 1 << 40
+ * when there is none. */
 static inline long vp__first_needed(const vp_vis_rows *vr, long li)
 {
     static const uint64_t all[1] = { ~(uint64_t)0 };
     const uint64_t *r0 = vr->r0, *r1 = vr->r1;
-    long a = li - 1 + vr->ca, w = vr->w, z;
+    long a = li - 1 + vr->ca, w = vr->hi, z;
     size_t wi;
     uint64_t m;
-    if (a < 0)
-        a = 0;
+    if (a < vr->lo)
+        a = vr->lo;
     if (a >= w || (!r0 && !r1))
         return 1L << 40;
     wi = (size_t)a >> 6;
@@ -782,37 +796,27 @@ static inline long vp__first_needed(const vp_vis_rows *vr, long li)
     return z > li ? z : li;
 }
 
-/* Set up the two pixel rows that voxel row gj (global perm j) of slice k
- * feeds; returns 0 when neither is in the frame. */
-static inline int vp__vis_rows_at(vp_context *ctx, long ib, long jb,
-                                  long gj, long i0, vp_vis_rows *vr);
-static inline int vp__vis_rows_init(vp_context *ctx, int k, long gj,
-                                    long i0, vp_vis_rows *vr)
-{
-    const vp_view *v = &ctx->v;
-    return vp__vis_rows_at(ctx, (long)floor(v->shi * k),
-                           (long)floor(v->shj * k), gj, i0, vr);
-}
+/* Set up what is the same for every voxel row of a slice whose integer
+ * shifts are ib = floor(shi k), jb = floor(shj k), with i0 the need-box's
+ * low perm i (vp_brick.c). */
+void vp__vis_slice(const vp_context *ctx, long ib, long jb, long i0,
+                   vp_vis_rows *vr);
 
-/* The same with the slice's integer shifts ib = floor(shi k), jb =
- * floor(shj k) worked out once per slice by the caller. */
-static inline int vp__vis_rows_at(vp_context *ctx, long ib, long jb,
-                                  long gj, long i0, vp_vis_rows *vr)
+/* The two pixel rows that voxel row gj (global perm j) of the slice
+ * feeds; returns 0 when neither is in the frame and owned. */
+static inline int vp__vis_row(const vp_context *ctx, long gj,
+                              vp_vis_rows *vr)
 {
-    const vp_view *v = &ctx->v;
     for (int q = 0; q < 2; q++) {
-        long b = gj - 1 + q + (long)v->ob - jb;
-        const uint64_t *ob = b >= 0 && b < v->h
+        long c = gj - 1 + q, b = c + vr->rb;
+        const uint64_t *ob = c >= vr->clj && c < vr->chj && b >= 0 &&
+                             b < ctx->v.h
             ? &ctx->opq[(size_t)b * ctx->opq_wpr] : NULL;
         if (q)
             vr->r1 = ob;
         else
             vr->r0 = ob;
     }
-    /* the cell with global corner fi sits at pixel fi + oa - ib; the
-     * padded-local index of voxel fi is fi - i0 + 1 */
-    vr->ca = (long)v->oa - ib + i0 - 1;
-    vr->w = v->w;
     return vr->r0 || vr->r1;
 }
 

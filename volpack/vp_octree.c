@@ -134,8 +134,12 @@ void vp__octree_fill(vp_context *ctx, int k, vp_slice *s, size_t jl,
     bstr[2] = o->nb[0] * o->nb[1];
     for (int q = 0; q < 3; q++)
         ist[q] = inb[pm[q]];    /* in-block stride of perm axis q */
+    vp_vis_rows vr = { 0 };
     if (kk >= ctx->nb_hi[pm[2]] - ctx->nb_lo[pm[2]])
         return;
+    if (skip)
+        vp__vis_slice(ctx, (long)floor(ctx->v.shi * k),
+                      (long)floor(ctx->v.shj * k), i0, &vr);
     if (jh > nj)
         jh = nj;
     for (size_t j = jl; j < jh; j++) {
@@ -143,8 +147,7 @@ void vp__octree_fill(vp_context *ctx, int k, vp_slice *s, size_t jl,
         size_t bb = (kk / B) * bstr[pm[2]] + (j / B) * bstr[pm[1]];
         size_t off_jk = (kk % B) * ist[2] + (j % B) * ist[1];
         float *px = vp__slice_row(s, j + 1, pw, ctx->vst);
-        vp_vis_rows vr = { NULL, NULL, 0, 0 };
-        if (skip && !vp__vis_rows_init(ctx, k, j0 + (long)j, i0, &vr))
+        if (skip && !vp__vis_row(ctx, j0 + (long)j, &vr))
             continue;
         long nn = -1;       /* voxels [., nn) only feed opaque pixels */
         for (size_t ib = 0; ib < ni; ib += B) {
@@ -170,6 +173,7 @@ void vp__octree_fill(vp_context *ctx, int k, vp_slice *s, size_t jl,
                 bv = &base[(i - ib) * ist[0]];
                 if (vp__classify_fast(ctx, bv->v, bv->gq, bv->nc, &cv)) {
                     vp__shade_fast(ctx, &cv, &px[(i + 1) * ctx->vst]);
+                    ctx->st.shaded_voxels++;
                     if (x0 < 0)
                         x0 = (int)i + 1;
                     x1 = (int)i + 2;

@@ -24,6 +24,7 @@ int vp_render_interm(vp_context *ctx, vp_interm *out)
                         "vp_params_set first");
     st->classify_ms = st->shade_ms = st->composite_ms = st->warp_ms = 0;
     st->rebuilt = 0;
+    st->shaded_voxels = 0;
     st->effects = ctx->fx;
     if (ctx->p.mode != VP_MODE_CLASSIFIED)
         st->nonempty_voxels = 0;    /* the brute fill counts its own */

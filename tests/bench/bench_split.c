@@ -5,7 +5,7 @@
  * (each its own context with its ghost border, as a PE holds it), and
  * prints the median render CPU time of each (this thread's, so other
  * processes' load does not stretch it) with the bricks' sum over the
- * whole.  Every frame is a new view, as in an orbit through the master.
+ * whole, and the voxels each shaded (vp_stats.shaded_voxels).  Every frame is a new view, as in an orbit through the master.
  *
  *   bench_split [-a AXIS] [-c CUT] [-f FRAMES] [-w whole|lo|hi|all] [-v]
  *               SCENE
@@ -129,8 +129,8 @@ int main(int argc, char **argv)
 
     size_t lo[3][3], hi[3][3];
     vp_context *ctx[3];
-    void *vox[3];
-    double *ms[3], *shd[3], *cmp[3];
+    void *data[3];
+    double *ms[3], *shd[3], *cmp[3], *vox[3];
     int on[3];
     for (int q = 0; q < 3; q++) {
         for (int a = 0; a < 3; a++) {
@@ -143,11 +143,12 @@ int main(int argc, char **argv)
             lo[q][axis] = (size_t)cut;
         on[q] = !strcmp(which, "all") ||
                 !strcmp(which, q == 0 ? "whole" : q == 1 ? "lo" : "hi");
-        ctx[q] = on[q] ? brick_new(&vf, lo[q], hi[q], &vox[q]) : NULL;
+        ctx[q] = on[q] ? brick_new(&vf, lo[q], hi[q], &data[q]) : NULL;
         ms[q] = calloc((size_t)frames, sizeof(double));
         shd[q] = calloc((size_t)frames, sizeof(double));
         cmp[q] = calloc((size_t)frames, sizeof(double));
-        if (!ms[q] || !shd[q] || !cmp[q])
+        vox[q] = calloc((size_t)frames, sizeof(double));
+        if (!ms[q] || !shd[q] || !cmp[q] || !vox[q])
             die("times", "out of memory");
     }
     snprintf(rot, sizeof rot, "rotate y %.6f", 360.0 / frames);
@@ -171,6 +172,7 @@ int main(int argc, char **argv)
                 vp_stats_get(ctx[q], &st);
                 shd[q][fr] = st.shade_ms;
                 cmp[q][fr] = st.composite_ms;
+                vox[q][fr] = (double)st.shaded_voxels;
             }
         }
     double m[3] = {0, 0, 0}, *sum = calloc((size_t)frames, sizeof(double));
@@ -179,8 +181,9 @@ int main(int argc, char **argv)
     for (int fr = 0; fr < frames; fr++) {
         sum[fr] = (ms[1][fr] + ms[2][fr]) / (ms[0][fr] > 0 ? ms[0][fr] : 1);
         if (verbose)
-            printf("frame %d: whole %.2f lo %.2f hi %.2f ms\n", fr,
-                   ms[0][fr], ms[1][fr], ms[2][fr]);
+            printf("frame %d: whole %.2f lo %.2f hi %.2f ms, voxels shaded "
+                   "%.0f %.0f %.0f\n", fr, ms[0][fr], ms[1][fr], ms[2][fr],
+                   vox[0][fr], vox[1][fr], vox[2][fr]);
     }
     for (int q = 0; q < 3; q++)
         if (on[q])
@@ -195,13 +198,15 @@ int main(int argc, char **argv)
     for (int q = 0; q < 3; q++)
         if (on[q])
             printf("%-5s render CPU %.2f, of which shading tables %.2f, "
-                   "composite %.2f (wall)\n",
+                   "composite %.2f (wall); voxels shaded %.0f\n",
                    q == 0 ? "whole" : q == 1 ? "lo" : "hi", m[q],
-                   median(shd[q], frames), median(cmp[q], frames));
+                   median(shd[q], frames), median(cmp[q], frames),
+                   median(vox[q], frames));
     for (int q = 0; q < 3; q++) {
         vp_context_free(ctx[q]);
         if (on[q])
-            free(vox[q]);
+            free(data[q]);
+        free(vox[q]);
         free(ms[q]);
         free(shd[q]);
         free(cmp[q]);
