@@ -30,6 +30,8 @@
 # 5. A machine that is already running (a pvmd started as pvmhostA): the
 #    master adds pvmhostB, runs, and deletes pvmhostB again at the end;
 #    the machine's own pvmd stays.
+# 6. (run before 5) PEs on two hosts send no payload through shared
+#    memory (--no-shm is not needed across hosts), frames unchanged.
 . "$(dirname "$0")/../lib.sh"
 . "$TOP/tests/integration/netns-lib.sh"
 [ -x "$BIN/master" ] && [ -x "$BIN/slave" ] && [ -x "$BIN/vprender" ] ||
@@ -240,6 +242,25 @@ wait $MPID; rc=$?; MPID=
 grep -q '^master: error: pe 2 (t[0-9a-f]*) exited during frame 2$' m7.err ||
     { cat m7.err; fail "the death of pe 2 on pvmhostB was not reported"; }
 say "$(grep '^master: error: ' m7.err)"
+lab_wait_empty 10 || fail "left behind: A: $(lab_pids A) B: $(lab_pids B)"
+
+# ---- 6. shared memory stays on one host ----
+# PE 0 on pvmhostB, PE 1 and the master on pvmhostA: every big payload
+# (binary-swap and collect pieces, the 256x256 image) crosses hosts, so
+# none goes through shared memory (each slave's --stats line says so),
+# and the frames still match vprender
+printf 'volume %s\nimage 256 256\nopacity scalar 0 0 50 0 120 0.5 255 0.9\nmax-ray-opacity 1.0\nrender s0.png\nrotate y 40\nrender s1.png\n' \
+    "$vol" >shm.txt
+(cd ref && "$BIN/vprender" --quiet ../shm.txt </dev/null) || fail "vprender failed"
+lab_on A timeout 60 "$BIN/master" -n 2 --stats --balance-time 0 --host pvmhostB --host . \
+    shm.txt </dev/null >m8.out 2>m8.err || { cat m8.err; fail "master across hosts failed"; }
+[ "$(grep -c '^slave: pe [01]: shared memory: 0 payloads' m8.err)" -eq 2 ] ||
+    { cat m8.err; fail "a payload went through shared memory across hosts"; }
+for b in s0.png s1.png; do
+    d=$(png_maxdiff "ref/$b" "$b" | awk '{print $2}')
+    [ "$d" -le 1 ] || fail "$b across hosts differs from vprender by $d/255"
+done
+say "across hosts no payload took shared memory; frames within 1/255 of vprender"
 lab_wait_empty 10 || fail "left behind: A: $(lab_pids A) B: $(lab_pids B)"
 
 # ---- 5. someone else's machine: the master gives back the host it added ----
