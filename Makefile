@@ -7,6 +7,7 @@
 #   make bench      benchmarks: orbits P = 1 vs 2, VolPack, VTK (QUICK=1: short)
 #   make bench-png  PNG encoders: speed against size on orbit frames
 #   make bench-web  latency of the browser viewer (master --serve)
+#   make bench-shm  process CPU a frame with and without shared memory
 #   make accuracy   accuracy-versus-time report in build/accuracy/
 #   make install PREFIX=/usr/local DESTDIR=   (and make uninstall, same args)
 #   make deb        a Debian package in build/ (dpkg-deb)
@@ -122,7 +123,7 @@ FUZZ_CC    ?= clang
 FUZZ_DIR   := build/fuzz
 
 .SECONDARY:
-.PHONY: all deps check check-unit check-integration demo bench bench-png bench-web accuracy \
+.PHONY: all deps check check-unit check-integration demo bench bench-png bench-web bench-shm accuracy \
         install uninstall deb clean distclean tests
 all: $(BINS)
 	@mkdir -p bin
@@ -289,6 +290,11 @@ bench-png: all tests
 # Latency of the browser viewer (master --serve) in headless Chromium.
 bench-web: all
 	@sh scripts/bench_web.sh
+
+# Process CPU a frame, big payloads through shared memory or inside PVM
+# messages (--no-shm), in turns, on the 4x volume.
+bench-shm: all
+	@sh scripts/bench_shm.sh
 
 accuracy: all tests
 	@BUILD=$(BUILD) sh scripts/accuracy.sh
