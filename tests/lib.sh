@@ -126,6 +126,25 @@ wait_for_line() {
     return 1
 }
 
+# After a PE of a running master was killed: pe_death_check MPID PE TID
+# FRAME ERRFILE waits for the master (MPID, under timeout), closes fd 3
+# (the master's stdin fifo) and fails unless it exited non-zero within
+# 10 s with one error line, 'pe PE (TID) exited during frame FRAME'.
+# Call it right after the kill; sets secs (how long the master took).
+pe_death_check() {
+    _pd_t0=$(date +%s)
+    wait "$1"; _pd_rc=$?
+    secs=$(( $(date +%s) - _pd_t0 ))
+    exec 3>&-
+    cat "$5"
+    [ $_pd_rc -ne 0 ] || fail "master exited 0 after a slave died"
+    [ $_pd_rc -ne 124 ] || fail "master hung after a slave died"
+    [ $secs -le 10 ] || fail "master took $secs s to notice"
+    grep -q "^master: error: pe $2 ($3) exited during frame $4\$" "$5" ||
+        fail "missing 'pe $2 ($3) exited during frame $4'"
+    [ "$(grep -c '^master: error' "$5")" -eq 1 ] || fail "more than one error line"
+}
+
 # The pids of the PEs a 'master --verbose' run printed to FILE.
 pe_pids() {
     sed -n 's/.*master: pe [0-9]* tid t[0-9a-f]* pid \([0-9]*\).*/\1/p' "$1"

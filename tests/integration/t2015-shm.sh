@@ -118,17 +118,7 @@ wait_file 30 f0.png || { cat err.txt; fail "no first frame"; }
 sleep 0.7
 say "killing pe 2 ($tid, pid $victim) during frame 2"
 kill -KILL "$victim"
-t0=$(date +%s)
-wait $mpid; rc=$?
-secs=$(( $(date +%s) - t0 ))
-exec 3>&-
-cat err.txt
-[ $rc -ne 0 ] || fail "master exited 0 after a slave died"
-[ $rc -ne 124 ] || fail "master hung after a slave died"
-[ $secs -le 10 ] || fail "master took $secs s to notice"
-grep -q "^master: error: pe 2 ($tid) exited during frame 2$" err.txt ||
-    fail "missing 'pe 2 ($tid) exited during frame 2'"
-[ "$(grep -c '^master: error' err.txt)" -eq 1 ] || fail "more than one error line"
+pe_death_check $mpid 2 "$tid" 2 err.txt
 wait_gone 10 $pids $master_pid || fail "slaves or master left behind"
 wait_gone 10 "$dpid" || fail "pvmd $dpid left behind"
 [ "$(ls -A /dev/shm 2>/dev/null | sort)" = "$shm_before" ] || fail "/dev/shm changed"

@@ -24,17 +24,7 @@ tid=$(sed -n 's/.*master: pe 3 tid \(t[0-9a-f]*\) .*/\1/p' err.txt)
 sleep 1
 say "killing pe 3 ($tid, pid $victim) during frame 1"
 kill -KILL "$victim"
-t0=$(date +%s)
-wait $mpid; rc=$?
-secs=$(( $(date +%s) - t0 ))
-exec 3>&-
-cat err.txt
-[ $rc -ne 0 ] || fail "master exited 0 after a slave died"
-[ $rc -ne 124 ] || fail "master hung after a slave died"
-[ $secs -le 10 ] || fail "master took $secs s to notice"
-grep -q "^master: error: pe 3 ($tid) exited during frame 1$" err.txt ||
-    fail "missing 'pe 3 ($tid) exited during frame 1'"
-[ "$(grep -c '^master: error' err.txt)" -eq 1 ] || fail "more than one error line"
+pe_death_check $mpid 3 "$tid" 1 err.txt
 wait_gone 10 $pids || fail "slaves left behind"
 wait_gone 10 "$dpid" || fail "pvmd $dpid left behind"
 rm -rf "$PVM_TMP"
