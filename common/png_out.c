@@ -146,6 +146,41 @@ static int grow(unsigned char **buf, size_t *cap, size_t n)
     return 0;
 }
 
+/* Make po's compressor for the current level; the stream's bound for
+ * rawlen bytes in *cap.  Returns 0 or -1 (out of memory). */
+static int compressor_get(png_out *po, size_t rawlen, size_t *cap)
+{
+    if (png_level == 1) {
+        if (po->pz == NULL && (po->pz = pngz_new()) == NULL)
+            return -1;
+        *cap = pngz_bound(rawlen);
+        return 0;
+    }
+    if (po->cz == NULL || po->cz_level != png_level) {
+        libdeflate_free_compressor(po->cz);
+        po->cz = libdeflate_alloc_compressor(png_level);
+        po->cz_level = png_level;
+        if (po->cz == NULL)
+            return -1;
+    }
+    *cap = libdeflate_zlib_compress_bound(po->cz, rawlen);
+    return 0;
+}
+
+int png_out_reserve(png_out *po, int w, int h, int channels)
+{
+    size_t rawlen = ((size_t)w * (size_t)channels + 1) * (size_t)h, cap;
+
+    if (w < 1 || h < 1 || channels < 1 || channels > 4
+        || compressor_get(po, rawlen, &cap) != 0
+        || grow(&po->raw, &po->raw_cap, rawlen) != 0
+        || grow(&po->z, &po->z_cap, cap) != 0)
+        return -1;
+    memset(po->raw, 0, po->raw_cap);
+    memset(po->z, 0, po->z_cap);
+    return 0;
+}
+
 /* Rows of 8-bit pixels with `channels` channels written to path through
  * outfile.c (a temporary file renamed into place, or in place for a
  * device or FIFO) as a PNG: IHDR, the zlib stream in IDAT chunks, IEND.
@@ -172,21 +207,8 @@ static int write_rows(png_out *po, const char *path, int w, int h,
     FILE *f;
     int y;
 
-    if (png_level == 1) {
-        if (po->pz == NULL && (po->pz = pngz_new()) == NULL)
-            goto out_nomem;
-        cap = pngz_bound(rawlen);
-    } else {
-        if (po->cz == NULL || po->cz_level != png_level) {
-            libdeflate_free_compressor(po->cz);
-            po->cz = libdeflate_alloc_compressor(png_level);
-            po->cz_level = png_level;
-            if (po->cz == NULL)
-                goto out_nomem;
-        }
-        cap = libdeflate_zlib_compress_bound(po->cz, rawlen);
-    }
-    if (grow(&po->raw, &po->raw_cap, rawlen) != 0
+    if (compressor_get(po, rawlen, &cap) != 0
+        || grow(&po->raw, &po->raw_cap, rawlen) != 0
         || grow(&po->z, &po->z_cap, cap) != 0)
         goto out_nomem;
     for (y = 0; y < h; y++) {

@@ -20,6 +20,12 @@ typedef struct png_out png_out;
 /* A new state (NULL when out of memory); png_out_free(NULL) is a no-op. */
 png_out *png_out_new(void);
 void png_out_free(png_out *po);
+/* Grow po's buffers and make its compressor for w x h frames of
+ * channels channels at the current level, and touch every page of
+ * them, so the first frame's write does not pay the first touches (a
+ * writer calls it while the first frame renders).  Returns 0 or -1
+ * (out of memory; po stays usable). */
+int png_out_reserve(png_out *po, int w, int h, int channels);
 
 /* Write a w x h premultiplied float RGBA image (rows top first, 0..1) as
  * an 8-bit PNG.  keep_alpha != 0 writes RGBA (un-premultiplied); else RGB

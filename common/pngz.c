@@ -69,6 +69,9 @@ pngz *pngz_new(void)
 
     if (z == NULL)
         return NULL;
+    /* every page touched once here, not in the first frame (calloc
+     * would map untouched zero pages) */
+    memset(z, 0, sizeof *z);
     for (c = 0; c < 29; c++)
         for (l = len_base[c]; l < len_base[c] + (1 << len_extra[c])
              && l <= MAX_MATCH; l++)

@@ -410,6 +410,8 @@ static int do_render(frameloop *fl, scene *s, const char *file, int lineno)
     /* the image comes back in the 8 bits the PNG holds */
     pvmrun_send_frame(m, s, what | (m->o.alpha ? MSG_FR_RGBA8
                                                : MSG_FR_RGB8));
+    /* the writer readies its buffers while the first frame renders */
+    writer_start(m, s->p.width, s->p.height, m->o.alpha ? 4 : 3);
     if (m->pending) {
         pipeline_finish(m);
         /* this frame's time begins when the one before is handed over,

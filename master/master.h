@@ -299,6 +299,10 @@ void writer_submit(master *m, const char *name, msg_image *img,
 /* Wait for the frame being written and record its row; dies if its
  * write failed.  Returns 0. */
 int writer_flush(master *m);
+/* Start the writer thread, if not yet, with the receive buffer and the
+ * PNG encoder's buffers for width x height frames of channels channels
+ * made ready in it (while the first frame renders).  Dies on failure. */
+void writer_start(master *m, int width, int height, int channels);
 /* Let a write in progress finish, then end the thread (NULL-safe;
  * records nothing, never dies: master_die calls it). */
 void writer_stop(master *m);

@@ -24,11 +24,15 @@
 #include "comm_pvm.h"
 #include "master.h"
 
+enum { JOB_NONE, JOB_WRITE, JOB_RESERVE };
+
 struct master_writer {
     pthread_t th;
     pthread_mutex_t mu;
     pthread_cond_t cv;
-    int job;                /* a frame is handed over, not yet written */
+    int job;                /* a frame is handed over, not yet written
+                               (JOB_WRITE), or the buffers are to be
+                               made ready (JOB_RESERVE) */
     int done;               /* the job is written (rc, err, write_ms) */
     int quit;               /* the thread shall end */
     /* the job, owned by the writer from hand-over to done */
@@ -43,11 +47,37 @@ struct master_writer {
     master_cost cost;       /* the frame's (the writer fills write_*) */
     int rc;
     char err[2400];
+    int rw, rh, rch;        /* JOB_RESERVE: the first frame's size */
 };
+
+/* The receive buffer's size for a w x h frame: room for float RGBA and
+ * a header, whatever PE 0 sends. */
+static size_t recv_cap(int w, int h)
+{
+    return (size_t)w * (size_t)h * 16 + 4096;
+}
+
+/* JOB_RESERVE, in the writer thread while the PEs classify and render
+ * the first frame: the receive buffer and the PNG encoder's buffers
+ * made and touched, where the first frame's hand-over and write would
+ * pay a first touch of every page (about 20 us a page here,
+ * common/pvm-notes.md §3.2).  Failing here is not an error: the first
+ * write makes them then. */
+static void writer_reserve(master_writer *w)
+{
+    size_t cap = recv_cap(w->rw, w->rh);
+
+    png_out_reserve(w->png, w->rw, w->rh, w->rch);
+    if (w->buf == NULL && (w->buf = malloc(cap)) != NULL) {
+        memset(w->buf, 0, cap);
+        w->cap = cap;
+    }
+}
 
 static void *writer_main(void *arg)
 {
     master_writer *w = arg;
+    int job;
 
     pthread_mutex_lock(&w->mu);
     for (;;) {
@@ -55,7 +85,15 @@ static void *writer_main(void *arg)
             pthread_cond_wait(&w->cv, &w->mu);
         if (!w->job)
             break;
+        job = w->job;
         pthread_mutex_unlock(&w->mu);
+        if (job == JOB_RESERVE) {
+            writer_reserve(w);
+            pthread_mutex_lock(&w->mu);
+            w->job = JOB_NONE;
+            pthread_cond_broadcast(&w->cv);
+            continue;
+        }
         {
             double t0 = clk_mono_ms(), c0 = clk_cpu_ms();
             w->err[0] = '\0';
@@ -65,7 +103,7 @@ static void *writer_main(void *arg)
             w->cost.write_cpu_ms = clk_cpu_ms() - c0;
         }
         pthread_mutex_lock(&w->mu);
-        w->job = 0;
+        w->job = JOB_NONE;
         w->done = 1;
         pthread_cond_broadcast(&w->cv);
     }
@@ -135,12 +173,12 @@ void writer_submit(master *m, const char *name, msg_image *img,
 
     writer_flush(m);
     if (w->buf == NULL) {
-        /* the first frame: the next receive would go to a fresh buffer,
-         * and a first touch costs about 20 us a page here
+        /* the first frame, with no writer_start before it (or its
+         * reservation failed): the next receive would go to a fresh
+         * buffer, and a first touch costs about 20 us a page here
          * (common/pvm-notes.md §3.2): frame 1 waited 30 ms longer than
-         * the median at 512^2, 77 ms at 1024^2.  Touch it now, in the
-         * first frame, which classifies and takes seconds anyway. */
-        size_t cap = (size_t)img->width * (size_t)img->height * 16 + 4096;
+         * the median at 512^2, 77 ms at 1024^2.  Touch it now. */
+        size_t cap = recv_cap(img->width, img->height);
         w->buf = malloc(cap);
         if (w->buf == NULL)
             master_die(m, "out of memory for a %zu-byte receive buffer",
@@ -171,7 +209,23 @@ void writer_submit(master *m, const char *name, msg_image *img,
     w->cost.total_ms = clk_mono_ms() - t0;
     w->cost.main_cpu_ms = clk_cpu_ms() - c0;
     pthread_mutex_lock(&w->mu);
-    w->job = 1;
+    w->job = JOB_WRITE;
+    pthread_cond_broadcast(&w->cv);
+    pthread_mutex_unlock(&w->mu);
+}
+
+void writer_start(master *m, int width, int height, int channels)
+{
+    master_writer *w;
+
+    if (m->writer)
+        return;
+    w = writer_get(m);
+    pthread_mutex_lock(&w->mu);
+    w->rw = width;
+    w->rh = height;
+    w->rch = channels;
+    w->job = JOB_RESERVE;
     pthread_cond_broadcast(&w->cv);
     pthread_mutex_unlock(&w->mu);
 }

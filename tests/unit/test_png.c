@@ -6,9 +6,10 @@
  * pixel and odd widths, levels 0 (stored, filter None), 1 (our encoder,
  * pngz.c) and 2 and 9 (libdeflate's), the last three with the Up
  * filter: what libpng reads back equals, byte for byte, what was
- * written.  The float entry points quantise as png_out_to_rgb8/rgba8
- * say; a bad channel count and an unwritable path are refused naming
- * the file.
+ * written, also through one state kept across frames of changing size
+ * (reserved ahead or not).  The float entry points quantise as
+ * png_out_to_rgb8/rgba8 say; a bad channel count and an unwritable path
+ * are refused naming the file.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -135,6 +136,12 @@ int main(void)
         png_out *po = png_out_new();
         size_t k;
         int all = po != NULL;
+        png_out_level_set(1);
+        tap_ok(po && png_out_reserve(po, 256, 64, 4) == 0
+               && png_out_reserve(po, 0, 64, 4) == -1
+               && png_out_reserve(po, 8, 8, 2 + 3) == -1,
+               "png_out_reserve readies a 256x64 RGBA state and refuses "
+               "0x64 and 5 channels");
         for (k = 0; all && k < sizeof seq / sizeof seq[0]; k++) {
             int w = seq[k][0], h = seq[k][1], ch = seq[k][2];
             size_t n = (size_t)w * (size_t)h * (size_t)ch;
