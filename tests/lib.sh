@@ -99,6 +99,25 @@ test_volume() {
     echo "$TRASH/phantom.nrrd"
 }
 
+# orbit_look W H FRAMES: the orbit tests' scene: look.txt (the test
+# volume, a W x H image, a grey look, no render), orbit.txt
+# ('scripts/orbit.sh FRAMES y'), all.txt (the two together) and vprender's
+# frames of it in ref/ (the reference the master's frames are held to).
+orbit_look() {
+    vol=$(test_volume)
+    cat >look.txt <<EOS
+volume $vol
+image $1 $2
+opacity scalar 0 0 60 0 140 0.7 255 1
+shading phong 0.3 0.6 0.2 8
+max-ray-opacity 1
+EOS
+    sh "$TOP/scripts/orbit.sh" "$3" y >orbit.txt
+    cat look.txt orbit.txt >all.txt
+    mkdir ref
+    (cd ref && "$BIN/vprender" --quiet - <../all.txt) || fail "vprender failed"
+}
+
 # wait_gone SECONDS PID...: wait until none of the pids is alive; returns
 # 1 (and names the survivors on stderr) if some still are.
 wait_gone() {

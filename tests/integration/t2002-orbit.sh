@@ -6,18 +6,7 @@
 . "$(dirname "$0")/../lib.sh"
 [ -x "$BIN/master" ] && [ -x "$BIN/slave" ] || skip_all "bin/master or bin/slave not built"
 pvm_start
-vol=$(test_volume)
-cat >look.txt <<EOS
-volume $vol
-image 72 64
-opacity scalar 0 0 60 0 140 0.7 255 1
-shading phong 0.3 0.6 0.2 8
-max-ray-opacity 1
-EOS
-sh "$TOP/scripts/orbit.sh" 8 y >orbit.txt
-cat look.txt orbit.txt >all.txt
-mkdir ref
-(cd ref && "$BIN/vprender" --quiet - <../all.txt) || fail "vprender failed"
+orbit_look 72 64 8
 timeout 60 "$BIN/master" -n 4 -o o%04d.png look.txt <orbit.txt >out.txt 2>err.txt ||
     { cat err.txt; fail "master failed on the orbit"; }
 for i in 0 1 2 3 4 5 6 7; do
