@@ -46,34 +46,18 @@ else
     [ "${BENCH_8X:-0}" = 1 ] && SCALES="$SCALES 8"
 fi
 SCALES=${BENCH_SCALES:-$SCALES}
-BRAIN=/usr/share/doc/libvolpack1-dev/examples/brainsmall.den
-if [ ! -r "$BRAIN" ] || [ ! -x "$BIN/master" ]; then
-    echo "bench_orbit: needs $BRAIN (libvolpack1-dev) and bin/master; skipped" >&2
+. "$TOP/scripts/bench_lib.sh"
+if [ ! -r "$BENCH_BRAIN" ] || [ ! -x "$BIN/master" ]; then
+    echo "bench_orbit: needs $BENCH_BRAIN (libvolpack1-dev) and bin/master; skipped" >&2
     exit 0
 fi
-cache=$TOP/build/volcache
 work=$TOP/build/bench_orbit
-mkdir -p "$cache"
 rm -rf "$work"
 mkdir -p "$work"
 
-vol_of() {      # SCALE -> path (building the cached copy once)
-    if [ "$1" = 1 ]; then echo "$BRAIN"; return; fi
-    v=$cache/brain${1}x.nrrd
-    [ -f "$v" ] || "$BIN/vprender" --resample "$BRAIN" "$1" "$v" >&2
-    echo "$v"
-}
 dims_of() {
     case $1 in 1) echo 128x128x84 ;; 2) echo 256x256x168 ;;
         4) echo 512x512x336 ;; 8) echo 1024x1024x672 ;; esac
-}
-scene_of() {    # VOL SIZE: VolPack's rendervolume look, no render
-    printf 'volume %s\nimage %s %s\n' "$1" "$2" "$2"
-    printf 'opacity scalar 0 0 24 1 255 1\n'
-    printf 'opacity gradient 0 0 5 0 20 1 221 1\n'
-    printf 'min-opacity 0.05\nmax-ray-opacity 0.95\n'
-    printf 'shading phong 0.18 0.35 0.39 10\nlight 0.3 0.3 1\n'
-    printf 'depthcue 1.4 1.5\nrotate x -15\n'
 }
 sh "$TOP/scripts/orbit.sh" $((FRAMES + 1)) y >"$work/orbit.txt"
 
@@ -83,7 +67,7 @@ sh "$TOP/scripts/orbit.sh" $((FRAMES + 1)) y >"$work/orbit.txt"
 run() {
     d=$work/$4
     mkdir -p "$d"
-    scene_of "$2" "$3" >"$d/scene.txt"
+    bench_look "$2" "$3" >"$d/scene.txt"
     PVM_TMP=$(mktemp -d /tmp/pvmt.XXXXXX)
     export PVM_TMP
     # shellcheck disable=SC2086
@@ -165,7 +149,7 @@ echo "| volume | image | P=1 ms | P=1 fps | P=2 ms | P=2 fps | speed-up | worst/
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 : >"$work/phases"
 for sc in $SCALES; do
-    v=$(vol_of $sc)
+    v=$(bench_volume $sc)
     for size in $SIZES; do
         : >"$work/r1" ; : >"$work/r2"; : >"$work/q"; : >"$work/x1"; : >"$work/x2"
         r=1
@@ -248,7 +232,7 @@ if [ $vtk_ok = 1 ]; then
     echo "| volume | VTK ms | master -n 2 ms | VTK / ours |"
     echo "|---|---|---|---|"
     for sc in $SCALES; do
-        v=$(vol_of $sc)
+        v=$(bench_volume $sc)
         set -- $(xvfb-run -a /usr/bin/python3 "$TOP/tests/bench/vtk_orbit.py" "$v" 512 "$FRAMES" 2 2>/dev/null)
         echo "$sc vtk $2 $4 $5" >>"$work/vtk"
         o=$(awk -v s=$sc '$1 == s && $2 == 512 { print $4 }' "$work/e2e")

@@ -2,7 +2,7 @@
 # scripts/bench_png.sh: speed against size of the PNG encoders on orbit
 # frames ('make bench-png'): renders BENCH_PNG_VIEWS views (default 4,
 # around y) of the 4x brainsmall copy (build/volcache, made once as
-# scripts/bench_orbit.sh makes it) at 512^2 and 1024^2, in the grey look
+# scripts/bench_lib.sh makes it) at 512^2 and 1024^2, in the grey look
 # of the orbit benchmark (tests/bench/ab-grey.scene) and the coloured
 # one (ab-rgb.scene), as RGB and as RGBA (--alpha) PNGs, then runs
 # tests/bench/bench_png.c on each kind (BENCH_PNG_ROUNDS rounds in
@@ -12,22 +12,18 @@
 #   sh scripts/bench_png.sh          (BENCH_PNG_SCALE=1: brainsmall)
 set -eu
 top=$(cd "$(dirname "$0")/.." && pwd)
+TOP=$top
 BUILD=${BUILD:-build/release}
 BIN=$top/bin
 bench=$top/$BUILD/bench/bench_png
 views=${BENCH_PNG_VIEWS:-4} rounds=${BENCH_PNG_ROUNDS:-9}
 scale=${BENCH_PNG_SCALE:-4}
-BRAIN=/usr/share/doc/libvolpack1-dev/examples/brainsmall.den
-if [ ! -r "$BRAIN" ] || [ ! -x "$BIN/vprender" ] || [ ! -x "$bench" ]; then
-    echo "bench_png: needs $BRAIN (libvolpack1-dev), bin/vprender and $bench; skipped" >&2
+. "$top/scripts/bench_lib.sh"
+if [ ! -r "$BENCH_BRAIN" ] || [ ! -x "$BIN/vprender" ] || [ ! -x "$bench" ]; then
+    echo "bench_png: needs $BENCH_BRAIN (libvolpack1-dev), bin/vprender and $bench; skipped" >&2
     exit 0
 fi
-vol=$BRAIN
-if [ "$scale" != 1 ]; then
-    mkdir -p "$top/build/volcache"
-    vol=$top/build/volcache/brain${scale}x.nrrd
-    [ -f "$vol" ] || "$BIN/vprender" --resample "$BRAIN" "$scale" "$vol" >&2
-fi
+vol=$(bench_volume "$scale")
 work=$(mktemp -d "${TMPDIR:-/tmp}/bench_png.XXXXXX")
 trap 'rm -rf "$work"' EXIT INT TERM
 sh "$top/scripts/orbit.sh" "$views" y >"$work/orbit.txt"

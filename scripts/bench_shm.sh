@@ -19,7 +19,7 @@
 # Environment: BENCH_SCALE (the volume, brainsmall upsampled; default 4),
 # BENCH_SIZES (default "512 1024"), BENCH_FRAMES (default 36),
 # BENCH_ROUNDS (default 3), BENCH_PES (default 2).  The upsampled copy is
-# cached in build/volcache, as bench_orbit.sh does.
+# cached in build/volcache (scripts/bench_lib.sh).
 set -eu
 TOP=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${BENCH_BIN:-$TOP/bin}
@@ -29,21 +29,15 @@ SIZES=${BENCH_SIZES:-512 1024}
 FRAMES=${BENCH_FRAMES:-36}
 ROUNDS=${BENCH_ROUNDS:-3}
 PES=${BENCH_PES:-2}
-BRAIN=/usr/share/doc/libvolpack1-dev/examples/brainsmall.den
-if [ ! -r "$BRAIN" ] || [ ! -x "$BIN/master" ]; then
-    echo "bench_shm: needs $BRAIN (libvolpack1-dev) and bin/master; skipped" >&2
+. "$TOP/scripts/bench_lib.sh"
+if [ ! -r "$BENCH_BRAIN" ] || [ ! -x "$BIN/master" ]; then
+    echo "bench_shm: needs $BENCH_BRAIN (libvolpack1-dev) and bin/master; skipped" >&2
     exit 0
 fi
-cache=$TOP/build/volcache
 work=$TOP/build/bench_shm
-mkdir -p "$cache"
 rm -rf "$work"
 mkdir -p "$work"
-vol=$BRAIN
-if [ "$SCALE" != 1 ]; then
-    vol=$cache/brain${SCALE}x.nrrd
-    [ -f "$vol" ] || "$BIN/vprender" --resample "$BRAIN" "$SCALE" "$vol" >&2
-fi
+vol=$(bench_volume "$SCALE")
 tck=$(getconf CLK_TCK)
 
 cpu_ms() {      # PID...: user + system CPU of the processes, ms
@@ -74,12 +68,7 @@ run() {
     mp=$!
     exec 3>"$d/in"
     {
-        printf 'volume %s\nimage %s %s\n' "$vol" "$1" "$1"
-        printf 'opacity scalar 0 0 24 1 255 1\n'
-        printf 'opacity gradient 0 0 5 0 20 1 221 1\n'
-        printf 'min-opacity 0.05\nmax-ray-opacity 0.95\n'
-        printf 'shading phong 0.18 0.35 0.39 10\nlight 0.3 0.3 1\n'
-        printf 'depthcue 1.4 1.5\nrotate x -15\n'
+        bench_look "$vol" "$1"
         sh "$TOP/scripts/orbit.sh" "$FRAMES" y | grep -v '^#'
         echo "rotate y $(awk -v n="$FRAMES" 'BEGIN { printf "%f", 360 / n }')"
     } >&3
