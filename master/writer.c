@@ -57,6 +57,22 @@ static size_t recv_cap(int w, int h)
     return (size_t)w * (size_t)h * 16 + 4096;
 }
 
+/* The writer's receive buffer for width x height frames, made and every
+ * page touched once, if it has none yet.  Returns 0, or -1 when out of
+ * memory. */
+static int buf_touch(master_writer *w, int width, int height)
+{
+    size_t cap = recv_cap(width, height);
+
+    if (w->buf != NULL)
+        return 0;
+    if ((w->buf = malloc(cap)) == NULL)
+        return -1;
+    memset(w->buf, 0, cap);
+    w->cap = cap;
+    return 0;
+}
+
 /* JOB_RESERVE, in the writer thread while the PEs classify and render
  * the first frame: the receive buffer and the PNG encoder's buffers
  * made and touched, where the first frame's hand-over and write would
@@ -65,13 +81,8 @@ static size_t recv_cap(int w, int h)
  * write makes them then. */
 static void writer_reserve(master_writer *w)
 {
-    size_t cap = recv_cap(w->rw, w->rh);
-
     png_out_reserve(w->png, w->rw, w->rh, w->rch);
-    if (w->buf == NULL && (w->buf = malloc(cap)) != NULL) {
-        memset(w->buf, 0, cap);
-        w->cap = cap;
-    }
+    (void)buf_touch(w, w->rw, w->rh);
 }
 
 static void *writer_main(void *arg)
@@ -172,20 +183,14 @@ void writer_submit(master *m, const char *name, msg_image *img,
     master_writer *w = writer_get(m);
 
     writer_flush(m);
-    if (w->buf == NULL) {
-        /* the first frame, with no writer_start before it (or its
-         * reservation failed): the next receive would go to a fresh
-         * buffer, and a first touch costs about 20 us a page here
-         * (common/pvm-notes.md §3.2): frame 1 waited 30 ms longer than
-         * the median at 512^2, 77 ms at 1024^2.  Touch it now. */
-        size_t cap = recv_cap(img->width, img->height);
-        w->buf = malloc(cap);
-        if (w->buf == NULL)
-            master_die(m, "out of memory for a %zu-byte receive buffer",
-                       cap);
-        memset(w->buf, 0, cap);
-        w->cap = cap;
-    }
+    /* the first frame, with no writer_start before it (or its
+     * reservation failed): the next receive would go to a fresh buffer,
+     * and a first touch costs about 20 us a page here
+     * (common/pvm-notes.md §3.2): frame 1 waited 30 ms longer than the
+     * median at 512^2, 77 ms at 1024^2.  Touch it now. */
+    if (buf_touch(w, img->width, img->height))
+        master_die(m, "out of memory for a %zu-byte receive buffer",
+                   recv_cap(img->width, img->height));
     /* the writer takes the bytes img points into; the next receive goes
      * to the buffer of the frame just written */
     {
